@@ -1,0 +1,171 @@
+"""The ``atn-viz`` command: parse, call the library, print (FORMATS.md, "Command line").
+
+Bad input of any kind is one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from atn_viz.errors import InputError
+
+EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_RUN_FAILED = 0, 1, 2, 3
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="atn-viz",
+        description="Design, validate and simulate guideways for suspended ATN vehicles.",
+    )
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+
+    d = sub.add_parser("demo", help="the main job on the embedded demo loop: validate and export")
+    d.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out/)")
+
+    v = sub.add_parser("validate", help="frame, continuity and design checks of a guideway")
+    v.add_argument("guideway", type=Path)
+    v.add_argument("--json", action="store_true", help="print one JSON object")
+
+    e = sub.add_parser("export", help="beam mesh (.glb/.stl/.obj) or station table (.csv)")
+    e.add_argument("guideway", type=Path)
+    e.add_argument("--mesh", type=Path, help="mesh file; format by extension")
+    e.add_argument("--csv", type=Path, help="station table")
+    e.add_argument("--step-m", type=float, default=1.0, help="station spacing (default 1 m)")
+    e.add_argument("--section", choices=("box", "i_beam"), default="box", help="beam cross-section")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    if args.command is None:
+        _parser().print_help()
+        return EXIT_OK
+    handler = {"demo": _demo, "validate": _validate, "export": _export}[args.command]
+    try:
+        return int(handler(args))
+    except InputError as exc:
+        print(f"atn-viz: error: {exc.one_line()}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("atn-viz: interrupted", file=sys.stderr)
+        return 130
+
+
+def _load(path: Path):  # type: ignore[no-untyped-def]
+    from atn_viz.io.guideway_file import load_guideway
+
+    return load_guideway(path)
+
+
+def _validate(args: argparse.Namespace) -> int:
+    from atn_viz.geometry.validation import validate
+
+    guideway = _load(args.guideway)
+    report = validate(guideway)
+    if args.json:
+        print(json.dumps(report.as_dict(), indent=2, allow_nan=False))
+    else:
+        print(format_report(report, guideway))
+    return EXIT_OK if report.passed else EXIT_CHECK_FAILED
+
+
+def format_report(report: Any, guideway: Any) -> str:
+    """The human table of ``atn-viz validate``."""
+    kind = "closed" if guideway.closed else "open"
+    lines = [
+        f"{report.guideway}: {report.length_m:.3f} m, {kind}, {guideway.kind} layout, "
+        f"frame {guideway.frame}",
+        f"{'check':<22}{'result':<8}{'worst':>12}{'limit':>12}{'at s [m]':>12}",
+    ]
+    for c in report.checks:
+        result = "skip" if c.skipped else ("pass" if c.passed else "FAIL")
+        value = "-" if c.value is None else f"{c.value:.4g}"
+        limit = "-" if c.limit is None else f"{c.limit:.4g}"
+        at = "-" if c.at_s_m is None else f"{c.at_s_m:.2f}"
+        lines.append(f"{c.name:<22}{result:<8}{value:>12}{limit:>12}{at:>12}")
+        if c.message and not c.passed:
+            lines.append(f"    {c.message}")
+    fr = report.frenet
+    note = f"Frenet frame: orthonormality {fr.max_orthonormality_error:.2g} where defined"
+    if report.frenet_undefined_m:
+        spans = ", ".join(f"{a:.1f}–{b:.1f}" for a, b in report.frenet_undefined_m[:4])
+        more = " …" if len(report.frenet_undefined_m) > 4 else ""
+        note += f"; undefined (κ = 0) at s {spans}{more} m"
+    if report.frenet_flips_m:
+        note += "; flips at s " + ", ".join(f"{x:.1f}" for x in report.frenet_flips_m[:6]) + " m"
+    lines.append(note)
+    failed = [c.name for c in report.checks if not c.passed]
+    total = len(report.checks)
+    if failed:
+        lines.append(f"FAILED: {len(failed)} of {total} checks ({', '.join(failed)})")
+    else:
+        skipped = sum(c.skipped for c in report.checks)
+        lines.append(f"passed: {total - skipped} checks" + (f", {skipped} skipped" if skipped else ""))
+    return "\n".join(lines)
+
+
+def _export(args: argparse.Namespace) -> int:
+    if args.mesh is None and args.csv is None:
+        raise InputError("give --mesh F.glb/.stl/.obj and/or --csv F", key="export")
+    guideway = _load(args.guideway)
+    if args.csv is not None:
+        from atn_viz.io.stations import write_station_csv
+
+        rows = _write_safely(args.csv, lambda p: write_station_csv(guideway, p, args.step_m))
+        print(f"wrote {args.csv} ({rows} stations)")
+    if args.mesh is not None:
+        from atn_viz.io.mesh import BeamSection, export_mesh
+
+        section = BeamSection(kind=args.section)
+        faces = _write_safely(args.mesh, lambda p: export_mesh(guideway, p, section, args.step_m),
+                              keep_suffix=True)
+        print(f"wrote {args.mesh} ({faces} faces)")
+    return EXIT_OK
+
+
+def _write_safely(path: Path, write: Any, keep_suffix: bool = False) -> Any:
+    """Write to a temporary name beside ``path`` and rename, so no half file is left."""
+    if path.parent and not path.parent.exists():
+        raise InputError("folder does not exist", str(path.parent))
+    # trimesh picks the format from the suffix, so the temporary name keeps it
+    tmp = path.with_name(f".{path.stem}.partial{path.suffix if keep_suffix else ''}")
+    try:
+        result = write(tmp)
+        tmp.replace(path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise InputError(f"cannot write: {exc.strerror}", str(path)) from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return result
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from atn_viz.geometry.validation import validate
+    from atn_viz.io.mesh import export_mesh
+    from atn_viz.io.stations import write_station_csv
+    from atn_viz.resources import default_guideway
+
+    path = default_guideway()
+    t0 = time.perf_counter()
+    guideway = _load(path)
+    report = validate(guideway)
+    print(format_report(report, guideway))
+    args.out.mkdir(parents=True, exist_ok=True)
+    mesh = args.out / "demo_loop.glb"
+    table = args.out / "demo_loop_stations.csv"
+    faces = _write_safely(mesh, lambda p: export_mesh(guideway, p), keep_suffix=True)
+    rows = _write_safely(table, lambda p: write_station_csv(guideway, p))
+    print(f"wrote {mesh} ({faces} faces) and {table} ({rows} stations) "
+          f"in {time.perf_counter() - t0:.2f} s")
+    return EXIT_OK if report.passed else EXIT_CHECK_FAILED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

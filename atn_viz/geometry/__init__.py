@@ -1,0 +1,6 @@
+"""Guideway geometry: segments, the PI method, vertical profile, frames, point tables, validation."""
+
+from atn_viz.geometry.frames import Frames
+from atn_viz.geometry.guideway import Guideway
+
+__all__ = ["Frames", "Guideway"]

@@ -1,0 +1,63 @@
+"""Bank: a roll angle about the tangent, changed between stations along a cosine ramp.
+
+The bank rate is zero at every given station, so the frame's twist ``k_x`` is continuous.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from atn_viz.errors import InputError
+from atn_viz.geometry.jets import Jet
+
+Array = NDArray[np.float64]
+
+
+class BankProfile:
+    """Bank angle ``φ(u)`` through ``(station_m, bank_rad)`` rows.
+
+    Parameters
+    ----------
+    stations_m : sequence of float
+        Horizontal stations, strictly increasing.
+    bank_rad : sequence of float
+        Bank at each station; held constant before the first and after the last.
+    """
+
+    def __init__(self, stations_m: list[float], bank_rad: list[float]):
+        self.stations = np.asarray(stations_m, dtype=float)
+        self.bank = np.asarray(bank_rad, dtype=float)
+        if np.any(np.diff(self.stations) <= 0):
+            i = int(np.flatnonzero(np.diff(self.stations) <= 0)[0]) + 1
+            raise InputError("stations must increase", key=f"bank[{i}].station_m")
+
+    @property
+    def joints_m(self) -> Array:
+        return self.stations.copy()
+
+    def evaluate(self, u: Array, side: str = "right") -> Jet:
+        """``φ`` and its first three derivatives in ``u``, as a :class:`Jet`."""
+        u = np.asarray(u, dtype=float)
+        n = len(self.stations)
+        zero = np.zeros_like(u)
+        if n == 0:
+            return Jet([zero, zero, zero, zero])
+        if n == 1:
+            return Jet([zero + self.bank[0], zero, zero, zero])
+        idx = np.searchsorted(self.stations, u, side=side) - 1  # type: ignore[call-overload]
+        inside = (idx >= 0) & (idx < n - 1)
+        j = np.clip(idx, 0, n - 2)
+        ua, ub = self.stations[j], self.stations[j + 1]
+        pa, pb = self.bank[j], self.bank[j + 1]
+        span = ub - ua
+        xi = np.clip((u - ua) / span, 0.0, 1.0)
+        w = np.pi / span
+        half = 0.5 * (pb - pa)
+        s, c = np.sin(np.pi * xi), np.cos(np.pi * xi)
+        phi = pa + half * (1.0 - c)
+        d1 = np.where(inside, half * w * s, 0.0)
+        d2 = np.where(inside, half * w * w * c, 0.0)
+        d3 = np.where(inside, -half * w**3 * s, 0.0)
+        phi = np.where(idx < 0, self.bank[0], np.where(idx >= n - 1, self.bank[-1], phi))
+        return Jet([phi, d1, d2, d3])

@@ -1,0 +1,139 @@
+"""The moving frame ``R(s)`` and its arc-length derivatives, from heading, pitch and roll.
+
+Rows of ``R`` are the guideway axes ``Sx, Sy, Sz`` in world coordinates (MODEL.md): yaw
+``θ`` about +z, pitch ``β`` up the grade, roll ``ρ`` about the tangent (bank, or the
+Frenet normal's angle). ``dR/ds`` and ``d²R/ds²`` follow from the Darboux vector ``k``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from atn_viz.geometry.jets import Jet
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Frames:
+    """The guideway at stations ``s``.
+
+    Attributes
+    ----------
+    s_m : ndarray, shape (n,)
+    position_m : ndarray, shape (n, 3)
+        Centreline points in world coordinates.
+    R : ndarray, shape (n, 3, 3)
+        Rows ``Sx, Sy, Sz`` in world coordinates.
+    dR_ds, d2R_ds2 : ndarray, shape (n, 3, 3)
+        First and second arc-length derivatives of ``R`` (1/m, 1/m²).
+    k_1pm : ndarray, shape (n, 3)
+        Darboux vector in S components ``(k_x, k_y, k_z)``.
+    dk_ds_1pm2 : ndarray, shape (n, 3)
+        Its arc-length derivative, in S components.
+    curvature_1pm : ndarray, shape (n,)
+        ``sqrt(k_y² + k_z²)``.
+    grade : ndarray, shape (n,)
+        Rise over horizontal run.
+    """
+
+    s_m: Array
+    position_m: Array
+    R: Array
+    dR_ds: Array
+    d2R_ds2: Array
+    k_1pm: Array
+    dk_ds_1pm2: Array
+    curvature_1pm: Array
+    grade: Array
+
+    def __len__(self) -> int:
+        return len(self.s_m)
+
+    def __getitem__(self, index: int | slice | NDArray[np.intp]) -> Frames:
+        return Frames(*(getattr(self, f)[index] for f in self.__dataclass_fields__))
+
+
+def darboux_from_angles(theta: Jet, beta: Jet, roll: Jet) -> tuple[Array, Array]:
+    """``k`` and ``dk/ds`` in S components from s-jets of yaw, pitch and roll.
+
+    Parameters
+    ----------
+    theta, beta : Jet
+        Heading and pitch with their first two arc-length derivatives.
+    roll : Jet
+        Roll about the tangent with its first two arc-length derivatives.
+    """
+    th1, th2 = theta.d[1], theta.d[2]
+    sb, cb = np.sin(beta.d[0]), np.cos(beta.d[0])
+    b1, b2 = beta.d[1], beta.d[2]
+    sr, cr = np.sin(roll.d[0]), np.cos(roll.d[0])
+    r1, r2 = roll.d[1], roll.d[2]
+    # unrolled vertical frame: ω = θ' ẑ − β' Sy0 with ẑ = sβ Sx + cβ Sz0
+    k0x, k0y, k0z = th1 * sb, -b1, th1 * cb
+    dk0x = th2 * sb + th1 * cb * b1
+    dk0y = -b2
+    dk0z = th2 * cb - th1 * sb * b1
+    kx = k0x + r1
+    ky = cr * k0y + sr * k0z
+    kz = -sr * k0y + cr * k0z
+    dkx = dk0x + r2
+    dky = cr * dk0y + sr * dk0z + r1 * kz
+    dkz = -sr * dk0y + cr * dk0z - r1 * ky
+    return np.stack([kx, ky, kz], axis=-1), np.stack([dkx, dky, dkz], axis=-1)
+
+
+def _rows_from_angles(theta: Array, beta: Array, roll: Array) -> list[list[Array]]:
+    """Rows ``Sx, Sy, Sz`` as component arrays, from yaw, pitch and roll."""
+    st, ct = np.sin(theta), np.cos(theta)
+    sb, cb = np.sin(beta), np.cos(beta)
+    sr, cr = np.sin(roll), np.cos(roll)
+    # Sy0 = (−sθ, cθ, 0), Sz0 = (−sβ cθ, −sβ sθ, cβ); Sy = cρ Sy0 + sρ Sz0, Sz = −sρ Sy0 + cρ Sz0
+    sbct, sbst = sb * ct, sb * st
+    return [
+        [cb * ct, cb * st, sb],
+        [-cr * st - sr * sbct, cr * ct - sr * sbst, sr * cb],
+        [sr * st - cr * sbct, -sr * ct - cr * sbst, cr * cb],
+    ]
+
+
+def rotation_from_angles(theta: Array, beta: Array, roll: Array) -> Array:
+    """``R`` (rows ``Sx, Sy, Sz``), shape (n, 3, 3), from yaw, pitch and roll."""
+    return _assemble(_rows_from_angles(theta, beta, roll))
+
+
+def _assemble(rows: list[list[Array]]) -> Array:
+    n = np.shape(rows[0][0])[0]
+    return np.stack([c for row in rows for c in row], axis=-1).reshape(n, 3, 3)
+
+
+def _cross(a: list[Array], b: list[Array]) -> list[Array]:
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _world(c: tuple[Array, Array, Array], rows: list[list[Array]]) -> list[Array]:
+    """A vector given in S components, in world coordinates: ``Σ c_i S_i``."""
+    return [c[0] * rows[0][j] + c[1] * rows[1][j] + c[2] * rows[2][j] for j in range(3)]
+
+
+def frames_from_angles(
+    s_m: Array, position_m: Array, theta: Jet, beta: Jet, roll: Jet, grade: Array
+) -> Frames:
+    """Assemble :class:`Frames` from s-jets of yaw, pitch and roll.
+
+    ``dS_i/ds = k × S_i`` and ``d²S_i/ds² = dk/ds × S_i + k × dS_i/ds`` (MODEL.md).
+    """
+    rows = _rows_from_angles(theta.d[0], beta.d[0], roll.d[0])
+    k, dk = darboux_from_angles(theta, beta, roll)
+    kN = _world((k[:, 0], k[:, 1], k[:, 2]), rows)
+    dkN = _world((dk[:, 0], dk[:, 1], dk[:, 2]), rows)
+    d1 = [_cross(kN, row) for row in rows]
+    d2 = [
+        [a + b for a, b in zip(_cross(dkN, row), _cross(kN, drow), strict=True)]
+        for row, drow in zip(rows, d1, strict=True)
+    ]
+    curvature = np.hypot(k[:, 1], k[:, 2])
+    return Frames(s_m, position_m, _assemble(rows), _assemble(d1), _assemble(d2), k, dk, curvature, grade)

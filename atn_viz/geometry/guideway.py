@@ -1,0 +1,264 @@
+"""The guideway: a layout plus its frame choice, evaluated at arc-length stations.
+
+:meth:`Guideway.evaluate` is vectorized over stations; :meth:`Guideway.at` is the
+single-station form the simulator uses.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from atn_viz.errors import InputError
+from atn_viz.geometry.arclength import ArcLengthMap
+from atn_viz.geometry.bank import BankProfile
+from atn_viz.geometry.frames import Frames, frames_from_angles
+from atn_viz.geometry.horizontal import HorizontalAlignment
+from atn_viz.geometry.jets import Jet, atan2, reparametrize
+from atn_viz.geometry.pi_layout import ControlPoint, CurveAtPoint
+from atn_viz.geometry.point_table import PointSpline
+from atn_viz.geometry.vertical import VerticalProfile
+
+Array = NDArray[np.float64]
+
+FRAME_KINDS = ("vertical", "frenet")
+
+#: stations per block in :meth:`Guideway.evaluate` (keeps the temporaries in cache)
+_CHUNK = 16384
+_POOL: ThreadPoolExecutor | None = None
+
+
+def _pool() -> ThreadPoolExecutor:
+    global _POOL
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(max_workers=max(1, min(4, os.cpu_count() or 1)))
+    return _POOL
+
+
+@dataclass(frozen=True)
+class Angles:
+    """What a layout hands the frame builder: s-jets of yaw, pitch and bank."""
+
+    position_m: Array
+    theta: Jet
+    beta: Jet
+    bank: Jet
+    grade: Array
+
+
+class Layout(Protocol):
+    length_m: float
+
+    def joints_s(self) -> Array: ...
+
+    def angles(self, s: Array, side: str) -> Angles: ...
+
+
+def _atan_jet(x: Jet) -> Jet:
+    """``atan(x)`` as a jet (derivatives 1/(1+x²), −2x/(1+x²)², (6x²−2)/(1+x²)³)."""
+    v = x.d[0]
+    q = 1.0 / (1.0 + v * v)
+    return x.compose([np.arctan(v), q, -2.0 * v * q * q, (6.0 * v * v - 2.0) * q**3])
+
+
+class AnalyticLayout:
+    """Segments (or solved PIs): horizontal chain, vertical profile, optional bank."""
+
+    def __init__(
+        self,
+        horizontal: HorizontalAlignment,
+        profile: VerticalProfile,
+        bank: BankProfile | None = None,
+    ):
+        self.horizontal = horizontal
+        self.profile = profile
+        self.bank = bank or BankProfile([], [])
+        if abs(profile.arc.edges[-1] - horizontal.length_m) > 1e-6:
+            raise InputError("vertical profile and horizontal alignment differ in length")
+        self.length_m = profile.arc.length
+
+    def joints_u(self) -> Array:
+        L = self.horizontal.length_m
+        u = np.concatenate((self.horizontal.joints_m, self.profile.joints_m, self.bank.joints_m))
+        u = np.unique(u[(u > 1e-9) & (u < L - 1e-9)])
+        return u
+
+    def joints_s(self) -> Array:
+        return self.profile.arc.s_of_p(self.joints_u())
+
+    def s_of_u(self, u: Array) -> Array:
+        return self.profile.arc.s_of_p(np.asarray(u, dtype=float))
+
+    def angles(self, s: Array, side: str = "right") -> Angles:
+        u, _ = self.profile.arc.p_of_s(s, side)
+        u = np.clip(u, 0.0, self.horizontal.length_m)
+        h = self.horizontal.evaluate(u, side)
+        z = self.profile.evaluate(u, side)
+        gamma = Jet(z[1:5])
+        beta_u = _atan_jet(gamma)
+        du_ds = beta_u.cos()  # du/ds = cos β, as a jet in u
+        zero = np.zeros_like(u)
+        theta_u = Jet([h.heading_rad, h.curvature_1pm, h.sharpness_1pm2, zero])
+        theta = reparametrize(theta_u, du_ds)
+        beta = reparametrize(beta_u, du_ds)
+        bank = reparametrize(self.bank.evaluate(u, side).truncate(2), du_ds)
+        position = np.stack([h.x_m, h.y_m, z[0]], axis=-1)
+        return Angles(position, theta, beta, bank, z[1])
+
+
+class TableLayout:
+    """A point table fitted by a 5th-order spline; bank stations are horizontal distances."""
+
+    def __init__(self, spline: PointSpline, bank: BankProfile | None = None):
+        self.spline = spline
+        self.bank = bank or BankProfile([], [])
+
+        def speed(t: Array, _idx: NDArray[np.intp]) -> Array:
+            return np.asarray(np.linalg.norm(spline._derivs[0](t), axis=-1), dtype=float)
+
+        def horizontal_speed(t: Array, _idx: NDArray[np.intp]) -> Array:
+            return np.asarray(np.linalg.norm(spline._derivs[0](t)[:, :2], axis=-1), dtype=float)
+
+        self.arc = ArcLengthMap(spline.knots, speed)
+        self.horizontal_arc = ArcLengthMap(spline.knots, horizontal_speed)
+        self.length_m = self.arc.length
+
+    def joints_s(self) -> Array:
+        # spline knots are C4 joints: no jumps, but listed so the validator checks them
+        stations = self.bank.joints_m
+        if stations.size:
+            t, _ = self.horizontal_arc.p_of_s(stations)
+            return np.asarray(self.arc.s_of_p(t), dtype=float)
+        return np.zeros(0)
+
+    def angles(self, s: Array, side: str = "right") -> Angles:
+        t, _ = self.arc.p_of_s(s, side)
+        r = self.spline.derivatives(t)
+        T = [Jet([r[1][:, i], r[2][:, i], r[3][:, i], r[4][:, i]]) for i in range(3)]
+        horiz = (T[0] * T[0] + T[1] * T[1]).sqrt()
+        theta_t = atan2(T[1], T[0])
+        beta_t = atan2(T[2], horiz)
+        dt_ds = (horiz * horiz + T[2] * T[2]).sqrt().reciprocal()
+        theta = reparametrize(theta_t, dt_ds)
+        beta = reparametrize(beta_t, dt_ds)
+        u = self.horizontal_arc.s_of_p(t)
+        phi_u = self.bank.evaluate(u, side)
+        bank_t = Jet([u, *horiz.d[:3]]).compose(phi_u.d)
+        bank = reparametrize(bank_t.truncate(2), dt_ds)
+        return Angles(r[0], theta, beta, bank, T[2].d[0] / horiz.d[0])
+
+
+@dataclass
+class Guideway:
+    """A guideway ready to evaluate.
+
+    Parameters
+    ----------
+    name : str
+    layout : AnalyticLayout or TableLayout
+    closed : bool
+        ``s`` wraps modulo the length.
+    frame : {"vertical", "frenet"}
+        The frame the vehicle rides in (MODEL.md).
+    """
+
+    name: str
+    layout: AnalyticLayout | TableLayout
+    closed: bool = False
+    frame: str = "vertical"
+    source: str = ""
+    kind: str = "segments"
+    criteria: object | None = None
+    points: list[ControlPoint] = field(default_factory=list)
+    curves: list[CurveAtPoint] = field(default_factory=list)
+    vertical_curve_kind: str = "smooth"
+
+    def __post_init__(self) -> None:
+        if self.frame not in FRAME_KINDS:
+            raise InputError(f"expected one of {FRAME_KINDS}, got {self.frame!r}", key="frame")
+
+    @property
+    def length_m(self) -> float:
+        return float(self.layout.length_m)
+
+    @property
+    def joints_s_m(self) -> Array:
+        """Stations (3D arc length) where layout pieces meet, interior only."""
+        return self.layout.joints_s()
+
+    def wrap(self, s: Array) -> Array:
+        """Stations brought into ``[0, L]``: modulo ``L`` when closed, checked when open."""
+        s = np.asarray(s, dtype=float)
+        L = self.length_m
+        if self.closed:
+            return np.mod(s, L)
+        if s.size and (np.min(s) < -1e-9 or np.max(s) > L + 1e-9):
+            raise ValueError(f"station outside the open guideway [0, {L:.6g}] m")
+        return np.clip(s, 0.0, L)
+
+    def evaluate(self, s_m: Array, frame: str | None = None, side: str = "right") -> Frames:
+        """Positions, frames and derivatives at stations ``s_m`` (shape (n,)).
+
+        Parameters
+        ----------
+        s_m : array_like, shape (n,)
+            3D arc length from the start; wrapped when the guideway is closed.
+        frame : {"vertical", "frenet"}, optional
+            Defaults to the guideway's own frame.
+        side : {"right", "left"}
+            At a joint, evaluate the piece after (right) or before (left) it.
+        """
+        s_in = np.atleast_1d(np.asarray(s_m, dtype=float))
+        if s_in.ndim != 1:
+            raise ValueError("s_m must be one-dimensional")
+        if not np.all(np.isfinite(s_in)):
+            raise ValueError("stations must be finite")
+        s = self.wrap(s_in)
+        if self.closed and side == "left":
+            s = np.where(s == 0.0, self.length_m, s)
+        use = frame or self.frame
+        n = s.size
+        if n <= _CHUNK:
+            return self._evaluate_block(s_in, s, use, side)
+        # cache-sized blocks on a small thread pool: numpy releases the GIL in its loops
+        blocks = [slice(a, min(a + _CHUNK, n)) for a in range(0, n, _CHUNK)]
+        first = self._evaluate_block(s_in[blocks[0]], s[blocks[0]], use, side)
+        out = Frames(*(np.empty((n, *np.shape(getattr(first, f))[1:]))
+                       for f in Frames.__dataclass_fields__))
+
+        def fill(block: slice, part: Frames | None = None) -> None:
+            part = part or self._evaluate_block(s_in[block], s[block], use, side)
+            for f in Frames.__dataclass_fields__:
+                getattr(out, f)[block] = getattr(part, f)
+
+        fill(blocks[0], first)
+        list(_pool().map(fill, blocks[1:]))
+        return out
+
+    def _evaluate_block(self, s_in: Array, s: Array, frame: str, side: str) -> Frames:
+        a = self.layout.angles(s, side)
+        roll = frenet_roll(a.theta, a.beta) if frame == "frenet" else a.bank
+        return frames_from_angles(s_in, a.position_m, a.theta, a.beta, roll, a.grade)
+
+    def at(self, s_m: float, frame: str | None = None) -> Frames:
+        """The guideway at one station (``len(result) == 1``)."""
+        return self.evaluate(np.array([s_m]), frame)
+
+
+def frenet_roll(theta: Jet, beta: Jet) -> Jet:
+    """Roll of the Frenet normal from the vertical frame, ``atan2(β', θ' cos β)``, as an s-jet.
+
+    Undefined (returned as 0) where the curvature vanishes; it jumps by π at inflections.
+    """
+    y = beta.derivative()
+    x = theta.derivative() * beta.cos()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        roll = atan2(y, x)
+    return Jet([roll.d[0], *(np.where(np.isfinite(d), d, 0.0) for d in roll.d[1:])])
+
+

@@ -1,0 +1,213 @@
+"""The horizontal alignment: a chain of straights, circular arcs and Euler spirals.
+
+Every piece is a clothoid ``κ(u) = κ0 + c u`` in horizontal distance ``u``; positions come
+in closed form (chord formula for arcs, Fresnel integrals for spirals).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.special import fresnel
+
+from atn_viz.errors import InputError
+
+Array = NDArray[np.float64]
+
+SEGMENT_KINDS = ("straight", "arc", "spiral")
+_GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(24)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One horizontal piece, curvature linear in horizontal distance.
+
+    Parameters
+    ----------
+    kind : {"straight", "arc", "spiral"}
+    length_m : float
+        Horizontal length, > 0.
+    start_curvature_1pm, end_curvature_1pm : float
+        Signed horizontal curvature (+ turns left) at either end.
+    """
+
+    kind: str
+    length_m: float
+    start_curvature_1pm: float = 0.0
+    end_curvature_1pm: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in SEGMENT_KINDS:
+            raise InputError(f'kind must be one of {SEGMENT_KINDS}, got "{self.kind}"', key="kind")
+        if not (math.isfinite(self.length_m) and self.length_m > 0):
+            raise InputError(f"must be > 0, got {self.length_m:g}", key="length_m")
+        for name in ("start_curvature_1pm", "end_curvature_1pm"):
+            if not math.isfinite(getattr(self, name)):
+                raise InputError("must be finite", key=name)
+        if self.kind == "straight" and (self.start_curvature_1pm or self.end_curvature_1pm):
+            raise InputError("a straight has zero curvature", key="kind")
+        if self.kind == "arc":
+            if self.start_curvature_1pm != self.end_curvature_1pm:
+                raise InputError("an arc has constant curvature", key="kind")
+            if self.start_curvature_1pm == 0.0:
+                raise InputError("an arc needs a finite radius", key="radius_m")
+
+    @staticmethod
+    def straight(length_m: float) -> Segment:
+        return Segment("straight", length_m)
+
+    @staticmethod
+    def arc(length_m: float, curvature_1pm: float) -> Segment:
+        return Segment("arc", length_m, curvature_1pm, curvature_1pm)
+
+    @staticmethod
+    def spiral(length_m: float, start_1pm: float, end_1pm: float) -> Segment:
+        return Segment("spiral", length_m, start_1pm, end_1pm)
+
+    @property
+    def sharpness_1pm2(self) -> float:
+        """``dκ/du`` along the piece."""
+        return (self.end_curvature_1pm - self.start_curvature_1pm) / self.length_m
+
+
+@dataclass(frozen=True)
+class HorizontalPoint:
+    """Horizontal alignment quantities at stations ``u`` (all shape (n,))."""
+
+    x_m: Array
+    y_m: Array
+    heading_rad: Array
+    curvature_1pm: Array
+    sharpness_1pm2: Array
+    index: NDArray[np.intp]
+
+
+class HorizontalAlignment:
+    """A chain of :class:`Segment` from a start point and heading.
+
+    Parameters
+    ----------
+    start_xy_m : (float, float)
+    heading_rad : float
+        Direction of travel at the start, counter-clockwise from +x.
+    segments : list of Segment
+    """
+
+    def __init__(self, start_xy_m: tuple[float, float], heading_rad: float, segments: list[Segment]):
+        if not segments:
+            raise InputError("at least one segment is needed", key="segments")
+        self.segments = list(segments)
+        n = len(segments)
+        self.u0 = np.zeros(n + 1)
+        self.x0 = np.zeros(n + 1)
+        self.y0 = np.zeros(n + 1)
+        self.theta0 = np.zeros(n + 1)
+        self.kappa0 = np.array([s.start_curvature_1pm for s in segments] + [0.0])
+        self.c = np.array([s.sharpness_1pm2 for s in segments] + [0.0])
+        self.x0[0], self.y0[0] = start_xy_m
+        self.theta0[0] = heading_rad
+        for i, seg in enumerate(segments):
+            L = seg.length_m
+            self.u0[i + 1] = self.u0[i] + L
+            p = self._evaluate_in(np.array([L]), np.array([i]))
+            self.x0[i + 1], self.y0[i + 1] = p[0][0], p[1][0]
+            self.theta0[i + 1] = p[2][0]
+        self.length_m = float(self.u0[-1])
+        # the curvature at the very end, for evaluation at u = L
+        self.kappa0[-1] = segments[-1].end_curvature_1pm
+        self.c[-1] = 0.0
+
+    @property
+    def joints_m(self) -> Array:
+        """Horizontal stations where pieces meet (interior only)."""
+        return self.u0[1:-1].copy()
+
+    def end_state(self) -> tuple[float, float, float, float]:
+        """``(x, y, heading, curvature)`` at the end of the chain."""
+        return (
+            float(self.x0[-1]),
+            float(self.y0[-1]),
+            float(self.theta0[-1]),
+            float(self.kappa0[-1]),
+        )
+
+    def piece_index(self, u: Array, side: str = "right") -> NDArray[np.intp]:
+        """Index of the piece holding each station; at a joint, ``side`` picks which."""
+        idx = np.searchsorted(self.u0, u, side=side) - 1  # type: ignore[call-overload]
+        return np.clip(idx, 0, len(self.segments) - 1)
+
+    def evaluate(self, u: Array, side: str = "right") -> HorizontalPoint:
+        """Position, heading, curvature and ``dκ/du`` at horizontal stations ``u``."""
+        u = np.asarray(u, dtype=float)
+        idx = self.piece_index(u, side)
+        x, y, theta = self._evaluate_in(u - self.u0[idx], idx)
+        kappa = self.kappa0[idx] + self.c[idx] * (u - self.u0[idx])
+        return HorizontalPoint(x, y, theta, kappa, self.c[idx], idx)
+
+    def _evaluate_in(self, t: Array, idx: NDArray[np.intp]) -> tuple[Array, Array, Array]:
+        """Closed-form position and heading at distance ``t`` into piece ``idx``."""
+        th0, k0, c = self.theta0[idx], self.kappa0[idx], self.c[idx]
+        theta = th0 + k0 * t + 0.5 * c * t * t
+        x = self.x0[idx].copy()
+        y = self.y0[idx].copy()
+        const = c == 0.0
+        if np.any(const):  # straight or arc: chord of length t sinc(κt/2), at mid-heading
+            tc, kc = t[const], k0[const]
+            half = 0.5 * kc * tc
+            chord = tc * np.sinc(half / np.pi)
+            mid = th0[const] + half
+            x[const] += chord * np.cos(mid)
+            y[const] += chord * np.sin(mid)
+        spiral = ~const
+        if np.any(spiral):
+            dx, dy = _clothoid_offset(t[spiral], th0[spiral], k0[spiral], c[spiral])
+            x[spiral] += dx
+            y[spiral] += dy
+        return x, y, theta
+
+
+def _clothoid_offset(t: Array, th0: Array, k0: Array, c: Array) -> tuple[Array, Array]:
+    """``∫_0^t exp(i θ(v)) dv`` for ``θ(v) = th0 + k0 v + c v²/2`` with ``c ≠ 0``.
+
+    Fresnel integrals (scipy's ``πτ²/2`` convention) after completing the square; where the
+    difference of Fresnel values would lose digits (tiny ``c`` far from the clothoid's
+    origin), composite Gauss–Legendre quadrature instead.
+    """
+    a = np.sqrt(np.abs(c) / np.pi)
+    sgn = np.sign(c)
+    t0 = k0 / c
+    tau0, tau1 = a * t0, a * (t0 + t)
+    s0, c0 = fresnel(tau0)
+    s1, c1 = fresnel(tau1)
+    phase = th0 - 0.5 * c * t0 * t0
+    re = (c1 - c0) / a
+    im = sgn * (s1 - s0) / a
+    cp, sp = np.cos(phase), np.sin(phase)
+    dx = cp * re - sp * im
+    dy = sp * re + cp * im
+    # rounding error of the Fresnel route, in metres: ε (1 + |τ|) / a
+    risky = 1e-16 * (1.0 + np.maximum(np.abs(tau0), np.abs(tau1))) / a > 1e-11
+    if np.any(risky):
+        qx, qy = _clothoid_quadrature(t[risky], th0[risky], k0[risky], c[risky])
+        dx[risky], dy[risky] = qx, qy
+    return dx, dy
+
+
+def _clothoid_quadrature(t: Array, th0: Array, k0: Array, c: Array) -> tuple[Array, Array]:
+    """Composite 24-point Gauss–Legendre, panels short enough that the heading turns < 0.5 rad."""
+    turn = np.abs(k0) * t + 0.5 * np.abs(c) * t * t
+    panels = np.maximum(1, np.ceil(turn / 0.5)).astype(int)
+    dx = np.zeros_like(t)
+    dy = np.zeros_like(t)
+    for j in range(len(t)):
+        edges = np.linspace(0.0, t[j], panels[j] + 1)
+        a, b = edges[:-1, None], edges[1:, None]
+        v = 0.5 * (b - a) * _GAUSS_X[None, :] + 0.5 * (a + b)
+        th = th0[j] + k0[j] * v + 0.5 * c[j] * v * v
+        w = 0.5 * (b - a) * _GAUSS_W[None, :]
+        dx[j] = np.sum(w * np.cos(th))
+        dy[j] = np.sum(w * np.sin(th))
+    return dx, dy

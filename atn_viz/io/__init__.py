@@ -1,0 +1,1 @@
+"""Reading and writing files: guideway and scenario TOML, CSV tables, meshes."""

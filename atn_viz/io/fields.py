@@ -1,0 +1,184 @@
+"""Strict reading of TOML tables: every key is typed, checked and accounted for.
+
+A :class:`Fields` wraps one table; each ``take_*`` call consumes a key and
+:meth:`Fields.done` rejects whatever is left, so a typo fails loudly.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from atn_viz.errors import InputError
+
+_MISSING: Any = object()
+
+
+def read_toml(path: Path) -> dict[str, Any]:
+    """Parse a TOML file, turning every failure into an :class:`InputError`."""
+    source = str(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise InputError("file not found", source) from None
+    except IsADirectoryError:
+        raise InputError("is a directory, expected a TOML file", source) from None
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc.strerror}", source) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise InputError("not UTF-8 text, expected a TOML file", source) from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"not valid TOML ({exc})", source) from None
+
+
+class Fields:
+    """One TOML table being read strictly.
+
+    Parameters
+    ----------
+    data : dict
+        The parsed table.
+    source : str
+        The file it came from, for error messages.
+    prefix : str
+        Key path of this table inside the file (``""`` at the top).
+    """
+
+    def __init__(self, data: Any, source: str, prefix: str = ""):
+        if not isinstance(data, dict):
+            raise InputError(f"expected a table, got {_kind(data)}", source, prefix or None)
+        self.data = data
+        self.source = source
+        self.prefix = prefix
+        self._used: set[str] = set()
+
+    # -- plumbing -----------------------------------------------------------------
+    def path(self, key: str) -> str:
+        return f"{self.prefix}.{key}" if self.prefix else key
+
+    def error(self, key: str | None, message: str) -> InputError:
+        return InputError(message, self.source, self.path(key) if key else (self.prefix or None))
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def _raw(self, key: str, default: Any) -> Any:
+        self._used.add(key)
+        if key not in self.data:
+            if default is _MISSING:
+                raise self.error(key, "missing (required)")
+            return default
+        return self.data[key]
+
+    def done(self) -> None:
+        """Reject keys that no ``take_*`` call consumed."""
+        extra = [k for k in self.data if k not in self._used]
+        if extra:
+            raise self.error(extra[0], "unknown key" + _suggest(extra[0], self._used))
+
+    # -- typed getters --------------------------------------------------------------
+    def take_float(
+        self,
+        key: str,
+        default: Any = _MISSING,
+        *,
+        positive: bool = False,
+        nonnegative: bool = False,
+        minimum: float | None = None,
+        maximum: float | None = None,
+    ) -> float:
+        value = self._raw(key, default)
+        if value is None and default is None:
+            return None  # type: ignore[return-value]
+        return self._check_number(key, value, positive, nonnegative, minimum, maximum)
+
+    def _check_number(
+        self,
+        key: str,
+        value: Any,
+        positive: bool = False,
+        nonnegative: bool = False,
+        minimum: float | None = None,
+        maximum: float | None = None,
+    ) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.error(key, f"expected a number, got {_kind(value)}")
+        x = float(value)
+        if not math.isfinite(x):
+            raise self.error(key, f"expected a finite number, got {value}")
+        if positive and x <= 0:
+            raise self.error(key, f"must be > 0, got {_fmt(x)}")
+        if nonnegative and x < 0:
+            raise self.error(key, f"must be ≥ 0, got {_fmt(x)}")
+        if minimum is not None and x < minimum:
+            raise self.error(key, f"must be ≥ {_fmt(minimum)}, got {_fmt(x)}")
+        if maximum is not None and x > maximum:
+            raise self.error(key, f"must be ≤ {_fmt(maximum)}, got {_fmt(x)}")
+        return x
+
+    def take_bool(self, key: str, default: Any = _MISSING) -> bool:
+        value = self._raw(key, default)
+        if not isinstance(value, bool):
+            raise self.error(key, f"expected true or false, got {_kind(value)}")
+        return value
+
+    def take_str(self, key: str, default: Any = _MISSING, choices: Sequence[str] = ()) -> str:
+        value = self._raw(key, default)
+        if not isinstance(value, str):
+            raise self.error(key, f"expected a string, got {_kind(value)}")
+        if choices and value not in choices:
+            options = ", ".join(f'"{c}"' for c in choices)
+            raise self.error(key, f'expected one of {options}, got "{value}"')
+        return value
+
+    def take_vector(self, key: str, length: int, default: Any = _MISSING) -> tuple[float, ...]:
+        value = self._raw(key, default)
+        if not isinstance(value, list) or len(value) != length:
+            raise self.error(key, f"expected a list of {length} numbers, got {_kind(value)}")
+        return tuple(self._check_number(f"{key}[{i}]", v) for i, v in enumerate(value))
+
+    def take_table(self, key: str, required: bool = False) -> Fields | None:
+        value = self._raw(key, _MISSING if required else None)
+        if value is None:
+            return None
+        if not isinstance(value, dict):
+            raise self.error(key, f"expected a table [{self.path(key)}], got {_kind(value)}")
+        return Fields(value, self.source, self.path(key))
+
+    def take_tables(self, key: str) -> list[Fields]:
+        value = self._raw(key, [])
+        if not isinstance(value, list):
+            raise self.error(key, f"expected an array of tables [[{key}]], got {_kind(value)}")
+        return [Fields(v, self.source, f"{self.path(key)}[{i}]") for i, v in enumerate(value)]
+
+
+def _kind(value: Any) -> str:
+    if isinstance(value, bool):
+        return f"boolean {str(value).lower()}"
+    if isinstance(value, int | float):
+        return f"number {value}"
+    if isinstance(value, str):
+        return f'string "{value}"'
+    if isinstance(value, list):
+        return f"a list of {len(value)}"
+    if isinstance(value, dict):
+        return "a table"
+    return type(value).__name__
+
+
+def _fmt(x: float) -> str:
+    return f"{x:g}"
+
+
+def _suggest(key: str, known: set[str]) -> str:
+    import difflib
+
+    close = difflib.get_close_matches(key, sorted(known), n=1)
+    return f' (did you mean "{close[0]}"?)' if close else ""

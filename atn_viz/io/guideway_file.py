@@ -1,0 +1,269 @@
+"""Reading guideway TOML files (FORMATS.md, "Guideway file") into :class:`Guideway`.
+
+Every key is checked; errors name the file and the key path and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+
+from atn_viz.errors import InputError
+from atn_viz.geometry.bank import BankProfile
+from atn_viz.geometry.criteria import Criteria
+from atn_viz.geometry.guideway import FRAME_KINDS, AnalyticLayout, Guideway, TableLayout
+from atn_viz.geometry.horizontal import SEGMENT_KINDS, HorizontalAlignment, Segment
+from atn_viz.geometry.pi_layout import ControlPoint, solve_points
+from atn_viz.geometry.point_table import PointSpline
+from atn_viz.geometry.vertical import CURVE_KINDS, Vertex, VerticalProfile
+from atn_viz.io.fields import Fields, read_toml
+
+#: a closed segment layout must meet its start this closely to be accepted
+CLOSURE_INPUT_M = 1e-6
+CLOSURE_INPUT_RAD = 1e-6
+
+
+def load_guideway(path: str | Path) -> Guideway:
+    """Read and build a guideway file.
+
+    Raises
+    ------
+    InputError
+        One line naming the file and the key for anything malformed or impossible.
+    """
+    path = Path(path)
+    return guideway_from_dict(read_toml(path), source=str(path), base_dir=path.parent)
+
+
+def guideway_from_dict(data: dict, source: str = "<guideway>", base_dir: Path | None = None) -> Guideway:
+    top = Fields(data, source)
+    try:
+        return _build(top, source, base_dir or Path.cwd())
+    except InputError as exc:
+        if exc.source:
+            raise
+        raise exc.located(source) from None
+
+
+def _build(top: Fields, source: str, base_dir: Path) -> Guideway:
+    name = top.take_str("name", Path(source).stem)
+    closed = top.take_bool("closed", False)
+    frame = top.take_str("frame", "vertical", FRAME_KINDS)
+    curve_kind = top.take_str("vertical_curve_kind", "smooth", CURVE_KINDS)
+    criteria = _criteria(top.take_table("criteria"))
+    layouts = [k for k in ("segments", "pi", "points") if top.has(k)]
+    if top.has("start") and "segments" not in layouts:
+        raise top.error("start", "[start] goes with [[segments]], which are missing")
+    if len(layouts) != 1:
+        found = ", ".join(layouts) or "none"
+        raise top.error(
+            None, f"exactly one layout is needed: [[segments]], [[pi]] or [points] (found {found})"
+        )
+    kind = layouts[0]
+    bank = _bank(top.take_tables("bank"))
+    points: list[ControlPoint] = []
+    curves = []
+    layout: AnalyticLayout | TableLayout
+    if kind == "segments":
+        layout = _segments_layout(top, closed, curve_kind, bank)
+    elif kind == "pi":
+        if top.has("pvi"):
+            raise top.error("pvi", "not used with [[pi]]: elevations come from each point's z")
+        points = [_control_point(f) for f in top.take_tables("pi")]
+        try:
+            solution = solve_points(points, closed)
+        except InputError as exc:
+            raise exc.located(source) from None
+        horizontal = HorizontalAlignment(solution.start_xy_m, solution.heading_rad, solution.segments)
+        profile = VerticalProfile(solution.vertices, curve_kind)
+        layout = AnalyticLayout(horizontal, profile, bank)
+        curves = solution.curves
+    else:
+        if top.has("pvi"):
+            raise top.error("pvi", "not used with [points]: elevations come from the table")
+        table = top.take_table("points", required=True)
+        assert table is not None
+        csv_name = table.take_str("csv")
+        table.done()
+        pts, param = read_point_csv(base_dir / csv_name)
+        try:
+            layout = TableLayout(PointSpline(pts, closed, param), bank)
+        except InputError as exc:
+            raise exc.located(str(base_dir / csv_name)) from None
+    if closed and bank.bank.size and bank.bank[0] != bank.bank[-1]:
+        raise top.error("bank", "a closed guideway must end with the bank it starts with")
+    top.done()
+    return Guideway(
+        name=name,
+        layout=layout,
+        closed=closed,
+        frame=frame,
+        source=source,
+        kind=kind,
+        criteria=criteria,
+        points=points,
+        curves=curves,
+        vertical_curve_kind=curve_kind,
+    )
+
+
+def _criteria(table: Fields | None) -> Criteria:
+    if table is None:
+        return Criteria()
+    defaults = Criteria()
+    values: dict[str, float | None] = {}
+    for name in defaults.__dataclass_fields__:
+        values[name] = table.take_float(name, getattr(defaults, name), positive=True)
+    table.done()
+    return Criteria(**values)  # type: ignore[arg-type]
+
+
+def _bank(rows: list[Fields]) -> BankProfile:
+    stations, angles = [], []
+    for row in rows:
+        stations.append(row.take_float("station_m", nonnegative=True))
+        bank_deg = row.take_float("bank_deg", minimum=-45.0, maximum=45.0)
+        angles.append(math.radians(bank_deg))
+        row.done()
+    return BankProfile(stations, angles)
+
+
+def _segment(f: Fields) -> Segment:
+    kind = f.take_str("kind", choices=SEGMENT_KINDS)
+    length = f.take_float("length_m", positive=True)
+    if kind == "straight":
+        seg = Segment.straight(length)
+    elif kind == "arc":
+        radius = f.take_float("radius_m", positive=True)
+        turn = f.take_str("turn", choices=("left", "right"))
+        seg = Segment.arc(length, (1.0 if turn == "left" else -1.0) / radius)
+    else:
+        k0 = f.take_float("start_curvature_1pm", 0.0)
+        k1 = f.take_float("end_curvature_1pm", 0.0)
+        if k0 == k1:
+            raise f.error("end_curvature_1pm", "a spiral's curvature must change along it")
+        seg = Segment.spiral(length, k0, k1)
+    f.done()
+    return seg
+
+
+def _segments_layout(top: Fields, closed: bool, curve_kind: str, bank: BankProfile) -> AnalyticLayout:
+    start = top.take_table("start", required=True)
+    assert start is not None
+    position = start.take_vector("position_m", 3)
+    heading = math.radians(start.take_float("heading_deg", 0.0))
+    has_grade = start.has("grade")
+    grade = start.take_float("grade", 0.0, minimum=-1.0, maximum=1.0)
+    start.done()
+    rows = top.take_tables("segments")
+    if not rows:
+        raise top.error("segments", "at least one [[segments]] entry is needed")
+    segments = [_segment(f) for f in rows]
+    horizontal = HorizontalAlignment((position[0], position[1]), heading, segments)
+    L = horizontal.length_m
+    pvi_rows = top.take_tables("pvi")
+    if pvi_rows and has_grade:
+        raise top.error("start.grade", "give either [start].grade or [[pvi]] rows, not both")
+    vertices = [Vertex(0.0, position[2], 0.0, "the start")]
+    for row in pvi_rows:
+        station = row.take_float("station_m", positive=True)
+        if station >= L:
+            raise row.error("station_m", f"must lie inside the alignment (0, {L:.6g}) m")
+        vertices.append(
+            Vertex(station, row.take_float("elevation_m"), row.take_float("curve_m", 0.0, nonnegative=True),
+                   row.prefix)
+        )
+        row.done()
+    if closed:
+        end_z = position[2]
+        if not pvi_rows and grade != 0.0:
+            raise top.error("start.grade", "a closed guideway without [[pvi]] rows must be level")
+    elif pvi_rows:
+        end_z = vertices[-1].elevation_m  # level after the last PVI
+    else:
+        end_z = position[2] + grade * L
+    vertices.append(Vertex(L, end_z, 0.0, "the end"))
+    try:
+        profile = VerticalProfile(vertices, curve_kind)
+    except InputError as exc:
+        raise exc.located(top.source) from None
+    if closed:
+        _check_closure(top, horizontal, position, heading, profile)
+    return AnalyticLayout(horizontal, profile, bank)
+
+
+def _check_closure(
+    top: Fields,
+    horizontal: HorizontalAlignment,
+    position: tuple[float, ...],
+    heading: float,
+    profile: VerticalProfile,
+) -> None:
+    x, y, th, _ = horizontal.end_state()
+    gap = math.hypot(x - position[0], y - position[1])
+    turn = (th - heading + math.pi) % (2 * math.pi) - math.pi
+    if gap > CLOSURE_INPUT_M or abs(turn) > CLOSURE_INPUT_RAD:
+        raise top.error(
+            "closed",
+            f"the segments end {gap:.4g} m from the start, heading off by "
+            f"{math.degrees(turn):.3g}°; closed = true needs them to meet",
+        )
+    if abs(profile.end_grade - profile.start_grade) > CLOSURE_INPUT_RAD:
+        raise top.error(
+            "pvi",
+            f"closed = true: the grade at the end ({profile.end_grade:.4g}) differs from the "
+            f"start ({profile.start_grade:.4g})",
+        )
+
+
+def _control_point(f: Fields) -> ControlPoint:
+    pos = f.take_vector("position_m", 3)
+    radius = f.take_float("radius_m", None, positive=True) if f.has("radius_m") else None
+    f._used.add("radius_m")
+    spiral = f.take_float("spiral_m", 0.0, nonnegative=True)
+    vcurve = f.take_float("vertical_curve_m", 0.0, nonnegative=True)
+    f.done()
+    try:
+        return ControlPoint((pos[0], pos[1], pos[2]), radius, spiral, vcurve)
+    except InputError as exc:
+        raise exc.located(f.source, f.prefix) from None
+
+
+def read_point_csv(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
+    """Read a point table with columns ``x_m, y_m, z_m`` and optional ``s_m``."""
+    source = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("point table not found", source) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read the point table ({exc})", source) from None
+    rows = list(csv.reader(line for line in text.splitlines() if line.strip()))
+    if not rows:
+        raise InputError("point table is empty", source)
+    header = [h.strip() for h in rows[0]]
+    for col in ("x_m", "y_m", "z_m"):
+        if col not in header:
+            raise InputError(f"missing column {col} (header: {','.join(header)})", source, "header")
+    unknown = [h for h in header if h not in ("x_m", "y_m", "z_m", "s_m")]
+    if unknown:
+        raise InputError(f"unknown column {unknown[0]}", source, "header")
+    cols = {h: i for i, h in enumerate(header)}
+    values = np.zeros((len(rows) - 1, len(header)))
+    for r, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise InputError(f"expected {len(header)} values, got {len(row)}", source, f"row {r}")
+        for c, cell in enumerate(row):
+            try:
+                v = float(cell)
+            except ValueError:
+                raise InputError(f"{header[c]}: not a number: {cell.strip()!r}", source, f"row {r}") from None
+            if not math.isfinite(v):
+                raise InputError(f"{header[c]}: not finite: {cell.strip()}", source, f"row {r}")
+            values[r - 2, c] = v
+    pts = values[:, [cols["x_m"], cols["y_m"], cols["z_m"]]]
+    param = values[:, cols["s_m"]] if "s_m" in cols else None
+    return pts, param

@@ -1,0 +1,101 @@
+"""The guideway beam as a triangle mesh: a box or I-beam section swept along the frame.
+
+Built with trimesh; written as GLB, STL or OBJ by the file's extension.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from atn_viz.errors import InputError
+from atn_viz.geometry.guideway import Guideway
+from atn_viz.io.stations import station_grid
+
+if TYPE_CHECKING:
+    import trimesh
+
+Array = NDArray[np.float64]
+
+MESH_FORMATS = (".glb", ".stl", ".obj")
+
+
+@dataclass(frozen=True)
+class BeamSection:
+    """Beam cross-section in the guideway frame (``y`` left, ``z`` up), metres.
+
+    The bogie runs on the centreline; the section sits ``offset_m`` above it.
+    """
+
+    kind: str = "box"  # or "i_beam"
+    width_m: float = 0.8
+    depth_m: float = 1.0
+    offset_m: float = 0.15
+    flange_m: float = 0.12
+    web_m: float = 0.16
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("box", "i_beam"):
+            raise InputError(f'expected "box" or "i_beam", got "{self.kind}"', key="kind")
+        for name in ("width_m", "depth_m", "flange_m", "web_m"):
+            if not getattr(self, name) > 0:
+                raise InputError("must be > 0", key=name)
+
+    def outline(self) -> tuple[Array, Array]:
+        """Counter-clockwise outline ``(m, 2)`` in ``(y, z)`` and cap triangles ``(t, 3)``."""
+        w, d, z0 = 0.5 * self.width_m, self.depth_m, self.offset_m
+        if self.kind == "box":
+            pts = np.array([[-w, z0], [w, z0], [w, z0 + d], [-w, z0 + d]])
+            return pts, np.array([[0, 1, 2], [0, 2, 3]])
+        f, t = self.flange_m, 0.5 * self.web_m
+        pts = np.array([
+            [-w, z0], [w, z0], [w, z0 + f], [t, z0 + f], [t, z0 + d - f], [w, z0 + d - f],
+            [w, z0 + d], [-w, z0 + d], [-w, z0 + d - f], [-t, z0 + d - f], [-t, z0 + f], [-w, z0 + f],
+        ])
+        caps = np.array([[0, 1, 2], [0, 2, 11], [10, 3, 4], [10, 4, 9], [8, 5, 6], [8, 6, 7]])
+        return pts, caps
+
+
+def beam_mesh(guideway: Guideway, section: BeamSection | None = None, step_m: float = 1.0) -> trimesh.Trimesh:
+    """Sweep ``section`` along the guideway; closed guideways give a closed tube."""
+    import trimesh
+
+    section = section or BeamSection()
+    outline, caps = section.outline()
+    s = station_grid(guideway, step_m)
+    if guideway.closed:
+        s = s[s < guideway.length_m - 1e-9]
+    fr = guideway.evaluate(s)
+    Sy, Sz = fr.R[:, 1], fr.R[:, 2]
+    rings = (fr.position_m[:, None, :] + outline[None, :, 0, None] * Sy[:, None, :]
+             + outline[None, :, 1, None] * Sz[:, None, :])
+    n, m = rings.shape[:2]
+    vertices = rings.reshape(-1, 3)
+    faces = []
+    last = n if guideway.closed else n - 1
+    for i in range(last):
+        a, b = i * m, ((i + 1) % n) * m
+        for j in range(m):
+            j2 = (j + 1) % m
+            faces.append([a + j, a + j2, b + j2])
+            faces.append([a + j, b + j2, b + j])
+    if not guideway.closed:
+        faces += [[c[0], c[2], c[1]] for c in caps]  # start cap faces backwards
+        off = (n - 1) * m
+        faces += [[off + c[0], off + c[1], off + c[2]] for c in caps]
+    return trimesh.Trimesh(vertices=vertices, faces=np.asarray(faces), process=False)
+
+
+def export_mesh(guideway: Guideway, path: Path, section: BeamSection | None = None, step_m: float = 1.0) -> int:
+    """Write the beam mesh; returns the number of faces."""
+    ext = path.suffix.lower()
+    if ext not in MESH_FORMATS:
+        raise InputError(f"mesh format must be one of {', '.join(MESH_FORMATS)}, got {ext or 'none'}",
+                         str(path), "--mesh")
+    mesh = beam_mesh(guideway, section, step_m)
+    mesh.export(str(path))
+    return len(mesh.faces)

@@ -1,0 +1,20 @@
+"""Where the shipped guideway files live: inside the installed package, or in the checkout."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+DEFAULT_GUIDEWAY = "demo_loop.toml"
+
+
+def guideways_dir() -> Path:
+    """The folder of shipped guideway files (``guideways/``)."""
+    packaged = Path(__file__).parent / "_data" / "guideways"
+    if packaged.is_dir():
+        return packaged
+    return Path(__file__).resolve().parent.parent / "guideways"
+
+
+def default_guideway() -> Path:
+    """The embedded default: the closed demo loop."""
+    return guideways_dir() / DEFAULT_GUIDEWAY
