@@ -10,9 +10,12 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from atn_viz.errors import InputError
+
+if TYPE_CHECKING:
+    from atn_viz.geometry.guideway import Guideway
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_RUN_FAILED = 0, 1, 2, 3
 
@@ -56,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
-def _load(path: Path):  # type: ignore[no-untyped-def]
+def _load(path: Path) -> Guideway:
     from atn_viz.io.guideway_file import load_guideway
 
     return load_guideway(path)
@@ -105,13 +108,19 @@ def format_report(report: Any, guideway: Any) -> str:
         lines.append(f"FAILED: {len(failed)} of {total} checks ({', '.join(failed)})")
     else:
         skipped = sum(c.skipped for c in report.checks)
-        lines.append(f"passed: {total - skipped} checks" + (f", {skipped} skipped" if skipped else ""))
+        lines.append(
+            f"passed: {total - skipped} checks" + (f", {skipped} skipped" if skipped else "")
+        )
     return "\n".join(lines)
 
 
 def _export(args: argparse.Namespace) -> int:
     if args.mesh is None and args.csv is None:
         raise InputError("give --mesh F.glb/.stl/.obj and/or --csv F", key="export")
+    if args.mesh is not None:
+        from atn_viz.io.mesh import check_mesh_path
+
+        check_mesh_path(args.mesh)
     guideway = _load(args.guideway)
     if args.csv is not None:
         from atn_viz.io.stations import write_station_csv
@@ -122,8 +131,9 @@ def _export(args: argparse.Namespace) -> int:
         from atn_viz.io.mesh import BeamSection, export_mesh
 
         section = BeamSection(kind=args.section)
-        faces = _write_safely(args.mesh, lambda p: export_mesh(guideway, p, section, args.step_m),
-                              keep_suffix=True)
+        faces = _write_safely(
+            args.mesh, lambda p: export_mesh(guideway, p, section, args.step_m), keep_suffix=True
+        )
         print(f"wrote {args.mesh} ({faces} faces)")
     return EXIT_OK
 
@@ -162,8 +172,10 @@ def _demo(args: argparse.Namespace) -> int:
     table = args.out / "demo_loop_stations.csv"
     faces = _write_safely(mesh, lambda p: export_mesh(guideway, p), keep_suffix=True)
     rows = _write_safely(table, lambda p: write_station_csv(guideway, p))
-    print(f"wrote {mesh} ({faces} faces) and {table} ({rows} stations) "
-          f"in {time.perf_counter() - t0:.2f} s")
+    print(
+        f"wrote {mesh} ({faces} faces) and {table} ({rows} stations) "
+        f"in {time.perf_counter() - t0:.2f} s"
+    )
     return EXIT_OK if report.passed else EXIT_CHECK_FAILED
 
 

@@ -23,3 +23,9 @@ ARC_LENGTH_M = 1e-9
 TABLE_CURVATURE_1PM = 1e-8
 #: the Euler spiral's curvature must equal π A s within this.
 SPIRAL_CURVATURE_1PM = 1e-10
+#: central differences with step h = 1e-3 m: truncation h²/6 |R'''| ~ 1e-9, rounding ε/h ~ 1e-13.
+FINITE_DIFFERENCE_STEP_M = 1e-3
+FINITE_DIFFERENCE_FIRST = 1e-8
+FINITE_DIFFERENCE_SECOND = 1e-7
+#: s(u(s)) round trip of the arc-length map, metres.
+ROUND_TRIP_M = 1e-9

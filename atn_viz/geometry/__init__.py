@@ -1,4 +1,4 @@
-"""Guideway geometry: segments, the PI method, vertical profile, frames, point tables, validation."""
+"""Guideway geometry: segments, PI method, vertical profile, frames, point tables, validation."""
 
 from atn_viz.geometry.frames import Frames
 from atn_viz.geometry.guideway import Guideway

@@ -20,10 +20,10 @@ _MAX_DEGREE = 128
 
 
 def _adaptive_cheb(f: Callable[[Array], Array]) -> Array:
-    """Chebyshev coefficients of ``f`` on [-1, 1], degree doubled until the tail is at rounding level."""
+    """Chebyshev coefficients of ``f`` on [-1, 1]; degree doubles until the tail is negligible."""
     deg = 8
     while True:
-        coef = cheb.chebinterpolate(f, deg)
+        coef = cheb.chebinterpolate(f, deg)  # type: ignore[type-var]
         scale = max(float(np.max(np.abs(coef))), 1e-300)
         if np.max(np.abs(coef[-3:])) <= 1e-15 * scale or deg >= _MAX_DEGREE:
             return np.asarray(coef, dtype=float)
@@ -139,5 +139,7 @@ def _groups(idx: NDArray[np.intp]) -> list[tuple[int, slice | NDArray[np.intp]]]
     order = np.argsort(idx, kind="stable")
     sorted_idx = idx[order]
     cuts = np.flatnonzero(np.diff(sorted_idx)) + 1
-    return [(int(part[0]), order_part) for part, order_part in
-            zip(np.split(sorted_idx, cuts), np.split(order, cuts), strict=True)]
+    return [
+        (int(part[0]), order_part)
+        for part, order_part in zip(np.split(sorted_idx, cuts), np.split(order, cuts), strict=True)
+    ]

@@ -105,9 +105,14 @@ def rotation_from_angles(theta: Array, beta: Array, roll: Array) -> Array:
     return _assemble(_rows_from_angles(theta, beta, roll))
 
 
-def _assemble(rows: list[list[Array]]) -> Array:
-    n = np.shape(rows[0][0])[0]
-    return np.stack([c for row in rows for c in row], axis=-1).reshape(n, 3, 3)
+def _assemble(rows: list[list[Array]], out: Array | None = None) -> Array:
+    """Stack component rows into ``(n, 3, 3)``, into ``out`` when given."""
+    if out is None:
+        out = np.empty((np.shape(rows[0][0])[0], 3, 3))
+    for i, row in enumerate(rows):
+        for j, c in enumerate(row):
+            out[:, i, j] = c
+    return out
 
 
 def _cross(a: list[Array], b: list[Array]) -> list[Array]:
@@ -120,9 +125,15 @@ def _world(c: tuple[Array, Array, Array], rows: list[list[Array]]) -> list[Array
 
 
 def frames_from_angles(
-    s_m: Array, position_m: Array, theta: Jet, beta: Jet, roll: Jet, grade: Array
+    s_m: Array,
+    position_m: Array,
+    theta: Jet,
+    beta: Jet,
+    roll: Jet,
+    grade: Array,
+    out: Frames | None = None,
 ) -> Frames:
-    """Assemble :class:`Frames` from s-jets of yaw, pitch and roll.
+    """Assemble :class:`Frames` from s-jets of yaw, pitch and roll (into ``out`` if given).
 
     ``dS_i/ds = k × S_i`` and ``d²S_i/ds² = dk/ds × S_i + k × dS_i/ds`` (MODEL.md).
     """
@@ -136,4 +147,20 @@ def frames_from_angles(
         for row, drow in zip(rows, d1, strict=True)
     ]
     curvature = np.hypot(k[:, 1], k[:, 2])
-    return Frames(s_m, position_m, _assemble(rows), _assemble(d1), _assemble(d2), k, dk, curvature, grade)
+    if out is None:
+        return Frames(
+            s_m, position_m, _assemble(rows), _assemble(d1), _assemble(d2), k, dk, curvature, grade
+        )
+    _assemble(rows, out.R)
+    _assemble(d1, out.dR_ds)
+    _assemble(d2, out.d2R_ds2)
+    for name, value in (
+        ("s_m", s_m),
+        ("position_m", position_m),
+        ("k_1pm", k),
+        ("dk_ds_1pm2", dk),
+        ("curvature_1pm", curvature),
+        ("grade", grade),
+    ):
+        getattr(out, name)[...] = value
+    return out

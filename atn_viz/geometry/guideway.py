@@ -226,24 +226,31 @@ class Guideway:
         if n <= _CHUNK:
             return self._evaluate_block(s_in, s, use, side)
         # cache-sized blocks on a small thread pool: numpy releases the GIL in its loops
-        blocks = [slice(a, min(a + _CHUNK, n)) for a in range(0, n, _CHUNK)]
-        first = self._evaluate_block(s_in[blocks[0]], s[blocks[0]], use, side)
-        out = Frames(*(np.empty((n, *np.shape(getattr(first, f))[1:]))
-                       for f in Frames.__dataclass_fields__))
+        out = Frames(
+            np.empty(n),
+            np.empty((n, 3)),
+            np.empty((n, 3, 3)),
+            np.empty((n, 3, 3)),
+            np.empty((n, 3, 3)),
+            np.empty((n, 3)),
+            np.empty((n, 3)),
+            np.empty(n),
+            np.empty(n),
+        )
 
-        def fill(block: slice, part: Frames | None = None) -> None:
-            part = part or self._evaluate_block(s_in[block], s[block], use, side)
-            for f in Frames.__dataclass_fields__:
-                getattr(out, f)[block] = getattr(part, f)
+        def fill(a: int) -> None:
+            block = slice(a, min(a + _CHUNK, n))
+            self._evaluate_block(s_in[block], s[block], use, side, out[block])
 
-        fill(blocks[0], first)
-        list(_pool().map(fill, blocks[1:]))
+        list(_pool().map(fill, range(0, n, _CHUNK)))
         return out
 
-    def _evaluate_block(self, s_in: Array, s: Array, frame: str, side: str) -> Frames:
+    def _evaluate_block(
+        self, s_in: Array, s: Array, frame: str, side: str, out: Frames | None = None
+    ) -> Frames:
         a = self.layout.angles(s, side)
         roll = frenet_roll(a.theta, a.beta) if frame == "frenet" else a.bank
-        return frames_from_angles(s_in, a.position_m, a.theta, a.beta, roll, a.grade)
+        return frames_from_angles(s_in, a.position_m, a.theta, a.beta, roll, a.grade, out)
 
     def at(self, s_m: float, frame: str | None = None) -> Frames:
         """The guideway at one station (``len(result) == 1``)."""
@@ -260,5 +267,3 @@ def frenet_roll(theta: Jet, beta: Jet) -> Jet:
     with np.errstate(divide="ignore", invalid="ignore"):
         roll = atan2(y, x)
     return Jet([roll.d[0], *(np.where(np.isfinite(d), d, 0.0) for d in roll.d[1:])])
-
-

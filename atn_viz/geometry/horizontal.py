@@ -96,7 +96,9 @@ class HorizontalAlignment:
     segments : list of Segment
     """
 
-    def __init__(self, start_xy_m: tuple[float, float], heading_rad: float, segments: list[Segment]):
+    def __init__(
+        self, start_xy_m: tuple[float, float], heading_rad: float, segments: list[Segment]
+    ):
         if not segments:
             raise InputError("at least one segment is needed", key="segments")
         self.segments = list(segments)

@@ -7,7 +7,7 @@ Turns a list of PIs into a horizontal segment chain and the vertical tangent pol
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.special import fresnel
@@ -61,6 +61,7 @@ class CurveAtPoint:
     spiral_m: float
     arc_m: float
     radius_m: float
+    start_station_m: float = math.nan  # horizontal station where the entry spiral starts
 
 
 @dataclass
@@ -171,6 +172,7 @@ def solve_points(points: list[ControlPoint], closed: bool) -> PiSolution:
             mids[i] = u
             return
         kappa = math.copysign(1.0 / c.radius_m, c.deflection_rad)
+        curves[i] = replace(c, start_station_m=u)
         add("spiral", c.spiral_m, 0.0, kappa)
         mids[i] = u + 0.5 * c.arc_m
         add("arc", c.arc_m, kappa, kappa)

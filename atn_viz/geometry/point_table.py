@@ -43,7 +43,9 @@ class PointSpline:
         chords = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         if np.any(chords < 1e-9):
             i = int(np.flatnonzero(chords < 1e-9)[0]) + 1
-            raise InputError(f"point {i + 1} repeats point {i} (duplicate points)", key=f"row {i + 2}")
+            raise InputError(
+                f"point {i + 1} repeats point {i} (duplicate points)", key=f"row {i + 2}"
+            )
         if parameter_m is None:
             t = np.concatenate(([0.0], np.cumsum(chords)))
         else:

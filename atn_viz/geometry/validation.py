@@ -115,7 +115,9 @@ def _runs(mask: NDArray[np.bool_], s: Array) -> list[tuple[float, float]]:
     return [(float(s[a]), float(s[b])) for a, b in zip(starts, ends, strict=True)]
 
 
-def frenet_analysis(guideway: Guideway, s: Array) -> tuple[FrameErrors, list[tuple[float, float]], list[float]]:
+def frenet_analysis(
+    guideway: Guideway, s: Array
+) -> tuple[FrameErrors, list[tuple[float, float]], list[float]]:
     """Frenet frame errors where defined, its undefined stretches and its flips."""
     fr = guideway.evaluate(s, frame="frenet")
     defined = fr.curvature_1pm >= tol.FRENET_MIN_CURVATURE_1PM
@@ -157,7 +159,9 @@ def validate(guideway: Guideway, criteria: Criteria | None = None) -> Report:
         checks.append(Check("frenet_frame", ok, float(len(undefined) + len(flips)), 0.0, at, msg))
     checks += design_checks(frames, crit)
     frame_summary = FrameErrors(float(np.max(ortho)), float(np.max(det)))
-    return Report(guideway.name, guideway.length_m, checks, frame_summary, frenet_err, undefined, flips)
+    return Report(
+        guideway.name, guideway.length_m, checks, frame_summary, frenet_err, undefined, flips
+    )
 
 
 def _frenet_message(undefined: list[tuple[float, float]], flips: list[float]) -> str:
@@ -169,7 +173,11 @@ def _frenet_message(undefined: list[tuple[float, float]], flips: list[float]) ->
     if flips:
         shown = ", ".join(f"{x:.6g} m" for x in flips[:3])
         parts.append(f"flips at {len(flips)} inflection(s): s = {shown}")
-    return 'frame = "frenet" cannot ride this guideway: ' + "; ".join(parts) + ' (use frame = "vertical")'
+    return (
+        'frame = "frenet" cannot ride this guideway: '
+        + "; ".join(parts)
+        + ' (use frame = "vertical")'
+    )
 
 
 def _joint_checks(guideway: Guideway, joints: Array, left: Frames, right: Frames) -> list[Check]:
@@ -190,8 +198,14 @@ def _joint_checks(guideway: Guideway, joints: Array, left: Frames, right: Frames
     bad = int(np.sum(dk > tol.CURVATURE_CONTINUITY_1PM))
     if bad:
         c = out[2]
-        out[2] = Check(c.name, c.passed, c.value, c.limit, c.at_s_m,
-                       f"curvature jumps at {bad} joint(s): lateral or vertical jerk is unbounded there")
+        out[2] = Check(
+            c.name,
+            c.passed,
+            c.value,
+            c.limit,
+            c.at_s_m,
+            f"curvature jumps at {bad} joint(s): lateral or vertical jerk is unbounded there",
+        )
     return out
 
 
@@ -234,8 +248,12 @@ def design_checks(frames: Frames, crit: Criteria) -> list[Check]:
     return [
         tilt,
         _limit_check("lateral_accel", lateral, s, crit.max_lateral_accel_mps2),
-        _limit_check("lateral_jerk", v**3 * np.abs(frames.dk_ds_1pm2[:, 2]), s, crit.max_lateral_jerk_mps3),
+        _limit_check(
+            "lateral_jerk", v**3 * np.abs(frames.dk_ds_1pm2[:, 2]), s, crit.max_lateral_jerk_mps3
+        ),
         _limit_check("roll_rate", roll_rate, s, crit.max_roll_rate_degps),
         _limit_check("grade", np.abs(frames.grade), s, crit.max_grade),
-        _limit_check("vertical_accel", v**2 * np.abs(frames.k_1pm[:, 1]), s, crit.max_vertical_accel_mps2),
+        _limit_check(
+            "vertical_accel", v**2 * np.abs(frames.k_1pm[:, 1]), s, crit.max_vertical_accel_mps2
+        ),
     ]

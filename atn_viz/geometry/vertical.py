@@ -6,6 +6,7 @@ rises from and returns to zero) or the road/rail parabolic kind (curvature jumps
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -43,11 +44,13 @@ class VerticalProfile:
 
     def __init__(self, vertices: list[Vertex], kind: str = "smooth"):
         if kind not in CURVE_KINDS:
-            raise InputError(f"expected one of {CURVE_KINDS}, got {kind!r}", key="vertical_curve_kind")
+            raise InputError(
+                f"expected one of {CURVE_KINDS}, got {kind!r}", key="vertical_curve_kind"
+            )
         self.kind = kind
         self.vertices = vertices
         u = [v.station_m for v in vertices]
-        for a, b in zip(vertices[:-1], vertices[1:], strict=True):
+        for a, b in itertools.pairwise(vertices):
             if not b.station_m > a.station_m:
                 raise InputError(
                     f"stations must increase (got {a.station_m:g} then {b.station_m:g} m)",
@@ -55,7 +58,7 @@ class VerticalProfile:
                 )
         grades = [
             (b.elevation_m - a.elevation_m) / (b.station_m - a.station_m)
-            for a, b in zip(vertices[:-1], vertices[1:], strict=True)
+            for a, b in itertools.pairwise(vertices)
         ]
         self.start_grade = grades[0]
         pieces: list[tuple[float, float, list[float]]] = []  # (u_a, u_b, z-polynomial in t)

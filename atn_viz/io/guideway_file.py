@@ -38,7 +38,9 @@ def load_guideway(path: str | Path) -> Guideway:
     return guideway_from_dict(read_toml(path), source=str(path), base_dir=path.parent)
 
 
-def guideway_from_dict(data: dict, source: str = "<guideway>", base_dir: Path | None = None) -> Guideway:
+def guideway_from_dict(
+    data: dict, source: str = "<guideway>", base_dir: Path | None = None
+) -> Guideway:
     top = Fields(data, source)
     try:
         return _build(top, source, base_dir or Path.cwd())
@@ -77,7 +79,9 @@ def _build(top: Fields, source: str, base_dir: Path) -> Guideway:
             solution = solve_points(points, closed)
         except InputError as exc:
             raise exc.located(source) from None
-        horizontal = HorizontalAlignment(solution.start_xy_m, solution.heading_rad, solution.segments)
+        horizontal = HorizontalAlignment(
+            solution.start_xy_m, solution.heading_rad, solution.segments
+        )
         profile = VerticalProfile(solution.vertices, curve_kind)
         layout = AnalyticLayout(horizontal, profile, bank)
         curves = solution.curves
@@ -88,7 +92,10 @@ def _build(top: Fields, source: str, base_dir: Path) -> Guideway:
         assert table is not None
         csv_name = table.take_str("csv")
         table.done()
-        pts, param = read_point_csv(base_dir / csv_name)
+        csv_path = base_dir / csv_name
+        if not csv_path.is_file():
+            raise table.error("csv", f"point table not found: {csv_path}")
+        pts, param = read_point_csv(csv_path)
         try:
             layout = TableLayout(PointSpline(pts, closed, param), bank)
         except InputError as exc:
@@ -150,7 +157,9 @@ def _segment(f: Fields) -> Segment:
     return seg
 
 
-def _segments_layout(top: Fields, closed: bool, curve_kind: str, bank: BankProfile) -> AnalyticLayout:
+def _segments_layout(
+    top: Fields, closed: bool, curve_kind: str, bank: BankProfile
+) -> AnalyticLayout:
     start = top.take_table("start", required=True)
     assert start is not None
     position = start.take_vector("position_m", 3)
@@ -173,8 +182,12 @@ def _segments_layout(top: Fields, closed: bool, curve_kind: str, bank: BankProfi
         if station >= L:
             raise row.error("station_m", f"must lie inside the alignment (0, {L:.6g}) m")
         vertices.append(
-            Vertex(station, row.take_float("elevation_m"), row.take_float("curve_m", 0.0, nonnegative=True),
-                   row.prefix)
+            Vertex(
+                station,
+                row.take_float("elevation_m"),
+                row.take_float("curve_m", 0.0, nonnegative=True),
+                row.prefix,
+            )
         )
         row.done()
     if closed:
@@ -221,8 +234,7 @@ def _check_closure(
 
 def _control_point(f: Fields) -> ControlPoint:
     pos = f.take_vector("position_m", 3)
-    radius = f.take_float("radius_m", None, positive=True) if f.has("radius_m") else None
-    f._used.add("radius_m")
+    radius = f.take_float("radius_m", None, positive=True)
     spiral = f.take_float("spiral_m", 0.0, nonnegative=True)
     vcurve = f.take_float("vertical_curve_m", 0.0, nonnegative=True)
     f.done()
@@ -260,7 +272,9 @@ def read_point_csv(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
             try:
                 v = float(cell)
             except ValueError:
-                raise InputError(f"{header[c]}: not a number: {cell.strip()!r}", source, f"row {r}") from None
+                raise InputError(
+                    f"{header[c]}: not a number: {cell.strip()!r}", source, f"row {r}"
+                ) from None
             if not math.isfinite(v):
                 raise InputError(f"{header[c]}: not finite: {cell.strip()}", source, f"row {r}")
             values[r - 2, c] = v

@@ -52,15 +52,43 @@ class BeamSection:
             pts = np.array([[-w, z0], [w, z0], [w, z0 + d], [-w, z0 + d]])
             return pts, np.array([[0, 1, 2], [0, 2, 3]])
         f, t = self.flange_m, 0.5 * self.web_m
-        pts = np.array([
-            [-w, z0], [w, z0], [w, z0 + f], [t, z0 + f], [t, z0 + d - f], [w, z0 + d - f],
-            [w, z0 + d], [-w, z0 + d], [-w, z0 + d - f], [-t, z0 + d - f], [-t, z0 + f], [-w, z0 + f],
-        ])
-        caps = np.array([[0, 1, 2], [0, 2, 11], [10, 3, 4], [10, 4, 9], [8, 5, 6], [8, 6, 7]])
+        pts = np.array(
+            [
+                [-w, z0],
+                [w, z0],
+                [w, z0 + f],
+                [t, z0 + f],
+                [t, z0 + d - f],
+                [w, z0 + d - f],
+                [w, z0 + d],
+                [-w, z0 + d],
+                [-w, z0 + d - f],
+                [-t, z0 + d - f],
+                [-t, z0 + f],
+                [-w, z0 + f],
+            ]
+        )
+        # flanges include the web's corners on their inner edges, so the caps share edges
+        caps = np.array(
+            [
+                [0, 1, 2],
+                [0, 2, 3],
+                [0, 3, 10],
+                [0, 10, 11],
+                [10, 3, 4],
+                [10, 4, 9],
+                [6, 7, 8],
+                [6, 8, 9],
+                [6, 9, 4],
+                [6, 4, 5],
+            ]
+        )
         return pts, caps
 
 
-def beam_mesh(guideway: Guideway, section: BeamSection | None = None, step_m: float = 1.0) -> trimesh.Trimesh:
+def beam_mesh(
+    guideway: Guideway, section: BeamSection | None = None, step_m: float = 1.0
+) -> trimesh.Trimesh:
     """Sweep ``section`` along the guideway; closed guideways give a closed tube."""
     import trimesh
 
@@ -71,8 +99,11 @@ def beam_mesh(guideway: Guideway, section: BeamSection | None = None, step_m: fl
         s = s[s < guideway.length_m - 1e-9]
     fr = guideway.evaluate(s)
     Sy, Sz = fr.R[:, 1], fr.R[:, 2]
-    rings = (fr.position_m[:, None, :] + outline[None, :, 0, None] * Sy[:, None, :]
-             + outline[None, :, 1, None] * Sz[:, None, :])
+    rings = (
+        fr.position_m[:, None, :]
+        + outline[None, :, 0, None] * Sy[:, None, :]
+        + outline[None, :, 1, None] * Sz[:, None, :]
+    )
     n, m = rings.shape[:2]
     vertices = rings.reshape(-1, 3)
     faces = []
@@ -90,12 +121,22 @@ def beam_mesh(guideway: Guideway, section: BeamSection | None = None, step_m: fl
     return trimesh.Trimesh(vertices=vertices, faces=np.asarray(faces), process=False)
 
 
-def export_mesh(guideway: Guideway, path: Path, section: BeamSection | None = None, step_m: float = 1.0) -> int:
-    """Write the beam mesh; returns the number of faces."""
+def check_mesh_path(path: Path) -> None:
+    """Refuse a file name whose extension is not a mesh format we write."""
     ext = path.suffix.lower()
     if ext not in MESH_FORMATS:
-        raise InputError(f"mesh format must be one of {', '.join(MESH_FORMATS)}, got {ext or 'none'}",
-                         str(path), "--mesh")
+        raise InputError(
+            f"mesh format must be one of {', '.join(MESH_FORMATS)}, got {ext or 'none'}",
+            str(path),
+            "--mesh",
+        )
+
+
+def export_mesh(
+    guideway: Guideway, path: Path, section: BeamSection | None = None, step_m: float = 1.0
+) -> int:
+    """Write the beam mesh (format by extension); returns the number of faces."""
+    check_mesh_path(path)
     mesh = beam_mesh(guideway, section, step_m)
     mesh.export(str(path))
     return len(mesh.faces)

@@ -24,7 +24,9 @@ def station_grid(guideway: Guideway, step_m: float = 1.0) -> Array:
         raise InputError(f"must be > 0, got {step_m:g}", key="--step-m")
     L = guideway.length_m
     if L / step_m > 5e7:
-        raise InputError(f"{L / step_m:.3g} stations is too many; use a larger step", key="--step-m")
+        raise InputError(
+            f"{L / step_m:.3g} stations is too many; use a larger step", key="--step-m"
+        )
     s = np.arange(0.0, L, step_m)
     return np.unique(np.concatenate([s, guideway.joints_s_m, [L]]))
 
@@ -33,13 +35,25 @@ def station_table(guideway: Guideway, step_m: float = 1.0) -> Array:
     """Rows of :data:`STATION_COLUMNS`, shape (n, 18)."""
     fr = guideway.evaluate(station_grid(guideway, step_m))
     n = len(fr)
-    return np.column_stack([
-        fr.s_m, fr.position_m, fr.R.reshape(n, 9), fr.k_1pm, fr.curvature_1pm, fr.grade,
-    ]) + 0.0  # no negative zeros in the file
+    return (
+        np.column_stack(
+            [
+                fr.s_m,
+                fr.position_m,
+                fr.R.reshape(n, 9),
+                fr.k_1pm,
+                fr.curvature_1pm,
+                fr.grade,
+            ]
+        )
+        + 0.0
+    )  # no negative zeros in the file
 
 
 def write_station_csv(guideway: Guideway, path: Path, step_m: float = 1.0) -> int:
     """Write the station table; returns the number of rows."""
     table = station_table(guideway, step_m)
-    np.savetxt(path, table, delimiter=",", header=",".join(STATION_COLUMNS), comments="", fmt="%.15g")
+    np.savetxt(
+        path, table, delimiter=",", header=",".join(STATION_COLUMNS), comments="", fmt="%.15g"
+    )
     return len(table)
