@@ -34,6 +34,18 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("guideway", type=Path)
     v.add_argument("--json", action="store_true", help="print one JSON object")
 
+    sm = sub.add_parser("simulate", help="run a scenario; print its metrics")
+    sm.add_argument("scenario", type=Path)
+    sm.add_argument("--csv", type=Path, help="write the time series (FORMATS.md columns)")
+    sm.add_argument("--rrd", type=Path, help="write a rerun recording")
+    sm.add_argument("--json", action="store_true", help="print the metrics as JSON")
+
+    rp = sub.add_parser("reproduce", help="rerun the thesis studies and print their tables")
+    rp.add_argument("studies", nargs="*", metavar="STUDY", help="study names (default: all)")
+    rp.add_argument("--json", action="store_true", help="print one JSON object")
+    rp.add_argument("--plots", type=Path, metavar="DIR", help="write PNG figures here")
+    rp.add_argument("--rrd-dir", type=Path, metavar="DIR", help="write one recording per run")
+
     e = sub.add_parser("export", help="beam mesh (.glb/.stl/.obj) or station table (.csv)")
     e.add_argument("guideway", type=Path)
     e.add_argument("--mesh", type=Path, help="mesh file; format by extension")
@@ -48,7 +60,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         _parser().print_help()
         return EXIT_OK
-    handler = {"demo": _demo, "validate": _validate, "export": _export}[args.command]
+    handler = {
+        "demo": _demo,
+        "validate": _validate,
+        "export": _export,
+        "simulate": _simulate,
+        "reproduce": _reproduce,
+    }[args.command]
     try:
         return int(handler(args))
     except InputError as exc:
@@ -112,6 +130,85 @@ def format_report(report: Any, guideway: Any) -> str:
             f"passed: {total - skipped} checks" + (f", {skipped} skipped" if skipped else "")
         )
     return "\n".join(lines)
+
+
+def _progress_printer() -> Any:
+    """A progress callback drawing a bar on stderr when it is a terminal, else None."""
+    if not sys.stderr.isatty():
+        return None
+    last = [-1]
+
+    def show(fraction: float) -> None:
+        pct = int(fraction * 100)
+        if pct != last[0]:
+            last[0] = pct
+            bar = "#" * (pct // 4)
+            print(f"\r  simulating [{bar:<25}] {pct:3d}%", end="", file=sys.stderr, flush=True)
+            if pct >= 100:
+                print(file=sys.stderr)
+
+    return show
+
+
+def format_metrics(metrics: dict[str, Any]) -> str:
+    lines = []
+    for key, value in metrics.items():
+        shown = (
+            f"{value:.6g}" if isinstance(value, float) else ("-" if value is None else str(value))
+        )
+        lines.append(f"{key:<32}{shown}")
+    return "\n".join(lines)
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from atn_viz.io.scenario_file import load_scenario
+    from atn_viz.sim.runner import Simulation
+
+    for target in (args.csv, args.rrd):
+        if target is not None and not target.parent.exists():
+            raise InputError("folder does not exist", str(target.parent))
+    scenario, controller_guideway = load_scenario(args.scenario)
+    result = Simulation(scenario, controller_guideway).run(_progress_printer())
+    if args.csv is not None:
+        _write_safely(args.csv, lambda p: result.to_csv(p))
+    if args.rrd is not None:
+        from atn_viz.viz.recording import write_recording
+
+        _write_safely(args.rrd, lambda p: write_recording(result, scenario, p), keep_suffix=True)
+    if args.json:
+        print(json.dumps({"scenario": scenario.name, **result.metrics}, indent=2, allow_nan=False))
+    else:
+        print(f"{scenario.name}: {result.t_s[-1]:.2f} s simulated, {len(result.t_s)} samples")
+        print(format_metrics(result.metrics))
+        if result.curvature_jumps:
+            print("note: the guideway has curvature jumps; the integrator stopped at each joint")
+    if result.failed:
+        print(f"atn-viz: run failed: {result.end_reason}", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    return EXIT_OK
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from atn_viz.sim import studies
+
+    names = args.studies or list(studies.STUDIES)
+    unknown = [n for n in names if n not in studies.STUDIES]
+    if unknown:
+        raise InputError(
+            f"unknown study {unknown[0]!r}; known: {', '.join(studies.STUDIES)}", key="reproduce"
+        )
+    out: dict[str, Any] = {}
+    for name in names:
+        if not args.json:
+            print(f"== {name} ==", flush=True)
+        study = studies.STUDIES[name](plots=args.plots, rrd_dir=args.rrd_dir)
+        out[name] = study.data
+        if not args.json:
+            print(study.table, flush=True)
+            print()
+    if args.json:
+        print(json.dumps({"studies": out}, indent=2, allow_nan=False))
+    return EXIT_OK
 
 
 def _export(args: argparse.Namespace) -> int:

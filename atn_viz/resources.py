@@ -15,6 +15,14 @@ def guideways_dir() -> Path:
     return Path(__file__).resolve().parent.parent / "guideways"
 
 
+def scenarios_dir() -> Path:
+    """The folder of shipped scenario files (``scenarios/``)."""
+    packaged = Path(__file__).parent / "_data" / "scenarios"
+    if packaged.is_dir():
+        return packaged
+    return Path(__file__).resolve().parent.parent / "scenarios"
+
+
 def default_guideway() -> Path:
     """The embedded default: the closed demo loop."""
     return guideways_dir() / DEFAULT_GUIDEWAY

@@ -5,6 +5,8 @@ Shared by the validator (design limits) and the controller (tilt setpoint, MODEL
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -13,18 +15,24 @@ from atn_viz.geometry.frames import Frames
 Array = NDArray[np.float64]
 
 
-def specific_force_components(
-    frames: Frames, speed_mps: float | Array, gravity_mps2: float
-) -> tuple[Array, Array]:
-    """``f_y, f_z`` of ``f = ṡ² (k × Sx) − g_vec`` in the guideway frame.
+def apparent_gravity(
+    rows: list[Any], k: list[Any], speed_mps: Any, gravity_mps2: float
+) -> tuple[Any, Any]:
+    """``f_y, f_z`` of ``f = ṡ² (k × Sx) − g_vec`` in the guideway frame (numbers or arrays).
 
     ``k × Sx = k_z Sy − k_y Sz``, so ``f_y = ṡ² k_z + g Sy_z`` and ``f_z = −ṡ² k_y + g Sz_z``.
     """
-    v2 = np.square(speed_mps)
-    k, R = frames.k_1pm, frames.R
-    f_y = v2 * k[:, 2] + gravity_mps2 * R[:, 1, 2]
-    f_z = -v2 * k[:, 1] + gravity_mps2 * R[:, 2, 2]
-    return f_y, f_z
+    v2 = speed_mps * speed_mps
+    return v2 * k[2] + gravity_mps2 * rows[1][2], -v2 * k[1] + gravity_mps2 * rows[2][2]
+
+
+def specific_force_components(
+    frames: Frames, speed_mps: float | Array, gravity_mps2: float
+) -> tuple[Array, Array]:
+    """:func:`apparent_gravity` at every station of ``frames``."""
+    R, k = frames.R, frames.k_1pm
+    rows = [[R[:, i, j] for j in range(3)] for i in range(3)]
+    return apparent_gravity(rows, [k[:, 0], k[:, 1], k[:, 2]], np.asarray(speed_mps), gravity_mps2)
 
 
 def tilt_setpoint(frames: Frames, speed_mps: float | Array, gravity_mps2: float) -> Array:

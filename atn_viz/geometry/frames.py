@@ -7,7 +7,9 @@ Frenet normal's angle). ``dR/ds`` and ``d²R/ds²`` follow from the Darboux vect
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -57,52 +59,78 @@ class Frames:
         return Frames(*(getattr(self, f)[index] for f in self.__dataclass_fields__))
 
 
-def darboux_from_angles(theta: Jet, beta: Jet, roll: Jet) -> tuple[Array, Array]:
-    """``k`` and ``dk/ds`` in S components from s-jets of yaw, pitch and roll.
+def frame_kernel(
+    sin: Callable[[Any], Any],
+    cos: Callable[[Any], Any],
+    th1: Any,
+    th2: Any,
+    st: Any,
+    ct: Any,
+    be: Any,
+    be1: Any,
+    be2: Any,
+    ro: Any,
+    ro1: Any,
+    ro2: Any,
+) -> tuple[list[list[Any]], list[Any], list[Any]]:
+    """Rows ``Sx, Sy, Sz``, ``k`` and ``dk/ds`` (S components) from yaw, pitch and roll.
 
-    Parameters
-    ----------
-    theta, beta : Jet
-        Heading and pitch with their first two arc-length derivatives.
-    roll : Jet
-        Roll about the tangent with its first two arc-length derivatives.
+    Plain arithmetic on numbers or arrays alike (pass ``math`` or ``numpy`` functions), so
+    the vectorized evaluation and the simulator's single-station path share one formula.
+    Yaw enters as ``sin θ, cos θ`` and its derivatives ``θ', θ''``; pitch ``β`` and roll ``ρ``
+    with their first two derivatives.
     """
-    th1, th2 = theta.d[1], theta.d[2]
-    sb, cb = np.sin(beta.d[0]), np.cos(beta.d[0])
-    b1, b2 = beta.d[1], beta.d[2]
-    sr, cr = np.sin(roll.d[0]), np.cos(roll.d[0])
-    r1, r2 = roll.d[1], roll.d[2]
-    # unrolled vertical frame: ω = θ' ẑ − β' Sy0 with ẑ = sβ Sx + cβ Sz0
-    k0x, k0y, k0z = th1 * sb, -b1, th1 * cb
-    dk0x = th2 * sb + th1 * cb * b1
-    dk0y = -b2
-    dk0z = th2 * cb - th1 * sb * b1
-    kx = k0x + r1
-    ky = cr * k0y + sr * k0z
-    kz = -sr * k0y + cr * k0z
-    dkx = dk0x + r2
-    dky = cr * dk0y + sr * dk0z + r1 * kz
-    dkz = -sr * dk0y + cr * dk0z - r1 * ky
-    return np.stack([kx, ky, kz], axis=-1), np.stack([dkx, dky, dkz], axis=-1)
-
-
-def _rows_from_angles(theta: Array, beta: Array, roll: Array) -> list[list[Array]]:
-    """Rows ``Sx, Sy, Sz`` as component arrays, from yaw, pitch and roll."""
-    st, ct = np.sin(theta), np.cos(theta)
-    sb, cb = np.sin(beta), np.cos(beta)
-    sr, cr = np.sin(roll), np.cos(roll)
-    # Sy0 = (−sθ, cθ, 0), Sz0 = (−sβ cθ, −sβ sθ, cβ); Sy = cρ Sy0 + sρ Sz0, Sz = −sρ Sy0 + cρ Sz0
+    sb, cb = sin(be), cos(be)
+    sr, cr = sin(ro), cos(ro)
+    # unrolled vertical frame: Sy0 = (−sθ, cθ, 0), Sz0 = (−sβ cθ, −sβ sθ, cβ);
+    # Sy = cρ Sy0 + sρ Sz0, Sz = −sρ Sy0 + cρ Sz0
     sbct, sbst = sb * ct, sb * st
-    return [
+    rows = [
         [cb * ct, cb * st, sb],
         [-cr * st - sr * sbct, cr * ct - sr * sbst, sr * cb],
         [sr * st - cr * sbct, -sr * ct - cr * sbst, cr * cb],
     ]
+    # its angular velocity per metre: ω = θ' ẑ − β' Sy0 with ẑ = sβ Sx + cβ Sz0
+    k0x, k0y, k0z = th1 * sb, -be1, th1 * cb
+    dk0x = th2 * sb + th1 * cb * be1
+    dk0y = -be2
+    dk0z = th2 * cb - th1 * sb * be1
+    ky = cr * k0y + sr * k0z
+    kz = -sr * k0y + cr * k0z
+    k = [k0x + ro1, ky, kz]
+    dk = [dk0x + ro2, cr * dk0y + sr * dk0z + ro1 * kz, -sr * dk0y + cr * dk0z - ro1 * ky]
+    return rows, k, dk
+
+
+def _cross(a: list[Any], b: list[Any]) -> list[Any]:
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def world_vector(c: list[Any], rows: list[list[Any]]) -> list[Any]:
+    """A vector given in S components, in world coordinates: ``Σ c_i S_i``."""
+    return [c[0] * rows[0][j] + c[1] * rows[1][j] + c[2] * rows[2][j] for j in range(3)]
+
+
+def frame_rates(
+    rows: list[list[Any]], k: list[Any], dk: list[Any]
+) -> tuple[list[list[Any]], list[list[Any]]]:
+    """``dS_i/ds = k × S_i`` and ``d²S_i/ds² = dk/ds × S_i + k × dS_i/ds`` (MODEL.md)."""
+    kN, dkN = world_vector(k, rows), world_vector(dk, rows)
+    d1 = [_cross(kN, row) for row in rows]
+    d2 = [
+        [a + b for a, b in zip(_cross(dkN, row), _cross(kN, drow), strict=True)]
+        for row, drow in zip(rows, d1, strict=True)
+    ]
+    return d1, d2
 
 
 def rotation_from_angles(theta: Array, beta: Array, roll: Array) -> Array:
     """``R`` (rows ``Sx, Sy, Sz``), shape (n, 3, 3), from yaw, pitch and roll."""
-    return _assemble(_rows_from_angles(theta, beta, roll))
+    z = np.zeros_like(theta)
+    rows, _, _ = frame_kernel(
+        np.sin, np.cos, z, z, np.sin(theta), np.cos(theta), beta, z, z, roll, z, z
+    )
+    return _assemble(rows)
 
 
 def _assemble(rows: list[list[Array]], out: Array | None = None) -> Array:
@@ -115,15 +143,6 @@ def _assemble(rows: list[list[Array]], out: Array | None = None) -> Array:
     return out
 
 
-def _cross(a: list[Array], b: list[Array]) -> list[Array]:
-    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-
-
-def _world(c: tuple[Array, Array, Array], rows: list[list[Array]]) -> list[Array]:
-    """A vector given in S components, in world coordinates: ``Σ c_i S_i``."""
-    return [c[0] * rows[0][j] + c[1] * rows[1][j] + c[2] * rows[2][j] for j in range(3)]
-
-
 def frames_from_angles(
     s_m: Array,
     position_m: Array,
@@ -133,19 +152,24 @@ def frames_from_angles(
     grade: Array,
     out: Frames | None = None,
 ) -> Frames:
-    """Assemble :class:`Frames` from s-jets of yaw, pitch and roll (into ``out`` if given).
-
-    ``dS_i/ds = k × S_i`` and ``d²S_i/ds² = dk/ds × S_i + k × dS_i/ds`` (MODEL.md).
-    """
-    rows = _rows_from_angles(theta.d[0], beta.d[0], roll.d[0])
-    k, dk = darboux_from_angles(theta, beta, roll)
-    kN = _world((k[:, 0], k[:, 1], k[:, 2]), rows)
-    dkN = _world((dk[:, 0], dk[:, 1], dk[:, 2]), rows)
-    d1 = [_cross(kN, row) for row in rows]
-    d2 = [
-        [a + b for a, b in zip(_cross(dkN, row), _cross(kN, drow), strict=True)]
-        for row, drow in zip(rows, d1, strict=True)
-    ]
+    """Assemble :class:`Frames` from s-jets of yaw, pitch and roll (into ``out`` if given)."""
+    th = theta.d[0]
+    rows, kl, dkl = frame_kernel(
+        np.sin,
+        np.cos,
+        theta.d[1],
+        theta.d[2],
+        np.sin(th),
+        np.cos(th),
+        beta.d[0],
+        beta.d[1],
+        beta.d[2],
+        roll.d[0],
+        roll.d[1],
+        roll.d[2],
+    )
+    d1, d2 = frame_rates(rows, kl, dkl)
+    k, dk = np.stack(kl, axis=-1), np.stack(dkl, axis=-1)
     curvature = np.hypot(k[:, 1], k[:, 2])
     if out is None:
         return Frames(

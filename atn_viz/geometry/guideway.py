@@ -42,7 +42,7 @@ def _pool() -> ThreadPoolExecutor:
 
 @dataclass(frozen=True)
 class Angles:
-    """What a layout hands the frame builder: s-jets of yaw, pitch and bank."""
+    """What a layout hands the frame builder: s-jets of yaw, pitch and roll (``bank``)."""
 
     position_m: Array
     theta: Jet
@@ -55,6 +55,8 @@ class Layout(Protocol):
     length_m: float
 
     def joints_s(self) -> Array: ...
+
+    def smoothness_breaks_s(self) -> Array: ...
 
     def angles(self, s: Array, side: str) -> Angles: ...
 
@@ -90,6 +92,10 @@ class AnalyticLayout:
 
     def joints_s(self) -> Array:
         return self.profile.arc.s_of_p(self.joints_u())
+
+    def smoothness_breaks_s(self) -> Array:
+        """Stations where some derivative may jump: the joints."""
+        return self.joints_s()
 
     def s_of_u(self, u: Array) -> Array:
         return self.profile.arc.s_of_p(np.asarray(u, dtype=float))
@@ -135,6 +141,10 @@ class TableLayout:
             t, _ = self.horizontal_arc.p_of_s(stations)
             return np.asarray(self.arc.s_of_p(t), dtype=float)
         return np.zeros(0)
+
+    def smoothness_breaks_s(self) -> Array:
+        """The spline's knots (its 5th derivative jumps there) and the bank stations."""
+        return np.concatenate([self.arc.s_of_p(self.spline.knots), self.joints_s()])
 
     def angles(self, s: Array, side: str = "right") -> Angles:
         t, _ = self.arc.p_of_s(s, side)
@@ -248,9 +258,15 @@ class Guideway:
     def _evaluate_block(
         self, s_in: Array, s: Array, frame: str, side: str, out: Frames | None = None
     ) -> Frames:
+        a = self.angles(s, frame, side)
+        return frames_from_angles(s_in, a.position_m, a.theta, a.beta, a.bank, a.grade, out)
+
+    def angles(self, s: Array, frame: str | None = None, side: str = "right") -> Angles:
+        """Yaw, pitch and roll s-jets at stations in ``[0, L]`` (roll: bank, or Frenet's)."""
         a = self.layout.angles(s, side)
-        roll = frenet_roll(a.theta, a.beta) if frame == "frenet" else a.bank
-        return frames_from_angles(s_in, a.position_m, a.theta, a.beta, roll, a.grade, out)
+        if (frame or self.frame) == "frenet":
+            return Angles(a.position_m, a.theta, a.beta, frenet_roll(a.theta, a.beta), a.grade)
+        return a
 
     def at(self, s_m: float, frame: str | None = None) -> Frames:
         """The guideway at one station (``len(result) == 1``)."""

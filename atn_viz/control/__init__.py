@@ -1,0 +1,1 @@
+"""Reference profile, tilt setpoint, feedback linearization and gains."""

@@ -1,0 +1,94 @@
+"""Controller settings and the displacement profile (scenario ``[controller]``, ``[profile]``)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from atn_viz.dynamics.vehicle import Vehicle
+from atn_viz.errors import InputError
+
+CONTROLLER_KINDS = ("feedback_linearization", "open_loop")
+CONTROLLER_MODELS = ("planar", "general")
+
+
+def _double_pole(poles: tuple[float, ...] | None, key: str) -> float | None:
+    """``λ`` of a critically damped pair ``[−λ, −λ]`` (MODEL.md: the gains are λ², 2λ)."""
+    if poles is None:
+        return None
+    if len(poles) != 2 or not all(math.isfinite(p) for p in poles):
+        raise InputError("expected two finite poles [−λ, −λ]", key=key)
+    if poles[0] != poles[1]:
+        raise InputError(
+            f"expected a repeated (critically damped) pair [−λ, −λ], got {list(poles)}", key=key
+        )
+    if poles[0] >= 0:
+        raise InputError(f"poles must be negative (stable), got {list(poles)}", key=key)
+    return -poles[0]
+
+
+@dataclass(frozen=True)
+class OpenLoop:
+    """Constant inputs: propulsion along +Sx and tilt torque about Ax."""
+
+    propulsion_N: float = 0.0
+    tilt_torque_Nm: float = 0.0
+
+
+@dataclass(frozen=True)
+class Profile:
+    """Displacement profile (thesis eq. 97): dwell, ramp up, cruise, ramp down, stop at ``D``."""
+
+    max_accel_mps2: float
+    cruise_speed_mps: float
+    distance_m: float
+    dwell_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("max_accel_mps2", "cruise_speed_mps", "distance_m"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise InputError(f"must be > 0, got {v:g}", key=name)
+        if not (math.isfinite(self.dwell_s) and self.dwell_s >= 0):
+            raise InputError(f"must be ≥ 0, got {self.dwell_s:g}", key="dwell_s")
+        if self.distance_m < self.cruise_speed_mps * self.ramp_s:
+            raise InputError(
+                f"D = {self.distance_m:g} m is shorter than the ramps need "
+                f"(v0·T = {self.cruise_speed_mps * self.ramp_s:g} m with T = 2 v0 / a_max); "
+                "lower cruise_speed_mps or raise max_accel_mps2",
+                key="distance_m",
+            )
+
+    @property
+    def ramp_s(self) -> float:
+        """``T = 2 v0 / a_max``."""
+        return 2.0 * self.cruise_speed_mps / self.max_accel_mps2
+
+
+@dataclass(frozen=True)
+class Controller:
+    """Feedback linearization with pole placement (MODEL.md, "Controller")."""
+
+    model: str = "planar"
+    bogie_poles: tuple[float, float] = (-12.0, -12.0)
+    tilt_poles: tuple[float, float] | None = (-10.0, -10.0)
+    feedforward: bool = False
+    vehicle: Vehicle | None = None  # the controller's model of the plant
+
+    def __post_init__(self) -> None:
+        if self.model not in CONTROLLER_MODELS:
+            raise InputError(
+                f"expected one of {CONTROLLER_MODELS}, got {self.model!r}", key="model"
+            )
+        _double_pole(self.bogie_poles, "bogie_poles")
+        _double_pole(self.tilt_poles, "tilt_poles")
+
+    @property
+    def bogie_lambda(self) -> float:
+        lam = _double_pole(self.bogie_poles, "bogie_poles")
+        assert lam is not None
+        return lam
+
+    @property
+    def tilt_lambda(self) -> float | None:
+        return _double_pole(self.tilt_poles, "tilt_poles")

@@ -1,0 +1,1 @@
+"""Vehicle parameters, forces and the equations of motion (planar, general, sympy-derived)."""

@@ -1,0 +1,89 @@
+"""Forces on the vehicle (MODEL.md, "Forces" and "Disturbances and friction").
+
+Plain functions of numbers or arrays: Davis resistance, the wind gust, arm friction.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from atn_viz.errors import InputError
+
+
+def davis_resistance(s_dot: Any, c0: float, c1: float, c2: float) -> Any:
+    """``F_R = c0 sign(ṡ) + c1 ṡ + c2 ṡ|ṡ|`` (thesis eq. 53), zero at rest."""
+    return c0 * np.sign(s_dot) + c1 * s_dot + c2 * s_dot * abs(s_dot)
+
+
+def friction_coefficient(v: Any, gamma: tuple[float, ...]) -> Any:
+    """Makkar's ``μ(v) = γ1 (tanh γ2 v − tanh γ3 v) + γ4 tanh γ5 v + γ6 v`` (thesis §5.4)."""
+    g1, g2, g3, g4, g5, g6 = gamma
+    return g1 * (np.tanh(g2 * v) - np.tanh(g3 * v)) + g4 * np.tanh(g5 * v) + g6 * v
+
+
+def arm_friction_torque(
+    q_dot: Any,
+    arm_length_m: float,
+    cabin_mass_kg: float,
+    gravity_mps2: float,
+    gamma: tuple[float, ...] | None,
+) -> Any:
+    """``T_f = μ(l_c q̇) m_C g l_c``; zero when friction is off. Odd in ``q̇``."""
+    if gamma is None:
+        return 0.0 * q_dot
+    return (
+        friction_coefficient(arm_length_m * q_dot, gamma)
+        * cabin_mass_kg
+        * gravity_mps2
+        * arm_length_m
+    )
+
+
+@dataclass(frozen=True)
+class WindGust:
+    """A gust of peak ``peak_N`` from ``start_s`` to ``end_s`` along ``direction`` (world).
+
+    ``F_W(t) = F0/(2π) (4πu − sin 4πu)``, ``u = (t − t_a)/(t_b − t_a)`` folded to
+    ``min(u, 1 − u)`` (thesis eq. 106 with its falling half corrected): zero, with zero
+    first and second derivative, at both ends, and ``F0`` at the middle.
+    """
+
+    peak_N: float
+    start_s: float
+    end_s: float
+    direction: tuple[float, float, float] = (0.0, 1.0, 0.0)
+
+    def __post_init__(self) -> None:
+        for name in ("peak_N", "start_s", "end_s"):
+            if not math.isfinite(getattr(self, name)):
+                raise InputError("expected a finite number", key=name)
+        if not self.end_s > self.start_s:
+            raise InputError(f"must be after start_s ({self.start_s:g} s)", key="end_s")
+        norm = math.sqrt(sum(c * c for c in self.direction))
+        if len(self.direction) != 3 or not math.isfinite(norm) or norm == 0:
+            raise InputError("expected a non-zero vector of 3 numbers", key="direction")
+        object.__setattr__(self, "direction", tuple(c / norm for c in self.direction))
+
+    def magnitude_N(self, t: float) -> float:
+        if not self.start_s < t < self.end_s:
+            return 0.0
+        u = (t - self.start_s) / (self.end_s - self.start_s)
+        u = min(u, 1.0 - u)
+        return self.peak_N / (2.0 * math.pi) * (4.0 * math.pi * u - math.sin(4.0 * math.pi * u))
+
+    def force_N(self, t: float) -> list[float]:
+        m = self.magnitude_N(t)
+        return [m * c for c in self.direction]
+
+
+def total_wind_N(gusts: tuple[WindGust, ...], t: float) -> list[float]:
+    """Sum of all gusts at time ``t``, world vector (applied to each particle)."""
+    out = [0.0, 0.0, 0.0]
+    for g in gusts:
+        f = g.force_N(t)
+        out = [out[i] + f[i] for i in range(3)]
+    return out

@@ -1,0 +1,148 @@
+"""The plant: the vehicle's accelerations under one of the three model formulations.
+
+``general`` (any guideway), ``planar`` (the hand closed form on a circle) and ``sympy``
+(the KanesMethod derivation, slow, for verification) take the same state and inputs.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from atn_viz.dynamics.forces import arm_friction_torque, davis_resistance
+from atn_viz.dynamics.general import MassForcing, general_mass_forcing, solve_2x2
+from atn_viz.dynamics.planar import Circle, planar_mass_forcing
+from atn_viz.dynamics.vehicle import Vehicle
+from atn_viz.geometry.frames import frame_rates
+from atn_viz.geometry.guideway import Guideway
+
+
+class Plant:
+    """Accelerations of a vehicle on a guideway, one state (floats) or many (arrays).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Its ``model`` picks the formulation; wind and arm friction are included when given.
+    guideway : Guideway
+        Needed by the planar model, which checks that it is a horizontal circle.
+    with_disturbances : bool
+        ``False`` for a controller's model: no wind, no arm friction (MODEL.md).
+    """
+
+    def __init__(self, vehicle: Vehicle, guideway: Guideway, with_disturbances: bool = True):
+        self.vehicle = vehicle
+        self.model = vehicle.model
+        self.circle = Circle.of(guideway) if self.model == "planar" else None
+        self.friction = vehicle.arm_friction if with_disturbances else None
+        v = vehicle
+        self._p = (v.bogie_mass_kg, v.cabin_mass_kg, v.arm_length_m, v.gravity_mps2)
+
+    def resistance(self, s_dot: Any) -> Any:
+        v = self.vehicle
+        return davis_resistance(s_dot, v.davis_c0_N, v.davis_c1_Ns_per_m, v.davis_c2_Ns2_per_m2)
+
+    def arm_torque(self, q_dot: Any) -> Any:
+        """``c_c q̇ + T_f(q̇)``: what the arm's damping and friction take from the swing."""
+        v = self.vehicle
+        friction = arm_friction_torque(
+            q_dot, v.arm_length_m, v.cabin_mass_kg, v.gravity_mps2, self.friction
+        )
+        return v.arm_damping_Nms * q_dot + friction
+
+    def mass_forcing(
+        self,
+        s: Any,
+        rows: list[Any],
+        k: list[Any],
+        dk: list[Any],
+        s_dot: Any,
+        q: Any,
+        q_dot: Any,
+        wind_N: list[Any],
+    ) -> MassForcing:
+        """Mass matrix and input-free forcing (general or planar formulation)."""
+        m_B, m_C, l_c, g = self._p
+        F_R, T_arm = self.resistance(s_dot), self.arm_torque(q_dot)
+        if self.circle is not None:
+            return planar_mass_forcing(
+                self.circle, s, s_dot, q, q_dot, m_B, m_C, l_c, g, F_R, T_arm, wind_N
+            )
+        if isinstance(q, float):
+            cq, sq = math.cos(q), math.sin(q)
+        else:
+            cq, sq = np.cos(q), np.sin(q)
+        return general_mass_forcing(
+            rows, k, dk, s_dot, cq, sq, q_dot, m_B, m_C, l_c, g, F_R, T_arm, wind_N
+        )
+
+    def accelerations(
+        self,
+        s: Any,
+        rows: list[Any],
+        k: list[Any],
+        dk: list[Any],
+        s_dot: Any,
+        q: Any,
+        q_dot: Any,
+        F_P: Any,
+        T_A: Any,
+        wind_N: list[Any],
+    ) -> tuple[Any, Any]:
+        """``s̈, q̈`` at a state (floats) or at many (arrays, ``rows`` lists of arrays)."""
+        if self.model == "sympy":
+            return self._sympy(rows, k, dk, s_dot, q, q_dot, F_P, T_A, wind_N)
+        return solve_2x2(self.mass_forcing(s, rows, k, dk, s_dot, q, q_dot, wind_N), F_P, T_A)
+
+    def _sympy(
+        self,
+        rows: Any,
+        k: Any,
+        dk: Any,
+        s_dot: Any,
+        q: Any,
+        q_dot: Any,
+        F_P: Any,
+        T_A: Any,
+        wind_N: Any,
+    ) -> tuple[Any, Any]:
+        from atn_viz.dynamics.derivation import sympy_accelerations
+
+        m_B, m_C, l_c, g = self._p
+        if np.ndim(s_dot) == 0:
+            d1, d2 = frame_rates(rows, k, dk)
+            return sympy_accelerations(
+                np.array(rows),
+                np.array(d1),
+                np.array(d2),
+                s_dot,
+                q,
+                q_dot,
+                m_B,
+                m_C,
+                l_c,
+                g,
+                F_P,
+                T_A,
+                self.resistance(s_dot),
+                self.arm_torque(q_dot),
+                wind_N,
+            )
+        n = len(s_dot)
+        out = np.zeros((2, n))
+        for i in range(n):
+            pick = [[c[i] for c in r] for r in rows]
+            out[:, i] = self._sympy(
+                pick,
+                [c[i] for c in k],
+                [c[i] for c in dk],
+                float(s_dot[i]),
+                float(q[i]),
+                float(q_dot[i]),
+                float(np.broadcast_to(F_P, n)[i]),
+                float(np.broadcast_to(T_A, n)[i]),
+                [float(w[i]) for w in wind_N],
+            )
+        return out[0], out[1]

@@ -1,0 +1,71 @@
+"""Vehicle parameters (the scenario file's ``[vehicle]`` table) as a frozen, checked object."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from atn_viz.errors import InputError
+
+MODELS = ("general", "planar", "sympy")
+
+#: thesis Table 8: Makkar friction coefficients γ1..γ6
+THESIS_ARM_FRICTION = (0.025, 100.0, 10.0, 0.025, 100.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """The suspended vehicle (MODEL.md, "Bodies" and "Forces").
+
+    Parameters
+    ----------
+    bogie_mass_kg, cabin_mass_kg : float
+        ``m_B`` and ``m_C``, > 0.
+    arm_length_m : float
+        ``l_c``, the rod from bogie to cabin, > 0.
+    davis_c0_N, davis_c1_Ns_per_m, davis_c2_Ns2_per_m2 : float
+        Davis resistance ``c0 sign(ṡ) + c1 ṡ + c2 ṡ|ṡ|``, ≥ 0.
+    arm_damping_Nms : float
+        ``c_c``, viscous damping of the arm, ≥ 0.
+    gravity_mps2 : float
+    model : {"general", "planar", "sympy"}
+        Which equations of motion integrate the plant.
+    arm_friction : tuple of 6 floats or None
+        Makkar coefficients ``γ1..γ6``; ``None`` turns friction off.
+    """
+
+    bogie_mass_kg: float = 1400.0
+    cabin_mass_kg: float = 100.0
+    arm_length_m: float = 0.75
+    davis_c0_N: float = 0.0
+    davis_c1_Ns_per_m: float = 5.0
+    davis_c2_Ns2_per_m2: float = 0.7
+    arm_damping_Nms: float = 0.5
+    gravity_mps2: float = 9.8
+    model: str = "general"
+    arm_friction: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        positive = ("bogie_mass_kg", "cabin_mass_kg", "arm_length_m", "gravity_mps2")
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name in ("model", "arm_friction"):
+                continue
+            if not (isinstance(value, int | float) and math.isfinite(value)):
+                raise InputError(f"expected a finite number, got {value!r}", key=f.name)
+            if f.name in positive and value <= 0:
+                raise InputError(f"must be > 0, got {value:g}", key=f.name)
+            if value < 0:
+                raise InputError(f"must be ≥ 0, got {value:g}", key=f.name)
+        if self.model not in MODELS:
+            raise InputError(f"expected one of {MODELS}, got {self.model!r}", key="model")
+        if self.arm_friction is not None:
+            g = self.arm_friction
+            if len(g) != 6 or not all(math.isfinite(x) for x in g):
+                raise InputError("expected six finite numbers γ1..γ6", key="arm_friction")
+
+    def replace(self, **changes: object) -> Vehicle:
+        """A copy with some parameters changed (the controller's model of the plant)."""
+        from dataclasses import replace
+
+        return replace(self, **changes)  # type: ignore[arg-type]

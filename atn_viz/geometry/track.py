@@ -1,0 +1,187 @@
+"""A guideway prepared for the simulator: piecewise Chebyshev series in arc length.
+
+Yaw, pitch, roll (with their first two derivatives) and the position are fitted on pieces
+between joints, split until each series is exact to rounding, so one station costs a few
+microseconds. Within a stretch between joints the series extend smoothly past its ends,
+so an integrator step never sees a joint's jump.
+"""
+
+from __future__ import annotations
+
+import bisect
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.polynomial import chebyshev as cheb
+from numpy.typing import NDArray
+
+from atn_viz.errors import InputError
+from atn_viz.geometry.frames import Frames, frame_kernel, frames_from_angles
+from atn_viz.geometry.guideway import Guideway
+from atn_viz.geometry.jets import Jet
+
+Array = NDArray[np.float64]
+
+#: series per piece: θ, θ', θ'', β, β', β'', ρ, ρ', ρ'', x, y, z
+N_SERIES = 12
+DEGREE = 16
+#: a series is accepted when its last two coefficients are below this times max(1, |f|),
+#: plus a floor at the rounding noise of the exact evaluation (positions: the s ↔ u map)
+FIT_TOLERANCE = 2e-15
+_NOISE_FLOOR = np.array([1e-15] * 9 + [2e-11] * 3)
+_MIN_PIECE_M = 1e-3
+
+
+@dataclass(frozen=True)
+class Station:
+    """One station for the simulator: plain floats, S-component Darboux vector."""
+
+    position: tuple[float, float, float]
+    rows: list[list[float]]  # Sx, Sy, Sz
+    k: list[float]
+    dk: list[float]
+
+
+class Track:
+    """Piecewise Chebyshev form of a guideway's frame.
+
+    Parameters
+    ----------
+    guideway : Guideway
+    frame : {"vertical", "frenet"}, optional
+        Defaults to the guideway's own; Frenet is refused where it is undefined or flips.
+    """
+
+    def __init__(self, guideway: Guideway, frame: str | None = None):
+        self.guideway = guideway
+        self.frame = frame or guideway.frame
+        self.length_m = guideway.length_m
+        self.closed = guideway.closed
+        L = self.length_m
+        joints = np.asarray(guideway.joints_s_m, dtype=float)
+        self.boundaries = np.unique(np.concatenate([[0.0], joints, [L]]))
+        if self.frame == "frenet":
+            _require_frenet(guideway)
+        edges: list[float] = [0.0]
+        coefs: list[Array] = []
+        self.stretch_pieces: list[tuple[int, int]] = []  # piece range of each stretch
+        breaks = np.asarray(guideway.layout.smoothness_breaks_s(), dtype=float)
+        for a, b in zip(self.boundaries[:-1], self.boundaries[1:], strict=True):
+            first = len(coefs)
+            inner = breaks[(breaks > a + _MIN_PIECE_M) & (breaks < b - _MIN_PIECE_M)]
+            cuts = np.concatenate([[a], inner, [b]])
+            for ca, cb in itertools.pairwise(cuts):
+                for _, hi, c in self._fit(ca, cb, 0):
+                    coefs.append(c)
+                    edges.append(hi)
+            self.stretch_pieces.append((first, len(coefs) - 1))
+        self.edges = np.array(edges)
+        self._edges_list = edges
+        self.coef = np.stack(coefs)  # (pieces, DEGREE + 1, N_SERIES)
+        #: True where stretches meet at real joints (the integrator stops there)
+        self.has_joints = joints.size > 0
+
+    # -- fitting --------------------------------------------------------------------
+    def _samples(self, s: Array) -> Array:
+        a = self.guideway.angles(s, self.frame)
+        theta = np.unwrap(a.theta.d[0])
+        cols = [
+            theta,
+            a.theta.d[1],
+            a.theta.d[2],
+            a.beta.d[0],
+            a.beta.d[1],
+            a.beta.d[2],
+            a.bank.d[0],
+            a.bank.d[1],
+            a.bank.d[2],
+            *a.position_m.T,
+        ]
+        return np.column_stack(cols)
+
+    def _fit(self, a: float, b: float, depth: int) -> list[tuple[float, float, Array]]:
+        x = cheb.chebpts1(DEGREE + 1)
+        s = 0.5 * (a + b) + 0.5 * (b - a) * x
+        values = self._samples(s)
+        coef = np.asarray(np.linalg.solve(cheb.chebvander(x, DEGREE), values), dtype=np.float64)
+        scale = np.maximum(1.0, np.max(np.abs(values), axis=0))
+        ok = np.all(np.max(np.abs(coef[-2:]), axis=0) <= FIT_TOLERANCE * scale + _NOISE_FLOOR)
+        if ok or b - a < _MIN_PIECE_M or depth > 40:
+            return [(a, b, coef)]
+        mid = 0.5 * (a + b)
+        return self._fit(a, mid, depth + 1) + self._fit(mid, b, depth + 1)
+
+    # -- lookup -----------------------------------------------------------------------
+    def wrap(self, s: float) -> float:
+        if self.closed:
+            return s % self.length_m
+        return s
+
+    def stretch_of(self, s: float) -> int:
+        """Index of the stretch between joints that holds station ``s`` (in [0, L])."""
+        i = int(np.searchsorted(self.boundaries, s, side="right")) - 1
+        return min(max(i, 0), len(self.stretch_pieces) - 1)
+
+    def station(self, s: float, stretch: int | None = None) -> Station:
+        """Frame at station ``s`` (already in [0, L]); within ``stretch`` if given, extended
+        smoothly past its ends."""
+        if stretch is None:
+            lo, hi = 0, len(self.coef) - 1
+        else:
+            lo, hi = self.stretch_pieces[stretch]
+        i = bisect.bisect_right(self._edges_list, s, lo + 1, hi + 1) - 1
+        i = min(max(i, lo), hi)
+        a, b = self._edges_list[i], self._edges_list[i + 1]
+        x = (2.0 * s - a - b) / (b - a)
+        t = [1.0, x]
+        two_x = 2.0 * x
+        for _ in range(DEGREE - 1):
+            t.append(two_x * t[-1] - t[-2])
+        v = np.dot(t, self.coef[i]).tolist()
+        rows, k, dk = frame_kernel(
+            math.sin,
+            math.cos,
+            v[1],
+            v[2],
+            math.sin(v[0]),
+            math.cos(v[0]),
+            v[3],
+            v[4],
+            v[5],
+            v[6],
+            v[7],
+            v[8],
+        )
+        return Station((v[9], v[10], v[11]), rows, k, dk)
+
+    def evaluate(self, s: Array) -> Frames:
+        """Vectorized evaluation of the series (for checking them against the guideway)."""
+        s = np.asarray(s, dtype=float)
+        sw = np.mod(s, self.length_m) if self.closed else s
+        idx = np.clip(np.searchsorted(self.edges, sw, side="right") - 1, 0, len(self.coef) - 1)
+        a, b = self.edges[idx], self.edges[idx + 1]
+        x = (2.0 * sw - a - b) / (b - a)
+        T = cheb.chebvander(x, DEGREE)
+        v = np.einsum("nd,nds->ns", T, self.coef[idx])
+        zero = np.zeros_like(s)
+        theta = Jet([v[:, 0], v[:, 1], v[:, 2]])
+        beta = Jet([v[:, 3], v[:, 4], v[:, 5]])
+        roll = Jet([v[:, 6], v[:, 7], v[:, 8]])
+        grade = np.tan(v[:, 3])
+        return frames_from_angles(s, v[:, 9:12].copy(), theta, beta, roll, grade + zero)
+
+
+def _require_frenet(guideway: Guideway) -> None:
+    from atn_viz.geometry.validation import frenet_analysis, sample_stations
+
+    _, undefined, flips = frenet_analysis(guideway, sample_stations(guideway))
+    if undefined or flips:
+        where = f"s = {undefined[0][0]:.6g} m" if undefined else f"s = {flips[0]:.6g} m"
+        what = "undefined (zero curvature)" if undefined else "flips at an inflection"
+        raise InputError(
+            f'frame = "frenet" is {what} at {where}; the simulator needs "vertical" here',
+            guideway.source or guideway.name,
+            "frame",
+        )

@@ -1,0 +1,201 @@
+"""Reading scenario TOML files (FORMATS.md, "Scenario file") into :class:`Scenario`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from atn_viz.control.settings import (
+    CONTROLLER_KINDS,
+    CONTROLLER_MODELS,
+    Controller,
+    OpenLoop,
+    Profile,
+)
+from atn_viz.dynamics.forces import WindGust
+from atn_viz.dynamics.vehicle import MODELS, Vehicle
+from atn_viz.errors import InputError
+from atn_viz.geometry.guideway import Guideway
+from atn_viz.io.fields import Fields, read_toml
+from atn_viz.io.guideway_file import load_guideway
+from atn_viz.sim.scenario import SOLVER_METHODS, Initial, Scenario, Solver
+
+_VEHICLE_FLOATS = (
+    "bogie_mass_kg",
+    "cabin_mass_kg",
+    "arm_length_m",
+    "davis_c0_N",
+    "davis_c1_Ns_per_m",
+    "davis_c2_Ns2_per_m2",
+    "arm_damping_Nms",
+    "gravity_mps2",
+)
+
+
+def load_scenario(path: str | Path) -> tuple[Scenario, Guideway | None]:
+    """Read a scenario file; returns it and the controller's guideway if it names its own."""
+    path = Path(path)
+    source = str(path)
+    data = read_toml(path)
+    text = path.read_text(encoding="utf-8")
+    try:
+        return scenario_from_dict(data, source, path.parent, text)
+    except InputError as exc:
+        if exc.source:
+            raise
+        raise exc.located(source) from None
+
+
+def _guideway(f: Fields, key: str, base: Path) -> Guideway:
+    name = f.take_str(key)
+    gpath = base / name
+    if not gpath.is_file():
+        raise f.error(key, f"guideway file not found: {gpath}")
+    return load_guideway(gpath)
+
+
+def _vehicle(f: Fields | None, base: Vehicle | None = None, allow_model: bool = True) -> Vehicle:
+    defaults = base or Vehicle()
+    if f is None:
+        return defaults
+    values: dict[str, Any] = {}
+    for name in _VEHICLE_FLOATS:
+        positive = name in ("bogie_mass_kg", "cabin_mass_kg", "arm_length_m", "gravity_mps2")
+        values[name] = f.take_float(
+            name, getattr(defaults, name), positive=positive, nonnegative=not positive
+        )
+    if allow_model:
+        values["model"] = f.take_str("model", defaults.model, MODELS)
+    if f.has("arm_friction"):
+        values["arm_friction"] = f.take_vector("arm_friction", 6)
+    f.done()
+    try:
+        return defaults.replace(**values)
+    except InputError as exc:
+        raise exc.located(f.source, f.prefix) from None
+
+
+def scenario_from_dict(
+    data: dict[str, Any], source: str = "<scenario>", base: Path | None = None, text: str = ""
+) -> tuple[Scenario, Guideway | None]:
+    base = base or Path.cwd()
+    top = Fields(data, source)
+    guideway = _guideway(top, "guideway", base)
+    name = top.take_str("name", Path(source).stem)
+    duration = top.take_float("duration_s", positive=True)
+    rate = top.take_float("output_rate_hz", 100.0, positive=True)
+    vehicle = _vehicle(top.take_table("vehicle"))
+    ini = top.take_table("initial")
+    initial = Initial()
+    if ini is not None:
+        initial = Initial(
+            ini.take_float("s_m", 0.0),
+            ini.take_float("s_dot_mps", 0.0),
+            ini.take_float("q_rad", 0.0),
+            ini.take_float("q_dot_radps", 0.0),
+        )
+        ini.done()
+    ctrl = top.take_table("controller")
+    kind = "open_loop"
+    controller = None
+    controller_guideway = None
+    if ctrl is not None:
+        kind = ctrl.take_str("kind", "feedback_linearization", CONTROLLER_KINDS)
+        if kind == "open_loop":
+            for key in ("feedforward", "bogie_poles", "tilt_poles", "model", "vehicle"):
+                if ctrl.has(key):
+                    raise ctrl.error(
+                        key, 'only for kind = "feedback_linearization", not "open_loop"'
+                    )
+        else:
+            model = ctrl.take_str("model", "planar", CONTROLLER_MODELS)
+            bogie = ctrl.take_vector("bogie_poles", 2, (-12.0, -12.0))
+            tilt = ctrl.take_vector("tilt_poles", 2) if ctrl.has("tilt_poles") else None
+            ff = ctrl.take_bool("feedforward", False)
+            cv = ctrl.take_table("vehicle")
+            model_vehicle = _vehicle(cv, vehicle, allow_model=False) if cv is not None else None
+            if ctrl.has("guideway"):
+                controller_guideway = _guideway(ctrl, "guideway", base)
+            try:
+                controller = Controller(
+                    model,
+                    (bogie[0], bogie[1]),
+                    None if tilt is None else (tilt[0], tilt[1]),
+                    ff,
+                    model_vehicle,
+                )
+            except InputError as exc:
+                raise exc.located(source, "controller") from None
+        ctrl.done()
+    ol = top.take_table("open_loop")
+    open_loop = None
+    if kind == "open_loop":
+        open_loop = OpenLoop()
+        if ol is not None:
+            open_loop = OpenLoop(
+                ol.take_float("propulsion_N", 0.0), ol.take_float("tilt_torque_Nm", 0.0)
+            )
+            ol.done()
+    elif ol is not None:
+        raise top.error("open_loop", 'only with [controller] kind = "open_loop"')
+    pf = top.take_table("profile")
+    profile = None
+    if pf is not None:
+        try:
+            profile = Profile(
+                pf.take_float("max_accel_mps2", positive=True),
+                pf.take_float("cruise_speed_mps", positive=True),
+                pf.take_float("distance_m", positive=True),
+                pf.take_float("dwell_s", 0.0, nonnegative=True),
+            )
+        except InputError as exc:
+            raise exc.located(source, "profile") from None
+        pf.done()
+        if kind == "open_loop":
+            raise top.error(
+                "profile", 'a [profile] needs [controller] kind = "feedback_linearization"'
+            )
+    winds = []
+    for w in top.take_tables("wind"):
+        d = w.take_vector("direction", 3, (0.0, 1.0, 0.0))
+        try:
+            winds.append(
+                WindGust(
+                    w.take_float("peak_N"),
+                    w.take_float("start_s", nonnegative=True),
+                    w.take_float("end_s", positive=True),
+                    (d[0], d[1], d[2]),
+                )
+            )
+        except InputError as exc:
+            raise exc.located(source, w.prefix) from None
+        w.done()
+    sv = top.take_table("solver")
+    solver = Solver()
+    if sv is not None:
+        try:
+            solver = Solver(
+                sv.take_str("method", "DOP853", SOLVER_METHODS),
+                sv.take_float("rtol", 1e-10, positive=True),
+                sv.take_float("atol", 1e-10, positive=True),
+            )
+        except InputError as exc:
+            raise exc.located(source, "solver") from None
+        sv.done()
+    top.done()
+    scenario = Scenario(
+        guideway=guideway,
+        duration_s=duration,
+        output_rate_hz=rate,
+        vehicle=vehicle,
+        initial=initial,
+        open_loop=open_loop,
+        controller=controller,
+        profile=profile,
+        winds=tuple(winds),
+        solver=solver,
+        name=name,
+        source=source,
+        text=text,
+    )
+    return scenario, controller_guideway

@@ -1,0 +1,1 @@
+"""Scenarios, the runner, results, metrics and the thesis studies."""

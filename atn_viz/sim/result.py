@@ -1,0 +1,99 @@
+"""The labelled result of one run: time series, inputs, derived outputs and metrics.
+
+Recordings, CSV files and plots are all made from a :class:`SimulationResult`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+#: ``simulate --csv`` columns (FORMATS.md), in order
+CSV_COLUMNS = (
+    "t_s",
+    "s_m",
+    "s_dot_mps",
+    "s_ddot_mps2",
+    "jerk_mps3",
+    "q_rad",
+    "q_dot_radps",
+    "q_ref_rad",
+    "s_ref_m",
+    "F_P_N",
+    "T_A_Nm",
+    "P_bogie_W",
+    "P_tilt_W",
+    "lateral_mps2",
+    "vertical_mps2",
+    "longitudinal_mps2",
+    "energy_J",
+    "x_m",
+    "y_m",
+    "z_m",
+)
+
+#: metric keys of ``simulate --json`` (FORMATS.md), in order
+METRIC_KEYS = (
+    "max_bogie_accel_mps2",
+    "max_bogie_jerk_mps3",
+    "max_tilt_accel_mps2",
+    "max_tilt_jerk_mps3",
+    "max_bogie_power_kW",
+    "max_tilt_power_kW",
+    "max_tracking_error_m",
+    "max_horizontal_reaction_mps2",
+    "max_vertical_reaction_mps2",
+    "max_lateral_mps2",
+    "max_vertical_mps2",
+    "end_reason",
+    "wall_s",
+)
+
+
+@dataclass
+class SimulationResult:
+    """One run.
+
+    Attributes
+    ----------
+    series : dict of ndarray, each shape (n,)
+        Every :data:`CSV_COLUMNS` entry, plus ``tilt_accel_mps2``, ``tilt_jerk_mps3``,
+        ``horizontal_reaction_mps2``, ``vertical_reaction_mps2``, ``tilt_error_rad``,
+        ``tracking_error_m``.
+    metrics : dict
+        :data:`METRIC_KEYS`.
+    end_reason : str
+        ``"duration"``, ``"end_of_guideway"`` or ``"failed: …"``.
+    """
+
+    name: str
+    series: dict[str, Array]
+    metrics: dict[str, Any]
+    end_reason: str
+    curvature_jumps: bool = False
+    joint_stops: int = 0
+    rhs_evaluations: int = 0
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def failed(self) -> bool:
+        return self.end_reason.startswith("failed")
+
+    @property
+    def t_s(self) -> Array:
+        return self.series["t_s"]
+
+    def __getitem__(self, key: str) -> Array:
+        return self.series[key]
+
+    def to_csv(self, path: Path) -> None:
+        table = np.column_stack([self.series[c] for c in CSV_COLUMNS])
+        np.savetxt(
+            path, table, delimiter=",", header=",".join(CSV_COLUMNS), comments="", fmt="%.15g"
+        )

@@ -1,0 +1,333 @@
+"""The simulator: integrate the plant under its inputs along the guideway, then derive outputs.
+
+Adaptive Runge–Kutta (``solve_ivp``, DOP853 by default) with the scenario's stated
+``rtol``/``atol``. The integration stops at every joint of the guideway and restarts on
+the next stretch, whose frame series extend smoothly past their ends, so no step straddles
+a jump in curvature. Dense output is sampled at ``output_rate_hz``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.integrate import solve_ivp
+
+from atn_viz.control.feedback import FeedbackLinearization, Inputs, OpenLoopInputs
+from atn_viz.dynamics.forces import total_wind_N
+from atn_viz.dynamics.general import cabin_kinematics
+from atn_viz.dynamics.plant import Plant
+from atn_viz.geometry.frames import Frames
+from atn_viz.geometry.track import Track
+from atn_viz.sim.metrics import compute_metrics
+from atn_viz.sim.result import SimulationResult
+from atn_viz.sim.scenario import Scenario
+
+Array = NDArray[np.float64]
+
+#: a state beyond these is "diverged"
+MAX_SPEED_MPS = 1000.0
+MAX_TILT_RATE_RADPS = 200.0
+#: stretches shorter than this are stepped over at once
+_TINY_M = 1e-9
+
+
+@dataclass
+class _Segment:
+    t0: float
+    t1: float
+    sol: Any  # OdeSolution
+
+
+class Simulation:
+    """A prepared run: tracks, plant, inputs. :meth:`run` integrates it.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    controller_guideway : Guideway, optional
+        The frame the controller's general model sees (thesis study 6); default the plant's.
+    """
+
+    def __init__(self, scenario: Scenario, controller_guideway: Any = None):
+        self.scenario = scenario
+        g = scenario.guideway
+        self.track = Track(g)
+        self.plant = Plant(scenario.vehicle, g)
+        self.inputs: Inputs
+        self.model_track: Track | None = None
+        if scenario.controller is not None:
+            c = scenario.controller
+            assert scenario.profile is not None
+            model_vehicle = (c.vehicle or scenario.vehicle).replace(model=c.model)
+            cg = controller_guideway or g
+            model = Plant(model_vehicle, cg, with_disturbances=False)
+            if cg is not g:
+                self.model_track = Track(cg)
+            self.inputs = FeedbackLinearization(c, scenario.profile, model, scenario.initial.s_m)
+        else:
+            assert scenario.open_loop is not None
+            self.inputs = OpenLoopInputs(scenario.open_loop, scenario.vehicle.gravity_mps2)
+        self.evaluations = 0
+
+    # -- the right-hand side ------------------------------------------------------------
+    def _rhs(self, stretch: int | None, lap_offset: float) -> Callable[[float, Array], list[float]]:
+        track, plant, inputs, winds = self.track, self.plant, self.inputs, self.scenario.winds
+        model_track = self.model_track
+        L, closed = track.length_m, track.closed
+
+        def rhs(t: float, y: Array) -> list[float]:
+            self.evaluations += 1
+            s, q, s_dot, q_dot = float(y[0]), float(y[1]), float(y[2]), float(y[3])
+            local = s - lap_offset
+            if closed and stretch is None:
+                local = local % L
+            st = track.station(local, stretch)
+            mf = None
+            if model_track is not None:
+                m = model_track.station(local % model_track.length_m if closed else local)
+                mf = (m.rows, m.k, m.dk)
+            F_P, T_A, _, _ = inputs(t, s, s_dot, q, q_dot, st.rows, st.k, st.dk, mf)
+            wind = total_wind_N(winds, t) if winds else [0.0, 0.0, 0.0]
+            s_dd, q_dd = plant.accelerations(
+                s, st.rows, st.k, st.dk, s_dot, q, q_dot, F_P, T_A, wind
+            )
+            return [s_dot, q_dot, float(s_dd), float(q_dd)]
+
+        return rhs
+
+    # -- integration --------------------------------------------------------------------
+    def run(self, progress: Callable[[float], None] | None = None) -> SimulationResult:
+        scn = self.scenario
+        wall0 = time.perf_counter()
+        T = scn.duration_s
+        L, closed = self.track.length_m, self.track.closed
+        B = self.track.boundaries
+        stretches = self.track.has_joints or not closed
+        y = np.array(
+            [scn.initial.s_m, scn.initial.q_rad, scn.initial.s_dot_mps, scn.initial.q_dot_radps]
+        )
+        t = 0.0
+        segments: list[_Segment] = []
+        end_reason = "duration"
+        stops = 0
+        stalls = 0
+        while t < T:
+            lap = math.floor(y[0] / L) if closed else 0
+            offset = lap * L
+            events: list[Callable[[float, Array], float]] = [_diverged]
+            stretch: int | None = None
+            lo = hi = math.nan
+            if stretches:
+                local = y[0] - offset
+                forward = y[2] >= 0.0
+                j = int(np.searchsorted(B, local, side="right" if forward else "left")) - 1
+                j = min(max(j, 0), len(B) - 2)
+                stretch = j
+                lo, hi = offset + B[j], offset + B[j + 1]
+                events += [_crossing(hi, +1), _crossing(lo, -1)]
+            sol = solve_ivp(
+                self._rhs(stretch, offset),
+                (t, T),
+                y,
+                method=scn.solver.method,
+                rtol=scn.solver.rtol,
+                atol=scn.solver.atol,
+                events=events,
+                dense_output=True,
+            )
+            t_end = float(sol.t[-1])
+            if t_end > t:
+                segments.append(_Segment(t, t_end, sol.sol))
+                stalls = 0
+            else:
+                stalls += 1
+            y_end = sol.y[:, -1].copy()
+            if progress is not None:
+                progress(min(t_end / T, 1.0))
+            if sol.status == -1 or not np.all(np.isfinite(y_end)):
+                end_reason = f"failed: integration stopped at t = {t_end:.6g} s ({sol.message})"
+                break
+            if sol.status == 0:
+                t = t_end
+                break
+            # a terminal event
+            if sol.t_events[0].size:
+                end_reason = (
+                    f"failed: diverged at t = {t_end:.6g} s "
+                    f"(ṡ = {y_end[2]:.3g} m/s, q̇ = {y_end[3]:.3g} rad/s)"
+                )
+                break
+            hit_hi = sol.t_events[1].size > 0
+            t = t_end
+            y = sol.y_events[1][0].copy() if hit_hi else sol.y_events[2][0].copy()
+            stops += 1
+            if not closed and hit_hi and abs(hi - L) < _TINY_M:
+                end_reason = "end_of_guideway"
+                break
+            if not closed and not hit_hi and abs(lo) < _TINY_M:
+                end_reason = f"failed: left the guideway at its start (t = {t:.6g} s)"
+                break
+            if stalls > 3:
+                end_reason = f"failed: no progress at a joint (t = {t:.6g} s, s = {y[0]:.6g} m)"
+                break
+            # step onto the next stretch: the state sits exactly on the boundary
+            y[0] = hi if hit_hi else lo
+        result = self._outputs(segments, t if end_reason != "duration" else T, end_reason)
+        result.joint_stops = stops
+        result.rhs_evaluations = self.evaluations
+        result.metrics["wall_s"] = time.perf_counter() - wall0
+        return result
+
+    # -- outputs ----------------------------------------------------------------------
+    def _outputs(
+        self, segments: list[_Segment], t_last: float, end_reason: str
+    ) -> SimulationResult:
+        scn = self.scenario
+        rate = scn.output_rate_hz
+        n = math.floor(min(t_last, scn.duration_s) * rate + 1e-9) + 1 if segments else 0
+        times = np.arange(n) / rate
+        if segments and times.size and times[-1] < t_last - 1e-9:
+            times = np.append(times, t_last)  # the final state of a run that ended early
+        states = np.zeros((4, times.size))
+        for i, seg in enumerate(segments):
+            last = i == len(segments) - 1
+            sel = (times >= seg.t0) & ((times < seg.t1) | (last & (times <= seg.t1 + 1e-9)))
+            if sel.any():
+                states[:, sel] = seg.sol(np.clip(times[sel], seg.t0, seg.t1))
+        if not segments:
+            times = np.array([0.0])
+            y0 = scn.initial
+            states = np.array([[y0.s_m], [y0.q_rad], [y0.s_dot_mps], [y0.q_dot_radps]])
+        series = self.derived_series(times, states)
+        metrics = compute_metrics(series, end_reason)
+        return SimulationResult(
+            name=scn.name,
+            series=series,
+            metrics=metrics,
+            end_reason=end_reason,
+            curvature_jumps=bool(curvature_jumps(self.track)),
+        )
+
+    def derived_series(self, t: Array, states: Array) -> dict[str, Array]:
+        """Every output column at sample times ``t`` for states ``[s, q, ṡ, q̇]`` (4, n)."""
+        scn, v = self.scenario, self.scenario.vehicle
+        s, q, s_dot, q_dot = states
+        L = self.track.length_m
+        local = np.mod(s, L) if self.track.closed else np.clip(s, 0.0, L)
+        fr = self.track.evaluate(local)
+        rows, k, dk = _components(fr)
+        model_frame = None
+        if self.model_track is not None:
+            mt = self.model_track
+            mfr = mt.evaluate(np.mod(s, mt.length_m) if mt.closed else local)
+            model_frame = _components(mfr)
+        F_P, T_A, s_ref, q_ref = self.inputs(t, s, s_dot, q, q_dot, rows, k, dk, model_frame)
+        F_P = np.broadcast_to(F_P, t.shape).astype(float)
+        T_A = np.broadcast_to(T_A, t.shape).astype(float)
+        wind = (
+            np.array([total_wind_N(scn.winds, float(ti)) for ti in t]).T
+            if scn.winds
+            else np.zeros((3, t.size))
+        )
+        wind_l = [wind[0], wind[1], wind[2]]
+        s_dd, q_dd = self.plant.accelerations(s, rows, k, dk, s_dot, q, q_dot, F_P, T_A, wind_l)
+        s_dd, q_dd = np.asarray(s_dd, dtype=float), np.asarray(q_dd, dtype=float)
+        l_c, g = v.arm_length_m, v.gravity_mps2
+        kin = cabin_kinematics(rows, k, dk, s_dot, np.cos(q), np.sin(q), q_dot, l_c)
+        Ax = rows[0]
+        a_C = [s_dd * kin.P[i] + q_dd * l_c * kin.Ay[i] + kin.a_C0[i] for i in range(3)]
+        f = [a_C[0], a_C[1], a_C[2] + g]  # a_C − g_vec
+        v_C = [s_dot * kin.P[i] + l_c * q_dot * kin.Ay[i] for i in range(3)]
+        z_B = fr.position_m[:, 2]
+        z_C = z_B - l_c * kin.Az[2]
+        energy = (
+            0.5 * v.bogie_mass_kg * s_dot**2
+            + 0.5 * v.cabin_mass_kg * (v_C[0] ** 2 + v_C[1] ** 2 + v_C[2] ** 2)
+            + g * (v.bogie_mass_kg * z_B + v.cabin_mass_kg * z_C)
+        )
+        kappa = np.abs(k[2])
+        aq = np.abs(np.sin(q))
+        centripetal = s_dot**2 * kappa * (1.0 + l_c * kappa * aq)
+        gradient = (lambda x: np.gradient(x, t)) if t.size > 2 else (lambda x: 0.0 * x)
+        series = {
+            "t_s": t,
+            "s_m": s,
+            "s_dot_mps": s_dot,
+            "s_ddot_mps2": s_dd,
+            "jerk_mps3": gradient(s_dd),
+            "q_rad": q,
+            "q_dot_radps": q_dot,
+            "q_ref_rad": np.asarray(q_ref, dtype=float) + 0 * t,
+            "s_ref_m": np.asarray(s_ref, dtype=float) + 0 * t,
+            "F_P_N": F_P,
+            "T_A_Nm": T_A,
+            "P_bogie_W": F_P * s_dot,
+            "P_tilt_W": T_A * q_dot,
+            "lateral_mps2": _dot(f, kin.Ay),
+            "vertical_mps2": _dot(f, kin.Az),
+            "longitudinal_mps2": _dot(f, Ax),
+            "energy_J": energy,
+            "x_m": fr.position_m[:, 0].copy(),
+            "y_m": fr.position_m[:, 1].copy(),
+            "z_m": z_B.copy(),
+            "tilt_accel_mps2": l_c * q_dd,
+            "tilt_jerk_mps3": l_c * gradient(q_dd),
+            "horizontal_reaction_mps2": -centripetal * np.cos(q) + g * aq,
+            "vertical_reaction_mps2": centripetal * aq + g * np.cos(q),
+        }
+        series["tracking_error_m"] = series["s_ref_m"] - s
+        series["tilt_error_rad"] = series["q_ref_rad"] - q
+        return series
+
+
+def _components(fr: Frames) -> tuple[list[Any], list[Any], list[Any]]:
+    R = fr.R
+    rows = [[R[:, i, j] for j in range(3)] for i in range(3)]
+    k = [fr.k_1pm[:, i] for i in range(3)]
+    dk = [fr.dk_ds_1pm2[:, i] for i in range(3)]
+    return rows, k, dk
+
+
+def _dot(a: list[Array], b: list[Array]) -> Array:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _crossing(level: float, direction: int) -> Callable[[float, Array], float]:
+    def event(t: float, y: Array) -> float:
+        return float(y[0] - level)
+
+    event.terminal = True  # type: ignore[attr-defined]
+    event.direction = direction  # type: ignore[attr-defined]
+    return event
+
+
+def _diverged(t: float, y: Array) -> float:
+    return float(min(MAX_SPEED_MPS - abs(y[2]), MAX_TILT_RATE_RADPS - abs(y[3])))
+
+
+_diverged.terminal = True  # type: ignore[attr-defined]
+
+
+def curvature_jumps(track: Track) -> int:
+    """How many joints have a jump in ``k`` above the continuity limit."""
+    from atn_viz.tolerances import CURVATURE_CONTINUITY_1PM
+
+    g = track.guideway
+    j = g.joints_s_m
+    if j.size == 0:
+        return 0
+    a, b = g.evaluate(j, side="left"), g.evaluate(j, side="right")
+    return int(np.sum(np.linalg.norm(a.k_1pm - b.k_1pm, axis=1) > CURVATURE_CONTINUITY_1PM))
+
+
+def simulate(
+    scenario: Scenario, progress: Callable[[float], None] | None = None
+) -> SimulationResult:
+    """Run a scenario and return its :class:`SimulationResult`."""
+    return Simulation(scenario).run(progress)

@@ -1,0 +1,92 @@
+"""A simulation scenario: guideway, vehicle, initial state, inputs or controller, wind."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from atn_viz.control.settings import Controller, OpenLoop, Profile
+from atn_viz.dynamics.forces import WindGust
+from atn_viz.dynamics.vehicle import Vehicle
+from atn_viz.errors import InputError
+from atn_viz.geometry.guideway import Guideway
+
+SOLVER_METHODS = ("DOP853", "RK45", "Radau", "LSODA")
+
+
+@dataclass(frozen=True)
+class Initial:
+    s_m: float = 0.0
+    s_dot_mps: float = 0.0
+    q_rad: float = 0.0
+    q_dot_radps: float = 0.0
+
+
+@dataclass(frozen=True)
+class Solver:
+    """Adaptive integration settings: ``rtol``/``atol`` bound each step's local error."""
+
+    method: str = "DOP853"
+    rtol: float = 1e-10
+    atol: float = 1e-10
+
+    def __post_init__(self) -> None:
+        if self.method not in SOLVER_METHODS:
+            raise InputError(f"expected one of {SOLVER_METHODS}, got {self.method!r}", key="method")
+        for name in ("rtol", "atol"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and 1e-14 <= v <= 1e-2):
+                raise InputError(f"must be between 1e-14 and 1e-2, got {v:g}", key=name)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything one run needs (FORMATS.md, "Scenario file")."""
+
+    guideway: Guideway
+    duration_s: float
+    output_rate_hz: float = 100.0
+    vehicle: Vehicle = field(default_factory=Vehicle)
+    initial: Initial = field(default_factory=Initial)
+    open_loop: OpenLoop | None = field(default_factory=OpenLoop)
+    controller: Controller | None = None
+    profile: Profile | None = None
+    winds: tuple[WindGust, ...] = ()
+    solver: Solver = field(default_factory=Solver)
+    name: str = "scenario"
+    source: str = ""
+    text: str = ""
+
+    def __post_init__(self) -> None:
+        src = self.source or None
+        if not (math.isfinite(self.duration_s) and self.duration_s > 0):
+            raise InputError(f"must be > 0, got {self.duration_s:g}", src, "duration_s")
+        if not (math.isfinite(self.output_rate_hz) and 0 < self.output_rate_hz <= 10000):
+            raise InputError(
+                f"must be in (0, 10000], got {self.output_rate_hz:g}", src, "output_rate_hz"
+            )
+        if self.duration_s * self.output_rate_hz > 5e6:
+            raise InputError(
+                "more than 5 million output samples; lower output_rate_hz", src, "output_rate_hz"
+            )
+        L = self.guideway.length_m
+        if not self.guideway.closed and not (0.0 <= self.initial.s_m < L):
+            raise InputError(
+                f"start {self.initial.s_m:g} m is outside the open guideway [0, {L:.6g}) m",
+                src,
+                "initial.s_m",
+            )
+        if (self.open_loop is None) == (self.controller is None):
+            raise InputError(
+                "exactly one of open-loop inputs or a controller is needed", src, "controller"
+            )
+        if self.controller is not None:
+            if self.profile is None:
+                raise InputError("feedback_linearization needs a [profile]", src, "profile")
+            if not self.guideway.closed and self.initial.s_m + self.profile.distance_m > L + 1e-9:
+                raise InputError(
+                    f"the profile's {self.profile.distance_m:g} m from s = {self.initial.s_m:g} m "
+                    f"run past the end of the guideway ({L:.6g} m)",
+                    src,
+                    "profile.distance_m",
+                )

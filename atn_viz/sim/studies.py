@@ -1,0 +1,241 @@
+"""The thesis studies (SCENARIOS.md) behind ``atn-viz reproduce``: each prints a table.
+
+Every study returns a :class:`Study` with the JSON data of FORMATS.md and the table text;
+the thesis's own figures are printed beside ours for comparison.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from atn_viz.geometry.guideway import Guideway
+from atn_viz.geometry.validation import frame_errors
+from atn_viz.io.guideway_file import load_guideway
+from atn_viz.io.scenario_file import load_scenario
+from atn_viz.resources import guideways_dir, scenarios_dir
+from atn_viz.sim.result import SimulationResult
+from atn_viz.sim.runner import Simulation
+from atn_viz.sim.scenario import Scenario
+
+STATE_KEYS = (
+    ("s_m", "s_m"),
+    ("s_dot_mps", "s_dot_mps"),
+    ("q_rad", "q_rad"),
+    ("q_dot_radps", "q_dot_radps"),
+)
+
+
+@dataclass
+class Study:
+    data: dict[str, Any]
+    table: str
+    results: list[SimulationResult] = field(default_factory=list)
+
+
+def _scenario(name: str) -> tuple[Scenario, Guideway | None]:
+    return load_scenario(scenarios_dir() / name)
+
+
+def _with_model(scn: Scenario, model: str, guideway: Guideway | None = None) -> Scenario:
+    from dataclasses import replace
+
+    return replace(scn, vehicle=scn.vehicle.replace(model=model), guideway=guideway or scn.guideway)
+
+
+def _run(scn: Scenario, controller_guideway: Guideway | None = None) -> SimulationResult:
+    return Simulation(scn, controller_guideway).run()
+
+
+def _diff(a: SimulationResult, b: SimulationResult) -> dict[str, float]:
+    return {key: float(np.max(np.abs(a[col] - b[col]))) for key, col in STATE_KEYS}
+
+
+def _pairs_table(title: str, pairs: list[dict[str, Any]], thesis: str) -> str:
+    lines = [
+        title,
+        f"{'pair':<18}{'max |Δs| [m]':>15}{'max |Δṡ| [m/s]':>17}{'max |Δq| [rad]':>16}"
+        f"{'max |Δq̇| [rad/s]':>18}",
+    ]
+    for p in pairs:
+        d = p["max_abs_diff"]
+        lines.append(
+            f"{p['a'] + ' vs ' + p['b']:<18}{d['s_m']:>15.3e}{d['s_dot_mps']:>17.3e}"
+            f"{d['q_rad']:>16.3e}{d['q_dot_radps']:>18.3e}"
+        )
+    lines.append(thesis)
+    return "\n".join(lines)
+
+
+def planar_comparison(**_: Any) -> Study:
+    """Study 1: hand (planar), general and sympy models on the analytic circle, 300 s."""
+    scn, _cg = _scenario("planar_comparison.toml")
+    runs = {
+        "hand": _run(_with_model(scn, "planar")),
+        "general": _run(_with_model(scn, "general")),
+        "sympy": _run(_with_model(scn, "sympy")),
+    }
+    pairs = [
+        {"a": a, "b": b, "max_abs_diff": _diff(runs[a], runs[b])}
+        for a, b in (("hand", "general"), ("hand", "sympy"), ("general", "sympy"))
+    ]
+    tol = scn.solver
+    table = _pairs_table(
+        f"Study 1, planar comparison (thesis §6.2): 300 s open loop at 50 m/s on R = 100 m, "
+        f"{tol.method} rtol = atol = {tol.rtol:g}",
+        pairs,
+        "thesis (Table 11, hand vs MotionGenesis planar): max |Δs| = 9.3e-6 m",
+    )
+    return Study({"pairs": pairs}, table, list(runs.values()))
+
+
+def general_comparison(**_: Any) -> Study:
+    """Study 3: the general model on the 100-point table circle vs the hand model."""
+    hand_scn, _cg = _scenario("planar_comparison.toml")
+    gen_scn, _cg = _scenario("general_comparison.toml")
+    hand, general = _run(_with_model(hand_scn, "planar")), _run(gen_scn)
+    pairs = [{"a": "hand", "b": "general", "max_abs_diff": _diff(hand, general)}]
+    table = _pairs_table(
+        "Study 3, general model on the point-table circle (thesis §6.4)",
+        pairs,
+        "thesis (Table 12): max |Δs| = 4.6e-2 m",
+    )
+    return Study({"pairs": pairs, "guideway": gen_scn.guideway.name}, table, [hand, general])
+
+
+def _circle_frame(s: np.ndarray) -> np.ndarray:
+    """The exact frame of the thesis circle (R = 100 m, counter-clockwise from (100, 0, 0))."""
+    a = s / 100.0
+    R = np.zeros((s.size, 3, 3))
+    R[:, 0, 0], R[:, 0, 1] = -np.sin(a), np.cos(a)
+    R[:, 1, 0], R[:, 1, 1] = -np.cos(a), -np.sin(a)
+    R[:, 2, 2] = 1.0
+    return R
+
+
+def frame_case(
+    name: str,
+    g: Guideway,
+    frame: str,
+    s: np.ndarray,
+    exact_R: np.ndarray | None,
+    exact_curvature: np.ndarray,
+) -> dict[str, Any]:
+    """The study-2 figures for one guideway and frame."""
+    fr = g.evaluate(s, frame=frame)
+    ortho, det = frame_errors(fr.R)
+    case: dict[str, Any] = {
+        "name": name,
+        "frame": frame,
+        "max_det_error": float(det.max()),
+        "max_orthonormality_error": float(ortho.max()),
+        "max_curvature_error_1pm": float(np.max(np.abs(fr.curvature_1pm - exact_curvature))),
+    }
+    if exact_R is not None:
+        dots = np.abs(np.einsum("nij,nij->ni", fr.R, exact_R))
+        case["max_unit_vector_error"] = [float(x) for x in np.max(1.0 - dots, axis=0)]
+    return case
+
+
+def _frame_table(title: str, cases: list[dict[str, Any]], thesis: str) -> str:
+    lines = [
+        title,
+        f"{'case':<30}{'frame':<10}{'|det R − 1|':>12}{'|R Rᵀ − I|':>12}"
+        f"{'1−|Ŝx·Sx|':>11}{'1−|Ŝy·Sy|':>11}{'1−|Ŝz·Sz|':>11}{'|Δκ| [1/m]':>12}",
+    ]
+    for c in cases:
+        u = c.get("max_unit_vector_error", [float("nan")] * 3)
+        lines.append(
+            f"{c['name'][:29]:<30}{c['frame']:<10}{c['max_det_error']:>12.2e}"
+            f"{c['max_orthonormality_error']:>12.2e}{u[0]:>11.2e}{u[1]:>11.2e}{u[2]:>11.2e}"
+            f"{c['max_curvature_error_1pm']:>12.2e}"
+        )
+    lines.append(thesis)
+    return "\n".join(lines)
+
+
+def frame_validation(**_: Any) -> Study:
+    """Study 2: the circle as analytic segments and as the 100-point table, over 24 laps."""
+    s = np.linspace(0.0, 15072.0, 60289)  # every 0.25 m
+    exact = _circle_frame(s)
+    cases = []
+    for label, file in (
+        ("circle, analytic segments", "circle_100m.toml"),
+        ("circle, 100-point table", "table7_circle.toml"),
+    ):
+        g = load_guideway(guideways_dir() / file)
+        for frame in ("vertical", "frenet"):
+            cases.append(frame_case(label, g, frame, s, exact, np.full(s.size, 0.01)))
+    table = _frame_table(
+        "Study 2, frame validation (thesis §6.3): 15,072 m (24 laps), every 0.25 m",
+        cases,
+        "thesis (worst, Figures 38–43): |R Rᵀ − I| 1e-4, |det R − 1| 1e-6, "
+        "unit vectors 2.5e-6, κ 1e-7",
+    )
+    return Study({"cases": cases}, table)
+
+
+def euler_spiral(**_: Any) -> Study:
+    """Study 7: open loop along the Euler spiral from rest at s = 0 until its end."""
+    scn, _cg = _scenario("euler_spiral.toml")
+    g = scn.guideway
+    A = 2.5e-5
+    s = np.linspace(0.0, g.length_m, 4001)
+    cases = [frame_case(g.name, g, "vertical", s, None, np.pi * A * s)]
+    fr = g.evaluate(s)
+    curvature_vs_pi_A_s = float(np.max(np.abs(fr.k_1pm[:, 2] - np.pi * A * s)))
+    run = _run(scn)
+    t = run.t_s
+    picks = [int(np.argmin(np.abs(t - x))) for x in np.arange(0.0, t[-1] + 1e-9, 10.0)] + [
+        len(t) - 1
+    ]
+    curvature = np.pi * A * run["s_m"]
+    states = [
+        {
+            "t_s": float(t[i]),
+            "s_m": float(run["s_m"][i]),
+            "s_dot_mps": float(run["s_dot_mps"][i]),
+            "curvature_1pm": float(curvature[i]),
+            "q_rad": float(run["q_rad"][i]),
+            "q_ref_rad": float(run["q_ref_rad"][i]),
+        }
+        for i in sorted(set(picks))
+    ]
+    data = {
+        **cases[0],
+        "curvature_vs_pi_A_s_1pm": curvature_vs_pi_A_s,
+        "end_reason": run.end_reason,
+        "t_end_s": float(t[-1]),
+        "states": states,
+    }
+    lines = [
+        _frame_table(
+            f"Study 7, Euler spiral (thesis §6.8): κ = π A s, A = {A:g} 1/m², vertical frame",
+            cases,
+            f"curvature vs π A s: max |Δ| = {curvature_vs_pi_A_s:.2e} 1/m",
+        ),
+        f"run: {run.end_reason} at t = {t[-1]:.2f} s (started at rest at s = 0)",
+        f"{'t [s]':>8}{'s [m]':>10}{'ṡ [m/s]':>10}{'κ [1/m]':>10}{'q [deg]':>10}"
+        f"{'q_ref [deg]':>12}",
+    ]
+    for st in states:
+        lines.append(
+            f"{st['t_s']:>8.1f}{st['s_m']:>10.2f}{st['s_dot_mps']:>10.3f}{st['curvature_1pm']:>10.4f}"
+            f"{np.degrees(st['q_rad']):>10.3f}{np.degrees(st['q_ref_rad']):>12.3f}"
+        )
+    return Study(data, "\n".join(lines), [run])
+
+
+STUDIES: dict[str, Callable[..., Study]] = {
+    "planar-comparison": planar_comparison,
+    "frame-validation": frame_validation,
+    "general-comparison": general_comparison,
+    "euler-spiral": euler_spiral,
+}
+
+
+def study_names() -> list[str]:
+    return list(STUDIES)
