@@ -33,6 +33,6 @@ class InputError(ValueError):
     def located(self, source: str | None = None, key_prefix: str | None = None) -> InputError:
         """A copy with the source filled in (if missing) and the key prefixed."""
         key = self.key
-        if key_prefix:
+        if key_prefix and not (key and (key == key_prefix or key.startswith(key_prefix + "."))):
             key = f"{key_prefix}.{key}" if key else key_prefix
         return InputError(self.message, self.source or source, key)

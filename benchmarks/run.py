@@ -95,6 +95,70 @@ def validate_demo_cli(repeats: int) -> Result:
     )
 
 
+def _scenario(name: str) -> Any:
+    from atn_viz.io.scenario_file import load_scenario
+
+    return load_scenario(ROOT / "scenarios" / name)
+
+
+@benchmark("open_loop_demo_80s")
+def open_loop_demo_80s(repeats: int) -> Result:
+    """An 80 s open-loop run on the demo loop: wall time of the run itself."""
+    from dataclasses import replace
+
+    from atn_viz.sim.runner import Simulation
+
+    scn, _ = _scenario("demo_open_loop.toml")
+    sims: list[Any] = []
+
+    def run() -> None:
+        sims.append(Simulation(scn).run())
+
+    value = median_time(run, repeats)
+    evals = sims[-1].rhs_evaluations
+    sympy_scn = replace(scn, vehicle=scn.vehicle.replace(model="sympy"))
+    Simulation(sympy_scn)  # derive and lambdify once, outside the timing
+    base = median_time(lambda: Simulation(sympy_scn).run(), max(1, repeats // 2))
+    return result(
+        value,
+        "s",
+        base,
+        f"{evals} RHS evaluations, DOP853 rtol = atol = {scn.solver.rtol:g}; baseline: the "
+        "same run on the sympy-derived equations (lambdify)",
+    )
+
+
+@benchmark("rhs_eval")
+def rhs_eval(repeats: int) -> Result:
+    """Cost of one right-hand-side evaluation (track lookup + general model), microseconds."""
+    import numpy as np
+
+    from atn_viz.sim.runner import Simulation
+
+    scn, _ = _scenario("demo_open_loop.toml")
+    sim = Simulation(scn)
+    rhs = sim._rhs(None, 0.0)
+    ys = [np.array([s, 0.1, 12.0, 0.05]) for s in np.linspace(0.0, 1900.0, 2000)]
+
+    def many() -> None:
+        for y in ys:
+            rhs(1.0, y)
+
+    value = median_time(many, repeats) / len(ys) * 1e6
+    from dataclasses import replace
+
+    sym = Simulation(replace(scn, vehicle=scn.vehicle.replace(model="sympy")))
+    rhs_s = sym._rhs(None, 0.0)
+    rhs_s(1.0, ys[0])
+
+    def many_sympy() -> None:
+        for y in ys:
+            rhs_s(1.0, y)
+
+    base = median_time(many_sympy, repeats) / len(ys) * 1e6
+    return result(value, "us", base, "per evaluation on the demo loop; baseline: sympy lambdify")
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument(

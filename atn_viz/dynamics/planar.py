@@ -33,9 +33,9 @@ class Circle:
         flat = np.abs(fr.k_1pm[:, :2]).max() < 1e-9 and np.abs(fr.grade).max() < 1e-12
         if not flat or np.ptp(kz) > 1e-9 * abs(kz[0]) + 1e-12 or abs(kz[0]) < 1e-9:
             raise InputError(
-                'the planar model needs a constant-radius horizontal guideway (use "general")',
-                guideway.source or guideway.name,
-                "vehicle.model",
+                f"the planar model needs a constant-radius horizontal guideway, and "
+                f'"{guideway.name}" is not one (use "general")',
+                key="vehicle.model",
             )
         kappa = float(np.mean(kz))
         p0, Sy0 = fr.position_m[0], fr.R[0, 1]

@@ -14,7 +14,9 @@ from atn_viz.errors import InputError
 
 Array = NDArray[np.float64]
 
+#: the thesis's 5th-order spline; 7 is offered for tables that need more accuracy
 SPLINE_DEGREE = 5
+SPLINE_DEGREES = (5, 7)
 
 
 class PointSpline:
@@ -29,7 +31,17 @@ class PointSpline:
         The table's own stations (``s_m``), strictly increasing.
     """
 
-    def __init__(self, points_m: Array, closed: bool, parameter_m: Array | None = None):
+    def __init__(
+        self,
+        points_m: Array,
+        closed: bool,
+        parameter_m: Array | None = None,
+        degree: int = SPLINE_DEGREE,
+    ):
+        if degree not in SPLINE_DEGREES:
+            raise InputError(
+                f"spline degree must be one of {SPLINE_DEGREES}, got {degree}", key="degree"
+            )
         pts = np.asarray(points_m, dtype=float)
         if closed and len(pts) > 1 and np.linalg.norm(pts[-1] - pts[0]) < 1e-9:
             period_end = None if parameter_m is None else float(parameter_m[-1])
@@ -37,9 +49,11 @@ class PointSpline:
             parameter_m = None if parameter_m is None else parameter_m[:-1]
         else:
             period_end = None
-        need = SPLINE_DEGREE + 1
+        need = degree + 1
         if len(pts) < need:
-            raise InputError(f"a 5th-order spline needs at least {need} points, got {len(pts)}")
+            raise InputError(
+                f"a degree-{degree} spline needs at least {need} points, got {len(pts)}"
+            )
         chords = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         if np.any(chords < 1e-9):
             i = int(np.flatnonzero(chords < 1e-9)[0]) + 1
@@ -63,9 +77,9 @@ class PointSpline:
             end = period_end if period_end is not None else t[-1] + closing
             t = np.concatenate((t, [end]))
             pts = np.vstack((pts, pts[:1]))
-            self.spline: BSpline = make_interp_spline(t, pts, k=SPLINE_DEGREE, bc_type="periodic")
+            self.spline: BSpline = make_interp_spline(t, pts, k=degree, bc_type="periodic")
         else:
-            self.spline = make_interp_spline(t, pts, k=SPLINE_DEGREE)
+            self.spline = make_interp_spline(t, pts, k=degree)
         self.knots = t
         self.closed = closed
         self._derivs = [self.spline.derivative(k) for k in range(1, 5)]

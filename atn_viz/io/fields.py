@@ -139,6 +139,9 @@ class Fields:
         return value
 
     def take_vector(self, key: str, length: int, default: Any = _MISSING) -> tuple[float, ...]:
+        if key not in self.data and default is not _MISSING:
+            self._used.add(key)
+            return tuple(default)
         value = self._raw(key, default)
         if not isinstance(value, list) or len(value) != length:
             raise self.error(key, f"expected a list of {length} numbers, got {_kind(value)}")

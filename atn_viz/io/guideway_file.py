@@ -17,7 +17,7 @@ from atn_viz.geometry.criteria import Criteria
 from atn_viz.geometry.guideway import FRAME_KINDS, AnalyticLayout, Guideway, TableLayout
 from atn_viz.geometry.horizontal import SEGMENT_KINDS, HorizontalAlignment, Segment
 from atn_viz.geometry.pi_layout import ControlPoint, solve_points
-from atn_viz.geometry.point_table import PointSpline
+from atn_viz.geometry.point_table import SPLINE_DEGREES, PointSpline
 from atn_viz.geometry.vertical import CURVE_KINDS, Vertex, VerticalProfile
 from atn_viz.io.fields import Fields, read_toml
 
@@ -91,13 +91,18 @@ def _build(top: Fields, source: str, base_dir: Path) -> Guideway:
         table = top.take_table("points", required=True)
         assert table is not None
         csv_name = table.take_str("csv")
+        degree = int(table.take_float("degree", 5.0))
+        if degree not in SPLINE_DEGREES or degree != table.data.get("degree", 5):
+            raise table.error(
+                "degree", f"expected one of {SPLINE_DEGREES}, got {table.data.get('degree')!r}"
+            )
         table.done()
         csv_path = base_dir / csv_name
         if not csv_path.is_file():
             raise table.error("csv", f"point table not found: {csv_path}")
         pts, param = read_point_csv(csv_path)
         try:
-            layout = TableLayout(PointSpline(pts, closed, param), bank)
+            layout = TableLayout(PointSpline(pts, closed, param, degree), bank)
         except InputError as exc:
             raise exc.located(str(base_dir / csv_name)) from None
     if closed and bank.bank.size and bank.bank[0] != bank.bank[-1]:

@@ -22,6 +22,7 @@ from atn_viz.control.feedback import FeedbackLinearization, Inputs, OpenLoopInpu
 from atn_viz.dynamics.forces import total_wind_N
 from atn_viz.dynamics.general import cabin_kinematics
 from atn_viz.dynamics.plant import Plant
+from atn_viz.errors import InputError
 from atn_viz.geometry.frames import Frames
 from atn_viz.geometry.track import Track
 from atn_viz.sim.metrics import compute_metrics
@@ -55,6 +56,12 @@ class Simulation:
     """
 
     def __init__(self, scenario: Scenario, controller_guideway: Any = None):
+        try:
+            self._prepare(scenario, controller_guideway)
+        except InputError as exc:
+            raise exc.located(scenario.source or scenario.name) from None
+
+    def _prepare(self, scenario: Scenario, controller_guideway: Any) -> None:
         self.scenario = scenario
         g = scenario.guideway
         self.track = Track(g)
@@ -112,7 +119,7 @@ class Simulation:
         y = np.array(
             [scn.initial.s_m, scn.initial.q_rad, scn.initial.s_dot_mps, scn.initial.q_dot_radps]
         )
-        t = 0.0
+        t = t_final = 0.0
         segments: list[_Segment] = []
         end_reason = "duration"
         stops = 0
@@ -142,6 +149,7 @@ class Simulation:
                 dense_output=True,
             )
             t_end = float(sol.t[-1])
+            t_final = t_end
             if t_end > t:
                 segments.append(_Segment(t, t_end, sol.sol))
                 stalls = 0
@@ -178,7 +186,7 @@ class Simulation:
                 break
             # step onto the next stretch: the state sits exactly on the boundary
             y[0] = hi if hit_hi else lo
-        result = self._outputs(segments, t if end_reason != "duration" else T, end_reason)
+        result = self._outputs(segments, t_final if end_reason != "duration" else T, end_reason)
         result.joint_stops = stops
         result.rhs_evaluations = self.evaluations
         result.metrics["wall_s"] = time.perf_counter() - wall0

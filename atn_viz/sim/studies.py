@@ -14,7 +14,7 @@ import numpy as np
 
 from atn_viz.geometry.guideway import Guideway
 from atn_viz.geometry.validation import frame_errors
-from atn_viz.io.guideway_file import load_guideway
+from atn_viz.io.guideway_file import guideway_from_dict, load_guideway
 from atn_viz.io.scenario_file import load_scenario
 from atn_viz.resources import guideways_dir, scenarios_dir
 from atn_viz.sim.result import SimulationResult
@@ -169,6 +169,18 @@ def frame_validation(**_: Any) -> Study:
         g = load_guideway(guideways_dir() / file)
         for frame in ("vertical", "frenet"):
             cases.append(frame_case(label, g, frame, s, exact, np.full(s.size, 0.01)))
+    # beyond the thesis: the same table through a degree-7 spline shows that the curvature
+    # figure above is the quintic interpolant's own error, not rounding
+    table7 = guideway_from_dict(
+        {"closed": True, "points": {"csv": "table7_circle.csv", "degree": 7}},
+        "table7_circle (degree 7)",
+        guideways_dir(),
+    )
+    cases.append(
+        frame_case(
+            "circle, table, degree-7 spline", table7, "vertical", s, exact, np.full(s.size, 0.01)
+        )
+    )
     table = _frame_table(
         "Study 2, frame validation (thesis §6.3): 15,072 m (24 laps), every 0.25 m",
         cases,
