@@ -254,14 +254,16 @@ def _write_safely(path: Path, write: Any, keep_suffix: bool = False) -> Any:
 
 
 def _demo(args: argparse.Namespace) -> int:
+    """The main job on the embedded default: validate the demo loop, export it, ride it."""
     from atn_viz.geometry.validation import validate
     from atn_viz.io.mesh import export_mesh
+    from atn_viz.io.scenario_file import load_scenario
     from atn_viz.io.stations import write_station_csv
-    from atn_viz.resources import default_guideway
+    from atn_viz.resources import default_guideway, default_scenario
+    from atn_viz.sim.runner import Simulation
 
-    path = default_guideway()
     t0 = time.perf_counter()
-    guideway = _load(path)
+    guideway = _load(default_guideway())
     report = validate(guideway)
     print(format_report(report, guideway))
     args.out.mkdir(parents=True, exist_ok=True)
@@ -269,10 +271,18 @@ def _demo(args: argparse.Namespace) -> int:
     table = args.out / "demo_loop_stations.csv"
     faces = _write_safely(mesh, lambda p: export_mesh(guideway, p), keep_suffix=True)
     rows = _write_safely(table, lambda p: write_station_csv(guideway, p))
+    print(f"wrote {mesh} ({faces} faces) and {table} ({rows} stations)")
+    scenario, controller_guideway = load_scenario(default_scenario())
+    result = Simulation(scenario, controller_guideway).run(_progress_printer())
+    run_csv = args.out / "demo_controlled.csv"
+    _write_safely(run_csv, lambda p: result.to_csv(p))
+    print(f"\n{scenario.name}: {result.t_s[-1]:.1f} s simulated ({result.end_reason})")
+    print(format_metrics(result.metrics))
     print(
-        f"wrote {mesh} ({faces} faces) and {table} ({rows} stations) "
-        f"in {time.perf_counter() - t0:.2f} s"
+        f"wrote {run_csv} ({len(result.t_s)} samples); all done in {time.perf_counter() - t0:.2f} s"
     )
+    if result.failed:
+        return EXIT_RUN_FAILED
     return EXIT_OK if report.passed else EXIT_CHECK_FAILED
 
 

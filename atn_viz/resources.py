@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 DEFAULT_GUIDEWAY = "demo_loop.toml"
+DEFAULT_SCENARIO = "demo_controlled.toml"
 
 
 def guideways_dir() -> Path:
@@ -26,3 +27,8 @@ def scenarios_dir() -> Path:
 def default_guideway() -> Path:
     """The embedded default: the closed demo loop."""
     return guideways_dir() / DEFAULT_GUIDEWAY
+
+
+def default_scenario() -> Path:
+    """The embedded default run: the controlled trip on the demo loop."""
+    return scenarios_dir() / DEFAULT_SCENARIO

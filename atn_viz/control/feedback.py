@@ -6,6 +6,7 @@ the output series) through the same lines.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, Protocol
 
 import numpy as np
@@ -77,8 +78,16 @@ class FeedbackLinearization:
         The profile starts here.
     """
 
-    def __init__(self, settings: Controller, profile: Profile, model: Plant, s_start_m: float):
+    def __init__(
+        self,
+        settings: Controller,
+        profile: Profile,
+        model: Plant,
+        s_start_m: float,
+        lookup: Callable[[Any], tuple[list[Any], list[Any], list[Any]]] | None = None,
+    ):
         self.settings = settings
+        self.lookup = lookup  # the controller's view of the guideway, for the tilt preview
         self.profile = profile
         self.model = model
         self.s0 = s_start_m
@@ -106,7 +115,12 @@ class FeedbackLinearization:
         else:  # thesis form: lags the reference by 2 ṡ / λ at cruise
             s_dd = lam * lam * (s_ref - s) - 2.0 * lam * s_dot
         m_rows, m_k, m_dk = model_frame if model_frame is not None else (rows, k, dk)
-        q_ref = tilt_setpoint(m_rows, m_k, s_dot, self.g)
+        preview = self.settings.tilt_preview_s
+        if preview and self.lookup is not None:
+            p_rows, p_k, _ = self.lookup(s + s_dot * preview)
+            q_ref = tilt_setpoint(p_rows, p_k, s_dot, self.g)
+        else:
+            q_ref = tilt_setpoint(m_rows, m_k, s_dot, self.g)
         zero_wind = [0.0 * s_dot, 0.0 * s_dot, 0.0 * s_dot]
         mf = self.model.mass_forcing(s, m_rows, m_k, m_dk, s_dot, q, q_dot, zero_wind)
         if self.lam_q is None:  # no tilt control: T_A = 0, and F_P makes s̈ = s̈_d anyway

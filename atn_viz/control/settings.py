@@ -74,6 +74,9 @@ class Controller:
     tilt_poles: tuple[float, float] | None = (-10.0, -10.0)
     feedforward: bool = False
     vehicle: Vehicle | None = None  # the controller's model of the plant
+    #: beyond the thesis: aim the tilt at the setpoint this far ahead (s + ṡ t_p); 0 is
+    #: the thesis's setpoint at the bogie. 2/λ_q cancels the tilt loop's lag on spirals.
+    tilt_preview_s: float = 0.0
 
     def __post_init__(self) -> None:
         if self.model not in CONTROLLER_MODELS:
@@ -82,6 +85,12 @@ class Controller:
             )
         _double_pole(self.bogie_poles, "bogie_poles")
         _double_pole(self.tilt_poles, "tilt_poles")
+        if not (math.isfinite(self.tilt_preview_s) and 0.0 <= self.tilt_preview_s <= 10.0):
+            raise InputError(
+                f"must be between 0 and 10 s, got {self.tilt_preview_s:g}", key="tilt_preview_s"
+            )
+        if self.tilt_preview_s and self.tilt_poles is None:
+            raise InputError("needs tilt_poles (tilt control is off)", key="tilt_preview_s")
 
     @property
     def bogie_lambda(self) -> float:

@@ -112,6 +112,7 @@ def scenario_from_dict(
             bogie = ctrl.take_vector("bogie_poles", 2, (-12.0, -12.0))
             tilt = ctrl.take_vector("tilt_poles", 2) if ctrl.has("tilt_poles") else None
             ff = ctrl.take_bool("feedforward", False)
+            preview = ctrl.take_float("tilt_preview_s", 0.0, nonnegative=True)
             cv = ctrl.take_table("vehicle")
             model_vehicle = _vehicle(cv, vehicle, allow_model=False) if cv is not None else None
             if ctrl.has("guideway"):
@@ -123,6 +124,7 @@ def scenario_from_dict(
                     None if tilt is None else (tilt[0], tilt[1]),
                     ff,
                     model_vehicle,
+                    preview,
                 )
             except InputError as exc:
                 raise exc.located(source, "controller") from None

@@ -76,7 +76,10 @@ class Simulation:
             model = Plant(model_vehicle, cg, with_disturbances=False)
             if cg is not g:
                 self.model_track = Track(cg)
-            self.inputs = FeedbackLinearization(c, scenario.profile, model, scenario.initial.s_m)
+            lookup = _Lookup(self.model_track or self.track)
+            self.inputs = FeedbackLinearization(
+                c, scenario.profile, model, scenario.initial.s_m, lookup
+            )
         else:
             assert scenario.open_loop is not None
             self.inputs = OpenLoopInputs(scenario.open_loop, scenario.vehicle.gravity_mps2)
@@ -292,6 +295,22 @@ class Simulation:
         series["tracking_error_m"] = series["s_ref_m"] - s
         series["tilt_error_rad"] = series["q_ref_rad"] - q
         return series
+
+
+class _Lookup:
+    """Frame rows, ``k`` and ``dk`` at any station (a number or an array), wrapped or clipped."""
+
+    def __init__(self, track: Track):
+        self.track = track
+
+    def __call__(self, s: Any) -> tuple[list[Any], list[Any], list[Any]]:
+        t = self.track
+        if np.ndim(s) == 0:
+            x = float(s) % t.length_m if t.closed else min(max(float(s), 0.0), t.length_m)
+            st = t.station(x)
+            return st.rows, st.k, st.dk
+        x = np.mod(s, t.length_m) if t.closed else np.clip(s, 0.0, t.length_m)
+        return _components(t.evaluate(x))
 
 
 def _components(fr: Frames) -> tuple[list[Any], list[Any], list[Any]]:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -34,6 +35,7 @@ class Study:
     data: dict[str, Any]
     table: str
     results: list[SimulationResult] = field(default_factory=list)
+    sources: list[tuple[SimulationResult, Scenario]] = field(default_factory=list)
 
 
 def _scenario(name: str) -> tuple[Scenario, Guideway | None]:
@@ -241,11 +243,160 @@ def euler_spiral(**_: Any) -> Study:
     return Study(data, "\n".join(lines), [run])
 
 
+POLE_SETS = (("0p4", 0.4), ("4", 4.0), ("12", 12.0))
+
+#: rows of the controlled-study tables (thesis Table 16), with their labels
+TABLE16_ROWS = (
+    ("max_bogie_accel_mps2", "max bogie acceleration [m/s²]"),
+    ("max_bogie_jerk_mps3", "max bogie jerk [m/s³]"),
+    ("max_tilt_accel_mps2", "max tilt acceleration l_c q̈ [m/s²]"),
+    ("max_tilt_jerk_mps3", "max tilt jerk [m/s³]"),
+    ("max_bogie_power_kW", "max bogie power [kW]"),
+    ("max_tilt_power_kW", "max tilt power [kW]"),
+    ("max_tracking_error_m", "max path tracking error [m]"),
+    ("max_horizontal_reaction_mps2", "max horizontal reaction RH [m/s²]"),
+    ("max_vertical_reaction_mps2", "max vertical reaction RV [m/s²]"),
+    ("max_lateral_mps2", "max passenger lateral [m/s²]"),
+    ("max_vertical_mps2", "max passenger vertical [m/s²]"),
+)
+
+
+def _run_label(r: dict[str, Any]) -> str:
+    return str(r.get("form") or "[" + ", ".join(f"{p:g}" for p in r["bogie_poles"]) + "]")
+
+
+def _metrics_table(title: str, runs: list[dict[str, Any]], notes: list[str]) -> str:
+    head = f"{'':<38}" + "".join(f"{_run_label(r):>16}" for r in runs)
+    lines = [title, head]
+    for key, label in TABLE16_ROWS:
+        cells = "".join(f"{r[key]:>16.4g}" if r[key] is not None else f"{'-':>16}" for r in runs)
+        lines.append(f"{label:<38}{cells}")
+    lines.append(f"{'end':<38}" + "".join(f"{r['end_reason']:>16}" for r in runs))
+    return "\n".join([*lines, *notes])
+
+
+def _controlled(
+    prefix: str,
+    title: str,
+    notes: list[str],
+    plots: Path | None = None,
+    rrd_dir: Path | None = None,
+) -> Study:
+    runs, results = [], []
+    sources: list[tuple[SimulationResult, Scenario]] = []
+    for key, _lam in POLE_SETS:
+        scn, cg = _scenario(f"{prefix}_{key}.toml")
+        r = _run(scn, cg)
+        assert scn.controller is not None
+        runs.append({**r.metrics, "bogie_poles": list(scn.controller.bogie_poles)})
+        results.append(r)
+        sources.append((r, scn))
+    study = Study({"runs": runs}, _metrics_table(title, runs, notes), results, sources)
+    _extras(prefix, study, plots, rrd_dir)
+    return study
+
+
+def _extras(prefix: str, study: Study, plots: Path | None, rrd_dir: Path | None) -> None:
+    if plots is not None:
+        from atn_viz.viz.plots import controlled_figure
+
+        plots.mkdir(parents=True, exist_ok=True)
+        labels = [_run_label(r) for r in study.data["runs"]]
+        controlled_figure(
+            study.results, labels, plots / f"{prefix}.png", study.table.splitlines()[0]
+        )
+    if rrd_dir is not None:
+        from atn_viz.viz.recording import write_recording_file
+
+        rrd_dir.mkdir(parents=True, exist_ok=True)
+        for result, scn in study.sources:
+            write_recording_file(result, scn, rrd_dir / f"{Path(scn.source).stem}.rrd")
+
+
+_STUDY4_NOTES = [
+    "plant: planar, m_B = 1400 kg, c1 = 5, c2 = 0.7, c_c = 0.5, arm friction (thesis Table 8) on;",
+    "controller: feedback linearization on a planar model with m_B = 1150 kg, thesis form "
+    "(s̈_d = λ²(s_ref − s) − 2λṡ), tilt poles [−10, −10]; profile a_max 5, v0 15, D 1000 m;",
+    "gust 518 N along +y from 20 s to 60 s; 80 s. The cruise lag of the thesis form is 2 v0/λ "
+    "(75, 7.5, 2.5 m).",
+]
+
+
+def controlled_planar(plots: Path | None = None, rrd_dir: Path | None = None, **_: Any) -> Study:
+    """Study 4: the planar plant under planar feedback linearization, three bogie pole sets."""
+    return _controlled(
+        "controlled_planar",
+        "Study 4, controlled planar (thesis §6.5, Table 16)",
+        _STUDY4_NOTES,
+        plots,
+        rrd_dir,
+    )
+
+
+def no_tilt_control(plots: Path | None = None, rrd_dir: Path | None = None, **_: Any) -> Study:
+    """Study 5: study 4 with T_A = 0: the horizontal reaction the tilt control removes."""
+    return _controlled(
+        "no_tilt_control",
+        "Study 5, no tilt control (thesis §6.6)",
+        ["as study 4, with the tilt control off (T_A = 0)"],
+        plots,
+        rrd_dir,
+    )
+
+
+def general_controller(plots: Path | None = None, rrd_dir: Path | None = None, **_: Any) -> Study:
+    """Study 6: the controller linearizes with the general model on the point-table circle."""
+    return _controlled(
+        "general_controller",
+        "Study 6, general-model controller (thesis §6.7, Table 17)",
+        [
+            "as study 4, but the controller's model is the general model on the 100-point "
+            "table circle (study 2b); the plant stays planar"
+        ],
+        plots,
+        rrd_dir,
+    )
+
+
+def feedforward(plots: Path | None = None, rrd_dir: Path | None = None, **_: Any) -> Study:
+    """Beyond the thesis: study 4 at [−4, −4] with and without the feed-forward form."""
+    thesis_scn, _cg = _scenario("controlled_planar_4.toml")
+    ff_scn, _cg = _scenario("controlled_planar_feedforward_4.toml")
+    thesis, ff = _run(thesis_scn), _run(ff_scn)
+    runs = [
+        {**thesis.metrics, "bogie_poles": [-4.0, -4.0], "form": "thesis"},
+        {**ff.metrics, "bogie_poles": [-4.0, -4.0], "form": "feedforward"},
+    ]
+    a_max = ff_scn.profile.max_accel_mps2 if ff_scn.profile else float("nan")
+    ratio = thesis.metrics["max_tracking_error_m"] / ff.metrics["max_tracking_error_m"]
+    over = ff.metrics["max_bogie_accel_mps2"] / a_max - 1.0
+    table = _metrics_table(
+        "Study 4 with feed-forward (beyond the thesis), poles [−4, −4]: thesis form | feed-forward",
+        runs,
+        [
+            f"feed-forward reduces the max tracking error {ratio:.1f}× and exceeds the profile's "
+            f"peak acceleration ({a_max:g} m/s²) by {100 * over:.2f} %"
+        ],
+    )
+    study = Study(
+        {"runs": runs, "tracking_error_ratio": ratio, "peak_accel_excess": over},
+        table,
+        [thesis, ff],
+    )
+    study.sources = [(thesis, thesis_scn), (ff, ff_scn)]
+    _extras("controlled_feedforward", study, plots, rrd_dir)
+    return study
+
+
 STUDIES: dict[str, Callable[..., Study]] = {
     "planar-comparison": planar_comparison,
     "frame-validation": frame_validation,
     "general-comparison": general_comparison,
     "euler-spiral": euler_spiral,
+    "controlled-planar": controlled_planar,
+    "no-tilt-control": no_tilt_control,
+    "general-controller": general_controller,
+    "controlled-feedforward": feedforward,
 }
 
 

@@ -1,0 +1,1 @@
+"""Views of results: rerun recordings, figures, viser scene pieces."""
