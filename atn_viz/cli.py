@@ -172,9 +172,10 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.csv is not None:
         _write_safely(args.csv, lambda p: result.to_csv(p))
     if args.rrd is not None:
-        from atn_viz.viz.recording import write_recording
+        from atn_viz.viz.recording import write_recording_file
 
-        _write_safely(args.rrd, lambda p: write_recording(result, scenario, p), keep_suffix=True)
+        write_recording_file(result, scenario, args.rrd)
+        print(f"wrote {args.rrd}", file=sys.stderr)
     if args.json:
         print(json.dumps({"scenario": scenario.name, **result.metrics}, indent=2, allow_nan=False))
     else:
@@ -276,11 +277,13 @@ def _demo(args: argparse.Namespace) -> int:
     result = Simulation(scenario, controller_guideway).run(_progress_printer())
     run_csv = args.out / "demo_controlled.csv"
     _write_safely(run_csv, lambda p: result.to_csv(p))
+    from atn_viz.viz.recording import write_recording_file
+
+    run_rrd = write_recording_file(result, scenario, args.out / "demo_controlled.rrd")
     print(f"\n{scenario.name}: {result.t_s[-1]:.1f} s simulated ({result.end_reason})")
     print(format_metrics(result.metrics))
-    print(
-        f"wrote {run_csv} ({len(result.t_s)} samples); all done in {time.perf_counter() - t0:.2f} s"
-    )
+    print(f"wrote {run_csv} ({len(result.t_s)} samples) and {run_rrd} (open it: rerun {run_rrd})")
+    print(f"all done in {time.perf_counter() - t0:.2f} s")
     if result.failed:
         return EXIT_RUN_FAILED
     return EXIT_OK if report.passed else EXIT_CHECK_FAILED

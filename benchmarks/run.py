@@ -159,6 +159,40 @@ def rhs_eval(repeats: int) -> Result:
     return result(value, "us", base, "per evaluation on the demo loop; baseline: sympy lambdify")
 
 
+_RECORDING: dict[str, float] = {}
+
+
+@benchmark("recording_80s")
+def recording_80s(repeats: int) -> Result:
+    """Writing the recording of the 80 s controlled demo run at 100 Hz (target ≤ 0.3 s)."""
+    import tempfile
+
+    from atn_viz.sim.runner import Simulation
+    from atn_viz.viz.recording import write_recording_file
+
+    scn, cg = _scenario("demo_controlled.toml")
+    result_ = Simulation(scn, cg).run()
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "demo.rrd"
+        write_recording_file(result_, scn, path)  # imports rerun, builds meshes once
+        value = median_time(lambda: write_recording_file(result_, scn, path), repeats)
+        _RECORDING["bytes"] = float(path.stat().st_size)
+    return result(
+        value,
+        "s",
+        None,
+        f"{len(result_.t_s)} samples, {len(result_.series)} series; target ≤ 0.3 s",
+    )
+
+
+@benchmark("recording_80s_bytes")
+def recording_80s_bytes(repeats: int) -> Result:
+    """Size of that recording (target ≤ 10 MB)."""
+    if "bytes" not in _RECORDING:
+        recording_80s(1)
+    return result(_RECORDING["bytes"], "bytes", None, "target ≤ 10 MB (10,485,760 bytes)")
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument(

@@ -87,3 +87,18 @@ def total_wind_N(gusts: tuple[WindGust, ...], t: float) -> list[float]:
         f = g.force_N(t)
         out = [out[i] + f[i] for i in range(3)]
     return out
+
+
+def wind_series(gusts: tuple[WindGust, ...], t: Any) -> Any:
+    """All gusts at sample times ``t`` (shape (n,)): world vectors, shape (3, n)."""
+    t = np.asarray(t, dtype=float)
+    out = np.zeros((3, t.size))
+    for g in gusts:
+        u = (t - g.start_s) / (g.end_s - g.start_s)
+        u = np.minimum(u, 1.0 - u)
+        inside = (t > g.start_s) & (t < g.end_s)
+        m = np.where(
+            inside, g.peak_N / (2 * math.pi) * (4 * math.pi * u - np.sin(4 * math.pi * u)), 0.0
+        )
+        out += np.outer(g.direction, m)
+    return out

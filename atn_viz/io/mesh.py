@@ -106,19 +106,18 @@ def beam_mesh(
     )
     n, m = rings.shape[:2]
     vertices = rings.reshape(-1, 3)
-    faces = []
     last = n if guideway.closed else n - 1
-    for i in range(last):
-        a, b = i * m, ((i + 1) % n) * m
-        for j in range(m):
-            j2 = (j + 1) % m
-            faces.append([a + j, a + j2, b + j2])
-            faces.append([a + j, b + j2, b + j])
+    i = np.arange(last)[:, None]
+    j = np.arange(m)[None, :]
+    a, b = i * m, ((i + 1) % n) * m
+    j2 = (j + 1) % m
+    quads = np.stack([a + j, a + j2, b + j2, a + j, b + j2, b + j], axis=-1).reshape(-1, 3)
+    parts = [quads]
     if not guideway.closed:
-        faces += [[c[0], c[2], c[1]] for c in caps]  # start cap faces backwards
-        off = (n - 1) * m
-        faces += [[off + c[0], off + c[1], off + c[2]] for c in caps]
-    return trimesh.Trimesh(vertices=vertices, faces=np.asarray(faces), process=False)
+        parts.append(caps[:, [0, 2, 1]])  # start cap faces backwards
+        parts.append(caps + (n - 1) * m)
+    faces = np.concatenate(parts)
+    return trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
 
 
 def check_mesh_path(path: Path) -> None:

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
 from atn_viz.control.feedback import FeedbackLinearization, Inputs, OpenLoopInputs
-from atn_viz.dynamics.forces import total_wind_N
+from atn_viz.dynamics.forces import total_wind_N, wind_series
 from atn_viz.dynamics.general import cabin_kinematics
 from atn_viz.dynamics.plant import Plant
 from atn_viz.errors import InputError
@@ -241,11 +241,7 @@ class Simulation:
         F_P, T_A, s_ref, q_ref = self.inputs(t, s, s_dot, q, q_dot, rows, k, dk, model_frame)
         F_P = np.broadcast_to(F_P, t.shape).astype(float)
         T_A = np.broadcast_to(T_A, t.shape).astype(float)
-        wind = (
-            np.array([total_wind_N(scn.winds, float(ti)) for ti in t]).T
-            if scn.winds
-            else np.zeros((3, t.size))
-        )
+        wind = wind_series(scn.winds, t)
         wind_l = [wind[0], wind[1], wind[2]]
         s_dd, q_dd = self.plant.accelerations(s, rows, k, dk, s_dot, q, q_dot, F_P, T_A, wind_l)
         s_dd, q_dd = np.asarray(s_dd, dtype=float), np.asarray(q_dd, dtype=float)

@@ -1,0 +1,335 @@
+"""A simulation result as a rerun recording (``.rrd``) that explains itself.
+
+3D under ``world/`` (+z up): the guideway centreline and beam, station labels, the vehicle
+posed each sample (``world/vehicle`` follows the guideway frame, ``world/vehicle/cabin``
+swings by the tilt angle), force arrows and the reference position. Time series under
+``plots/`` on the ``sim_time`` timeline, the metrics and the scenario file as text under
+``run/``, and a blueprint that opens on the 3D view following the vehicle. Everything
+time-varying goes in with ``send_columns``.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from atn_viz.io.mesh import BeamSection, beam_mesh
+from atn_viz.io.stations import station_grid
+from atn_viz.sim.result import SimulationResult
+from atn_viz.sim.scenario import Scenario
+
+if TYPE_CHECKING:
+    import rerun as rr
+
+Array = NDArray[np.float64]
+
+APPLICATION_ID = "atn-viz"
+TIMELINE = "sim_time"
+
+#: (entity path, series key, scale, name, colour) of every time series in ``plots/``
+SERIES: tuple[tuple[str, str, float, str, tuple[int, int, int]], ...] = (
+    ("plots/bogie/s", "s_m", 1.0, "s [m]", (31, 119, 180)),
+    ("plots/bogie/s_ref", "s_ref_m", 1.0, "s_ref [m]", (160, 160, 160)),
+    ("plots/bogie/tracking_error", "tracking_error_m", 1.0, "s_ref − s [m]", (214, 39, 40)),
+    ("plots/bogie/s_dot", "s_dot_mps", 1.0, "ṡ [m/s]", (44, 160, 44)),
+    ("plots/bogie/s_ddot", "s_ddot_mps2", 1.0, "s̈ [m/s²]", (255, 127, 14)),
+    ("plots/bogie/jerk", "jerk_mps3", 1.0, "jerk [m/s³]", (148, 103, 189)),
+    ("plots/cabin/q", "q_rad", 180.0 / np.pi, "q [deg]", (31, 119, 180)),
+    ("plots/cabin/q_ref", "q_ref_rad", 180.0 / np.pi, "q_ref [deg]", (160, 160, 160)),
+    ("plots/cabin/q_dot", "q_dot_radps", 180.0 / np.pi, "q̇ [deg/s]", (44, 160, 44)),
+    ("plots/forces/F_P", "F_P_N", 1.0, "F_P [N]", (31, 119, 180)),
+    ("plots/forces/T_A", "T_A_Nm", 1.0, "T_A [N·m]", (214, 39, 40)),
+    ("plots/forces/P_bogie", "P_bogie_W", 1e-3, "P_bogie [kW]", (255, 127, 14)),
+    ("plots/forces/P_tilt", "P_tilt_W", 1.0, "P_tilt [W]", (148, 103, 189)),
+    ("plots/comfort/lateral", "lateral_mps2", 1.0, "lateral [m/s²]", (214, 39, 40)),
+    ("plots/comfort/vertical", "vertical_mps2", 1.0, "vertical [m/s²]", (31, 119, 180)),
+    ("plots/comfort/longitudinal", "longitudinal_mps2", 1.0, "longitudinal [m/s²]", (44, 160, 44)),
+    ("plots/energy/energy", "energy_J", 1e-3, "energy [kJ]", (127, 127, 127)),
+)
+
+#: arrow lengths per unit: metres per newton for forces, per m/s² for the specific force
+FORCE_SCALE_M_PER_N = 1.0 / 200.0
+SPECIFIC_FORCE_SCALE = 0.25
+
+
+def blueprint(eye: tuple[Array, Array] | None = None) -> Any:
+    """The 3D view large, plot panels beside it, the camera following the vehicle.
+
+    ``eye`` is the camera's first ``(position, look_target)`` in world coordinates.
+    """
+    import rerun.blueprint as rrb
+
+    def series(name: str, origin: str, *names: str) -> Any:
+        return rrb.TimeSeriesView(
+            origin=origin, name=name, contents=[f"+ $origin/{n}" for n in names]
+        )
+
+    plots = rrb.Vertical(
+        rrb.Tabs(
+            series("position s, s_ref", "plots/bogie", "s", "s_ref"),
+            series("tracking error", "plots/bogie", "tracking_error"),
+        ),
+        series("speed, acceleration, jerk", "plots/bogie", "s_dot", "s_ddot", "jerk"),
+        rrb.Tabs(
+            series("tilt q, q_ref [deg]", "plots/cabin", "q", "q_ref"),
+            series("tilt rate", "plots/cabin", "q_dot"),
+        ),
+        rrb.Tabs(
+            series("passenger specific force", "plots/comfort", "lateral", "longitudinal"),
+            series("vertical", "plots/comfort", "vertical"),
+        ),
+        rrb.Tabs(
+            series("propulsion force", "plots/forces", "F_P"),
+            series("tilt torque", "plots/forces", "T_A"),
+            series("power", "plots/forces", "P_bogie", "P_tilt"),
+            rrb.TimeSeriesView(origin="plots/energy", name="energy"),
+        ),
+        rrb.Tabs(
+            rrb.TextDocumentView(origin="run/metrics", name="metrics"),
+            rrb.TextDocumentView(origin="run/scenario", name="scenario"),
+        ),
+    )
+    controls = rrb.EyeControls3D(tracking_entity="world/vehicle")
+    if eye is not None:
+        controls = rrb.EyeControls3D(
+            position=eye[0], look_target=eye[1], tracking_entity="world/vehicle"
+        )
+    view3d = rrb.Spatial3DView(origin="world", name="guideway and vehicle", eye_controls=controls)
+    return rrb.Blueprint(
+        rrb.Horizontal(view3d, plots, column_shares=[3, 2]),
+        rrb.TimePanel(state="expanded", timeline=TIMELINE, play_state="playing", loop_mode="all"),
+        collapse_panels=True,
+    )
+
+
+def _box(size: tuple[float, float, float], centre: tuple[float, float, float]) -> Any:
+    import trimesh
+
+    box = trimesh.creation.box(extents=size)
+    box.apply_translation(centre)
+    return box
+
+
+def log_result(rec: rr.RecordingStream, result: SimulationResult, scenario: Scenario) -> None:
+    """Log a run into ``rec`` (static guideway and vehicle shapes, then every sample)."""
+    import rerun as rr
+
+    g = scenario.guideway
+    l_c = scenario.vehicle.arm_length_m
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    # the guideway: centreline, beam, station labels every 50 m
+    s = station_grid(g, 1.0)
+    fr = g.evaluate(s)
+    rec.log(
+        "world/guideway/centreline",
+        rr.LineStrips3D([fr.position_m], colors=[(90, 90, 90)]),
+        static=True,
+    )
+    beam = beam_mesh(g, BeamSection())
+    rec.log(
+        "world/guideway/beam",
+        rr.Mesh3D(
+            vertex_positions=beam.vertices,
+            triangle_indices=beam.faces,
+            vertex_normals=beam.vertex_normals,
+            albedo_factor=(170, 175, 185),
+        ),
+        static=True,
+    )
+    marks = np.arange(0.0, g.length_m + 1e-9, 50.0)
+    mf = g.evaluate(marks)
+    rec.log(
+        "world/guideway/stations",
+        rr.Points3D(
+            mf.position_m + 1.4 * mf.R[:, 2],
+            radii=0.25,
+            labels=[f"{x:.0f} m" for x in marks],
+            colors=[(60, 60, 60)],
+        ),
+        static=True,
+    )
+    # the vehicle's shapes, in their own frames
+    bogie = _box((1.6, 0.9, 0.6), (0.0, 0.0, 0.45))
+    cabin = _box((2.2, 1.4, 1.6), (0.0, 0.0, -l_c - 0.15))
+    rec.log(
+        "world/vehicle/bogie",
+        rr.Mesh3D(
+            vertex_positions=bogie.vertices,
+            triangle_indices=bogie.faces,
+            albedo_factor=(230, 120, 30),
+        ),
+        static=True,
+    )
+    rec.log(
+        "world/vehicle/cabin/body",
+        rr.Mesh3D(
+            vertex_positions=cabin.vertices,
+            triangle_indices=cabin.faces,
+            albedo_factor=(40, 110, 200),
+        ),
+        static=True,
+    )
+    rec.log(
+        "world/vehicle/cabin/arm",
+        rr.LineStrips3D(
+            np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, -l_c]]]), radii=0.05, colors=[(40, 40, 40)]
+        ),
+        static=True,
+    )
+    _log_samples(rec, result, scenario)
+    _log_text(rec, result, scenario)
+
+
+def _log_samples(rec: rr.RecordingStream, result: SimulationResult, scenario: Scenario) -> None:
+    import rerun as rr
+
+    g = scenario.guideway
+    t = result.t_s
+    times = [rr.TimeColumn(TIMELINE, duration=t)]
+    L = g.length_m
+    s = result["s_m"]
+    local = np.mod(s, L) if g.closed else np.clip(s, 0.0, L)
+    fr = g.evaluate(local)
+    from scipy.spatial.transform import Rotation
+
+    # the vehicle frame maps local (Sx, Sy, Sz) to world: the matrix whose columns are R's rows
+    quat_world = Rotation.from_matrix(np.transpose(fr.R, (0, 2, 1))).as_quat()  # xyzw
+    rec.send_columns(
+        "world/vehicle",
+        times,
+        rr.Transform3D.columns(translation=fr.position_m, quaternion=quat_world),
+    )
+    q = result["q_rad"]
+    quat = np.column_stack([np.sin(q / 2), 0 * q, 0 * q, np.cos(q / 2)])  # xyzw, about Sx
+    rec.send_columns("world/vehicle/cabin", times, rr.Transform3D.columns(quaternion=quat))
+    # arrows in world coordinates: propulsion at the bogie, wind and specific force at the cabin
+    l_c = scenario.vehicle.arm_length_m
+    Ay = np.cos(q)[:, None] * fr.R[:, 1] + np.sin(q)[:, None] * fr.R[:, 2]
+    Az = -np.sin(q)[:, None] * fr.R[:, 1] + np.cos(q)[:, None] * fr.R[:, 2]
+    cabin = fr.position_m - l_c * Az
+    propulsion = result["F_P_N"][:, None] * fr.R[:, 0] * FORCE_SCALE_M_PER_N
+    rec.send_columns(
+        "world/forces/propulsion",
+        times,
+        rr.Arrows3D.columns(vectors=propulsion, origins=fr.position_m + 0.9 * fr.R[:, 2]),
+    )
+    from atn_viz.dynamics.forces import wind_series
+
+    wind = wind_series(scenario.winds, t).T
+    rec.send_columns(
+        "world/forces/wind",
+        times,
+        rr.Arrows3D.columns(
+            vectors=wind * FORCE_SCALE_M_PER_N, origins=cabin - wind * FORCE_SCALE_M_PER_N
+        ),
+    )
+    f = (
+        result["longitudinal_mps2"][:, None] * fr.R[:, 0]
+        + result["lateral_mps2"][:, None] * Ay
+        + result["vertical_mps2"][:, None] * Az
+    )
+    rec.send_columns(
+        "world/forces/specific_force",
+        times,
+        rr.Arrows3D.columns(vectors=-f * SPECIFIC_FORCE_SCALE, origins=cabin),
+    )
+    s_ref = result["s_ref_m"]
+    if np.all(np.isfinite(s_ref)):
+        ref_local = np.mod(s_ref, L) if g.closed else np.clip(s_ref, 0.0, L)
+        ref = g.evaluate(ref_local)
+        rec.send_columns(
+            "world/reference",
+            times,
+            rr.Points3D.columns(positions=ref.position_m + 0.45 * ref.R[:, 2]),
+        )
+        rec.log(
+            "world/reference",
+            rr.Points3D.from_fields(radii=0.5, colors=[(120, 200, 120, 110)]),
+            static=True,
+        )
+    for entity, name in (
+        ("propulsion", "F_P"),
+        ("wind", "wind"),
+        ("specific_force", "specific force"),
+    ):
+        colour = {
+            "propulsion": (230, 120, 30),
+            "wind": (90, 160, 230),
+            "specific_force": (200, 40, 40),
+        }[entity]
+        rec.log(
+            f"world/forces/{entity}",
+            rr.Arrows3D.from_fields(colors=[colour], radii=0.04, labels=[name]),
+            static=True,
+        )
+    for path, key, scale, label, colour in SERIES:
+        values = result[key] * scale
+        if not np.any(np.isfinite(values)):
+            continue
+        rec.log(path, rr.SeriesLines(names=label, colors=[colour], widths=1.5), static=True)
+        rec.send_columns(path, times, rr.Scalars.columns(scalars=values))
+
+
+def _log_text(rec: rr.RecordingStream, result: SimulationResult, scenario: Scenario) -> None:
+    import rerun as rr
+
+    lines = [
+        f"# {scenario.name}",
+        "",
+        f"**end:** {result.end_reason}",
+        "",
+        f"guideway: {scenario.guideway.name} ({scenario.guideway.length_m:.1f} m)",
+        "",
+        "| metric | value |",
+        "|---|---|",
+    ]
+    for key, value in result.metrics.items():
+        shown = (
+            f"{value:.6g}" if isinstance(value, float) else ("–" if value is None else str(value))
+        )
+        lines.append(f"| {key} | {shown} |")
+    if result.curvature_jumps:
+        lines += ["", "The guideway has curvature jumps: the integrator stopped at each joint."]
+    rec.log(
+        "run/metrics",
+        rr.TextDocument("\n".join(lines), media_type=rr.MediaType.MARKDOWN),
+        static=True,
+    )
+    body = scenario.text or "(scenario built in Python, no file)"
+    rec.log(
+        "run/scenario",
+        rr.TextDocument(f"```toml\n{body}\n```", media_type=rr.MediaType.MARKDOWN),
+        static=True,
+    )
+
+
+def write_recording(result: SimulationResult, scenario: Scenario, path: Path) -> None:
+    """Write the recording of a run to ``path`` (complete, with its blueprint)."""
+    import rerun as rr
+
+    rec = rr.RecordingStream(APPLICATION_ID, send_properties=True)
+    g = scenario.guideway
+    start = g.at(float(result["s_m"][0]) % g.length_m if g.closed else float(result["s_m"][0]))
+    p0, R0 = start.position_m[0], start.R[0]
+    eye = (p0 - 18.0 * R0[0] + 9.0 * R0[1] + 7.0 * R0[2], p0)  # behind, to the left, above
+    rec.save(str(path), default_blueprint=blueprint(eye))
+    rec.send_recording_name(scenario.name)
+    log_result(rec, result, scenario)
+    rec.flush()
+    rec.disconnect()
+
+
+def write_recording_file(result: SimulationResult, scenario: Scenario, path: Path) -> Path:
+    """Write to a temporary name beside ``path`` and rename, so no half file is ever left."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.partial")
+    try:
+        write_recording(result, scenario, tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path

@@ -1,0 +1,220 @@
+"""Recordings: read back with rerun's own reader, verified by `rerun rrd verify`, and viewed
+in rerun's web viewer in a real headless browser."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rerun")
+import rerun.chunk as rc
+
+from atn_viz.cli import main
+from atn_viz.io.scenario_file import load_scenario
+from atn_viz.sim.runner import Simulation
+from atn_viz.viz.recording import SERIES, write_recording_file
+
+sys.path.insert(0, str(Path(__file__).parent))
+from browser_support import (
+    CHROMIUM_ARGS,
+    chromium_path,
+    colour_pixels,
+    free_port,
+    not_blank,
+    stop_process_group,
+    wait_for_port,
+)
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIOS = ROOT / "scenarios"
+DATA = Path(__file__).parent / "data"
+
+ENTITIES_3D = [
+    "/world/guideway/centreline",
+    "/world/guideway/beam",
+    "/world/guideway/stations",
+    "/world/vehicle",
+    "/world/vehicle/bogie",
+    "/world/vehicle/cabin",
+    "/world/vehicle/cabin/body",
+    "/world/vehicle/cabin/arm",
+    "/world/forces/propulsion",
+    "/world/forces/wind",
+    "/world/forces/specific_force",
+    "/world/reference",
+]
+
+
+def _read(path: Path) -> dict[str, dict[str, list]]:
+    """Entity path → column name → values, concatenated over the file's chunks."""
+    out: dict[str, dict[str, list]] = {}
+    import pyarrow as pa
+
+    for chunk in rc.RrdReader(path).store().stream().to_chunks():
+        batch = chunk.to_record_batch()
+        cols = {}
+        for name, column in zip(batch.schema.names, batch.columns, strict=True):
+            if pa.types.is_duration(column.type):  # nanoseconds, as plain integers
+                column = column.cast(pa.int64())
+            cols[name] = column.to_pylist()
+        entity = out.setdefault(chunk.entity_path, {})
+        for name, values in cols.items():
+            entity.setdefault(name, []).extend(values)
+    return out
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    scn, cg = load_scenario(SCENARIOS / "demo_controlled.toml")
+    result = Simulation(scn, cg).run()
+    path = tmp_path_factory.mktemp("rrd") / "demo.rrd"
+    write_recording_file(result, scn, path)
+    return result, scn, path
+
+
+def test_entities_and_series_read_back(demo):
+    result, _, path = demo
+    data = _read(path)
+    for entity in ENTITIES_3D:
+        assert entity in data, entity
+    n = len(result.t_s)
+    for entity, key, scale, _, _ in SERIES:
+        cols = data["/" + entity]
+        values = np.array([v[0] for v in cols["Scalars:scalars"]])
+        assert len(values) == n, entity
+        np.testing.assert_allclose(
+            values,
+            result[key] * scale,
+            rtol=0,
+            atol=1e-9 * max(1, np.abs(result[key] * scale).max()),
+        )
+        t = np.array(cols["sim_time"]) / 1e9
+        np.testing.assert_allclose(t, result.t_s, atol=2e-9)
+    # the vehicle's pose follows the bogie, one transform per sample
+    tr = np.array([v[0] for v in data["/world/vehicle"]["Transform3D:translation"]])
+    assert tr.shape == (n, 3)
+    np.testing.assert_allclose(tr[:, 0], result["x_m"], atol=1e-3)  # float32 storage
+    quat = np.array([v[0] for v in data["/world/vehicle/cabin"]["Transform3D:quaternion"]])
+    np.testing.assert_allclose(2 * np.arctan2(quat[:, 0], quat[:, 3]), result["q_rad"], atol=1e-6)
+
+
+def test_metrics_and_scenario_text(demo):
+    result, scn, path = demo
+    data = _read(path)
+    metrics = data["/run/metrics"]["TextDocument:text"][0][0]
+    assert scn.name in metrics and "end:** duration" in metrics
+    assert f"{result.metrics['max_tracking_error_m']:.6g}" in metrics
+    scenario = data["/run/scenario"]["TextDocument:text"][0][0]
+    assert 'kind = "feedback_linearization"' in scenario
+
+
+def test_blueprint_is_saved_and_file_verifies(demo):
+    _, _, path = demo
+    reader = rc.RrdReader(path)
+    assert len(reader.blueprints()) == 1 and len(reader.recordings()) == 1
+    rerun = shutil.which("rerun")
+    assert rerun is not None
+    proc = subprocess.run(
+        [rerun, "rrd", "verify", str(path)], capture_output=True, text=True, check=False
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert path.stat().st_size <= 10 * 1024 * 1024
+
+
+def test_failed_run_leaves_a_complete_recording(tmp_path, capsys):
+    rrd = tmp_path / "diverge.rrd"
+    assert main(["simulate", str(DATA / "diverge.toml"), "--rrd", str(rrd)]) == 3
+    assert rrd.exists() and not list(tmp_path.glob(".*partial*"))
+    data = _read(rrd)
+    assert "failed: diverged" in data["/run/metrics"]["TextDocument:text"][0][0]
+    assert len(data["/plots/cabin/q"]["Scalars:scalars"]) > 10
+    assert (
+        subprocess.run(
+            ["rerun", "rrd", "verify", str(rrd)], capture_output=True, check=False
+        ).returncode
+        == 0
+    )
+
+
+def test_no_half_file_under_the_final_name(tmp_path, demo, monkeypatch):
+    """A crash while writing leaves nothing under the final name."""
+    result, scn, _ = demo
+    import atn_viz.viz.recording as recording
+
+    def boom(*args, **kwargs):
+        raise RuntimeError("disk on fire")
+
+    monkeypatch.setattr(recording, "_log_text", boom)
+    target = tmp_path / "crash.rrd"
+    with pytest.raises(RuntimeError):
+        write_recording_file(result, scn, target)
+    assert not target.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_reproduce_writes_one_recording_per_run(tmp_path, capsys):
+    assert main(["reproduce", "controlled-feedforward", "--rrd-dir", str(tmp_path)]) == 0
+    names = sorted(p.name for p in tmp_path.glob("*.rrd"))
+    assert names == ["controlled_planar_4.rrd", "controlled_planar_feedforward_4.rrd"]
+
+
+def test_web_viewer_shows_the_recording(demo, tmp_path):
+    """rerun's own web viewer, served locally, in headless chromium (Playwright)."""
+    chromium = chromium_path()
+    sync_api = pytest.importorskip("playwright.sync_api")
+    path = demo[2]
+    web, grpc = free_port(), free_port()
+    env = {**os.environ, "RERUN_ANALYTICS": "false"}
+    server = subprocess.Popen(
+        [
+            "rerun",
+            "--serve-web",
+            "--bind",
+            "127.0.0.1",
+            "--web-viewer-port",
+            str(web),
+            "--port",
+            str(grpc),
+            str(path),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=env,
+        start_new_session=True,
+    )
+    try:
+        wait_for_port(web)
+        wait_for_port(grpc)
+        url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
+        with sync_api.sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS)
+            page = browser.new_page(viewport={"width": 1600, "height": 900})
+            logs: list[str] = []
+            page.on("console", lambda m: logs.append(m.text))
+            page.goto(url)
+            # the viewer draws on a canvas: wait until the recording is loaded and drawn,
+            # then look for the vehicle in the 3D view (left 58 % of the page)
+            shot = tmp_path / "rerun_web_viewer.png"
+            deadline = time.monotonic() + 90
+            cabin = bogie = 0
+            while time.monotonic() < deadline:
+                time.sleep(2.0)
+                page.screenshot(path=str(shot))
+                cabin = colour_pixels(shot, (0.0, 0.07, 0.58, 0.82), "blue")
+                bogie = colour_pixels(shot, (0.0, 0.07, 0.58, 0.82), "orange")
+                if cabin > 500 and bogie > 50:
+                    break
+            browser.close()
+        assert any("Wasm loaded" in line for line in logs)
+        assert not_blank(shot) > 0.05
+        assert cabin > 500 and bogie > 50, (
+            f"vehicle not visible: {cabin} cabin, {bogie} bogie pixels"
+        )
+    finally:
+        stop_process_group(server)
