@@ -27,8 +27,13 @@ def _parser() -> argparse.ArgumentParser:
     )
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
-    d = sub.add_parser("demo", help="the main job on the embedded demo loop: validate and export")
+    d = sub.add_parser(
+        "demo",
+        help="the main job on the embedded demo loop: validate, export, ride, open the editor",
+    )
     d.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out/)")
+    d.add_argument("--no-editor", action="store_true", help="stop after writing the files")
+    d.add_argument("--port", type=int, default=8080, help="the editor's port (default 8080)")
 
     v = sub.add_parser("validate", help="frame, continuity and design checks of a guideway")
     v.add_argument("guideway", type=Path)
@@ -45,6 +50,13 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--json", action="store_true", help="print one JSON object")
     rp.add_argument("--plots", type=Path, metavar="DIR", help="write PNG figures here")
     rp.add_argument("--rrd-dir", type=Path, metavar="DIR", help="write one recording per run")
+
+    ed = sub.add_parser("editor", help="the viser web editor: lay out, check and ride a guideway")
+    ed.add_argument("guideway", type=Path, nargs="?", help="guideway file (default: the demo loop)")
+    ed.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    ed.add_argument(
+        "--port", type=int, default=8080, help="port (default 8080; 0 picks a free one)"
+    )
 
     e = sub.add_parser("export", help="beam mesh (.glb/.stl/.obj) or station table (.csv)")
     e.add_argument("guideway", type=Path)
@@ -66,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
         "export": _export,
         "simulate": _simulate,
         "reproduce": _reproduce,
+        "editor": _editor,
     }[args.command]
     try:
         return int(handler(args))
@@ -212,6 +225,17 @@ def _reproduce(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _editor(args: argparse.Namespace) -> int:
+    from apps.editor import run_editor
+
+    if args.guideway is not None and not args.guideway.is_file():
+        raise InputError("file not found", str(args.guideway))
+    if not 0 <= args.port <= 65535:
+        raise InputError(f"must be 0..65535, got {args.port}", key="--port")
+    run_editor(args.guideway, host=args.host, port=args.port)
+    return EXIT_OK
+
+
 def _export(args: argparse.Namespace) -> int:
     if args.mesh is None and args.csv is None:
         raise InputError("give --mesh F.glb/.stl/.obj and/or --csv F", key="export")
@@ -286,7 +310,14 @@ def _demo(args: argparse.Namespace) -> int:
     print(f"all done in {time.perf_counter() - t0:.2f} s")
     if result.failed:
         return EXIT_RUN_FAILED
-    return EXIT_OK if report.passed else EXIT_CHECK_FAILED
+    if not report.passed:
+        return EXIT_CHECK_FAILED
+    if not args.no_editor:
+        from apps.editor import run_editor
+
+        print("\nstarting the editor on the demo loop (--no-editor to skip)", flush=True)
+        run_editor(None, port=args.port)
+    return EXIT_OK
 
 
 if __name__ == "__main__":

@@ -193,6 +193,106 @@ def recording_80s_bytes(repeats: int) -> Result:
     return result(_RECORDING["bytes"], "bytes", None, "target ≤ 10 MB (10,485,760 bytes)")
 
 
+def _editor_loop(tmp: Path) -> Any:
+    """A 20-PI closed loop of about 5 km in the editor (no browser; the server runs)."""
+    import math
+
+    from apps.editor import EditorApp
+    from atn_viz.viz.editor_state import EditorState
+
+    pts = []
+    for i in range(20):
+        a = 2 * math.pi * i / 20
+        pts.append(
+            {
+                "position_m": [800 * math.cos(a), 800 * math.sin(a), 8 + 5 * math.sin(3 * a)],
+                "radius_m": 300.0,
+                "spiral_m": 40.0,
+                "vertical_curve_m": 60.0,
+            }
+        )
+    doc = {
+        "name": "20-PI benchmark loop",
+        "closed": True,
+        "pi": pts,
+        "criteria": {"design_speed_mps": 12.0},
+    }
+    state = EditorState(doc, None, tmp, autosave_enabled=False)
+    state._rebuild()
+    return EditorApp(state, port=0, out_dir=tmp, background=False)
+
+
+@benchmark("editor_pi_move")
+def editor_pi_move(repeats: int) -> Result:
+    """A PI dragged: geometry, validation and scene updated (20 PIs, ~5 km; target ≤ 50 ms)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        app = _editor_loop(Path(tmp))
+        try:
+            x0, y0, z0 = app.state.points[3]["position_m"]
+            step = [0]
+
+            def drag() -> None:
+                step[0] += 1
+                app.dragging = True
+                app.request_move(3, (x0 + 0.5 * step[0], y0, z0))
+                app.process_pending()
+
+            drag()
+            value = median_time(drag, max(repeats, 9))
+            assert app.state.problem is None
+
+            def release() -> None:
+                app.end_drag()
+                app.process_pending()
+
+            def move_and_release() -> None:
+                drag()
+                release()
+
+            full = median_time(move_and_release, repeats)
+            length = app.state.guideway.length_m
+        finally:
+            app.stop()
+    return result(
+        value,
+        "s",
+        None,
+        f"{length:.0f} m loop; while dragging validation samples every 1 m (joints both "
+        f"sides); a move plus the full 0.25 m validation on release: {full * 1000:.0f} ms",
+    )
+
+
+@benchmark("editor_simulate")
+def editor_simulate(repeats: int) -> Result:
+    """The controlled 80 s run started from the editor's Simulate button, to the recording
+    on disk (target ≤ 2 s)."""
+    import tempfile
+
+    from apps.editor import EditorApp
+    from atn_viz.resources import default_guideway
+    from atn_viz.viz.editor_state import EditorState
+
+    with tempfile.TemporaryDirectory() as tmp:
+        state = EditorState.open(default_guideway(), workdir=Path(tmp), autosave_enabled=False)
+        state.path = None
+        app = EditorApp(state, port=0, out_dir=Path(tmp), background=False)
+        try:
+            app.simulate(wait=True)  # warm up
+            value = median_time(lambda: app.simulate(wait=True), repeats)
+            assert app.result is not None and app.result.t_s[-1] == 80.0
+            evals = app.result.rhs_evaluations
+        finally:
+            app.stop()
+    return result(
+        value,
+        "s",
+        None,
+        f"demo loop, general model, rtol 1e-8, {evals} RHS evaluations, recording written",
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument(

@@ -104,7 +104,7 @@ def test_export_bad_step(capsys, tmp_path):
 
 
 def test_demo_validates_and_exports(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path)]) == 0
+    assert main(["demo", "--out", str(tmp_path), "--no-editor"]) == 0
     out = capsys.readouterr().out
     assert "Demo loop" in out and "passed: 12 checks" in out
     mesh = trimesh.load(str(tmp_path / "demo_loop.glb"), force="mesh")

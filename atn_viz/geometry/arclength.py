@@ -8,6 +8,7 @@ level, integrated exactly, and the inverse is interpolated the same way, so ``s(
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
@@ -17,6 +18,10 @@ Array = NDArray[np.float64]
 Speed = Callable[[Array, NDArray[np.intp]], Array]
 
 _MAX_DEGREE = 128
+#: fitted pieces by a caller's key (the piece's defining numbers and length): the editor
+#: rebuilds a guideway per drag, and most of its pieces have not changed
+_FIT_CACHE: dict[Any, tuple[float, Array, Array, float]] = {}
+_FIT_CACHE_SIZE = 20000
 
 
 def _adaptive_cheb(f: Callable[[Array], Array]) -> Array:
@@ -41,7 +46,7 @@ class ArcLengthMap:
         Vectorized speed, smooth inside each piece.
     """
 
-    def __init__(self, edges: Array, speed: Speed):
+    def __init__(self, edges: Array, speed: Speed, keys: list[Any] | None = None):
         self.edges = np.asarray(edges, dtype=float)
         self.speed = speed
         m = len(self.edges) - 1
@@ -51,26 +56,48 @@ class ArcLengthMap:
         self._inverse: list[Array] = []
         for i in range(m):
             a, b = self.edges[i], self.edges[i + 1]
-            half = 0.5 * (b - a)
-            idx = np.full(1, i, dtype=np.intp)
-
-            def f(x: Array, a: float = a, half: float = half, i: int = i) -> Array:
-                return speed(a + (x + 1.0) * half, np.full(x.shape, i, dtype=np.intp))
-
-            coef = _adaptive_cheb(f)
-            if np.all(np.abs(coef[1:]) <= 1e-15 * abs(coef[0])):
-                v = float(speed(np.array([0.5 * (a + b)]), idx)[0])
-                self.constant_speed[i] = v
-                self.s_edges[i + 1] = self.s_edges[i] + v * (b - a)
-                self._forward.append(np.zeros(0))
-                self._inverse.append(np.zeros(0))
+            key = None if keys is None else (keys[i], float(b - a))
+            if key is not None and key in _FIT_CACHE:
+                const, forward, inverse, length = _FIT_CACHE[key]
+                self.constant_speed[i] = const
+                self.s_edges[i + 1] = self.s_edges[i] + length
+                self._forward.append(forward)
+                self._inverse.append(inverse)
                 continue
-            integral = cheb.chebint(coef, lbnd=-1.0) * half  # s − s_a as a series in x
-            self._forward.append(integral)
-            length = float(cheb.chebval(1.0, integral))
-            self.s_edges[i + 1] = self.s_edges[i] + length
-            self._inverse.append(self._build_inverse(integral, coef, half, length))
+            n_before = len(self._forward)
+            self._fit_piece(i, a, b, speed)
+            if key is not None and len(self._forward) > n_before:
+                if len(_FIT_CACHE) > _FIT_CACHE_SIZE:
+                    _FIT_CACHE.clear()
+                _FIT_CACHE[key] = (
+                    self.constant_speed[i],
+                    self._forward[i],
+                    self._inverse[i],
+                    float(self.s_edges[i + 1] - self.s_edges[i]),
+                )
         self.length = float(self.s_edges[-1])
+
+    def _fit_piece(self, i: int, a: float, b: float, speed: Speed) -> None:
+        """Fit piece ``i`` on ``[a, b]``: its forward series, inverse series and end station."""
+        half = 0.5 * (b - a)
+        idx = np.full(1, i, dtype=np.intp)
+
+        def f(x: Array, a: float = a, half: float = half, i: int = i) -> Array:
+            return speed(a + (x + 1.0) * half, np.full(x.shape, i, dtype=np.intp))
+
+        coef = _adaptive_cheb(f)
+        if np.all(np.abs(coef[1:]) <= 1e-15 * abs(coef[0])):
+            v = float(speed(np.array([0.5 * (a + b)]), idx)[0])
+            self.constant_speed[i] = v
+            self.s_edges[i + 1] = self.s_edges[i] + v * (b - a)
+            self._forward.append(np.zeros(0))
+            self._inverse.append(np.zeros(0))
+            return
+        integral = np.asarray(cheb.chebint(coef, lbnd=-1.0) * half, dtype=float)  # s − s_a in x
+        self._forward.append(integral)
+        length = float(cheb.chebval(1.0, integral))
+        self.s_edges[i + 1] = self.s_edges[i] + length
+        self._inverse.append(self._build_inverse(integral, coef, half, length))
 
     @staticmethod
     def _build_inverse(integral: Array, coef: Array, half: float, length: float) -> Array:
@@ -79,11 +106,12 @@ class ArcLengthMap:
         def x_of_sigma(sigma: Array) -> Array:
             target = 0.5 * (sigma + 1.0) * length
             x = sigma.copy()
-            for _ in range(50):
+            for _ in range(30):  # Newton: quadratic, so one more step after 1e-13 is exact
                 step = (cheb.chebval(x, integral) - target) / (cheb.chebval(x, coef) * half)
                 x = np.clip(x - step, -1.0, 1.0)
-                if np.max(np.abs(step)) < 1e-16:
-                    break
+                if np.max(np.abs(step)) < 1e-13:
+                    step = (cheb.chebval(x, integral) - target) / (cheb.chebval(x, coef) * half)
+                    return np.clip(x - step, -1.0, 1.0)
             return x
 
         return _adaptive_cheb(x_of_sigma)

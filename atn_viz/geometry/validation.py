@@ -131,11 +131,17 @@ def frenet_analysis(
     return errors, undefined, flips
 
 
-def validate(guideway: Guideway, criteria: Criteria | None = None) -> Report:
-    """Run every check of GEOMETRY.md ("Validation") on ``guideway``."""
+def validate(
+    guideway: Guideway, criteria: Criteria | None = None, step_m: float = tol.VALIDATION_STEP_M
+) -> Report:
+    """Run every check of GEOMETRY.md ("Validation") on ``guideway``.
+
+    ``step_m`` is the sampling step between joints (0.25 m; the editor may use a coarser
+    one while a point is being dragged).
+    """
     crit = criteria or guideway.criteria or Criteria()
     assert isinstance(crit, Criteria)
-    s = sample_stations(guideway)
+    s = sample_stations(guideway, step_m)
     frames = guideway.evaluate(s)
     joints = guideway.joints_s_m
     left, right = guideway.evaluate(joints, side="left"), guideway.evaluate(joints, side="right")

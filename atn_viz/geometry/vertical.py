@@ -101,7 +101,9 @@ class VerticalProfile:
         for _ in range(4):
             c = self._dcoef[-1]
             self._dcoef.append(c[:, 1:] * np.arange(1, c.shape[1])[None, :])
-        self.arc = ArcLengthMap(self.edges, self._speed)
+        # the speed on a piece depends only on its slope coefficients: reuse unchanged fits
+        keys = [tuple(row[1:]) for row in self.coef.tolist()]
+        self.arc = ArcLengthMap(self.edges, self._speed, keys)
         if not math.isfinite(self.arc.length):
             raise InputError("vertical profile has a non-finite length")
 

@@ -1,0 +1,1 @@
+"""Applications built from atn_viz pieces: the viser guideway editor."""

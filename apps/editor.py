@@ -1,0 +1,754 @@
+"""The guideway editor: a viser web app to lay out, check and ride a guideway.
+
+Thin: the design lives in :class:`atn_viz.viz.editor_state.EditorState`, the scene pieces in
+:mod:`atn_viz.viz.scene`, the simulation in :mod:`atn_viz.sim`. GUI callbacks change the
+state and mark what needs redrawing; dragging and simulating run off the callback thread.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from atn_viz.control.settings import Controller, Profile
+from atn_viz.dynamics.forces import WindGust
+from atn_viz.dynamics.vehicle import Vehicle
+from atn_viz.errors import InputError
+from atn_viz.geometry.criteria import Criteria
+from atn_viz.io.mesh import BeamSection, beam_mesh
+from atn_viz.sim.result import SimulationResult
+from atn_viz.sim.runner import Simulation
+from atn_viz.sim.scenario import Initial, Scenario, Solver
+from atn_viz.viz import scene as scene_math
+from atn_viz.viz.editor_state import (
+    CRITERIA_KEYS,
+    DRAG_VALIDATION_STEP_M,
+    MAX_UPLOAD_BYTES,
+    EditorState,
+)
+
+BEAM_COLOUR = (175, 180, 190)
+PI_COLOUR_OK, PI_COLOUR_BAD = (30, 30, 30), (220, 40, 40)
+
+
+def _wxyz_from_rows(R: np.ndarray) -> np.ndarray:
+    """viser's ``wxyz`` of the rotation whose columns are the guideway axes (rows of ``R``)."""
+    from scipy.spatial.transform import Rotation
+
+    x, y, z, w = Rotation.from_matrix(np.asarray(R).T).as_quat()  # scipy: xyzw
+    return np.array([w, x, y, z])
+
+
+class EditorApp:
+    """One editor server.
+
+    Parameters
+    ----------
+    state : EditorState
+    host, port : str, int
+        Where viser listens (127.0.0.1 unless told otherwise; port 0 picks a free one).
+    out_dir : Path
+        Where each run's recording is written.
+    """
+
+    def __init__(
+        self,
+        state: EditorState,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        out_dir: Path | None = None,
+        background: bool = True,
+    ):
+        import viser
+
+        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self.state = state
+        self.out_dir = out_dir or state.base_dir
+        self.lock = threading.RLock()
+        self.quantity = "curvature"
+        self.selected = 0
+        self.result: SimulationResult | None = None
+        self.run_scenario: Scenario | None = None
+        self.rrd_path: Path | None = None
+        self.runs = 0
+        self.playing = False
+        self.play_time = 0.0
+        self.message = ""
+        self._pending_move: tuple[int, tuple[float, float, float]] | None = None
+        self._drawn_version = -1
+        self._camera_set = False
+        self._pi_handles: list[Any] = []
+        self._check_buttons: list[Any] = []
+        self._sim_thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._build_gui()
+        self._build_scene_static()
+        self.redraw()
+        self._offer_restore()
+        if background:
+            threading.Thread(target=self._worker, daemon=True, name="editor-worker").start()
+
+    # -- lifecycle ------------------------------------------------------------------------
+    @property
+    def port(self) -> int:
+        return int(self.server.get_port())
+
+    def stop(self) -> None:
+        self._stop.set()
+        self.server.stop()
+
+    def _worker(self) -> None:
+        """Coalesce drags (only the latest position matters) and advance the playback."""
+        last = time.monotonic()
+        while not self._stop.is_set():
+            self.process_pending()
+            now = time.monotonic()
+            if self.playing and self.result is not None:
+                self.advance(now - last)
+            last = now
+            time.sleep(0.03)
+
+    def process_pending(self) -> None:
+        """Apply the latest requested point move (the worker calls this; tests may too).
+
+        While a drag is on, validation samples every 1 m (joints always, both sides); when
+        it ends, the full 0.25 m validation runs.
+        """
+        with self.lock:
+            move, self._pending_move = self._pending_move, None
+            released, self._drag_released = self._drag_released, False
+        if move is not None:
+            with self.lock:
+                self.state.validate_step_m = DRAG_VALIDATION_STEP_M if self.dragging else None
+                self.state.move_point(*move)
+                self.redraw()
+        if released:
+            with self.lock:
+                self.state.validate_step_m = None
+                self.state.revalidate()
+                self.redraw()
+
+    dragging = False
+    _drag_released = False
+
+    def end_drag(self) -> None:
+        with self.lock:
+            self.dragging = False
+            self._drag_released = True
+
+    # -- GUI ------------------------------------------------------------------------------
+    def _build_gui(self) -> None:
+        gui = self.server.gui
+        self.status = gui.add_markdown("")
+        tabs = gui.add_tab_group()
+        with tabs.add_tab("Design"):
+            self.colour_by = gui.add_dropdown(
+                "Colour by", scene_math.QUANTITIES, initial_value=self.quantity
+            )
+            self.colour_by.on_update(lambda _: self._set_quantity(self.colour_by.value))
+            self.point_pick = gui.add_dropdown("Point", self._point_names() or ("–",))
+            self.point_pick.on_update(lambda _: self._select(self.point_pick.value))
+            self.radius = gui.add_number("Radius [m]", 100.0, min=1.0, step=1.0)
+            self.spiral = gui.add_number("Spiral [m]", 40.0, min=0.0, step=1.0)
+            self.vcurve = gui.add_number("Vertical curve [m]", 40.0, min=0.0, step=1.0)
+            for handle, key in (
+                (self.radius, "radius_m"),
+                (self.spiral, "spiral_m"),
+                (self.vcurve, "vertical_curve_m"),
+            ):
+                handle.on_update(lambda _, h=handle, k=key: self._set_field(k, h.value))
+            self.add_btn = gui.add_button("Add point after")
+            self.add_btn.on_click(lambda _: self.add_point())
+            self.del_btn = gui.add_button("Delete point")
+            self.del_btn.on_click(lambda _: self.delete_point())
+            self.undo_btn = gui.add_button("Undo")
+            self.undo_btn.on_click(lambda _: self._history(self.state.undo))
+            self.redo_btn = gui.add_button("Redo")
+            self.redo_btn.on_click(lambda _: self._history(self.state.redo))
+            with gui.add_folder("Design criteria", expand_by_default=False):
+                crit = self.state.guideway.criteria if self.state.guideway else Criteria()
+                self.criteria_inputs = {}
+                for key in CRITERIA_KEYS:
+                    value = getattr(crit, key)
+                    h = gui.add_number(key, float(value if value is not None else 12.0), min=0.0)
+                    h.on_update(lambda _, k=key, hh=h: self._set_criterion(k, hh.value))
+                    self.criteria_inputs[key] = h
+        with tabs.add_tab("Check"):
+            self.checks_md = gui.add_markdown("")
+            self.checks_folder = gui.add_folder("Failing checks: click to show")
+            self.profile_plot: Any = None
+        with tabs.add_tab("Simulate"):
+            self.sim_inputs = {
+                "bogie_pole": gui.add_number("Bogie pole λ [1/s]", 4.0, min=0.05),
+                "tilt_pole": gui.add_number("Tilt pole λ [1/s]", 6.0, min=0.05),
+                "cruise": gui.add_number("Cruise speed [m/s]", 12.0, min=0.5),
+                "accel": gui.add_number("Max acceleration [m/s²]", 1.2, min=0.05),
+                "dwell": gui.add_number("Dwell [s]", 0.0, min=0.0),
+                "distance": gui.add_number("Trip distance [m]", 700.0, min=1.0),
+                "duration": gui.add_number("Duration [s]", 80.0, min=1.0),
+                "wind_peak": gui.add_number("Gust peak [N]", 300.0),
+                "wind_start": gui.add_number("Gust start [s]", 30.0, min=0.0),
+                "wind_end": gui.add_number("Gust end [s]", 50.0, min=0.0),
+                "bogie_mass": gui.add_number("Bogie mass [kg]", 1400.0, min=1.0),
+                "cabin_mass": gui.add_number("Cabin mass [kg]", 100.0, min=1.0),
+            }
+            self.sim_btn = gui.add_button("Simulate")
+            self.sim_btn.on_click(lambda _: self.simulate())
+            self.progress = gui.add_progress_bar(0.0, visible=False)
+            self.play_box = gui.add_checkbox("Play", False)
+            self.play_box.on_update(lambda _: setattr(self, "playing", bool(self.play_box.value)))
+            self.speed = gui.add_slider(
+                "Playback speed", min=0.25, max=8.0, step=0.25, initial_value=1.0
+            )
+            self.time_slider = gui.add_slider(
+                "Time [s]", min=0.0, max=1.0, step=0.01, initial_value=0.0
+            )
+            self.time_slider.on_update(lambda _: self._seek(self.time_slider.value))
+            self.run_plot: Any = None
+            self.metrics_md = gui.add_markdown("")
+            self.rrd_btn = gui.add_button("Download recording (.rrd)", visible=False)
+            self.rrd_btn.on_click(lambda e: self._download_rrd(e.client))
+        with tabs.add_tab("Files"):
+            self.upload = gui.add_upload_button(
+                "Open TOML / CSV", mime_type=".toml,.csv,text/plain,text/csv"
+            )
+            self.upload.on_upload(lambda e: self._on_upload(self.upload.value))
+            self.save_btn = gui.add_button("Download guideway (.toml)")
+            self.save_btn.on_click(
+                lambda e: self._send(
+                    e.client, self._file_stem() + ".toml", self.state.to_toml().encode()
+                )
+            )
+            self.mesh_btn = gui.add_button("Download beam mesh (.glb)")
+            self.mesh_btn.on_click(
+                lambda e: self._send(e.client, self._file_stem() + ".glb", self.mesh_bytes())
+            )
+            self.files_md = gui.add_markdown("")
+            self.restore_btn = gui.add_button("Restore autosaved design", visible=False)
+            self.restore_btn.on_click(lambda _: self.restore())
+
+    def _point_names(self) -> tuple[str, ...]:
+        return tuple(f"PI {i}" for i in range(len(self.state.points)))
+
+    def _file_stem(self) -> str:
+        return self.state.path.stem if self.state.path else "design"
+
+    # -- actions (the GUI's callbacks end here; tests call them directly too) -------------
+    def request_move(self, i: int, position: tuple[float, float, float]) -> None:
+        """A gizmo moved: remember the latest position; the worker rebuilds."""
+        with self.lock:
+            self._pending_move = (i, (float(position[0]), float(position[1]), float(position[2])))
+
+    def _select(self, name: str) -> None:
+        m = re.match(r"PI (\d+)", name or "")
+        if not m:
+            return
+        with self.lock:
+            self.selected = int(m.group(1))
+            pt = self.state.points[self.selected] if self.selected < len(self.state.points) else {}
+            self._quiet = True
+            self.radius.value = float(pt.get("radius_m", 100.0))
+            self.spiral.value = float(pt.get("spiral_m", 0.0))
+            self.vcurve.value = float(pt.get("vertical_curve_m", 0.0))
+            self._quiet = False
+
+    _quiet = False
+
+    def _set_field(self, key: str, value: float) -> None:
+        if self._quiet or not self.state.editable:
+            return
+        with self.lock:
+            current = self.state.points[self.selected].get(key)
+            if current is not None and float(current) == float(value):
+                return
+            self.state.set_point(self.selected, **{key: float(value)})
+            self.redraw()
+
+    def _set_criterion(self, key: str, value: float) -> None:
+        with self.lock:
+            self.state.set_criteria(**{key: float(value)})
+            self.redraw()
+
+    def _set_quantity(self, q: str) -> None:
+        with self.lock:
+            self.quantity = q
+            self._drawn_version = -1
+            self.redraw()
+
+    def add_point(self) -> None:
+        with self.lock:
+            self.state.add_point_after(self.selected)
+            self.redraw()
+
+    def delete_point(self) -> None:
+        with self.lock:
+            self.state.delete_point(self.selected)
+            self.selected = min(self.selected, len(self.state.points) - 1)
+            self.redraw()
+
+    def _history(self, step: Any) -> None:
+        with self.lock:
+            step()
+            self.redraw()
+
+    def restore(self) -> None:
+        with self.lock:
+            self.state.restore()
+            self.restore_btn.visible = False
+            self.redraw()
+
+    def _offer_restore(self) -> None:
+        pending = self.state.pending_restore()
+        self.restore_btn.visible = pending is not None
+        if pending is not None:
+            self.files_md.content = (
+                f"An autosaved design `{self.state.autosave_path.name}` differs from the "
+                "opened file: **Restore** takes it back (undo returns to the file)."
+            )
+
+    def _on_upload(self, uploaded: Any) -> None:
+        name, content = uploaded.name, uploaded.content
+        try:
+            with self.lock:
+                self.load_upload(name, content)
+        except InputError as exc:
+            self.message = f"⚠️ rejected: {exc.one_line()}"
+            self._show_status()
+
+    def load_upload(self, name: str, content: bytes) -> None:
+        """Open an uploaded TOML guideway, or a CSV point table as a read-only guideway."""
+        if len(content) > MAX_UPLOAD_BYTES:
+            raise InputError(f"upload of {len(content) / 1e6:.1f} MB refused (limit 5 MB)", name)
+        safe = re.sub(r"[^A-Za-z0-9._-]", "_", Path(name).name) or "upload"
+        if safe.lower().endswith(".csv"):
+            from atn_viz.io.guideway_file import read_point_csv
+
+            target = self.out_dir / safe
+            target.write_bytes(content)
+            try:
+                read_point_csv(target)
+            except InputError:
+                target.unlink(missing_ok=True)
+                raise
+            toml = f'name = "{Path(safe).stem}"\nclosed = false\n\n[points]\ncsv = "{safe}"\n'
+            self.state.path = self.out_dir / (Path(safe).stem + ".toml")
+            self.state.load_bytes(Path(safe).stem + ".toml", toml.encode())
+        else:
+            self.state.load_bytes(safe, content)
+        self.message = f"opened {safe}"
+        self.selected = 0
+        self.redraw()
+
+    # -- simulation -------------------------------------------------------------------------
+    def scenario(self) -> Scenario:
+        """The controlled run the Simulate tab describes, on the guideway on screen."""
+        g = self.state.guideway
+        assert g is not None
+        v = {k: float(h.value) for k, h in self.sim_inputs.items()}
+        vehicle = Vehicle(
+            bogie_mass_kg=v["bogie_mass"], cabin_mass_kg=v["cabin_mass"], model="general"
+        )
+        lam_q = v["tilt_pole"]
+        controller = Controller(
+            model="general",
+            bogie_poles=(-v["bogie_pole"], -v["bogie_pole"]),
+            tilt_poles=(-lam_q, -lam_q),
+            feedforward=True,
+            tilt_preview_s=min(2.0 / lam_q, 10.0),
+        )
+        distance = v["distance"] if g.closed else min(v["distance"], g.length_m - 1e-6)
+        profile = Profile(v["accel"], v["cruise"], distance, v["dwell"])
+        winds: tuple[WindGust, ...] = ()
+        if v["wind_peak"] != 0 and v["wind_end"] > v["wind_start"]:
+            winds = (WindGust(v["wind_peak"], v["wind_start"], v["wind_end"], (0.0, 1.0, 0.0)),)
+        # interactive runs: rtol = atol = 1e-8 moves s by ~3e-8 m against 1e-10, at half the cost
+        return Scenario(
+            solver=Solver("DOP853", 1e-8, 1e-8),
+            guideway=g,
+            duration_s=v["duration"],
+            vehicle=vehicle,
+            initial=Initial(),
+            open_loop=None,
+            controller=controller,
+            profile=profile,
+            winds=winds,
+            name=f"{g.name}: editor run {self.runs + 1}",
+            text=self._scenario_text(v),
+        )
+
+    def _scenario_text(self, v: dict[str, float]) -> str:
+        lines = ["# the editor's Simulate tab"] + [f"# {k} = {x:g}" for k, x in v.items()]
+        return "\n".join(lines)
+
+    def simulate(self, wait: bool = False) -> None:
+        """Run the controlled simulation in the background; ``wait`` blocks (tests)."""
+        if self._sim_thread is not None and self._sim_thread.is_alive():
+            return
+        try:
+            scn = self.scenario()
+        except InputError as exc:
+            self.message = f"⚠️ cannot simulate: {exc.one_line()}"
+            self._show_status()
+            return
+        self.sim_btn.disabled = True
+        self.progress.visible = True
+        self.progress.value = 0.0
+
+        def run() -> None:
+            try:
+                result = Simulation(scn).run(
+                    progress=lambda f: setattr(self.progress, "value", 100.0 * f)
+                )
+                from atn_viz.viz.recording import write_recording_file
+
+                self.runs += 1
+                self.out_dir.mkdir(parents=True, exist_ok=True)
+                path = write_recording_file(
+                    result, scn, self.out_dir / f"{self._file_stem()}_run{self.runs}.rrd"
+                )
+                with self.lock:
+                    self.result, self.run_scenario, self.rrd_path = result, scn, path
+                    self.message = (
+                        f"simulated {result.t_s[-1]:.1f} s in {result.metrics['wall_s']:.2f} s "
+                        f"({result.end_reason}); recording {path.name}"
+                    )
+                    self._show_run()
+            except InputError as exc:
+                self.message = f"⚠️ cannot simulate: {exc.one_line()}"
+            except Exception as exc:  # a failed run must not take the editor down
+                self.message = f"⚠️ simulation failed: {type(exc).__name__}: {exc}"
+            finally:
+                self.sim_btn.disabled = False
+                self.progress.visible = False
+                self._show_status()
+
+        self._sim_thread = threading.Thread(target=run, daemon=True, name="editor-sim")
+        self._sim_thread.start()
+        if wait:
+            self._sim_thread.join()
+
+    def _show_run(self) -> None:
+        r = self.result
+        assert r is not None
+        self.time_slider.max = float(r.t_s[-1])
+        self.play_time = 0.0
+        self.time_slider.value = 0.0
+        rows = ["| metric | value |", "|---|---|"]
+        for k, v in r.metrics.items():
+            rows.append(f"| {k} | {v:.4g} |" if isinstance(v, float) else f"| {k} | {v} |")
+        self.metrics_md.content = "\n".join(rows)
+        import viser.uplot as up
+
+        data = (r.t_s, r["tracking_error_m"], np.degrees(r["q_rad"]), r["lateral_mps2"])
+        series = (
+            up.Series(label="t [s]"),
+            up.Series(label="tracking error [m]", stroke="#d62728"),
+            up.Series(label="tilt [deg]", stroke="#1f77b4"),
+            up.Series(label="lateral [m/s²]", stroke="#2ca02c"),
+        )
+        if self.run_plot is not None:
+            self.run_plot.remove()
+        self.run_plot = self.server.gui.add_uplot(
+            data,
+            series,
+            title="run",
+            aspect=1.6,
+            scales={"x": up.Scale(time=False)},
+            order=self.metrics_md.order - 0.5,
+        )
+        self.rrd_btn.visible = True
+        self.vehicle_frame.visible = True
+        self._pose(0.0)
+
+    def advance(self, dt: float) -> None:
+        r = self.result
+        if r is None:
+            return
+        self.play_time += dt * float(self.speed.value)
+        if self.play_time > r.t_s[-1]:
+            self.play_time = 0.0
+        self._pose(self.play_time)
+
+    def _seek(self, t: float) -> None:
+        if self.result is not None and abs(t - self.play_time) > 1e-6:
+            self.play_time = float(t)
+            self._pose(self.play_time)
+
+    def _pose(self, t: float) -> None:
+        r, scn = self.result, self.run_scenario
+        if r is None or scn is None:
+            return
+        i = int(np.clip(np.searchsorted(r.t_s, t), 0, len(r.t_s) - 1))
+        g = scn.guideway
+        s = float(r["s_m"][i])
+        fr = g.at(s % g.length_m if g.closed else min(max(s, 0.0), g.length_m))
+        self.vehicle_frame.position = fr.position_m[0]
+        self.vehicle_frame.wxyz = _wxyz_from_rows(fr.R[0])
+        q = float(r["q_rad"][i])
+        self.cabin_frame.wxyz = np.array([math.cos(q / 2), math.sin(q / 2), 0.0, 0.0])
+        if abs(self.time_slider.value - r.t_s[i]) > 0.05:
+            self.time_slider.value = float(r.t_s[i])
+
+    def _download_rrd(self, client: Any) -> None:
+        if self.rrd_path is not None and self.rrd_path.exists():
+            self._send(client, self.rrd_path.name, self.rrd_path.read_bytes())
+
+    def _send(self, client: Any, name: str, content: bytes) -> None:
+        target = client if client is not None else self.server
+        target.send_file_download(name, content)
+
+    def mesh_bytes(self) -> bytes:
+        assert self.state.guideway is not None
+        data = beam_mesh(self.state.guideway).export(file_type="glb")
+        assert isinstance(data, bytes)
+        return data
+
+    # -- drawing ----------------------------------------------------------------------------
+    def _build_scene_static(self) -> None:
+        sc = self.server.scene
+        self.vehicle_frame = sc.add_frame("/vehicle", show_axes=False, visible=False)
+        sc.add_box(
+            "/vehicle/bogie",
+            color=(230, 120, 30),
+            dimensions=(1.6, 0.9, 0.6),
+            position=(0.0, 0.0, 0.45),
+        )
+        self.cabin_frame = sc.add_frame("/vehicle/cabin", show_axes=False)
+        sc.add_box(
+            "/vehicle/cabin/body",
+            color=(40, 110, 200),
+            dimensions=(2.2, 1.4, 1.6),
+            position=(0.0, 0.0, -0.9),
+        )
+        self.problem_marker = sc.add_icosphere(
+            "/problem", radius=4.0, color=PI_COLOUR_BAD, visible=False
+        )
+        self.check_marker = sc.add_icosphere(
+            "/check_marker", radius=2.5, color=(255, 0, 200), visible=False
+        )
+
+    def redraw(self) -> None:
+        """Bring the scene and panels up to date with the state (cheap when nothing changed)."""
+        st = self.state
+        if st.version == self._drawn_version:
+            return
+        self._drawn_version = st.version
+        g = st.guideway
+        if g is not None:
+            crit = g.criteria if isinstance(g.criteria, Criteria) else Criteria()
+            sampled = scene_math.sample(g, crit, step_m=max(1.0, g.length_m / 4000.0))
+            self._draw_guideway(g, sampled)
+            self._draw_points()
+            self._draw_checks()
+            self._draw_profile(sampled)
+        self._show_status()
+        names = self._point_names()
+        if names and tuple(self.point_pick.options) != names:
+            self.point_pick.options = names
+        if names:
+            self.point_pick.value = names[min(self.selected, len(names) - 1)]
+            self._select(self.point_pick.value)
+        editable = st.editable
+        for h in (self.radius, self.spiral, self.vcurve, self.add_btn, self.del_btn):
+            h.disabled = not editable
+
+    def _draw_guideway(self, g: Any, sampled: scene_math.Sampled) -> None:
+        sc = self.server.scene
+        mesh = beam_mesh(g, BeamSection(), step_m=max(1.0, g.length_m / 3000.0))
+        sc.add_mesh_simple(
+            "/guideway/beam",
+            np.asarray(mesh.vertices, dtype=np.float32),
+            np.asarray(mesh.faces, dtype=np.uint32),
+            color=BEAM_COLOUR,
+        )
+        p = sampled.frames.position_m + 1.2 * sampled.frames.R[:, 2]
+        values = sampled.values[self.quantity]
+        if self.quantity == "comfort margin":  # red where the margin runs out
+            c = scene_math.colours(-values, -1.0, 0.2)
+        else:
+            c = scene_math.colours(values)
+        segs = np.stack([p[:-1], p[1:]], axis=1)
+        cols = np.stack([c[:-1], c[1:]], axis=1)
+        sc.add_line_segments("/guideway/centreline", segs.astype(np.float32), cols, thickness=0.5)
+        supports = scene_math.support_columns(g)
+        if len(supports):
+            sc.add_line_segments(
+                "/guideway/supports", supports.astype(np.float32), (120, 120, 120), thickness=0.35
+            )
+        lo_xy, hi_xy = (
+            sampled.frames.position_m[:, :2].min(0),
+            sampled.frames.position_m[:, :2].max(0),
+        )
+        centre = 0.5 * (lo_xy + hi_xy)
+        size = float(max(hi_xy - lo_xy)) + 200.0
+        sc.add_grid(
+            "/ground",
+            width=size,
+            height=size,
+            position=(float(centre[0]), float(centre[1]), 0.0),
+            cell_size=10.0,
+            section_size=100.0,
+        )
+        if not self._camera_set:  # the first view: the whole guideway from the south-west, above
+            self._camera_set = True
+            z = float(sampled.frames.position_m[:, 2].mean())
+            look = np.array([centre[0], centre[1], z])
+            cam = self.server.initial_camera
+            cam.look_at = look
+            cam.position = look + np.array([-0.25, -0.6, 0.45]) * size
+            cam.up = (0.0, 0.0, 1.0)
+            cam.far = 20.0 * size
+            cam.near = 0.5
+
+    def _draw_points(self) -> None:
+        """PI gizmos, labels and dots; reused while the count is unchanged, so a drag in
+        progress is never interrupted by its own gizmo being replaced."""
+        sc = self.server.scene
+        pts = self.state.points
+        bad = self.state.problem.point if self.state.problem else None
+        if len(self._pi_handles) != len(pts):
+            for handles in self._pi_handles:
+                for h in handles:
+                    h.remove()
+            self._pi_handles = []
+            for i in range(len(pts)):
+                ctl = sc.add_transform_controls(
+                    f"/pi/{i}",
+                    scale=12.0,
+                    disable_rotations=True,
+                    translation_limits=((-1e5, 1e5), (-1e5, 1e5), (-100.0, 500.0)),
+                )
+                ctl.on_update(lambda _, i=i, c=ctl: self.request_move(i, tuple(c.position)))
+                ctl.on_drag_start(lambda _: setattr(self, "dragging", True))
+                ctl.on_drag_end(lambda _: self.end_drag())
+                label = sc.add_label(f"/pi/{i}/label", f"PI {i}", position=(0.0, 0.0, 4.0))
+                dot = sc.add_icosphere(f"/pi/{i}/dot", radius=1.5, color=PI_COLOUR_OK)
+                self._pi_handles.append((ctl, label, dot))
+        for i, (pt, (ctl, label, dot)) in enumerate(zip(pts, self._pi_handles, strict=True)):
+            pos = np.asarray(pt["position_m"], dtype=float)
+            if np.linalg.norm(np.asarray(ctl.position) - pos) > 1e-9:
+                ctl.position = pos
+            ctl.visible = self.state.editable
+            text = (
+                f"PI {i}"
+                + (f"  R {pt['radius_m']:g} m" if "radius_m" in pt else "")
+                + ("  ⚠" if i == bad else "")
+            )
+            if label.text != text:
+                label.text = text
+            dot.color = PI_COLOUR_BAD if i == bad else PI_COLOUR_OK
+        if bad is not None and bad < len(pts):
+            self.problem_marker.position = np.asarray(pts[bad]["position_m"], dtype=float)
+            self.problem_marker.visible = True
+        else:
+            self.problem_marker.visible = False
+
+    def _draw_checks(self) -> None:
+        rep = self.state.report
+        if rep is None:
+            return
+        rows = ["| check | result | worst | limit | at s [m] |", "|---|---|---|---|---|"]
+        for c in rep.checks:
+            result = "skip" if c.skipped else ("✅" if c.passed else "❌")
+            val = "–" if c.value is None else f"{c.value:.3g}"
+            lim = "–" if c.limit is None else f"{c.limit:.3g}"
+            at = "–" if c.at_s_m is None else f"{c.at_s_m:.1f}"
+            rows.append(f"| {c.name} | {result} | {val} | {lim} | {at} |")
+        self.checks_md.content = "\n".join(rows)
+        for b in self._check_buttons:
+            b.remove()
+        self._check_buttons = []
+        with self.checks_folder:
+            for c in rep.checks:
+                if not c.passed and c.at_s_m is not None:
+                    b = self.server.gui.add_button(
+                        f"Show {c.name} at s = {c.at_s_m:.1f} m", color="red"
+                    )
+                    b.on_click(lambda e, s=c.at_s_m: self._show_station_clicked(s, e.client))
+                    self._check_buttons.append(b)
+
+    def _show_station_clicked(self, s_m: float, client: Any) -> None:
+        self.show_station(s_m, client)
+
+    def show_station(self, s_m: float, client: Any = None) -> np.ndarray:
+        """Mark station ``s_m`` and move the camera(s) there; returns the marked point."""
+        g = self.state.guideway
+        assert g is not None
+        fr = g.at(s_m % g.length_m if g.closed else min(max(s_m, 0.0), g.length_m))
+        p = fr.position_m[0]
+        self.check_marker.position = p
+        self.check_marker.visible = True
+        clients = [client] if client is not None else list(self.server.get_clients().values())
+        for cl in clients:
+            cl.camera.look_at = p
+            cl.camera.position = (
+                p - 40.0 * fr.R[0, 0] + 25.0 * fr.R[0, 1] + 25.0 * np.array([0, 0, 1.0])
+            )
+        return np.asarray(p)
+
+    def _draw_profile(self, sampled: scene_math.Sampled) -> None:
+        import viser.uplot as up
+
+        data = (sampled.s_m, sampled.values["curvature"], sampled.values[self.quantity])
+        series = (
+            up.Series(label="s [m]"),
+            up.Series(label="curvature [1/km]", stroke="#1f77b4"),
+            up.Series(
+                label=f"{self.quantity} [{scene_math.UNITS[self.quantity]}]", stroke="#d62728"
+            ),
+        )
+        if self.profile_plot is not None:
+            self.profile_plot.remove()
+        self.profile_plot = self.server.gui.add_uplot(
+            data,
+            series,
+            title="along the guideway",
+            aspect=1.6,
+            scales={"x": up.Scale(time=False)},
+            order=self.checks_md.order + 0.5,
+        )
+
+    def _show_status(self) -> None:
+        st = self.state
+        lines = []
+        g = st.guideway
+        if g is not None:
+            passed = st.report.passed if st.report else None
+            verdict = "all checks pass" if passed else "some checks fail (see Check)"
+            ro = "" if st.editable else " — read-only layout (view, validate, simulate)"
+            lines.append(f"**{g.name}**: {g.length_m:.1f} m, {len(st.points)} PIs, {verdict}{ro}")
+        if st.problem is not None:
+            lines.append(f"⚠️ {st.problem.message} — the last valid guideway stays on screen")
+        if self.message:
+            lines.append(self.message)
+        if st.autosave_enabled:
+            lines.append(f"autosave: `{st.autosave_path}`")
+        self.status.content = "  \n".join(lines)
+
+
+def run_editor(path: Path | None, host: str = "127.0.0.1", port: int = 8080) -> None:
+    """``atn-viz editor``: open ``path`` (default: the demo loop) and serve until Ctrl-C."""
+    from atn_viz.resources import default_guideway
+
+    target = path or default_guideway()
+    state = EditorState.open(target, workdir=Path.cwd())
+    if path is None:  # the shipped file stays untouched: autosave into the working directory
+        state.path = None
+    app = EditorApp(state, host=host, port=port, out_dir=Path.cwd() / "out")
+    shown = "127.0.0.1" if host in ("0.0.0.0", "") else host
+    print(f"atn-viz editor: http://{shown}:{app.port}  (Ctrl-C to stop)", flush=True)
+    app.simulate()
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        app.stop()
+
+
+__all__ = ["EditorApp", "run_editor"]

@@ -1,0 +1,332 @@
+"""The editor's state: the design document, its last valid guideway, undo/redo, autosave.
+
+Pure logic, no viser: every GUI callback calls one method here, and the app redraws what
+:attr:`EditorState.version` says changed. An edit that makes the layout impossible keeps
+the edited document (nothing is lost) and the last valid guideway (nothing breaks), and
+records which point is at fault.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from atn_viz.errors import InputError
+from atn_viz.geometry.guideway import Guideway
+from atn_viz.geometry.validation import Report, validate
+from atn_viz.io.guideway_file import guideway_from_dict
+from atn_viz.io.toml_writer import dumps
+
+#: while a point is dragged the validator samples this coarsely (joints always, both sides);
+#: the full 0.25 m check runs when the drag ends
+DRAG_VALIDATION_STEP_M = 1.0
+#: uploads larger than this are refused
+MAX_UPLOAD_BYTES = 5 * 1024 * 1024
+UNDO_DEPTH = 200
+AUTOSAVE_SUFFIX = ".autosave.toml"
+CRITERIA_KEYS = (
+    "design_speed_mps",
+    "max_lateral_accel_mps2",
+    "max_tilt_deg",
+    "max_lateral_jerk_mps3",
+    "max_roll_rate_degps",
+    "max_grade",
+    "max_vertical_accel_mps2",
+)
+
+
+@dataclass
+class Problem:
+    """Why the current document is not the guideway on screen."""
+
+    message: str
+    point: int | None  # the offending PI, when the error names one
+
+
+@dataclass
+class EditorState:
+    """The design being edited.
+
+    Parameters
+    ----------
+    doc : dict
+        The guideway document (what its TOML file holds).
+    path : Path, optional
+        Where it came from; the autosave goes beside it (else into ``workdir``).
+    """
+
+    doc: dict[str, Any]
+    path: Path | None = None
+    workdir: Path = field(default_factory=Path.cwd)
+    guideway: Guideway | None = None
+    report: Report | None = None
+    problem: Problem | None = None
+    version: int = 0
+    undo_stack: list[dict[str, Any]] = field(default_factory=list)
+    redo_stack: list[dict[str, Any]] = field(default_factory=list)
+    autosave_enabled: bool = True
+    validate_step_m: float | None = None
+
+    # -- construction -------------------------------------------------------------------
+    @classmethod
+    def open(cls, path: Path, **kwargs: Any) -> EditorState:
+        """Open a guideway file (raises :class:`InputError` when it is not a valid one)."""
+        from atn_viz.io.fields import read_toml
+
+        state = cls(read_toml(path), Path(path), **kwargs)
+        state._rebuild()
+        if state.guideway is None:
+            assert state.problem is not None
+            raise InputError(state.problem.message, str(path))
+        return state
+
+    @property
+    def editable(self) -> bool:
+        """Only control-point layouts are edited; segments and point tables are read-only."""
+        return "pi" in self.doc
+
+    @property
+    def points(self) -> list[dict[str, Any]]:
+        return list(self.doc.get("pi", []))
+
+    @property
+    def source(self) -> str:
+        return str(self.path) if self.path else "<editor>"
+
+    @property
+    def base_dir(self) -> Path:
+        return self.path.parent if self.path else self.workdir
+
+    @property
+    def autosave_path(self) -> Path:
+        if self.path is not None:
+            return self.path.with_name(self.path.stem + AUTOSAVE_SUFFIX)
+        return self.workdir / ("atn-viz-design" + AUTOSAVE_SUFFIX)
+
+    # -- rebuilding ---------------------------------------------------------------------
+    def _rebuild(self) -> bool:
+        """Build the guideway from the document; keep the last valid one on failure."""
+        try:
+            g = guideway_from_dict(copy.deepcopy(self.doc), self.source, self.base_dir)
+        except InputError as exc:
+            self.problem = Problem(exc.one_line(), _point_index(exc))
+            self.version += 1
+            return False
+        self.guideway = g
+        self.problem = None
+        self.report = self._validate(g)
+        self.version += 1
+        return True
+
+    def _validate(self, g: Guideway) -> Report:
+        if self.validate_step_m is None:
+            return validate(g)
+        return validate(g, step_m=self.validate_step_m)
+
+    def revalidate(self) -> None:
+        """Validate the guideway on screen again at the current step (after a drag ends)."""
+        if self.guideway is not None:
+            self.report = self._validate(self.guideway)
+            self.version += 1
+
+    def _edit(self, change: Any) -> bool:
+        """Apply ``change(doc)`` to a copy, push undo, rebuild, autosave."""
+        if not self.editable:
+            self.problem = Problem(
+                "this layout is read-only in the editor (only [[pi]] layouts are edited)", None
+            )
+            self.version += 1
+            return False
+        before = copy.deepcopy(self.doc)
+        new = copy.deepcopy(self.doc)
+        change(new)
+        if new == before:
+            return True
+        self.undo_stack.append(before)
+        del self.undo_stack[:-UNDO_DEPTH]
+        self.redo_stack.clear()
+        self.doc = new
+        ok = self._rebuild()
+        self.autosave()
+        return ok
+
+    # -- edits --------------------------------------------------------------------------
+    def move_point(self, i: int, position_m: tuple[float, float, float]) -> bool:
+        """Move PI ``i`` (the gizmo's drag); returns False when the layout became impossible."""
+        if not all(math.isfinite(v) for v in position_m):
+            self.problem = Problem(f"pi[{i}]: position must be finite", i)
+            self.version += 1
+            return False
+
+        def change(doc: dict[str, Any]) -> None:
+            doc["pi"][i]["position_m"] = [float(v) for v in position_m]
+
+        return self._edit(change)
+
+    def set_point(self, i: int, **values: float | None) -> bool:
+        """Set ``radius_m``, ``spiral_m`` or ``vertical_curve_m`` of PI ``i`` (None removes it)."""
+        allowed = {"radius_m", "spiral_m", "vertical_curve_m"}
+        unknown = set(values) - allowed
+        if unknown:
+            raise ValueError(f"unknown PI field {sorted(unknown)[0]}")
+
+        def change(doc: dict[str, Any]) -> None:
+            for k, v in values.items():
+                if v is None:
+                    doc["pi"][i].pop(k, None)
+                else:
+                    doc["pi"][i][k] = float(v)
+
+        return self._edit(change)
+
+    def _refuse_read_only(self) -> bool:
+        self.problem = Problem(
+            "this layout is read-only in the editor (only [[pi]] layouts are edited)", None
+        )
+        self.version += 1
+        return False
+
+    def add_point_after(self, i: int) -> bool:
+        """A new PI halfway to the next one (or beyond the last, along the last leg)."""
+        if not self.editable:
+            return self._refuse_read_only()
+        pts = self.points
+        n = len(pts)
+        a = pts[i]["position_m"]
+        if i + 1 < n or self.doc.get("closed", False):
+            b = pts[(i + 1) % n]["position_m"]
+            new = [0.5 * (a[k] + b[k]) for k in range(3)]
+        else:
+            prev = pts[i - 1]["position_m"] if i > 0 else [a[0] - 100.0, a[1], a[2]]
+            new = [2 * a[k] - prev[k] for k in range(3)]
+
+        def change(doc: dict[str, Any]) -> None:
+            template = {k: v for k, v in doc["pi"][i].items() if k != "position_m"}
+            if "radius_m" not in template:
+                template = {"radius_m": 100.0, "spiral_m": 40.0, "vertical_curve_m": 40.0}
+            doc["pi"].insert(i + 1, {"position_m": new, **template})
+
+        return self._edit(change)
+
+    def delete_point(self, i: int) -> bool:
+        if not self.editable:
+            return self._refuse_read_only()
+        if len(self.points) <= (3 if self.doc.get("closed", False) else 2):
+            self.problem = Problem("cannot delete: the layout needs its remaining points", i)
+            self.version += 1
+            return False
+
+        def change(doc: dict[str, Any]) -> None:
+            del doc["pi"][i]
+
+        return self._edit(change)
+
+    def set_criteria(self, **values: float) -> bool:
+        unknown = set(values) - set(CRITERIA_KEYS)
+        if unknown:
+            raise ValueError(f"unknown criterion {sorted(unknown)[0]}")
+
+        def change(doc: dict[str, Any]) -> None:
+            doc.setdefault("criteria", {}).update({k: float(v) for k, v in values.items()})
+
+        if not self.editable:  # criteria are design settings: allowed on read-only layouts
+            self.doc.setdefault("criteria", {}).update({k: float(v) for k, v in values.items()})
+            return self._rebuild()
+        return self._edit(change)
+
+    def undo(self) -> bool:
+        if not self.undo_stack:
+            return False
+        self.redo_stack.append(copy.deepcopy(self.doc))
+        self.doc = self.undo_stack.pop()
+        self._rebuild()
+        self.autosave()
+        return True
+
+    def redo(self) -> bool:
+        if not self.redo_stack:
+            return False
+        self.undo_stack.append(copy.deepcopy(self.doc))
+        self.doc = self.redo_stack.pop()
+        self._rebuild()
+        self.autosave()
+        return True
+
+    # -- files --------------------------------------------------------------------------
+    def to_toml(self) -> str:
+        return dumps(self.doc)
+
+    def load_bytes(self, name: str, content: bytes) -> None:
+        """Replace the design with an uploaded TOML file (CSV tables: see :meth:`add_table`).
+
+        Raises
+        ------
+        InputError
+            Too large, not TOML, not UTF-8, or not a valid guideway; the design is unchanged.
+        """
+        if len(content) > MAX_UPLOAD_BYTES:
+            raise InputError(f"upload of {len(content) / 1e6:.1f} MB refused (limit 5 MB)", name)
+        if not name.lower().endswith(".toml"):
+            raise InputError("only .toml guideway files (and .csv point tables) are accepted", name)
+        try:
+            doc = tomllib.loads(content.decode("utf-8"))
+        except UnicodeDecodeError:
+            raise InputError("not UTF-8 text", name) from None
+        except tomllib.TOMLDecodeError as exc:
+            raise InputError(f"not valid TOML ({exc})", name) from None
+        guideway_from_dict(copy.deepcopy(doc), name, self.base_dir)  # validate before replacing
+        self.undo_stack.append(copy.deepcopy(self.doc))
+        self.redo_stack.clear()
+        self.doc = doc
+        self._rebuild()
+        self.autosave()
+
+    def save(self, path: Path) -> Path:
+        """Write the document as TOML (temporary file, then rename)."""
+        path = Path(path)
+        tmp = path.with_name(f".{path.name}.partial")
+        tmp.write_text(self.to_toml(), encoding="utf-8")
+        tmp.replace(path)
+        return path
+
+    def autosave(self) -> Path | None:
+        """Write the current document beside the opened file (every change calls this)."""
+        if not self.autosave_enabled:
+            return None
+        return self.save(self.autosave_path)
+
+    def pending_restore(self) -> dict[str, Any] | None:
+        """The autosaved document, if there is one that differs from what is open."""
+        p = self.autosave_path
+        if not p.is_file():
+            return None
+        try:
+            doc = tomllib.loads(p.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+            return None
+        return doc if doc != self.doc else None
+
+    def restore(self) -> bool:
+        """Take the autosaved document back (undoable)."""
+        doc = self.pending_restore()
+        if doc is None:
+            return False
+        self.undo_stack.append(copy.deepcopy(self.doc))
+        self.redo_stack.clear()
+        self.doc = doc
+        self._rebuild()
+        return True
+
+
+def _point_index(exc: InputError) -> int | None:
+    """The first ``pi[i]`` an error names (its key first, then its message)."""
+    for text in (exc.key or "", exc.message):
+        m = re.search(r"pi\[(\d+)\]", text)
+        if m:
+            return int(m.group(1))
+    return None

@@ -1,0 +1,90 @@
+"""Pieces of the editor's 3D scene that are plain computation: what to colour the guideway
+by, the colours, the support columns, the vehicle's pose along a run."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from atn_viz.geometry.comfort import specific_force_components, tilt_setpoint, tilt_setpoint_rate
+from atn_viz.geometry.criteria import Criteria
+from atn_viz.geometry.frames import Frames
+from atn_viz.geometry.guideway import Guideway
+from atn_viz.io.stations import station_grid
+
+Array = NDArray[np.float64]
+
+QUANTITIES = ("curvature", "required tilt", "lateral jerk", "comfort margin")
+UNITS = {"curvature": "1/km", "required tilt": "deg", "lateral jerk": "m/s³", "comfort margin": "–"}
+
+
+@dataclass
+class Sampled:
+    """The guideway sampled for drawing, with every quantity the scene can colour by."""
+
+    s_m: Array
+    frames: Frames
+    values: dict[str, Array]
+
+
+def sample(guideway: Guideway, criteria: Criteria, step_m: float = 2.0) -> Sampled:
+    """Stations every ``step_m`` (and at joints) with curvature, tilt, jerk and comfort margin.
+
+    The comfort margin is ``min over limits of (1 − value / limit)``: 1 on a level straight,
+    0 at a limit, negative beyond it.
+    """
+    s = station_grid(guideway, step_m)
+    fr = guideway.evaluate(s)
+    v = criteria.design_speed_mps or 12.0
+    g = criteria.gravity_mps2
+    q_ref = tilt_setpoint(fr, v, g)
+    jerk = v**3 * np.abs(fr.dk_ds_1pm2[:, 2])
+    roll = np.degrees(np.abs(v * tilt_setpoint_rate(fr, v, g)))
+    q_max = math.radians(criteria.max_tilt_deg)
+    q = np.clip(q_ref, -q_max, q_max)
+    f_y, f_z = specific_force_components(fr, v, g)
+    lateral = np.abs(f_y * np.cos(q) + f_z * np.sin(q))
+    ratios = np.stack(
+        [
+            np.degrees(np.abs(q_ref)) / criteria.max_tilt_deg,
+            lateral / criteria.max_lateral_accel_mps2,
+            jerk / criteria.max_lateral_jerk_mps3,
+            roll / criteria.max_roll_rate_degps,
+            np.abs(fr.grade) / criteria.max_grade,
+            v * v * np.abs(fr.k_1pm[:, 1]) / criteria.max_vertical_accel_mps2,
+        ]
+    )
+    values = {
+        "curvature": fr.curvature_1pm * 1000.0,
+        "required tilt": np.degrees(np.abs(q_ref)),
+        "lateral jerk": jerk,
+        "comfort margin": 1.0 - ratios.max(axis=0),
+    }
+    return Sampled(s, fr, values)
+
+
+def colours(values: Array, lo: float | None = None, hi: float | None = None) -> NDArray[np.uint8]:
+    """A blue–green–yellow–red ramp over ``[lo, hi]`` (defaults: the values' range), (n, 3)."""
+    v = np.asarray(values, dtype=float)
+    lo = float(np.nanmin(v)) if lo is None else lo
+    hi = float(np.nanmax(v)) if hi is None else hi
+    t = np.clip((v - lo) / (hi - lo), 0.0, 1.0) if hi > lo else np.zeros_like(v)
+    stops = np.array([[40, 80, 200], [40, 170, 120], [240, 210, 40], [220, 50, 40]], dtype=float)
+    x = t * (len(stops) - 1)
+    i = np.minimum(x.astype(int), len(stops) - 2)
+    f = (x - i)[:, None]
+    return ((1 - f) * stops[i] + f * stops[i + 1]).astype(np.uint8)
+
+
+def support_columns(guideway: Guideway, spacing_m: float = 30.0, ground_z_m: float = 0.0) -> Array:
+    """Segments ``(n, 2, 3)`` from the beam down to the ground, every ``spacing_m``."""
+    s = np.arange(0.0, guideway.length_m, spacing_m)
+    p = guideway.evaluate(s).position_m
+    top = p + np.array([0.0, 0.0, 1.15])  # the beam's top surface
+    bottom = top.copy()
+    bottom[:, 2] = ground_z_m
+    keep = top[:, 2] > ground_z_m + 0.5
+    return np.stack([top[keep], bottom[keep]], axis=1)

@@ -1,0 +1,196 @@
+"""The editor without a browser: its state object, and the GUI handles driving it in-process."""
+
+from __future__ import annotations
+
+import shutil
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from atn_viz.errors import InputError
+from atn_viz.io.guideway_file import load_guideway
+from atn_viz.viz.editor_state import EditorState
+
+ROOT = Path(__file__).resolve().parent.parent
+GUIDEWAYS = ROOT / "guideways"
+
+
+@pytest.fixture
+def design(tmp_path):
+    """A copy of the demo loop to edit (so autosaves land in tmp_path)."""
+    path = tmp_path / "loop.toml"
+    shutil.copy(GUIDEWAYS / "demo_loop.toml", path)
+    return EditorState.open(path)
+
+
+def test_move_rebuilds_and_autosaves(design):
+    before = design.guideway.length_m
+    assert design.move_point(1, (470.0, -40.0, 8.0))
+    assert design.problem is None and design.guideway.length_m > before
+    saved = tomllib.loads(design.autosave_path.read_text())
+    assert saved["pi"][1]["position_m"] == [470.0, -40.0, 8.0]
+    assert design.report.passed
+
+
+def test_impossible_edit_keeps_the_last_valid_guideway(design):
+    good = design.guideway
+    assert not design.set_point(2, radius_m=5000.0)
+    assert design.problem.point == 2 and "do not fit" in design.problem.message
+    assert design.guideway is good  # still on screen
+    assert design.doc["pi"][2]["radius_m"] == 5000.0  # nothing lost: the edit is kept
+    assert tomllib.loads(design.autosave_path.read_text())["pi"][2]["radius_m"] == 5000.0
+    assert design.set_point(2, radius_m=70.0) and design.problem is None
+
+
+def test_spirals_too_long_are_shown_at_the_point(design):
+    assert not design.set_point(4, spiral_m=400.0)
+    assert design.problem.point == 4 and "spirals too long" in design.problem.message
+
+
+def test_add_delete_undo_redo(design):
+    n = len(design.points)
+    original = [p["position_m"] for p in design.points]
+    assert design.add_point_after(0)
+    assert len(design.points) == n + 1
+    mid = np.mean([original[0], original[1]], axis=0)
+    assert np.allclose(design.points[1]["position_m"], mid)
+    assert design.delete_point(3) and len(design.points) == n
+    assert design.undo() and len(design.points) == n + 1
+    assert design.undo() and [p["position_m"] for p in design.points] == original
+    assert not design.undo()
+    assert design.redo() and len(design.points) == n + 1
+    design.move_point(0, (5.0, 5.0, 8.0))
+    assert not design.redo()  # a new edit clears the redo stack
+
+
+def test_criteria_edit_changes_the_verdict(design):
+    assert design.report.passed
+    assert design.set_criteria(max_lateral_jerk_mps3=0.3)
+    check = next(c for c in design.report.checks if c.name == "lateral_jerk")
+    assert not check.passed and check.limit == 0.3
+
+
+def test_save_and_load_round_trip(design, tmp_path):
+    design.move_point(3, (565.0, 425.0, 25.0))
+    out = design.save(tmp_path / "saved.toml")
+    again = load_guideway(out)
+    assert again.length_m == design.guideway.length_m
+    fresh = EditorState.open(out)
+    assert fresh.doc == design.doc
+
+
+def test_restore_after_a_crash(tmp_path):
+    path = tmp_path / "loop.toml"
+    shutil.copy(GUIDEWAYS / "demo_loop.toml", path)
+    first = EditorState.open(path)
+    first.move_point(1, (480.0, -30.0, 8.0))  # then the server is killed
+    second = EditorState.open(path)  # the file itself was never written
+    assert second.doc["pi"][1]["position_m"] == [450.0, -40.0, 8.0]
+    assert second.pending_restore() is not None
+    assert second.restore() and second.doc["pi"][1]["position_m"] == [480.0, -30.0, 8.0]
+    assert second.pending_restore() is None
+    assert second.undo() and second.doc["pi"][1]["position_m"] == [450.0, -40.0, 8.0]
+
+
+@pytest.mark.parametrize("name", ["circle_100m", "table7_circle"])
+def test_segment_and_table_layouts_are_read_only(tmp_path, name):
+    for f in GUIDEWAYS.glob(f"{name}*"):
+        shutil.copy(f, tmp_path / f.name)
+    st = EditorState.open(tmp_path / f"{name}.toml")
+    assert not st.editable and st.guideway is not None
+    length = st.guideway.length_m
+    assert not st.add_point_after(0)
+    assert "read-only" in st.problem.message and st.guideway.length_m == length
+    assert st.set_criteria(design_speed_mps=10.0)  # criteria still apply
+
+
+def test_uploads_are_checked(design):
+    with pytest.raises(InputError, match="limit 5 MB"):
+        design.load_bytes("big.toml", b"#" * (5 * 1024 * 1024 + 1))
+    with pytest.raises(InputError, match=r"only \.toml"):
+        design.load_bytes("evil.py", b"import os")
+    with pytest.raises(InputError, match="not valid TOML"):
+        design.load_bytes("bad.toml", b"name = ")
+    with pytest.raises(InputError, match="pi"):
+        design.load_bytes("bad.toml", b"[[pi]]\nposition_m = [0.0, 0.0, 0.0]\n")
+    assert design.guideway.name == "Demo loop"  # unchanged by any rejection
+    design.load_bytes("s.toml", (GUIDEWAYS / "s_curve.toml").read_bytes())
+    assert design.guideway.name == "S-curve demo"
+
+
+# -- the app, driven through its GUI handles (no browser) ---------------------------------
+
+
+@pytest.fixture
+def app(design, tmp_path):
+    from apps.editor import EditorApp
+
+    a = EditorApp(design, port=0, out_dir=tmp_path, background=False)
+    yield a
+    a.stop()
+
+
+def test_server_listens_on_loopback_by_default(app):
+    assert app.server.get_host() == "127.0.0.1"
+
+
+def test_gui_radius_input_edits_the_selected_point(app):
+    app.point_pick.value = "PI 2"
+    assert app.selected == 2 and app.radius.value == 70.0
+    app.radius.value = 75.0  # fires the callback in-process
+    assert app.state.doc["pi"][2]["radius_m"] == 75.0 and app.state.problem is None
+    app.radius.value = 9000.0
+    assert app.state.problem.point == 2
+    assert "⚠" in app.status.content and "last valid guideway stays" in app.status.content
+    assert app.problem_marker.visible
+
+
+def test_gizmo_drag_coalesces_and_validates_fully_on_release(app):
+    app.dragging = True
+    for x in (452.0, 455.0, 458.0):
+        app.request_move(1, (x, -40.0, 8.0))
+    app.process_pending()  # only the latest position is built
+    assert app.state.doc["pi"][1]["position_m"] == [458.0, -40.0, 8.0]
+    assert len(app.state.undo_stack) == 1
+    assert app.state.report.checks  # validated (coarsely) while dragging
+    app.end_drag()
+    app.process_pending()
+    assert app.state.validate_step_m is None and app.state.report.passed
+
+
+def test_colour_by_and_failing_check_buttons(app):
+    app.colour_by.value = "comfort margin"
+    assert app.quantity == "comfort margin"
+    app.criteria_inputs["max_lateral_jerk_mps3"].value = 0.3
+    assert any(b.label.startswith("Show lateral_jerk") for b in app._check_buttons)
+    check = next(c for c in app.state.report.checks if c.name == "lateral_jerk")
+    p = app.show_station(check.at_s_m)
+    assert app.check_marker.visible and np.allclose(app.check_marker.position, p)
+
+
+def test_simulate_and_play_back(app):
+    app.sim_inputs["duration"].value = 30.0
+    app.simulate(wait=True)
+    assert app.result is not None and app.rrd_path.exists() and app.rrd_path.suffix == ".rrd"
+    assert app.result.t_s[-1] == 30.0 and "simulated 30.0 s" in app.message
+    assert app.rrd_btn.visible and "max_tracking_error_m" in app.metrics_md.content
+    app.speed.value = 2.0
+    app.advance(5.0)  # ten seconds of run at double speed
+    assert abs(app.play_time - 10.0) < 1e-9
+    r = app.result
+    i = int(np.searchsorted(r.t_s, 10.0))
+    expected = app.state.guideway.at(float(r["s_m"][i])).position_m[0]
+    assert np.allclose(app.vehicle_frame.position, expected, atol=1e-6)
+    assert r["s_m"][i] > 15.0
+    app.time_slider.value = 3.0
+    assert abs(app.play_time - 3.0) < 1e-9
+
+
+def test_csv_upload_opens_read_only(app):
+    content = (GUIDEWAYS / "table7_circle.csv").read_bytes()
+    app.load_upload("my survey.csv", content)
+    assert not app.state.editable and app.state.guideway.kind == "points"
+    # an uploaded table opens as an open guideway through its 100 points: 99 intervals
+    assert abs(app.state.guideway.length_m - 0.99 * 628.3185) < 1e-3

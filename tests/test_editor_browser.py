@@ -1,0 +1,70 @@
+"""The editor end to end in a real headless browser (Debian chromium + Playwright)."""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+from browser_support import CHROMIUM_ARGS, chromium_path, not_blank
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _wait_text(page, text: str, timeout_s: float) -> str:
+    deadline = time.monotonic() + timeout_s
+    body = ""
+    while time.monotonic() < deadline:
+        body = page.evaluate("document.body.innerText")
+        if text in body:
+            return body
+        time.sleep(0.5)
+    raise AssertionError(f"{text!r} did not appear; the page shows: {body[:600]}")
+
+
+def test_edit_simulate_and_play_in_the_browser(tmp_path):
+    chromium = chromium_path()
+    sync_api = pytest.importorskip("playwright.sync_api")
+    from apps.editor import EditorApp
+    from atn_viz.viz.editor_state import EditorState
+
+    shutil.copy(ROOT / "guideways" / "demo_loop.toml", tmp_path / "loop.toml")
+    state = EditorState.open(tmp_path / "loop.toml")
+    app = EditorApp(state, port=0, out_dir=tmp_path)
+    try:
+        with sync_api.sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS)
+            page = browser.new_page(viewport={"width": 1500, "height": 900})
+            page.goto(f"http://127.0.0.1:{app.port}/")
+            _wait_text(page, "all checks pass", 30)
+            # change PI 0's radius through the GUI
+            radius = page.get_by_label("Radius [m]")
+            radius.fill("95")
+            radius.press("Enter")
+            deadline = time.monotonic() + 20
+            while time.monotonic() < deadline and state.doc["pi"][0].get("radius_m") != 95.0:
+                time.sleep(0.2)
+            assert state.doc["pi"][0]["radius_m"] == 95.0
+            _wait_text(
+                page, f"{state.guideway.length_m:.1f} m", 20
+            )  # the panel shows the new length
+            # simulate and wait for the playback
+            page.get_by_role("tab", name="Simulate").click()
+            page.get_by_role("button", name="Simulate").click()
+            body = _wait_text(page, "simulated 80.0 s", 60)
+            assert "Download recording" in body and "max_tracking_error_m" in body
+            page.get_by_label("Play").check()
+            time.sleep(2.5)  # playback runs; WebGL renders in software
+            shot = tmp_path / "editor.png"
+            page.screenshot(path=str(shot))
+            browser.close()
+        assert app.playing and app.play_time > 0.5
+        rrds = list(tmp_path.glob("loop_run*.rrd"))
+        assert len(rrds) == 1 and rrds[0].stat().st_size > 100_000
+        assert not_blank(shot) > 0.05
+    finally:
+        app.stop()
