@@ -51,6 +51,17 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--plots", type=Path, metavar="DIR", help="write PNG figures here")
     rp.add_argument("--rrd-dir", type=Path, metavar="DIR", help="write one recording per run")
 
+    sw = sub.add_parser("sweep", help="run every combination of a sweep file's parameters")
+    sw.add_argument("sweep", type=Path)
+    sw.add_argument("--workers", type=int, default=1, help="local processes (default 1)")
+    sw.add_argument(
+        "--scheduler", metavar="ADDRESS", help="a Dask distributed scheduler, tcp://host:port"
+    )
+    sw.add_argument(
+        "--out", type=Path, default=Path("sweep.csv"), help="F.csv or F.parquet (default sweep.csv)"
+    )
+    sw.add_argument("--resume", action="store_true", help="skip the runs already in --out")
+
     ed = sub.add_parser("editor", help="the viser web editor: lay out, check and ride a guideway")
     ed.add_argument("guideway", type=Path, nargs="?", help="guideway file (default: the demo loop)")
     ed.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
@@ -79,6 +90,7 @@ def main(argv: list[str] | None = None) -> int:
         "simulate": _simulate,
         "reproduce": _reproduce,
         "editor": _editor,
+        "sweep": _sweep,
     }[args.command]
     try:
         return int(handler(args))
@@ -222,6 +234,42 @@ def _reproduce(args: argparse.Namespace) -> int:
             print()
     if args.json:
         print(json.dumps({"studies": out}, indent=2, allow_nan=False))
+    return EXIT_OK
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from atn_viz.sim.sweep import load_sweep, run_sweep
+
+    if args.workers < 1:
+        raise InputError(f"must be ≥ 1, got {args.workers}", key="--workers")
+    if not args.out.parent.exists():
+        raise InputError("folder does not exist", str(args.out.parent), "--out")
+    sweep = load_sweep(args.sweep)
+    t0 = time.perf_counter()
+    tty = sys.stderr.isatty()
+
+    def progress(done: int, total: int) -> None:
+        if tty or done == total or done % max(1, total // 20) == 0:
+            rate = done / max(time.perf_counter() - t0, 1e-9)
+            end = "" if tty and done < total else "\n"
+            print(
+                f"\r  sweep: {done}/{total} runs ({rate:.1f}/s)",
+                end=end,
+                file=sys.stderr,
+                flush=True,
+            )
+
+    ran = run_sweep(
+        sweep,
+        args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        resume=args.resume,
+        progress=progress,
+    )
+    print(
+        f"{ran} runs in {time.perf_counter() - t0:.1f} s ({sweep.size} in the sweep); rows in {args.out}"
+    )
     return EXIT_OK
 
 

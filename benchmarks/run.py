@@ -293,6 +293,28 @@ def editor_simulate(repeats: int) -> Result:
     )
 
 
+@benchmark("sweep_1000")
+def sweep_1000(repeats: int) -> Result:
+    """1,000 runs of the controlled demo trip (80 s each) with --workers 2 (target ≤ 60 s)."""
+    import tempfile
+
+    from atn_viz.sim.sweep import Sweep, run_sweep
+
+    values = {
+        "bogie_poles": [2.0, 3.0, 4.0, 6.0, 8.0],
+        "tilt_poles": [4.0, 6.0, 8.0, 10.0, 12.0],
+        "cabin_mass_kg": [100.0, 200.0, 300.0, 400.0, 500.0],
+        "gust_peak_N": [0.0, 150.0, 300.0, 450.0, 600.0, 750.0, 900.0, 1050.0],
+    }
+    sweep = Sweep(ROOT / "scenarios" / "demo_controlled.toml", values)
+    assert sweep.size == 1000
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        run_sweep(sweep, Path(tmp) / "rows.csv", workers=2)
+        value = time.perf_counter() - t0
+    return result(value, "s", None, "target ≤ 60 s; one measurement (it is long)")
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument(

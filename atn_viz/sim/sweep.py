@@ -1,0 +1,327 @@
+"""Design sweeps: every combination of varied parameters of a base scenario, run in parallel.
+
+A sweep file (TOML) names a base scenario and the parameters to vary (lists, or ranges
+``{from, to, steps}``). Runs go to a local process pool or to a Dask distributed cluster;
+each finished run is appended to the output as one row, so an interrupted sweep keeps its
+rows and ``--resume`` skips them. A run that fails is a row with its reason.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import math
+import os
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, replace
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+from atn_viz.errors import InputError
+from atn_viz.io.fields import Fields, read_toml
+from atn_viz.sim.result import METRIC_KEYS
+
+#: the parameters a sweep may vary, and what each value must be
+PARAMETERS = {
+    "bogie_poles": "λ > 0 of the bogie's pole pair [−λ, −λ]",
+    "tilt_poles": "λ > 0 of the tilt pole pair [−λ, −λ] (0: tilt control off)",
+    "bogie_mass_kg": "plant bogie mass > 0",
+    "cabin_mass_kg": "plant cabin mass > 0",
+    "cruise_speed_mps": "profile cruise speed > 0",
+    "gust_peak_N": "peak of the scenario's first gust (or of a new one, 20 s to 40 s)",
+    "gust_direction": "direction [x, y, z] of that gust",
+    "guideway": "guideway file, relative to the sweep file",
+}
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A base scenario and the values each varied parameter takes."""
+
+    base: Path
+    values: dict[str, list[Any]]
+    source: str = ""
+
+    def runs(self) -> Iterator[tuple[int, dict[str, Any]]]:
+        """``(run_id, parameters)`` for every combination, in a fixed order."""
+        names = list(self.values)
+        for i, combo in enumerate(itertools.product(*(self.values[n] for n in names))):
+            yield i, dict(zip(names, combo, strict=True))
+
+    @property
+    def size(self) -> int:
+        return math.prod(len(v) for v in self.values.values())
+
+    @property
+    def columns(self) -> list[str]:
+        return ["run_id", *self.values, *METRIC_KEYS]
+
+
+def load_sweep(path: Path) -> Sweep:
+    """Read a sweep file; every error names the file and the key."""
+    path = Path(path)
+    top = Fields(read_toml(path), str(path))
+    base = path.parent / top.take_str("base")
+    if not base.is_file():
+        raise top.error("base", f"base scenario not found: {base}")
+    vary = top.take_table("vary", required=True)
+    assert vary is not None
+    values: dict[str, list[Any]] = {}
+    for name in list(vary.data):
+        if name not in PARAMETERS:
+            raise vary.error(name, f"cannot vary this; known: {', '.join(PARAMETERS)}")
+        values[name] = _values(vary, name, path.parent)
+    vary.done()
+    top.done()
+    if not values:
+        raise top.error("vary", "nothing to vary")
+    sweep = Sweep(base, values, str(path))
+    if sweep.size > 1_000_000:
+        raise top.error("vary", f"{sweep.size} runs is too many (at most 1,000,000)")
+    return sweep
+
+
+def _values(vary: Fields, name: str, base_dir: Path) -> list[Any]:
+    raw = vary._raw(name, None)
+    if isinstance(raw, dict):
+        r = Fields(raw, vary.source, vary.path(name))
+        lo, hi = r.take_float("from"), r.take_float("to")
+        steps = int(r.take_float("steps", minimum=1.0, maximum=10000.0))
+        r.done()
+        raw = [lo + (hi - lo) * k / (steps - 1) for k in range(steps)] if steps > 1 else [lo]
+    if not isinstance(raw, list) or not raw:
+        raise vary.error(name, "expected a non-empty list or a range {from, to, steps}")
+    out: list[Any] = []
+    for k, v in enumerate(raw):
+        key = f"{name}[{k}]"
+        if name == "guideway":
+            if not isinstance(v, str):
+                raise vary.error(key, "expected a guideway file name")
+            if not (base_dir / v).is_file():
+                raise vary.error(key, f"guideway file not found: {base_dir / v}")
+            out.append(str(base_dir / v))
+        elif name == "gust_direction":
+            if not (
+                isinstance(v, list) and len(v) == 3 and all(isinstance(x, int | float) for x in v)
+            ):
+                raise vary.error(key, "expected [x, y, z]")
+            if not any(v) or not all(math.isfinite(x) for x in v):
+                raise vary.error(key, "expected a finite non-zero direction")
+            out.append([float(x) for x in v])
+        else:
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise vary.error(key, f"expected a finite number, got {v!r}")
+            lam_ok = name == "tilt_poles" and v == 0
+            if not (v > 0 or lam_ok):
+                raise vary.error(key, f"must be > 0 ({PARAMETERS[name]}), got {v:g}")
+            out.append(float(v))
+    return out
+
+
+@lru_cache(maxsize=64)
+def _base(path: str) -> Any:
+    from atn_viz.io.scenario_file import load_scenario
+
+    return load_scenario(Path(path))
+
+
+@lru_cache(maxsize=64)
+def _guideway(path: str) -> Any:
+    from atn_viz.io.guideway_file import load_guideway
+
+    return load_guideway(Path(path))
+
+
+def scenario_for(base_path: str, params: dict[str, Any]) -> tuple[Any, Any]:
+    """The base scenario with ``params`` applied (a fresh object; the cache is not touched)."""
+    from atn_viz.dynamics.forces import WindGust
+
+    scn, cg = _base(base_path)
+    vehicle = scn.vehicle
+    if "bogie_mass_kg" in params:
+        vehicle = vehicle.replace(bogie_mass_kg=params["bogie_mass_kg"])
+    if "cabin_mass_kg" in params:
+        vehicle = vehicle.replace(cabin_mass_kg=params["cabin_mass_kg"])
+    changes: dict[str, Any] = {"vehicle": vehicle}
+    ctrl = scn.controller
+    if ctrl is not None:
+        if "bogie_poles" in params:
+            lam = params["bogie_poles"]
+            ctrl = replace(ctrl, bogie_poles=(-lam, -lam))
+        if "tilt_poles" in params:
+            lam = params["tilt_poles"]
+            tilt = None if lam == 0 else (-lam, -lam)
+            ctrl = replace(
+                ctrl, tilt_poles=tilt, tilt_preview_s=ctrl.tilt_preview_s if tilt else 0.0
+            )
+        changes["controller"] = ctrl
+    elif "bogie_poles" in params or "tilt_poles" in params:
+        raise InputError(
+            "the base scenario is open loop: it has no poles to vary", base_path, "vary"
+        )
+    if "cruise_speed_mps" in params:
+        if scn.profile is None:
+            raise InputError(
+                "the base scenario has no [profile]", base_path, "vary.cruise_speed_mps"
+            )
+        changes["profile"] = replace(scn.profile, cruise_speed_mps=params["cruise_speed_mps"])
+    if "gust_peak_N" in params or "gust_direction" in params:
+        first = scn.winds[0] if scn.winds else WindGust(0.0, 20.0, 40.0, (0.0, 1.0, 0.0))
+        peak = params.get("gust_peak_N", first.peak_N)
+        direction = tuple(params.get("gust_direction", first.direction))
+        changes["winds"] = (WindGust(peak, first.start_s, first.end_s, direction), *scn.winds[1:])  # type: ignore[arg-type]
+    if "guideway" in params:
+        changes["guideway"] = _guideway(params["guideway"])
+        cg = None
+    return replace(scn, **changes), cg
+
+
+def run_one(base_path: str, run_id: int, params: dict[str, Any]) -> dict[str, Any]:
+    """One sweep run as a row; a run that fails (bad combination or diverged) is a row too."""
+    from atn_viz.sim.runner import Simulation
+
+    row: dict[str, Any] = {"run_id": run_id, **{k: _cell(v) for k, v in params.items()}}
+    t0 = time.perf_counter()
+    try:
+        scn, cg = scenario_for(base_path, params)
+        metrics = Simulation(scn, cg).run().metrics
+    except InputError as exc:
+        metrics = {"end_reason": f"failed: {exc.one_line()}"}
+    except Exception as exc:  # one broken run must not end the sweep
+        metrics = {"end_reason": f"failed: {type(exc).__name__}: {exc}"}
+    for key in METRIC_KEYS:
+        row[key] = metrics.get(key)
+    row["wall_s"] = time.perf_counter() - t0
+    return row
+
+
+def _cell(v: Any) -> Any:
+    if isinstance(v, list):
+        return " ".join(f"{x:g}" for x in v)
+    if isinstance(v, str) and os.sep in v:
+        return Path(v).name
+    return v
+
+
+def completed_ids(path: Path) -> set[int]:
+    """Run ids already in an output file (CSV rows, or a parquet file's journal)."""
+    journal = _journal(path)
+    if not journal.is_file():
+        return set()
+    with journal.open(newline="") as f:
+        return {int(r["run_id"]) for r in csv.DictReader(f) if r.get("run_id", "").isdigit()}
+
+
+def _journal(path: Path) -> Path:
+    return path if path.suffix.lower() == ".csv" else path.with_name(path.name + ".rows.csv")
+
+
+def run_sweep(
+    sweep: Sweep,
+    out: Path,
+    workers: int = 1,
+    scheduler: str | None = None,
+    resume: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> int:
+    """Run every combination not yet in ``out``; returns how many ran now.
+
+    ``scheduler`` is a Dask distributed address (``tcp://host:port``), or None for a local
+    pool of ``workers`` processes.
+    """
+    if out.suffix.lower() not in (".csv", ".parquet"):
+        raise InputError("output must end in .csv or .parquet", str(out), "--out")
+    journal = _journal(out)
+    done = completed_ids(out) if resume else set()
+    if not resume and journal.exists():
+        journal.unlink()
+    todo = [(i, p) for i, p in sweep.runs() if i not in done]
+    total = sweep.size
+    base = str(sweep.base)
+    columns = sweep.columns
+    new_file = not journal.exists()
+    count = 0
+    with journal.open("a", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=columns)
+        if new_file:
+            writer.writeheader()
+            f.flush()
+
+        def write(row: dict[str, Any]) -> None:
+            nonlocal count
+            writer.writerow(row)
+            f.flush()
+            count += 1
+            if progress is not None:
+                progress(len(done) + count, total)
+
+        if scheduler is not None:
+            _run_dask(scheduler, base, todo, write)
+        elif workers <= 1:
+            for i, p in todo:
+                write(run_one(base, i, p))
+        else:
+            _run_pool(workers, base, todo, write)
+    if out.suffix.lower() == ".parquet":
+        _to_parquet(journal, out)
+    return count
+
+
+def _run_pool(
+    workers: int,
+    base: str,
+    todo: list[tuple[int, dict[str, Any]]],
+    write: Callable[[dict[str, Any]], None],
+) -> None:
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        pending = set()
+        it = iter(todo)
+        for i, p in itertools.islice(it, 4 * workers):
+            pending.add(pool.submit(run_one, base, i, p))
+        while pending:
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                write(fut.result())
+                nxt = next(it, None)
+                if nxt is not None:
+                    pending.add(pool.submit(run_one, base, nxt[0], nxt[1]))
+
+
+def _run_dask(
+    address: str,
+    base: str,
+    todo: list[tuple[int, dict[str, Any]]],
+    write: Callable[[dict[str, Any]], None],
+) -> None:
+    try:
+        from dask.distributed import Client, as_completed
+    except ImportError:
+        raise InputError(
+            "Dask is not installed: pip install 'dask[distributed]'", key="--scheduler"
+        ) from None
+    try:
+        client = Client(address, timeout=10)
+    except (OSError, TimeoutError) as exc:
+        raise InputError(
+            f"cannot reach the Dask scheduler ({exc})", address, "--scheduler"
+        ) from None
+    try:
+        futures = [client.submit(run_one, base, i, p, pure=False) for i, p in todo]
+        for fut in as_completed(futures):
+            write(fut.result())
+    finally:
+        client.close()
+
+
+def _to_parquet(journal: Path, out: Path) -> None:
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    table = pacsv.read_csv(journal)
+    tmp = out.with_name(f".{out.name}.partial")
+    pq.write_table(table.sort_by("run_id"), tmp)
+    tmp.replace(out)

@@ -1,0 +1,141 @@
+"""`atn-viz sweep`: every combination once, locally or on Dask, resumable, failures as rows."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from atn_viz.cli import main
+from atn_viz.sim.sweep import load_sweep, run_sweep
+
+DATA = Path(__file__).parent / "data"
+SWEEP = DATA / "sweep_small.toml"
+
+
+def _rows(path: Path) -> dict[int, dict[str, str]]:
+    with path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    ids = [int(r["run_id"]) for r in rows]
+    assert len(ids) == len(set(ids)), "a run was repeated"
+    return {int(r["run_id"]): {k: v for k, v in r.items() if k != "wall_s"} for r in rows}
+
+
+@pytest.fixture(scope="module")
+def local_rows(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep") / "one.csv"
+    assert run_sweep(load_sweep(SWEEP), out, workers=1) == 16
+    return _rows(out)
+
+
+def test_every_combination_once(local_rows):
+    assert sorted(local_rows) == list(range(16))
+    combos = {
+        (r["bogie_poles"], r["tilt_poles"], r["cabin_mass_kg"], r["gust_direction"])
+        for r in local_rows.values()
+    }
+    assert len(combos) == 16
+    assert all(r["end_reason"] == "duration" for r in local_rows.values())
+    # tilt control off (λ = 0) really is off, on is on
+    off = [r for r in local_rows.values() if r["tilt_poles"] == "0.0"]
+    assert all(float(r["max_tilt_power_kW"]) == 0.0 for r in off)
+
+
+def test_two_processes_give_the_same_rows(local_rows, tmp_path, capsys):
+    out = tmp_path / "two.csv"
+    assert main(["sweep", str(SWEEP), "--workers", "2", "--out", str(out)]) == 0
+    assert "16 runs" in capsys.readouterr().out
+    assert _rows(out) == local_rows
+
+
+def test_dask_local_cluster_gives_identical_rows(local_rows, tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        out = tmp_path / "dask.csv"
+        assert (
+            main(["sweep", str(SWEEP), "--scheduler", cluster.scheduler_address, "--out", str(out)])
+            == 0
+        )
+    assert _rows(out) == local_rows
+
+
+def test_interrupt_and_resume(local_rows, tmp_path):
+    out = tmp_path / "resume.csv"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "atn_viz", "sweep", str(SWEEP), "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        if out.exists() and len(out.read_text().splitlines()) >= 4:  # header + 3 rows
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = _rows(out)
+    assert 3 <= len(before) < 16
+    assert main(["sweep", str(SWEEP), "--out", str(out), "--resume"]) == 0
+    after = _rows(out)  # asserts no id twice
+    assert sorted(after) == list(range(16)) and after == local_rows
+
+
+def test_a_failing_run_is_a_row(tmp_path):
+    sweep = tmp_path / "fail.toml"
+    sweep.write_text(
+        f'base = "{DATA / "short_controlled.toml"}"\n[vary]\ncruise_speed_mps = [12.0, 40.0]\n'
+    )
+    out = tmp_path / "fail.csv"
+    assert main(["sweep", str(sweep), "--out", str(out)]) == 0
+    rows = _rows(out)
+    assert rows[0]["end_reason"] == "duration"
+    assert (
+        rows[1]["end_reason"].startswith("failed:")
+        and "shorter than the ramps need" in rows[1]["end_reason"]
+    )
+
+
+def test_parquet_output(tmp_path, local_rows):
+    pq = pytest.importorskip("pyarrow.parquet")
+    out = tmp_path / "rows.parquet"
+    assert main(["sweep", str(SWEEP), "--workers", "2", "--out", str(out)]) == 0
+    table = pq.read_table(out)
+    assert table.num_rows == 16 and table.column("run_id").to_pylist() == list(range(16))
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ('base = "nope.toml"\n[vary]\nbogie_poles = [1.0]\n', "base scenario not found"),
+        (
+            'base = "short_controlled.toml"\n[vary]\nwheel_count = [4]\n',
+            "vary.wheel_count: cannot vary",
+        ),
+        (
+            'base = "short_controlled.toml"\n[vary]\nbogie_poles = [-1.0]\n',
+            "vary.bogie_poles[0]: must be > 0",
+        ),
+        ('base = "short_controlled.toml"\n[vary]\nbogie_poles = []\n', "non-empty list"),
+        ('base = "short_controlled.toml"\n[vary]\nbogie_poles = {from = 1.0, to = 2.0}\n', "steps"),
+    ],
+)
+def test_bad_sweep_files(tmp_path, capsys, text, expected):
+    path = tmp_path / "bad.toml"
+    (tmp_path / "short_controlled.toml").write_text(
+        (DATA / "short_controlled.toml")
+        .read_text()
+        .replace("../../guideways", str(DATA.parent.parent / "guideways"))
+    )
+    path.write_text(text)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "x.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "bad.toml" in err and expected in err and err.count("\n") == 1
