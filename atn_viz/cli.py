@@ -268,7 +268,8 @@ def _sweep(args: argparse.Namespace) -> int:
         progress=progress,
     )
     print(
-        f"{ran} runs in {time.perf_counter() - t0:.1f} s ({sweep.size} in the sweep); rows in {args.out}"
+        f"{ran} runs in {time.perf_counter() - t0:.1f} s ({sweep.size} in the sweep); "
+        f"rows in {args.out}"
     )
     return EXIT_OK
 

@@ -171,7 +171,7 @@ def scenario_for(base_path: str, params: dict[str, Any]) -> tuple[Any, Any]:
         first = scn.winds[0] if scn.winds else WindGust(0.0, 20.0, 40.0, (0.0, 1.0, 0.0))
         peak = params.get("gust_peak_N", first.peak_N)
         direction = tuple(params.get("gust_direction", first.direction))
-        changes["winds"] = (WindGust(peak, first.start_s, first.end_s, direction), *scn.winds[1:])  # type: ignore[arg-type]
+        changes["winds"] = (WindGust(peak, first.start_s, first.end_s, direction), *scn.winds[1:])
     if "guideway" in params:
         changes["guideway"] = _guideway(params["guideway"])
         cg = None
