@@ -656,9 +656,7 @@ class EditorApp:
         rows = ["| check | result | worst | limit | at s [m] |", "|---|---|---|---|---|"]
         for c in rep.checks:
             result = "skip" if c.skipped else ("✅" if c.passed else "❌")
-            val = "–" if c.value is None else f"{c.value:.3g}"
-            lim = "–" if c.limit is None else f"{c.limit:.3g}"
-            at = "–" if c.at_s_m is None else f"{c.at_s_m:.1f}"
+            val, lim, at = c.cells(digits=3, none="–")
             rows.append(f"| {c.name} | {result} | {val} | {lim} | {at} |")
         self.checks_md.content = "\n".join(rows)
         for b in self._check_buttons:

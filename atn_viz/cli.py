@@ -130,9 +130,7 @@ def format_report(report: Any, guideway: Any) -> str:
     ]
     for c in report.checks:
         result = "skip" if c.skipped else ("pass" if c.passed else "FAIL")
-        value = "-" if c.value is None else f"{c.value:.4g}"
-        limit = "-" if c.limit is None else f"{c.limit:.4g}"
-        at = "-" if c.at_s_m is None else f"{c.at_s_m:.2f}"
+        value, limit, at = c.cells()
         lines.append(f"{c.name:<22}{result:<8}{value:>12}{limit:>12}{at:>12}")
         if c.message and not c.passed:
             lines.append(f"    {c.message}")

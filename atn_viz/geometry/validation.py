@@ -31,6 +31,13 @@ class Check:
     message: str = ""
     skipped: bool = False
 
+    def cells(self, digits: int = 4, none: str = "-") -> tuple[str, str, str]:
+        """Worst value, limit and station as text, for tables."""
+        value = none if self.value is None else f"{self.value:.{digits}g}"
+        limit = none if self.limit is None else f"{self.limit:.{digits}g}"
+        at = none if self.at_s_m is None else f"{self.at_s_m:.2f}"
+        return value, limit, at
+
     def as_dict(self) -> dict[str, object]:
         out: dict[str, object] = {
             "name": self.name,
