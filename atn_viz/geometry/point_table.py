@@ -6,9 +6,13 @@ are orthonormal by construction (the spline's speed is never trusted to be 1).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import NDArray
-from scipy.interpolate import BSpline, make_interp_spline
+
+if TYPE_CHECKING:
+    from scipy.interpolate import BSpline
 
 from atn_viz.errors import InputError
 
@@ -38,6 +42,10 @@ class PointSpline:
         parameter_m: Array | None = None,
         degree: int = SPLINE_DEGREE,
     ):
+        from scipy.interpolate import (
+            make_interp_spline,  # only tables need it: keep it off start-up
+        )
+
         if degree not in SPLINE_DEGREES:
             raise InputError(
                 f"spline degree must be one of {SPLINE_DEGREES}, got {degree}", key="degree"
