@@ -7,6 +7,8 @@ state and mark what needs redrawing; dragging and simulating run off the callbac
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
 import re
 import threading
@@ -67,7 +69,8 @@ class EditorApp:
     ):
         import viser
 
-        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        with contextlib.redirect_stdout(io.StringIO()):  # viser prints a banner; we print our URL
+            self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.state = state
         self.out_dir = out_dir or state.base_dir
         self.lock = threading.RLock()
@@ -101,7 +104,8 @@ class EditorApp:
 
     def stop(self) -> None:
         self._stop.set()
-        self.server.stop()
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.server.stop()
 
     def _worker(self) -> None:
         """Coalesce drags (only the latest position matters) and advance the playback."""
