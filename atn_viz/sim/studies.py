@@ -145,13 +145,13 @@ def frame_case(
 def _frame_table(title: str, cases: list[dict[str, Any]], thesis: str) -> str:
     lines = [
         title,
-        f"{'case':<30}{'frame':<10}{'|det R − 1|':>12}{'|R Rᵀ − I|':>12}"
+        f"{'case':<34}{'frame':<10}{'|det R − 1|':>12}{'|R Rᵀ − I|':>12}"
         f"{'1−|Ŝx·Sx|':>11}{'1−|Ŝy·Sy|':>11}{'1−|Ŝz·Sz|':>11}{'|Δκ| [1/m]':>12}",
     ]
     for c in cases:
         u = c.get("max_unit_vector_error", [float("nan")] * 3)
         lines.append(
-            f"{c['name'][:29]:<30}{c['frame']:<10}{c['max_det_error']:>12.2e}"
+            f"{c['name'][:33]:<34}{c['frame']:<10}{c['max_det_error']:>12.2e}"
             f"{c['max_orthonormality_error']:>12.2e}{u[0]:>11.2e}{u[1]:>11.2e}{u[2]:>11.2e}"
             f"{c['max_curvature_error_1pm']:>12.2e}"
         )
