@@ -100,6 +100,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("atn-viz: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went away (`atn-viz … | head`): stop quietly
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
 
 
 def _load(path: Path) -> Guideway:
