@@ -69,6 +69,7 @@ def test_study7_euler_spiral(capsys):
     assert data["end_reason"] == "end_of_guideway" and data["t_end_s"] < 120
     assert data["curvature_vs_pi_A_s_1pm"] <= 1e-10
     assert data["max_orthonormality_error"] <= 1e-12 and data["max_det_error"] <= 1e-12
+    assert max(data["max_unit_vector_error"]) <= 1e-12  # against θ = π A s² / 2
     states = data["states"]
     assert states[0]["s_m"] == 0.0 and states[0]["s_dot_mps"] == 0.0
     assert abs(states[-1]["s_m"] - 1000.0) < 1e-6

@@ -198,7 +198,13 @@ def euler_spiral(**_: Any) -> Study:
     g = scn.guideway
     A = 2.5e-5
     s = np.linspace(0.0, g.length_m, 4001)
-    cases = [frame_case(g.name, g, "vertical", s, None, np.pi * A * s)]
+    # the exact frame of a flat spiral from the origin heading +x: θ = π A s² / 2
+    theta = 0.5 * np.pi * A * s * s
+    exact = np.zeros((s.size, 3, 3))
+    exact[:, 0, 0], exact[:, 0, 1] = np.cos(theta), np.sin(theta)
+    exact[:, 1, 0], exact[:, 1, 1] = -np.sin(theta), np.cos(theta)
+    exact[:, 2, 2] = 1.0
+    cases = [frame_case(g.name, g, "vertical", s, exact, np.pi * A * s)]
     fr = g.evaluate(s)
     curvature_vs_pi_A_s = float(np.max(np.abs(fr.k_1pm[:, 2] - np.pi * A * s)))
     run = _run(scn)
