@@ -124,15 +124,6 @@ def frame_rates(
     return d1, d2
 
 
-def rotation_from_angles(theta: Array, beta: Array, roll: Array) -> Array:
-    """``R`` (rows ``Sx, Sy, Sz``), shape (n, 3, 3), from yaw, pitch and roll."""
-    z = np.zeros_like(theta)
-    rows, _, _ = frame_kernel(
-        np.sin, np.cos, z, z, np.sin(theta), np.cos(theta), beta, z, z, roll, z, z
-    )
-    return _assemble(rows)
-
-
 def _assemble(rows: list[list[Array]], out: Array | None = None) -> Array:
     """Stack component rows into ``(n, 3, 3)``, into ``out`` when given."""
     if out is None:

@@ -1,7 +1,7 @@
 """The guideway: a layout plus its frame choice, evaluated at arc-length stations.
 
-:meth:`Guideway.evaluate` is vectorized over stations; :meth:`Guideway.at` is the
-single-station form the simulator uses.
+:meth:`Guideway.evaluate` is vectorized over stations, :meth:`Guideway.at` takes one; the
+simulator reads the same frames through :class:`atn_viz.geometry.track.Track`.
 """
 
 from __future__ import annotations
@@ -96,9 +96,6 @@ class AnalyticLayout:
     def smoothness_breaks_s(self) -> Array:
         """Stations where some derivative may jump: the joints."""
         return self.joints_s()
-
-    def s_of_u(self, u: Array) -> Array:
-        return self.profile.arc.s_of_p(np.asarray(u, dtype=float))
 
     def angles(self, s: Array, side: str = "right") -> Angles:
         u, _ = self.profile.arc.p_of_s(s, side)

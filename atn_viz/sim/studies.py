@@ -404,7 +404,3 @@ STUDIES: dict[str, Callable[..., Study]] = {
     "general-controller": general_controller,
     "controlled-feedforward": feedforward,
 }
-
-
-def study_names() -> list[str]:
-    return list(STUDIES)
