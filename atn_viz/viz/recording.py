@@ -152,27 +152,19 @@ def log_result(rec: rr.RecordingStream, result: SimulationResult, scenario: Scen
         ),
         static=True,
     )
-    # the vehicle's shapes, in their own frames
-    bogie = _box((1.6, 0.9, 0.6), (0.0, 0.0, 0.45))
-    cabin = _box((2.2, 1.4, 1.6), (0.0, 0.0, -l_c - 0.15))
-    rec.log(
-        "world/vehicle/bogie",
-        rr.Mesh3D(
-            vertex_positions=bogie.vertices,
-            triangle_indices=bogie.faces,
-            albedo_factor=(230, 120, 30),
-        ),
-        static=True,
-    )
-    rec.log(
-        "world/vehicle/cabin/body",
-        rr.Mesh3D(
-            vertex_positions=cabin.vertices,
-            triangle_indices=cabin.faces,
-            albedo_factor=(40, 110, 200),
-        ),
-        static=True,
-    )
+    # the vehicle's shapes, in their own frames: bogie orange, cabin blue
+    for path, size, centre, colour in (
+        ("world/vehicle/bogie", (1.6, 0.9, 0.6), (0.0, 0.0, 0.45), (230, 120, 30)),
+        ("world/vehicle/cabin/body", (2.2, 1.4, 1.6), (0.0, 0.0, -l_c - 0.15), (40, 110, 200)),
+    ):
+        box = _box(size, centre)
+        rec.log(
+            path,
+            rr.Mesh3D(
+                vertex_positions=box.vertices, triangle_indices=box.faces, albedo_factor=colour
+            ),
+            static=True,
+        )
     rec.log(
         "world/vehicle/cabin/arm",
         rr.LineStrips3D(
