@@ -48,7 +48,6 @@ class ArcLengthMap:
 
     def __init__(self, edges: Array, speed: Speed, keys: list[Any] | None = None):
         self.edges = np.asarray(edges, dtype=float)
-        self.speed = speed
         m = len(self.edges) - 1
         self.s_edges = np.zeros(m + 1)
         self.constant_speed = np.zeros(m)  # > 0 where the piece has constant speed

@@ -5,7 +5,7 @@ Recordings, CSV files and plots are all made from a :class:`SimulationResult`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -79,7 +79,6 @@ class SimulationResult:
     curvature_jumps: bool = False
     joint_stops: int = 0
     rhs_evaluations: int = 0
-    notes: list[str] = field(default_factory=list)
 
     @property
     def failed(self) -> bool:
