@@ -25,7 +25,18 @@ def reference_at(profile: Profile, t: float) -> tuple[float, float, float]:
     Ramps follow ``a(τ) = (v0/T)(1 − cos(2πτ/T))``, ``0 ≤ τ ≤ T = 2 v0 / a_max``: peak
     ``a_max``, peak jerk ``π a_max / T``, zero acceleration and jerk at both ends.
     """
-    v0, T, D, t0 = profile.cruise_speed_mps, profile.ramp_s, profile.distance_m, profile.dwell_s
+    return profile_reference(*profile_numbers(profile), t)
+
+
+def profile_numbers(profile: Profile) -> tuple[float, float, float, float]:
+    """``v0, T, D, t0``: the numbers :func:`profile_reference` takes."""
+    return profile.cruise_speed_mps, profile.ramp_s, profile.distance_m, profile.dwell_s
+
+
+def profile_reference(
+    v0: float, T: float, D: float, t0: float, t: float
+) -> tuple[float, float, float]:
+    """:func:`reference_at` on plain numbers (cruise speed, ramp time, distance, dwell)."""
     cruise = (D - v0 * T) / v0
     t_down = t0 + T + cruise
     if t < t0 + T:
@@ -40,7 +51,9 @@ def reference_at(profile: Profile, t: float) -> tuple[float, float, float]:
 
 def reference(profile: Profile, t: Any) -> tuple[Any, Any, Any]:
     """:func:`reference_at` for a number or an array of times."""
+    numbers = profile_numbers(profile)
     if np.ndim(t) == 0:
-        return reference_at(profile, float(t))
-    out = np.array([reference_at(profile, float(x)) for x in np.ravel(t)]).reshape(*np.shape(t), 3)
+        return profile_reference(*numbers, float(t))
+    out = np.array([profile_reference(*numbers, x) for x in np.ravel(t).tolist()])
+    out = out.reshape(*np.shape(t), 3)
     return out[..., 0], out[..., 1], out[..., 2]

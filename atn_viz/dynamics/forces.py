@@ -69,24 +69,25 @@ class WindGust:
         object.__setattr__(self, "direction", tuple(c / norm for c in self.direction))
 
     def magnitude_N(self, t: float) -> float:
-        if not self.start_s < t < self.end_s:
-            return 0.0
-        u = (t - self.start_s) / (self.end_s - self.start_s)
-        u = min(u, 1.0 - u)
-        return self.peak_N / (2.0 * math.pi) * (4.0 * math.pi * u - math.sin(4.0 * math.pi * u))
-
-    def force_N(self, t: float) -> list[float]:
-        m = self.magnitude_N(t)
-        return [m * c for c in self.direction]
+        return gust_magnitude(t, self.peak_N, self.start_s, self.end_s)
 
 
-def total_wind_N(gusts: tuple[WindGust, ...], t: float) -> list[float]:
+def gust_magnitude(t: float, peak_N: float, start_s: float, end_s: float) -> float:
+    """:meth:`WindGust.magnitude_N` on plain numbers."""
+    if not start_s < t < end_s:
+        return 0.0
+    u = (t - start_s) / (end_s - start_s)
+    u = min(u, 1.0 - u)
+    return peak_N / (2.0 * math.pi) * (4.0 * math.pi * u - math.sin(4.0 * math.pi * u))
+
+
+def total_wind_N(gusts: tuple[WindGust, ...], t: float) -> tuple[float, float, float]:
     """Sum of all gusts at time ``t``, world vector (applied to each particle)."""
-    out = [0.0, 0.0, 0.0]
+    x = y = z = 0.0
     for g in gusts:
-        f = g.force_N(t)
-        out = [out[i] + f[i] for i in range(3)]
-    return out
+        m = g.magnitude_N(t)
+        x, y, z = x + m * g.direction[0], y + m * g.direction[1], z + m * g.direction[2]
+    return x, y, z
 
 
 def wind_series(gusts: tuple[WindGust, ...], t: Any) -> Any:

@@ -13,6 +13,7 @@ import numpy as np
 
 from atn_viz.dynamics.general import MassForcing
 from atn_viz.errors import InputError
+from atn_viz.geometry.frames import Vec
 from atn_viz.geometry.guideway import Guideway
 
 
@@ -74,7 +75,7 @@ def planar_mass_forcing(
     g: float,
     resistance_N: Any,
     arm_torque_Nm: Any,
-    wind_N: list[Any],
+    wind_N: Vec,
 ) -> MassForcing:
     """MODEL.md's planar closed form as mass matrix and forcing, with ``κ = 1/r0`` signed.
 

@@ -11,11 +11,16 @@ from typing import Any
 
 import numpy as np
 
-from atn_viz.dynamics.forces import arm_friction_torque, davis_resistance
-from atn_viz.dynamics.general import MassForcing, general_mass_forcing, solve_2x2
+from atn_viz.dynamics.general import (
+    MassForcing,
+    solve_2x2,
+    vehicle_arm_torque,
+    vehicle_mass_forcing,
+    vehicle_resistance,
+)
 from atn_viz.dynamics.planar import Circle, planar_mass_forcing
 from atn_viz.dynamics.vehicle import Vehicle
-from atn_viz.geometry.frames import frame_rates
+from atn_viz.geometry.frames import Rows, Vec, frame_rates
 from atn_viz.geometry.guideway import Guideway
 
 
@@ -39,34 +44,30 @@ class Plant:
         self.friction = vehicle.arm_friction if with_disturbances else None
         v = vehicle
         self._p = (v.bogie_mass_kg, v.cabin_mass_kg, v.arm_length_m, v.gravity_mps2)
+        self.parameters = v.parameters
 
     def resistance(self, s_dot: Any) -> Any:
-        v = self.vehicle
-        return davis_resistance(s_dot, v.davis_c0_N, v.davis_c1_Ns_per_m, v.davis_c2_Ns2_per_m2)
+        return vehicle_resistance(s_dot, self.parameters)
 
     def arm_torque(self, q_dot: Any) -> Any:
         """``c_c q̇ + T_f(q̇)``: what the arm's damping and friction take from the swing."""
-        v = self.vehicle
-        friction = arm_friction_torque(
-            q_dot, v.arm_length_m, v.cabin_mass_kg, v.gravity_mps2, self.friction
-        )
-        return v.arm_damping_Nms * q_dot + friction
+        return vehicle_arm_torque(q_dot, self.parameters, self.friction)
 
     def mass_forcing(
         self,
         s: Any,
-        rows: list[Any],
-        k: list[Any],
-        dk: list[Any],
+        rows: Rows,
+        k: Vec,
+        dk: Vec,
         s_dot: Any,
         q: Any,
         q_dot: Any,
-        wind_N: list[Any],
+        wind_N: Vec,
     ) -> MassForcing:
         """Mass matrix and input-free forcing (general or planar formulation)."""
-        m_B, m_C, l_c, g = self._p
-        F_R, T_arm = self.resistance(s_dot), self.arm_torque(q_dot)
         if self.circle is not None:
+            m_B, m_C, l_c, g = self._p
+            F_R, T_arm = self.resistance(s_dot), self.arm_torque(q_dot)
             return planar_mass_forcing(
                 self.circle, s, s_dot, q, q_dot, m_B, m_C, l_c, g, F_R, T_arm, wind_N
             )
@@ -74,22 +75,22 @@ class Plant:
             cq, sq = math.cos(q), math.sin(q)
         else:
             cq, sq = np.cos(q), np.sin(q)
-        return general_mass_forcing(
-            rows, k, dk, s_dot, cq, sq, q_dot, m_B, m_C, l_c, g, F_R, T_arm, wind_N
+        return vehicle_mass_forcing(
+            rows, k, dk, s_dot, cq, sq, q_dot, self.parameters, self.friction, wind_N
         )
 
     def accelerations(
         self,
         s: Any,
-        rows: list[Any],
-        k: list[Any],
-        dk: list[Any],
+        rows: Rows,
+        k: Vec,
+        dk: Vec,
         s_dot: Any,
         q: Any,
         q_dot: Any,
         F_P: Any,
         T_A: Any,
-        wind_N: list[Any],
+        wind_N: Vec,
     ) -> tuple[Any, Any]:
         """``s̈, q̈`` at a state (floats) or at many (arrays, ``rows`` lists of arrays)."""
         if self.model == "sympy":

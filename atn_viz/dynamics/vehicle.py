@@ -64,6 +64,20 @@ class Vehicle:
             if len(g) != 6 or not all(math.isfinite(x) for x in g):
                 raise InputError("expected six finite numbers γ1..γ6", key="arm_friction")
 
+    @property
+    def parameters(self) -> tuple[float, float, float, float, float, float, float, float]:
+        """``m_B, m_C, l_c, g, c0, c1, c2, c_c`` as floats (the equations' constants)."""
+        return (
+            float(self.bogie_mass_kg),
+            float(self.cabin_mass_kg),
+            float(self.arm_length_m),
+            float(self.gravity_mps2),
+            float(self.davis_c0_N),
+            float(self.davis_c1_Ns_per_m),
+            float(self.davis_c2_Ns2_per_m2),
+            float(self.arm_damping_Nms),
+        )
+
     def replace(self, **changes: object) -> Vehicle:
         """A copy with some parameters changed (the controller's model of the plant)."""
         from dataclasses import replace

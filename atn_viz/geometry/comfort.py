@@ -15,9 +15,7 @@ from atn_viz.geometry.frames import Frames
 Array = NDArray[np.float64]
 
 
-def apparent_gravity(
-    rows: list[Any], k: list[Any], speed_mps: Any, gravity_mps2: float
-) -> tuple[Any, Any]:
+def apparent_gravity(rows: Any, k: Any, speed_mps: Any, gravity_mps2: float) -> tuple[Any, Any]:
     """``f_y, f_z`` of ``f = ṡ² (k × Sx) − g_vec`` in the guideway frame (numbers or arrays).
 
     ``k × Sx = k_z Sy − k_y Sz``, so ``f_y = ṡ² k_z + g Sy_z`` and ``f_z = −ṡ² k_y + g Sz_z``.
@@ -31,8 +29,8 @@ def specific_force_components(
 ) -> tuple[Array, Array]:
     """:func:`apparent_gravity` at every station of ``frames``."""
     R, k = frames.R, frames.k_1pm
-    rows = [[R[:, i, j] for j in range(3)] for i in range(3)]
-    return apparent_gravity(rows, [k[:, 0], k[:, 1], k[:, 2]], np.asarray(speed_mps), gravity_mps2)
+    rows = tuple((R[:, i, 0], R[:, i, 1], R[:, i, 2]) for i in range(3))
+    return apparent_gravity(rows, (k[:, 0], k[:, 1], k[:, 2]), np.asarray(speed_mps), gravity_mps2)
 
 
 def tilt_setpoint(frames: Frames, speed_mps: float | Array, gravity_mps2: float) -> Array:

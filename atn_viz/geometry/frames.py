@@ -7,7 +7,6 @@ Frenet normal's angle). ``dR/ds`` and ``d²R/ds²`` follow from the Darboux vect
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -17,6 +16,9 @@ from numpy.typing import NDArray
 from atn_viz.geometry.jets import Jet
 
 Array = NDArray[np.float64]
+#: a 3-vector as a tuple of numbers or of arrays, and three of them (the rows of R)
+Vec = tuple[Any, Any, Any]
+Rows = tuple[Vec, Vec, Vec]
 
 
 @dataclass(frozen=True)
@@ -60,36 +62,34 @@ class Frames:
 
 
 def frame_kernel(
-    sin: Callable[[Any], Any],
-    cos: Callable[[Any], Any],
     th1: Any,
     th2: Any,
     st: Any,
     ct: Any,
-    be: Any,
+    sb: Any,
+    cb: Any,
     be1: Any,
     be2: Any,
-    ro: Any,
+    sr: Any,
+    cr: Any,
     ro1: Any,
     ro2: Any,
-) -> tuple[list[list[Any]], list[Any], list[Any]]:
+) -> tuple[Rows, Vec, Vec]:
     """Rows ``Sx, Sy, Sz``, ``k`` and ``dk/ds`` (S components) from yaw, pitch and roll.
 
-    Plain arithmetic on numbers or arrays alike (pass ``math`` or ``numpy`` functions), so
-    the vectorized evaluation and the simulator's single-station path share one formula.
-    Yaw enters as ``sin θ, cos θ`` and its derivatives ``θ', θ''``; pitch ``β`` and roll ``ρ``
-    with their first two derivatives.
+    Plain arithmetic on numbers or arrays alike, in tuples, so the vectorized evaluation,
+    the simulator's single-station path and its compiled form (:mod:`atn_viz.sim.compiled`)
+    share one formula. Each angle enters as its sine and cosine with its first two
+    derivatives: yaw ``θ``, pitch ``β``, roll ``ρ``.
     """
-    sb, cb = sin(be), cos(be)
-    sr, cr = sin(ro), cos(ro)
     # unrolled vertical frame: Sy0 = (−sθ, cθ, 0), Sz0 = (−sβ cθ, −sβ sθ, cβ);
     # Sy = cρ Sy0 + sρ Sz0, Sz = −sρ Sy0 + cρ Sz0
     sbct, sbst = sb * ct, sb * st
-    rows = [
-        [cb * ct, cb * st, sb],
-        [-cr * st - sr * sbct, cr * ct - sr * sbst, sr * cb],
-        [sr * st - cr * sbct, -sr * ct - cr * sbst, cr * cb],
-    ]
+    rows = (
+        (cb * ct, cb * st, sb),
+        (-cr * st - sr * sbct, cr * ct - sr * sbst, sr * cb),
+        (sr * st - cr * sbct, -sr * ct - cr * sbst, cr * cb),
+    )
     # its angular velocity per metre: ω = θ' ẑ − β' Sy0 with ẑ = sβ Sx + cβ Sz0
     k0x, k0y, k0z = th1 * sb, -be1, th1 * cb
     dk0x = th2 * sb + th1 * cb * be1
@@ -97,34 +97,42 @@ def frame_kernel(
     dk0z = th2 * cb - th1 * sb * be1
     ky = cr * k0y + sr * k0z
     kz = -sr * k0y + cr * k0z
-    k = [k0x + ro1, ky, kz]
-    dk = [dk0x + ro2, cr * dk0y + sr * dk0z + ro1 * kz, -sr * dk0y + cr * dk0z - ro1 * ky]
+    k = (k0x + ro1, ky, kz)
+    dk = (dk0x + ro2, cr * dk0y + sr * dk0z + ro1 * kz, -sr * dk0y + cr * dk0z - ro1 * ky)
     return rows, k, dk
 
 
-def _cross(a: list[Any], b: list[Any]) -> list[Any]:
-    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+def dot(a: Vec, b: Vec) -> Any:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-def world_vector(c: list[Any], rows: list[list[Any]]) -> list[Any]:
+def cross(a: Vec, b: Vec) -> Vec:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def world_vector(c: Vec, rows: Rows) -> Vec:
     """A vector given in S components, in world coordinates: ``Σ c_i S_i``."""
-    return [c[0] * rows[0][j] + c[1] * rows[1][j] + c[2] * rows[2][j] for j in range(3)]
+    Sx, Sy, Sz = rows
+    return (
+        c[0] * Sx[0] + c[1] * Sy[0] + c[2] * Sz[0],
+        c[0] * Sx[1] + c[1] * Sy[1] + c[2] * Sz[1],
+        c[0] * Sx[2] + c[1] * Sy[2] + c[2] * Sz[2],
+    )
 
 
-def frame_rates(
-    rows: list[list[Any]], k: list[Any], dk: list[Any]
-) -> tuple[list[list[Any]], list[list[Any]]]:
+def frame_rates(rows: Rows, k: Vec, dk: Vec) -> tuple[Rows, Rows]:
     """``dS_i/ds = k × S_i`` and ``d²S_i/ds² = dk/ds × S_i + k × dS_i/ds`` (MODEL.md)."""
     kN, dkN = world_vector(k, rows), world_vector(dk, rows)
-    d1 = [_cross(kN, row) for row in rows]
-    d2 = [
-        [a + b for a, b in zip(_cross(dkN, row), _cross(kN, drow), strict=True)]
-        for row, drow in zip(rows, d1, strict=True)
-    ]
-    return d1, d2
+    d1 = (cross(kN, rows[0]), cross(kN, rows[1]), cross(kN, rows[2]))
+
+    def second(i: int) -> Vec:
+        a, b = cross(dkN, rows[i]), cross(kN, d1[i])
+        return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+    return d1, (second(0), second(1), second(2))
 
 
-def _assemble(rows: list[list[Array]], out: Array | None = None) -> Array:
+def _assemble(rows: Rows, out: Array | None = None) -> Array:
     """Stack component rows into ``(n, 3, 3)``, into ``out`` when given."""
     if out is None:
         out = np.empty((np.shape(rows[0][0])[0], 3, 3))
@@ -144,18 +152,18 @@ def frames_from_angles(
     out: Frames | None = None,
 ) -> Frames:
     """Assemble :class:`Frames` from s-jets of yaw, pitch and roll (into ``out`` if given)."""
-    th = theta.d[0]
+    th, be, ro = theta.d[0], beta.d[0], roll.d[0]
     rows, kl, dkl = frame_kernel(
-        np.sin,
-        np.cos,
         theta.d[1],
         theta.d[2],
         np.sin(th),
         np.cos(th),
-        beta.d[0],
+        np.sin(be),
+        np.cos(be),
         beta.d[1],
         beta.d[2],
-        roll.d[0],
+        np.sin(ro),
+        np.cos(ro),
         roll.d[1],
         roll.d[2],
     )

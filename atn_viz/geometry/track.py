@@ -9,8 +9,10 @@ so an integrator step never sees a joint's jump.
 from __future__ import annotations
 
 import bisect
+import functools
 import itertools
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,7 +20,7 @@ from numpy.polynomial import chebyshev as cheb
 from numpy.typing import NDArray
 
 from atn_viz.errors import InputError
-from atn_viz.geometry.frames import Frames, frame_kernel, frames_from_angles
+from atn_viz.geometry.frames import Frames, Rows, Vec, frame_kernel, frames_from_angles
 from atn_viz.geometry.guideway import Guideway
 from atn_viz.geometry.jets import Jet
 
@@ -32,6 +34,8 @@ DEGREE = 16
 FIT_TOLERANCE = 2e-15
 _NOISE_FLOOR = np.array([1e-15] * 9 + [2e-11] * 3)
 _MIN_PIECE_M = 1e-3
+_RECENT: OrderedDict[tuple[int, str], Track] = OrderedDict()
+_RECENT_SIZE = 16
 
 
 @dataclass(frozen=True)
@@ -39,9 +43,9 @@ class Station:
     """One station for the simulator: plain floats, S-component Darboux vector."""
 
     position: tuple[float, float, float]
-    rows: list[list[float]]  # Sx, Sy, Sz
-    k: list[float]
-    dk: list[float]
+    rows: Rows  # Sx, Sy, Sz
+    k: Vec
+    dk: Vec
 
 
 class Track:
@@ -82,6 +86,34 @@ class Track:
         self.coef = np.stack(coefs)  # (pieces, DEGREE + 1, N_SERIES)
         #: True where stretches meet at real joints (the integrator stops there)
         self.has_joints = joints.size > 0
+
+    @classmethod
+    def of(cls, guideway: Guideway, frame: str | None = None) -> Track:
+        """The track of ``guideway``, fitted once and kept for the last few guideways.
+
+        Sweeps, benchmarks and the editor run many scenarios on one guideway object; a
+        guideway is not changed after it is built, so its series can be reused.
+        """
+        key = (id(guideway), frame or guideway.frame)
+        track = _RECENT.get(key)
+        if track is None or track.guideway is not guideway:
+            track = cls(guideway, frame)
+            _RECENT[key] = track
+            while len(_RECENT) > _RECENT_SIZE:
+                _RECENT.popitem(last=False)
+        _RECENT.move_to_end(key)
+        return track
+
+    @functools.cached_property
+    def curvature_jumps(self) -> int:
+        """How many joints have a jump in ``k`` above the continuity limit."""
+        from atn_viz.tolerances import CURVATURE_CONTINUITY_1PM
+
+        j = self.guideway.joints_s_m
+        if j.size == 0:
+            return 0
+        a, b = self.guideway.evaluate(j, side="left"), self.guideway.evaluate(j, side="right")
+        return int(np.sum(np.linalg.norm(a.k_1pm - b.k_1pm, axis=1) > CURVATURE_CONTINUITY_1PM))
 
     # -- fitting --------------------------------------------------------------------
     def _samples(self, s: Array) -> Array:
@@ -141,16 +173,16 @@ class Track:
             t.append(two_x * t[-1] - t[-2])
         v = np.dot(t, self.coef[i]).tolist()
         rows, k, dk = frame_kernel(
-            math.sin,
-            math.cos,
             v[1],
             v[2],
             math.sin(v[0]),
             math.cos(v[0]),
-            v[3],
+            math.sin(v[3]),
+            math.cos(v[3]),
             v[4],
             v[5],
-            v[6],
+            math.sin(v[6]),
+            math.cos(v[6]),
             v[7],
             v[8],
         )
@@ -164,7 +196,12 @@ class Track:
         a, b = self.edges[idx], self.edges[idx + 1]
         x = (2.0 * sw - a - b) / (b - a)
         T = cheb.chebvander(x, DEGREE)
-        v = np.einsum("nd,nds->ns", T, self.coef[idx])
+        # one product per piece: ten times faster than gathering a coefficient block per station
+        order = np.argsort(idx, kind="stable")
+        v = np.empty((s.size, N_SERIES))
+        for part in np.split(order, np.flatnonzero(np.diff(idx[order])) + 1):
+            if part.size:
+                v[part] = T[part] @ self.coef[idx[part[0]]]
         zero = np.zeros_like(s)
         theta = Jet([v[:, 0], v[:, 1], v[:, 2]])
         beta = Jet([v[:, 3], v[:, 4], v[:, 5]])

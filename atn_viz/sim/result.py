@@ -79,6 +79,7 @@ class SimulationResult:
     curvature_jumps: bool = False
     joint_stops: int = 0
     rhs_evaluations: int = 0
+    engine: str = "reference"  # "compiled" or "reference" (see Simulation)
 
     @property
     def failed(self) -> bool:

@@ -23,7 +23,7 @@ from atn_viz.dynamics.forces import total_wind_N, wind_series
 from atn_viz.dynamics.general import cabin_kinematics
 from atn_viz.dynamics.plant import Plant
 from atn_viz.errors import InputError
-from atn_viz.geometry.frames import Frames
+from atn_viz.geometry.frames import Frames, Rows, Vec, dot
 from atn_viz.geometry.track import Track
 from atn_viz.sim.metrics import compute_metrics
 from atn_viz.sim.result import SimulationResult
@@ -42,7 +42,37 @@ _TINY_M = 1e-9
 class _Segment:
     t0: float
     t1: float
-    sol: Any  # OdeSolution
+    sol: Any  # states (4, m) at times (m,) in [t0, t1]: an OdeSolution or DenseSteps
+
+
+@dataclass
+class _Leg:
+    """One call of the integrator: how it stopped, where, and its dense output."""
+
+    status: int  # FINISHED, EVENT or FAILED
+    event: int  # DIVERGED, UPPER or LOWER when status is EVENT
+    t_end: float
+    y_end: Array
+    sol: Any
+    message: str
+
+
+#: how a leg stopped, and on which event (the compiled engine's codes)
+FINISHED, EVENT, FAILED = 0, 1, -1
+DIVERGED, UPPER, LOWER = 0, 1, 2
+ENGINES = ("auto", "compiled", "reference")
+
+
+def compiled_unsupported(scenario: Scenario) -> str | None:
+    """Why the compiled engine cannot run ``scenario``, or ``None`` when it can."""
+    if scenario.vehicle.model != "general":
+        return f'it runs the general model, and the plant is "{scenario.vehicle.model}"'
+    c = scenario.controller
+    if c is not None and c.model != "general":
+        return f'it runs the general model, and the controller\'s is "{c.model}"'
+    if scenario.solver.method != "DOP853":
+        return f'it integrates with DOP853, and the scenario asks for "{scenario.solver.method}"'
+    return None
 
 
 class Simulation:
@@ -55,16 +85,37 @@ class Simulation:
         The frame the controller's general model sees (thesis study 6); default the plant's.
     """
 
-    def __init__(self, scenario: Scenario, controller_guideway: Any = None):
+    def __init__(self, scenario: Scenario, controller_guideway: Any = None, engine: str = "auto"):
         try:
             self._prepare(scenario, controller_guideway)
+            self.engine = self._choose_engine(engine)
         except InputError as exc:
             raise exc.located(scenario.source or scenario.name) from None
+        self._model: Any = None  # the compiled engine's Model, built on first use
+
+    def _choose_engine(self, engine: str) -> str:
+        """``"compiled"`` where it applies (and numba imports), else ``"reference"``."""
+        if engine not in ENGINES:
+            raise InputError(f"expected one of {ENGINES}, got {engine!r}", key="engine")
+        if engine == "reference":
+            return engine
+        scn = self.scenario
+        why = compiled_unsupported(scn)
+        if why is None:
+            try:
+                import numba  # noqa: F401
+            except ImportError:
+                why = "numba is not installed"
+        if why is None:
+            return "compiled"
+        if engine == "compiled":
+            raise InputError(f"the compiled engine cannot run this scenario: {why}", key="engine")
+        return "reference"
 
     def _prepare(self, scenario: Scenario, controller_guideway: Any) -> None:
         self.scenario = scenario
         g = scenario.guideway
-        self.track = Track(g)
+        self.track = Track.of(g)
         self.plant = Plant(scenario.vehicle, g)
         self.inputs: Inputs
         self.model_track: Track | None = None
@@ -75,7 +126,7 @@ class Simulation:
             cg = controller_guideway or g
             model = Plant(model_vehicle, cg, with_disturbances=False)
             if cg is not g:
-                self.model_track = Track(cg)
+                self.model_track = Track.of(cg)
             lookup = _Lookup(self.model_track or self.track)
             self.inputs = FeedbackLinearization(
                 c, scenario.profile, model, scenario.initial.s_m, lookup
@@ -103,7 +154,7 @@ class Simulation:
                 m = model_track.station(local % model_track.length_m if closed else local)
                 mf = (m.rows, m.k, m.dk)
             F_P, T_A, _, _ = inputs(t, s, s_dot, q, q_dot, st.rows, st.k, st.dk, mf)
-            wind = total_wind_N(winds, t) if winds else [0.0, 0.0, 0.0]
+            wind = total_wind_N(winds, t) if winds else (0.0, 0.0, 0.0)
             s_dd, q_dd = plant.accelerations(
                 s, st.rows, st.k, st.dk, s_dot, q, q_dot, F_P, T_A, wind
             )
@@ -130,7 +181,6 @@ class Simulation:
         while t < T:
             lap = math.floor(y[0] / L) if closed else 0
             offset = lap * L
-            events: list[Callable[[float, Array], float]] = [_diverged]
             stretch: int | None = None
             lo = hi = math.nan
             if stretches:
@@ -140,43 +190,32 @@ class Simulation:
                 j = min(max(j, 0), len(B) - 2)
                 stretch = j
                 lo, hi = offset + B[j], offset + B[j + 1]
-                events += [_crossing(hi, +1), _crossing(lo, -1)]
-            sol = solve_ivp(
-                self._rhs(stretch, offset),
-                (t, T),
-                y,
-                method=scn.solver.method,
-                rtol=scn.solver.rtol,
-                atol=scn.solver.atol,
-                events=events,
-                dense_output=True,
-            )
-            t_end = float(sol.t[-1])
+            leg = self._leg(t, T, y, stretch, offset, lo, hi)
+            t_end = leg.t_end
             t_final = t_end
             if t_end > t:
-                segments.append(_Segment(t, t_end, sol.sol))
+                segments.append(_Segment(t, t_end, leg.sol))
                 stalls = 0
             else:
                 stalls += 1
-            y_end = sol.y[:, -1].copy()
+            y_end = leg.y_end.copy()
             if progress is not None:
                 progress(min(t_end / T, 1.0))
-            if sol.status == -1 or not np.all(np.isfinite(y_end)):
-                end_reason = f"failed: integration stopped at t = {t_end:.6g} s ({sol.message})"
+            if leg.status == FAILED or not np.all(np.isfinite(y_end)):
+                end_reason = f"failed: integration stopped at t = {t_end:.6g} s ({leg.message})"
                 break
-            if sol.status == 0:
+            if leg.status == FINISHED:
                 t = t_end
                 break
-            # a terminal event
-            if sol.t_events[0].size:
+            if leg.event == DIVERGED:
                 end_reason = (
                     f"failed: diverged at t = {t_end:.6g} s "
                     f"(ṡ = {y_end[2]:.3g} m/s, q̇ = {y_end[3]:.3g} rad/s)"
                 )
                 break
-            hit_hi = sol.t_events[1].size > 0
+            hit_hi = leg.event == UPPER
             t = t_end
-            y = sol.y_events[1][0].copy() if hit_hi else sol.y_events[2][0].copy()
+            y = y_end
             stops += 1
             if not closed and hit_hi and abs(hi - L) < _TINY_M:
                 end_reason = "end_of_guideway"
@@ -192,8 +231,54 @@ class Simulation:
         result = self._outputs(segments, t_final if end_reason != "duration" else T, end_reason)
         result.joint_stops = stops
         result.rhs_evaluations = self.evaluations
+        result.engine = self.engine
         result.metrics["wall_s"] = time.perf_counter() - wall0
         return result
+
+    def _leg(
+        self, t: float, T: float, y: Array, stretch: int | None, offset: float, lo: float, hi: float
+    ) -> _Leg:
+        """Integrate from ``t`` towards ``T`` on one stretch (or anywhere, ``stretch=None``)."""
+        solver = self.scenario.solver
+        if self.engine == "compiled":
+            from atn_viz.sim import compiled
+
+            if self._model is None:
+                self._model = compiled.model_of(self)
+            status, event, t_end, y_end, ts, y_old, F, nfev = compiled.integrate(
+                self._model,
+                t,
+                T,
+                y,
+                solver.rtol,
+                solver.atol,
+                offset,
+                -1 if stretch is None else stretch,
+                lo,
+                hi,
+                (MAX_SPEED_MPS, MAX_TILT_RATE_RADPS),
+            )
+            self.evaluations += nfev
+            message = "Required step size is less than spacing between numbers."
+            return _Leg(status, event, t_end, y_end, compiled.DenseSteps(ts, y_old, F), message)
+        events: list[Callable[[float, Array], float]] = [_diverged]
+        if stretch is not None:
+            events += [_crossing(hi, +1), _crossing(lo, -1)]
+        sol = solve_ivp(
+            self._rhs(stretch, offset),
+            (t, T),
+            y,
+            method=solver.method,
+            rtol=solver.rtol,
+            atol=solver.atol,
+            events=events,
+            dense_output=True,
+        )
+        event = -1
+        if sol.status == 1:
+            event = next(i for i, te in enumerate(sol.t_events) if te.size)
+        status = {0: FINISHED, 1: EVENT}.get(sol.status, FAILED)
+        return _Leg(status, event, float(sol.t[-1]), sol.y[:, -1], sol.sol, sol.message)
 
     # -- outputs ----------------------------------------------------------------------
     def _outputs(
@@ -222,7 +307,7 @@ class Simulation:
             series=series,
             metrics=metrics,
             end_reason=end_reason,
-            curvature_jumps=bool(curvature_jumps(self.track)),
+            curvature_jumps=self.track.curvature_jumps > 0,
         )
 
     def derived_series(self, t: Array, states: Array) -> dict[str, Array]:
@@ -233,23 +318,30 @@ class Simulation:
         local = np.mod(s, L) if self.track.closed else np.clip(s, 0.0, L)
         fr = self.track.evaluate(local)
         rows, k, dk = _components(fr)
-        model_frame = None
-        if self.model_track is not None:
-            mt = self.model_track
-            mfr = mt.evaluate(np.mod(s, mt.length_m) if mt.closed else local)
-            model_frame = _components(mfr)
-        F_P, T_A, s_ref, q_ref = self.inputs(t, s, s_dot, q, q_dot, rows, k, dk, model_frame)
-        F_P = np.broadcast_to(F_P, t.shape).astype(float)
-        T_A = np.broadcast_to(T_A, t.shape).astype(float)
-        wind = wind_series(scn.winds, t)
-        wind_l = [wind[0], wind[1], wind[2]]
-        s_dd, q_dd = self.plant.accelerations(s, rows, k, dk, s_dot, q, q_dot, F_P, T_A, wind_l)
-        s_dd, q_dd = np.asarray(s_dd, dtype=float), np.asarray(q_dd, dtype=float)
+        if self.engine == "compiled":
+            from atn_viz.sim import compiled
+
+            if self._model is None:
+                self._model = compiled.model_of(self)
+            s_dd, q_dd, F_P, T_A, s_ref, q_ref = compiled.series_at(self._model, t, states)
+        else:
+            model_frame = None
+            if self.model_track is not None:
+                mt = self.model_track
+                mfr = mt.evaluate(np.mod(s, mt.length_m) if mt.closed else local)
+                model_frame = _components(mfr)
+            F_P, T_A, s_ref, q_ref = self.inputs(t, s, s_dot, q, q_dot, rows, k, dk, model_frame)
+            F_P = np.broadcast_to(F_P, t.shape).astype(float)
+            T_A = np.broadcast_to(T_A, t.shape).astype(float)
+            wind = wind_series(scn.winds, t)
+            wind_l = (wind[0], wind[1], wind[2])
+            s_dd, q_dd = self.plant.accelerations(s, rows, k, dk, s_dot, q, q_dot, F_P, T_A, wind_l)
+            s_dd, q_dd = np.asarray(s_dd, dtype=float), np.asarray(q_dd, dtype=float)
         l_c, g = v.arm_length_m, v.gravity_mps2
         kin = cabin_kinematics(rows, k, dk, s_dot, np.cos(q), np.sin(q), q_dot, l_c)
         Ax = rows[0]
         a_C = [s_dd * kin.P[i] + q_dd * l_c * kin.Ay[i] + kin.a_C0[i] for i in range(3)]
-        f = [a_C[0], a_C[1], a_C[2] + g]  # a_C − g_vec
+        f = (a_C[0], a_C[1], a_C[2] + g)  # a_C − g_vec
         v_C = [s_dot * kin.P[i] + l_c * q_dot * kin.Ay[i] for i in range(3)]
         z_B = fr.position_m[:, 2]
         z_C = z_B - l_c * kin.Az[2]
@@ -276,9 +368,9 @@ class Simulation:
             "T_A_Nm": T_A,
             "P_bogie_W": F_P * s_dot,
             "P_tilt_W": T_A * q_dot,
-            "lateral_mps2": _dot(f, kin.Ay),
-            "vertical_mps2": _dot(f, kin.Az),
-            "longitudinal_mps2": _dot(f, Ax),
+            "lateral_mps2": dot(f, kin.Ay),
+            "vertical_mps2": dot(f, kin.Az),
+            "longitudinal_mps2": dot(f, Ax),
             "energy_J": energy,
             "x_m": fr.position_m[:, 0].copy(),
             "y_m": fr.position_m[:, 1].copy(),
@@ -299,7 +391,7 @@ class _Lookup:
     def __init__(self, track: Track):
         self.track = track
 
-    def __call__(self, s: Any) -> tuple[list[Any], list[Any], list[Any]]:
+    def __call__(self, s: Any) -> tuple[Rows, Vec, Vec]:
         t = self.track
         if np.ndim(s) == 0:
             x = float(s) % t.length_m if t.closed else min(max(float(s), 0.0), t.length_m)
@@ -309,16 +401,15 @@ class _Lookup:
         return _components(t.evaluate(x))
 
 
-def _components(fr: Frames) -> tuple[list[Any], list[Any], list[Any]]:
-    R = fr.R
-    rows = [[R[:, i, j] for j in range(3)] for i in range(3)]
-    k = [fr.k_1pm[:, i] for i in range(3)]
-    dk = [fr.dk_ds_1pm2[:, i] for i in range(3)]
-    return rows, k, dk
-
-
-def _dot(a: list[Array], b: list[Array]) -> Array:
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+def _components(fr: Frames) -> tuple[Rows, Vec, Vec]:
+    R, k, dk = fr.R, fr.k_1pm, fr.dk_ds_1pm2
+    Sx, Sy, Sz = R[:, 0], R[:, 1], R[:, 2]
+    rows: Rows = (
+        (Sx[:, 0], Sx[:, 1], Sx[:, 2]),
+        (Sy[:, 0], Sy[:, 1], Sy[:, 2]),
+        (Sz[:, 0], Sz[:, 1], Sz[:, 2]),
+    )
+    return rows, (k[:, 0], k[:, 1], k[:, 2]), (dk[:, 0], dk[:, 1], dk[:, 2])
 
 
 def _crossing(level: float, direction: int) -> Callable[[float, Array], float]:
@@ -335,18 +426,6 @@ def _diverged(t: float, y: Array) -> float:
 
 
 _diverged.terminal = True  # type: ignore[attr-defined]
-
-
-def curvature_jumps(track: Track) -> int:
-    """How many joints have a jump in ``k`` above the continuity limit."""
-    from atn_viz.tolerances import CURVATURE_CONTINUITY_1PM
-
-    g = track.guideway
-    j = g.joints_s_m
-    if j.size == 0:
-        return 0
-    a, b = g.evaluate(j, side="left"), g.evaluate(j, side="right")
-    return int(np.sum(np.linalg.norm(a.k_1pm - b.k_1pm, axis=1) > CURVATURE_CONTINUITY_1PM))
 
 
 def simulate(

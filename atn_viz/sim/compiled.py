@@ -1,0 +1,641 @@
+"""The compiled engine: the simulator's right-hand side and DOP853, compiled with numba.
+
+The equations are not written twice. The plain-arithmetic functions the reference path
+runs (:func:`~atn_viz.geometry.frames.frame_kernel`,
+:func:`~atn_viz.dynamics.general.vehicle_mass_forcing`,
+:func:`~atn_viz.control.feedback.feedback_law`, the profile, the forces) are compiled
+from their own code objects, each bound to the compiled versions of the helpers it calls.
+What is new here is glue the interpreter cannot do quickly: the track's Chebyshev series
+at one station, the right-hand side assembled from those pieces, and scipy's DOP853 step,
+error norm, dense output and event location, ported line by line (``scipy.integrate``'s
+``rk.py``, ``common.py`` and ``ivp.py``; Brent's root finder from its ``brentq.c``), so the
+compiled run takes the same steps as ``solve_ivp`` to rounding.
+
+Compiled code is cached on disk (``ATN_VIZ_CACHE_DIR``, default ``~/.cache/atn-viz``) in a
+folder named by a hash of the sources it is compiled from, so an edited equation is never
+served stale. The first compilation on a machine takes tens of seconds; loading the cache
+well under one (see :func:`warm_up`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import sys
+import types
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+#: the modules whose functions are compiled; their source names the cache folder
+_SOURCES = (
+    "atn_viz.geometry.frames",
+    "atn_viz.dynamics.forces",
+    "atn_viz.dynamics.general",
+    "atn_viz.geometry.comfort",
+    "atn_viz.control.profile",
+    "atn_viz.control.feedback",
+    "atn_viz.sim.compiled",
+)
+
+
+def _cache_dir() -> Path:
+    import numba
+
+    digest = hashlib.sha256(numba.__version__.encode())
+    for name in _SOURCES:
+        module = sys.modules.get(name) or __import__(name, fromlist=["_"])
+        digest.update(Path(module.__file__ or "").read_bytes())
+    root = os.environ.get("ATN_VIZ_CACHE_DIR") or Path.home() / ".cache" / "atn-viz"
+    return Path(root) / "numba" / digest.hexdigest()[:16]
+
+
+def _configure_numba() -> Any:
+    import numba
+
+    if "NUMBA_CACHE_DIR" not in os.environ:
+        numba.config.CACHE_DIR = str(_cache_dir())  # type: ignore[attr-defined]
+    return numba
+
+
+numba = _configure_numba()
+_jit = numba.njit(cache=True, error_model="numpy")
+
+# -- the shared equations, compiled from their own code ---------------------------------
+from atn_viz.control import feedback, profile  # noqa: E402
+from atn_viz.dynamics import forces, general  # noqa: E402
+from atn_viz.geometry import comfort, frames  # noqa: E402
+
+_compiled: dict[str, Any] = {}
+
+
+def _compile(func: Callable[..., Any]) -> Any:
+    """``func`` compiled, its calls to helpers already compiled resolved to those."""
+    namespace = dict(func.__globals__)
+    namespace.update(_compiled)
+    clone = types.FunctionType(func.__code__, namespace, func.__name__, func.__defaults__)
+    clone.__qualname__, clone.__module__ = func.__qualname__, func.__module__
+    _compiled[func.__name__] = compiled = _jit(clone)
+    return compiled
+
+
+for _f in (
+    frames.dot,
+    frames.cross,
+    frames.world_vector,
+    frames.frame_kernel,
+    forces.davis_resistance,
+    forces.friction_coefficient,
+    forces.arm_friction_torque,
+    forces.gust_magnitude,
+    general.cabin_kinematics,
+    general.general_mass_forcing,
+    general.vehicle_resistance,
+    general.vehicle_arm_torque,
+    general.vehicle_mass_forcing,
+    general.solve_2x2,
+    comfort.apparent_gravity,
+    feedback.tilt_setpoint,
+    feedback.feedback_law,
+    profile._ramp,
+    profile.profile_reference,
+):
+    _compile(_f)
+
+frame_kernel = _compiled["frame_kernel"]
+vehicle_mass_forcing = _compiled["vehicle_mass_forcing"]
+solve_2x2 = _compiled["solve_2x2"]
+tilt_setpoint = _compiled["tilt_setpoint"]
+feedback_law = _compiled["feedback_law"]
+profile_reference = _compiled["profile_reference"]
+gust_magnitude = _compiled["gust_magnitude"]
+
+#: no arm friction: Makkar's μ with every γ zero is exactly zero
+NO_FRICTION = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+class Model(NamedTuple):
+    """Everything the compiled right-hand side reads, as arrays and numbers.
+
+    ``edges, coef, pieces`` are a :class:`~atn_viz.geometry.track.Track`'s series (the
+    plant's); ``m_*`` the controller's guideway's when it has its own (study 6), else
+    the same. ``gains[1] == 0`` means the tilt is not controlled (MODEL.md).
+    """
+
+    edges: Array
+    coef: Array
+    pieces: NDArray[np.int64]
+    length_m: float
+    closed: bool
+    m_edges: Array
+    m_coef: Array
+    m_length_m: float
+    m_closed: bool
+    own_model_track: bool
+    plant: tuple[float, ...]
+    friction: tuple[float, ...]
+    controlled: bool
+    feedforward: bool
+    gains: tuple[float, float]
+    preview_s: float
+    profile: tuple[float, float, float, float]
+    s0_m: float
+    model: tuple[float, ...]
+    open_loop: tuple[float, float]
+    winds: Array  # (n, 6): peak, start, end, direction
+
+
+# -- the right-hand side ----------------------------------------------------------------
+@_jit
+def _series(edges: Array, coef: Array, lo: int, hi: int, s: float, out: Array) -> None:
+    """All series of the piece holding ``s`` among pieces ``lo..hi`` (extended past them)."""
+    a, b = lo + 1, hi + 1  # bisect_right(edges, s, lo + 1, hi + 1) − 1
+    while a < b:
+        mid = (a + b) // 2
+        if s < edges[mid]:
+            b = mid
+        else:
+            a = mid + 1
+    i = min(max(a - 1, lo), hi)
+    x = (2.0 * s - edges[i] - edges[i + 1]) / (edges[i + 1] - edges[i])
+    c = coef[i]
+    n_series = c.shape[1]
+    for j in range(n_series):
+        out[j] = c[0, j] + x * c[1, j]
+    t0, t1, two_x = 1.0, x, 2.0 * x
+    for d in range(2, c.shape[0]):
+        t0, t1 = t1, two_x * t1 - t0
+        for j in range(n_series):
+            out[j] += t1 * c[d, j]
+
+
+@_jit
+def _station(edges: Array, coef: Array, lo: int, hi: int, s: float, v: Array) -> Any:
+    _series(edges, coef, lo, hi, s, v)
+    return frame_kernel(
+        v[1],
+        v[2],
+        math.sin(v[0]),
+        math.cos(v[0]),
+        math.sin(v[3]),
+        math.cos(v[3]),
+        v[4],
+        v[5],
+        math.sin(v[6]),
+        math.cos(v[6]),
+        v[7],
+        v[8],
+    )
+
+
+@_jit
+def _wrap(x: float, length_m: float, closed: bool) -> float:
+    return x % length_m if closed else min(max(x, 0.0), length_m)
+
+
+@_jit
+def evaluate(
+    M: Model, t: float, y: Array, offset: float, stretch: int, v: Array
+) -> tuple[float, float, float, float, float, float]:
+    """``s̈, q̈, F_P, T_A, s_ref, q_ref`` at time ``t`` and state ``y``.
+
+    ``stretch`` ≥ 0 evaluates within that stretch (the integrator); −1 anywhere (outputs).
+    ``v`` is scratch space for one station's series.
+    """
+    s, q, s_dot, q_dot = y[0], y[1], y[2], y[3]
+    local = s - offset
+    if stretch >= 0:
+        lo, hi = M.pieces[stretch, 0], M.pieces[stretch, 1]
+    else:
+        lo, hi = 0, M.coef.shape[0] - 1
+        local = _wrap(local, M.length_m, M.closed)
+    rows, k, dk = _station(M.edges, M.coef, lo, hi, local, v)
+    cq, sq = math.cos(q), math.sin(q)
+    if M.controlled:
+        v0, T, D, t0 = M.profile
+        s_ref, v_ref, a_ref = profile_reference(v0, T, D, t0, t)
+        s_ref = s_ref + M.s0_m
+        g_model = M.model[3]
+        last = M.m_coef.shape[0] - 1
+        if M.own_model_track:
+            x = local % M.m_length_m if M.m_closed else local
+            m_rows, m_k, m_dk = _station(M.m_edges, M.m_coef, 0, last, x, v)
+        else:
+            m_rows, m_k, m_dk = rows, k, dk
+        if M.preview_s > 0.0:
+            x = _wrap(s + s_dot * M.preview_s, M.m_length_m, M.m_closed)
+            p_rows, p_k, _ = _station(M.m_edges, M.m_coef, 0, last, x, v)
+            q_ref = tilt_setpoint(p_rows, p_k, s_dot, g_model)
+        else:
+            q_ref = tilt_setpoint(m_rows, m_k, s_dot, g_model)
+        mf = vehicle_mass_forcing(
+            m_rows, m_k, m_dk, s_dot, cq, sq, q_dot, M.model, NO_FRICTION, (0.0, 0.0, 0.0)
+        )
+        F_P, T_A = feedback_law(
+            mf, s, s_dot, q, q_dot, s_ref, v_ref, a_ref, q_ref, M.gains, M.feedforward
+        )
+    else:
+        F_P, T_A = M.open_loop
+        s_ref = math.nan
+        q_ref = tilt_setpoint(rows, k, s_dot, M.plant[3])
+    wx = wy = wz = 0.0
+    for i in range(M.winds.shape[0]):
+        w = M.winds[i]
+        m = gust_magnitude(t, w[0], w[1], w[2])
+        wx, wy, wz = wx + m * w[3], wy + m * w[4], wz + m * w[5]
+    mf = vehicle_mass_forcing(rows, k, dk, s_dot, cq, sq, q_dot, M.plant, M.friction, (wx, wy, wz))
+    s_dd, q_dd = solve_2x2(mf, F_P, T_A)
+    return s_dd, q_dd, F_P, T_A, s_ref, q_ref
+
+
+@_jit
+def _rhs(M: Model, t: float, y: Array, offset: float, stretch: int, v: Array, out: Array) -> None:
+    s_dd, q_dd, _, _, _, _ = evaluate(M, t, y, offset, stretch, v)
+    out[0], out[1], out[2], out[3] = y[2], y[3], s_dd, q_dd
+
+
+@_jit
+def series_at(M: Model, t: Array, states: Array) -> Array:
+    """:func:`evaluate` at every sample (``states`` (4, n), anywhere on the guideway): (6, n)."""
+    n = t.shape[0]
+    out = np.empty((6, n))
+    v = np.empty(M.coef.shape[2])
+    y = np.empty(4)
+    for i in range(n):
+        for j in range(4):
+            y[j] = states[j, i]
+        r = evaluate(M, t[i], y, 0.0, -1, v)
+        for j in range(6):
+            out[j, i] = r[j]
+    return out
+
+
+def rhs_at(M: Model, t: float, y: Array, offset: float = 0.0, stretch: int = -1) -> Array:
+    """The compiled right-hand side at one state (for tests and benchmarks)."""
+    out = np.empty(4)
+    _rhs(M, t, np.asarray(y, dtype=float), offset, stretch, np.empty(M.coef.shape[2]), out)
+    return out
+
+
+# -- DOP853 (scipy.integrate._ivp.rk.DOP853, dense output and events) ---------------------
+def _tableau() -> tuple[Array, ...]:
+    from scipy.integrate._ivp import dop853_coefficients as c
+
+    n = c.N_STAGES
+    return (
+        np.ascontiguousarray(c.A[:n, :n]),
+        np.ascontiguousarray(c.B),
+        np.ascontiguousarray(c.C[:n]),
+        np.ascontiguousarray(c.E3),
+        np.ascontiguousarray(c.E5),
+        np.ascontiguousarray(c.A[n + 1 :]),
+        np.ascontiguousarray(c.C[n + 1 :]),
+        np.ascontiguousarray(c.D),
+    )
+
+
+_A, _B, _C, _E3, _E5, _A_EXTRA, _C_EXTRA, _D = _tableau()
+_N_STAGES = 12
+_SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
+_ERROR_EXPONENT = -1.0 / 8.0  # error estimator order 7
+_EPS = float(np.finfo(float).eps)
+
+#: what :func:`integrate` stopped on
+FINISHED, EVENT, FAILED = 0, 1, -1
+#: its events: divergence, the stretch's upper end (rising), its lower end (falling)
+DIVERGED, UPPER, LOWER = 0, 1, 2
+
+
+@_jit
+def _rms(x: Array) -> float:
+    return math.sqrt(np.sum(x * x) / x.size)
+
+
+@_jit
+def _stage(K: Array, a: Array, s: int, h: float, y: Array, out: Array) -> None:
+    """``out = y + (K[:s].T @ a[:s]) h``."""
+    for j in range(y.size):
+        acc = 0.0
+        for i in range(s):
+            acc += K[i, j] * a[i]
+        out[j] = y[j] + acc * h
+
+
+@_jit
+def _dense(F: Array, y_old: Array, x: float, out: Array) -> None:
+    """scipy's ``Dop853DenseOutput`` at ``x = (t − t_old)/h``."""
+    n_power = F.shape[0]
+    for j in range(y_old.size):
+        acc = 0.0
+        for i in range(n_power):
+            acc += F[n_power - 1 - i, j]
+            acc *= x if i % 2 == 0 else 1.0 - x
+        out[j] = acc + y_old[j]
+
+
+@_jit
+def _event_value(which: int, y: Array, lo: float, hi: float, limits: tuple[float, float]) -> float:
+    if which == DIVERGED:
+        return min(limits[0] - abs(y[2]), limits[1] - abs(y[3]))
+    return y[0] - (hi if which == UPPER else lo)
+
+
+@_jit
+def _event_on_step(
+    which: int,
+    F: Array,
+    y_old: Array,
+    t_old: float,
+    h: float,
+    lo: float,
+    hi: float,
+    limits: tuple[float, float],
+    scratch: Array,
+) -> float:
+    """The event's root on one step's dense output: scipy's ``brentq`` (xtol = rtol = 4 ε)."""
+    xtol = rtol = 4.0 * _EPS
+    xpre, xcur = t_old, t_old + h
+    _dense(F, y_old, 0.0, scratch)
+    fpre = _event_value(which, scratch, lo, hi, limits)
+    _dense(F, y_old, 1.0, scratch)
+    fcur = _event_value(which, scratch, lo, hi, limits)
+    if fpre == 0.0:
+        return xpre
+    if fcur == 0.0:
+        return xcur
+    xblk = fblk = spre = scur = 0.0
+    for _ in range(100):
+        if fpre != 0.0 and fcur != 0.0 and (fpre < 0.0) != (fcur < 0.0):
+            xblk, fblk = xpre, fpre
+            spre = scur = xcur - xpre
+        if abs(fblk) < abs(fcur):
+            xpre, xcur, xblk = xcur, xblk, xcur
+            fpre, fcur, fblk = fcur, fblk, fcur
+        delta = (xtol + rtol * abs(xcur)) / 2.0
+        sbis = (xblk - xcur) / 2.0
+        if fcur == 0.0 or abs(sbis) < delta:
+            return xcur
+        if abs(spre) > delta and abs(fcur) < abs(fpre):
+            if xpre == xblk:
+                stry = -fcur * (xcur - xpre) / (fcur - fpre)
+            else:
+                dpre = (fpre - fcur) / (xpre - xcur)
+                dblk = (fblk - fcur) / (xblk - xcur)
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+            if 2.0 * abs(stry) < min(abs(spre), 3.0 * abs(sbis) - delta):
+                spre, scur = scur, stry
+            else:
+                spre, scur = sbis, sbis
+        else:
+            spre, scur = sbis, sbis
+        xpre, fpre = xcur, fcur
+        if abs(scur) > delta:
+            xcur += scur
+        else:
+            xcur += delta if sbis > 0.0 else -delta
+        _dense(F, y_old, (xcur - t_old) / h, scratch)
+        fcur = _event_value(which, scratch, lo, hi, limits)
+    return xcur
+
+
+@_jit
+def integrate(
+    M: Model,
+    t0: float,
+    t_bound: float,
+    y0: Array,
+    rtol: float,
+    atol: float,
+    offset: float,
+    stretch: int,
+    lo: float,
+    hi: float,
+    limits: tuple[float, float],
+) -> tuple[int, int, float, Array, Array, Array, Array, int]:
+    """DOP853 from ``t0`` towards ``t_bound`` until it gets there or an event stops it.
+
+    Events (all terminal, as the reference path's): ``DIVERGED`` (``|ṡ|, |q̇|`` reach
+    ``limits``), ``UPPER`` (``s`` rises through ``hi``), ``LOWER`` (falls through ``lo``);
+    ``lo, hi`` are ignored for ``stretch`` −1. Returns ``status, event, t_end, y_end``,
+    the steps' start times ``ts`` (one more than steps), start states and dense-output
+    coefficients, and the number of right-hand-side evaluations.
+    """
+    n = y0.size
+    v = np.empty(M.coef.shape[2])
+    K = np.empty((16, n))
+    y = y0.copy()
+    f = np.empty(n)
+    y_new = np.empty(n)
+    f_new = np.empty(n)
+    tmp = np.empty(n)
+    scale = np.empty(n)
+    _rhs(M, t0, y, offset, stretch, v, f)
+    nfev = 1
+    # select_initial_step (scipy.integrate._ivp.common), max_step = inf, direction +1
+    interval = abs(t_bound - t0)
+    for j in range(n):
+        scale[j] = atol + abs(y[j]) * rtol
+    d0, d1 = _rms(y / scale), _rms(f / scale)
+    h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
+    h0 = min(h0, interval)
+    _rhs(M, t0 + h0, y + h0 * f, offset, stretch, v, tmp)
+    nfev += 1
+    d2 = _rms((tmp - f) / scale) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
+    h_abs = min(100.0 * h0, h1, interval)
+
+    n_events = 3 if stretch >= 0 else 1
+    g = np.empty(3)
+    for e in range(n_events):
+        g[e] = _event_value(e, y, lo, hi, limits)
+    cap = 256
+    ts = np.empty(cap + 1)
+    y_olds = np.empty((cap, n))
+    Fs = np.empty((cap, 7, n))
+    ts[0] = t0
+    steps = 0
+    t = t0
+    status, event, t_end = FINISHED, -1, t_bound
+    y_end = y.copy()
+    while True:
+        if t == t_bound:
+            y_end[:] = y
+            t_end = t
+            break
+        # RungeKutta._step_impl
+        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+        h_abs = max(h_abs, min_step)
+        accepted = rejected = False
+        h = t_new = 0.0
+        while not accepted:
+            if h_abs < min_step:
+                status = FAILED
+                break
+            t_new = t + h_abs
+            if t_new - t_bound > 0.0:
+                t_new = t_bound
+            h = t_new - t
+            h_abs = abs(h)
+            # rk_step
+            K[0] = f
+            for s in range(1, _N_STAGES):
+                _stage(K, _A[s], s, h, y, tmp)
+                _rhs(M, t + _C[s] * h, tmp, offset, stretch, v, K[s])
+            _stage(K, _B, _N_STAGES, h, y, y_new)
+            _rhs(M, t + h, y_new, offset, stretch, v, f_new)
+            K[_N_STAGES] = f_new
+            nfev += _N_STAGES
+            # DOP853._estimate_error_norm
+            e5 = e3 = 0.0
+            for j in range(n):
+                sc = atol + max(abs(y[j]), abs(y_new[j])) * rtol
+                a5 = a3 = 0.0
+                for i in range(_N_STAGES + 1):
+                    a5 += K[i, j] * _E5[i]
+                    a3 += K[i, j] * _E3[i]
+                e5 += (a5 / sc) ** 2
+                e3 += (a3 / sc) ** 2
+            if e5 == 0.0 and e3 == 0.0:
+                error_norm = 0.0
+            else:
+                error_norm = abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * n)
+            if error_norm < 1.0:
+                if error_norm == 0.0:
+                    factor = _MAX_FACTOR
+                else:
+                    factor = min(_MAX_FACTOR, _SAFETY * error_norm**_ERROR_EXPONENT)
+                if rejected:
+                    factor = min(1.0, factor)
+                h_abs *= factor
+                accepted = True
+            else:
+                shrink = _SAFETY * error_norm**_ERROR_EXPONENT
+                h_abs *= shrink if shrink > _MIN_FACTOR else _MIN_FACTOR  # NaN shrinks too
+                rejected = True
+        if status == FAILED:
+            y_end[:] = y
+            t_end = t
+            break
+        # DOP853._dense_output_impl
+        for s in range(_N_STAGES + 1, 16):
+            _stage(K, _A_EXTRA[s - _N_STAGES - 1], s, h, y, tmp)
+            _rhs(M, t + _C_EXTRA[s - _N_STAGES - 1] * h, tmp, offset, stretch, v, K[s])
+        nfev += 3
+        if steps == cap:
+            cap *= 2
+            ts2, y2, F2 = np.empty(cap + 1), np.empty((cap, n)), np.empty((cap, 7, n))
+            ts2[: steps + 1], y2[:steps], F2[:steps] = ts[: steps + 1], y_olds[:steps], Fs[:steps]
+            ts, y_olds, Fs = ts2, y2, F2
+        F = Fs[steps]
+        for j in range(n):
+            dy = y_new[j] - y[j]
+            F[0, j] = dy
+            F[1, j] = h * f[j] - dy
+            F[2, j] = 2.0 * dy - h * (f_new[j] + f[j])
+            for r in range(4):
+                acc = 0.0
+                for i in range(16):
+                    acc += _D[r, i] * K[i, j]
+                F[3 + r, j] = h * acc
+        y_olds[steps] = y
+        steps += 1
+        ts[steps] = t_new
+        t_old = t
+        t = t_new
+        # solve_ivp's handle_events: the earliest root among the events that fired
+        first, t_root = -1, math.inf
+        for e in range(n_events):
+            g_new = _event_value(e, y_new, lo, hi, limits)
+            up = g[e] <= 0.0 and g_new >= 0.0
+            down = g[e] >= 0.0 and g_new <= 0.0
+            fired = (up or down) if e == DIVERGED else (up if e == UPPER else down)
+            if fired:
+                root = _event_on_step(e, F, y_olds[steps - 1], t_old, h, lo, hi, limits, tmp)
+                if root < t_root:
+                    first, t_root = e, root
+            g[e] = g_new
+        if first >= 0:
+            status, event, t_end = EVENT, first, t_root
+            _dense(F, y_olds[steps - 1], (t_root - t_old) / h, y_end)
+            break
+        y[:] = y_new
+        f[:] = f_new
+        if t - t_bound >= 0.0:
+            y_end[:] = y
+            t_end = t
+            break
+    return status, event, t_end, y_end, ts[: steps + 1], y_olds[:steps], Fs[:steps], nfev
+
+
+class DenseSteps:
+    """A compiled run's dense output: states ``(4, m)`` at times ``(m,)``, as ``OdeSolution``."""
+
+    def __init__(self, ts: Array, y_old: Array, F: Array):
+        self.ts, self.y_old, self.F = ts, y_old, F
+
+    def __call__(self, t: Array) -> Array:
+        t = np.asarray(t, dtype=float)
+        i = np.clip(np.searchsorted(self.ts, t, side="left") - 1, 0, len(self.y_old) - 1)
+        x = ((t - self.ts[i]) / (self.ts[i + 1] - self.ts[i]))[:, None]
+        F = self.F[i]
+        acc = np.zeros((t.size, self.y_old.shape[1]))
+        for k in range(F.shape[1]):
+            acc += F[:, F.shape[1] - 1 - k]
+            acc *= x if k % 2 == 0 else 1.0 - x
+        return np.asarray((acc + self.y_old[i]).T)
+
+
+def model_of(sim: Any) -> Model:
+    """The :class:`Model` of a prepared :class:`~atn_viz.sim.runner.Simulation`."""
+    from atn_viz.control.feedback import FeedbackLinearization, OpenLoopInputs
+    from atn_viz.control.profile import profile_numbers
+
+    track, model_track = sim.track, sim.model_track or sim.track
+    plant = sim.plant
+    winds = np.array(
+        [(w.peak_N, w.start_s, w.end_s, *w.direction) for w in sim.scenario.winds], dtype=float
+    ).reshape(-1, 6)
+    inputs = sim.inputs
+    controlled = isinstance(inputs, FeedbackLinearization)
+    if controlled:
+        model, gains = inputs.model.parameters, inputs.gains
+        feedforward, preview_s = inputs.settings.feedforward, inputs.settings.tilt_preview_s
+        numbers, s0 = profile_numbers(inputs.profile), inputs.s0
+        open_loop = (0.0, 0.0)
+    else:
+        assert isinstance(inputs, OpenLoopInputs)
+        model, gains, feedforward, preview_s = plant.parameters, (0.0, 0.0), False, 0.0
+        numbers, s0 = (1.0, 1.0, 1.0, 0.0), 0.0
+        open_loop = (float(inputs.F_P), float(inputs.T_A))
+    return Model(
+        edges=np.ascontiguousarray(track.edges, dtype=float),
+        coef=np.ascontiguousarray(track.coef, dtype=float),
+        pieces=np.array(track.stretch_pieces, dtype=np.int64).reshape(-1, 2),
+        length_m=float(track.length_m),
+        closed=bool(track.closed),
+        m_edges=np.ascontiguousarray(model_track.edges, dtype=float),
+        m_coef=np.ascontiguousarray(model_track.coef, dtype=float),
+        m_length_m=float(model_track.length_m),
+        m_closed=bool(model_track.closed),
+        own_model_track=sim.model_track is not None,
+        plant=tuple(float(x) for x in plant.parameters),
+        friction=tuple(float(x) for x in plant.friction) if plant.friction else NO_FRICTION,
+        controlled=controlled,
+        feedforward=bool(feedforward),
+        gains=(float(gains[0]), float(gains[1])),
+        preview_s=float(preview_s),
+        profile=tuple(float(x) for x in numbers),  # type: ignore[arg-type]
+        s0_m=float(s0),
+        model=tuple(float(x) for x in model),
+        open_loop=open_loop,
+        winds=winds,
+    )
