@@ -96,6 +96,7 @@ class EditorApp:
         self._offer_restore()
         if background:
             threading.Thread(target=self._worker, daemon=True, name="editor-worker").start()
+            threading.Thread(target=_warm_up, daemon=True, name="editor-warm-up").start()
 
     # -- lifecycle ------------------------------------------------------------------------
     @property
@@ -371,9 +372,8 @@ class EditorApp:
         winds: tuple[WindGust, ...] = ()
         if v["wind_peak"] != 0 and v["wind_end"] > v["wind_start"]:
             winds = (WindGust(v["wind_peak"], v["wind_start"], v["wind_end"], (0.0, 1.0, 0.0)),)
-        # interactive runs: rtol = atol = 1e-8 moves s by ~3e-8 m against 1e-10, at half the cost
         return Scenario(
-            solver=Solver("DOP853", 1e-8, 1e-8),
+            solver=Solver(),  # DOP853 at 1e-10, as the scenario files: the compiled engine is quick
             guideway=g,
             duration_s=v["duration"],
             vehicle=vehicle,
@@ -420,7 +420,7 @@ class EditorApp:
                     self.result, self.run_scenario, self.rrd_path = result, scn, path
                     self.message = (
                         f"simulated {result.t_s[-1]:.1f} s in {result.metrics['wall_s']:.2f} s "
-                        f"({result.end_reason}); recording {path.name}"
+                        f"({result.end_reason}, {result.engine} engine); recording {path.name}"
                     )
                     self._show_run()
             except InputError as exc:
@@ -732,6 +732,16 @@ class EditorApp:
         if st.autosave_enabled:
             lines.append(f"autosave: `{st.autosave_path}`")
         self.status.content = "  \n".join(lines)
+
+
+def _warm_up() -> None:
+    """Compile the simulator (or load it from the disk cache) before the first Simulate."""
+    try:
+        from atn_viz.sim import compiled
+
+        compiled.warm_up()
+    except Exception:  # no numba, or no compiler: runs use the reference engine
+        pass
 
 
 def run_editor(path: Path | None, host: str = "127.0.0.1", port: int = 8080) -> None:

@@ -34,6 +34,7 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out/)")
     d.add_argument("--no-editor", action="store_true", help="stop after writing the files")
     d.add_argument("--port", type=int, default=8080, help="the editor's port (default 8080)")
+    _engine_option(d)
 
     v = sub.add_parser("validate", help="frame, continuity and design checks of a guideway")
     v.add_argument("guideway", type=Path)
@@ -44,6 +45,7 @@ def _parser() -> argparse.ArgumentParser:
     sm.add_argument("--csv", type=Path, help="write the time series (FORMATS.md columns)")
     sm.add_argument("--rrd", type=Path, help="write a rerun recording")
     sm.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    _engine_option(sm)
 
     rp = sub.add_parser("reproduce", help="rerun the thesis studies and print their tables")
     rp.add_argument("studies", nargs="*", metavar="STUDY", help="study names (default: all)")
@@ -61,6 +63,7 @@ def _parser() -> argparse.ArgumentParser:
         "--out", type=Path, default=Path("sweep.csv"), help="F.csv or F.parquet (default sweep.csv)"
     )
     sw.add_argument("--resume", action="store_true", help="skip the runs already in --out")
+    _engine_option(sw)
 
     ed = sub.add_parser("editor", help="the viser web editor: lay out, check and ride a guideway")
     ed.add_argument("guideway", type=Path, nargs="?", help="guideway file (default: the demo loop)")
@@ -188,6 +191,15 @@ def format_metrics(metrics: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _engine_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--engine",
+        choices=("auto", "compiled", "reference"),
+        default="auto",
+        help="compiled (numba) where it applies, else the reference Python path (default auto)",
+    )
+
+
 def _simulate(args: argparse.Namespace) -> int:
     from atn_viz.io.scenario_file import load_scenario
     from atn_viz.sim.runner import Simulation
@@ -196,7 +208,8 @@ def _simulate(args: argparse.Namespace) -> int:
         if target is not None and not target.parent.exists():
             raise InputError("folder does not exist", str(target.parent))
     scenario, controller_guideway = load_scenario(args.scenario)
-    result = Simulation(scenario, controller_guideway).run(_progress_printer())
+    sim = Simulation(scenario, controller_guideway, engine=args.engine)
+    result = sim.run(_progress_printer())
     if args.csv is not None:
         _write_safely(args.csv, lambda p: result.to_csv(p))
     if args.rrd is not None:
@@ -207,7 +220,10 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({"scenario": scenario.name, **result.metrics}, indent=2, allow_nan=False))
     else:
-        print(f"{scenario.name}: {result.t_s[-1]:.2f} s simulated, {len(result.t_s)} samples")
+        print(
+            f"{scenario.name}: {result.t_s[-1]:.2f} s simulated, {len(result.t_s)} samples "
+            f"({result.engine} engine)"
+        )
         print(format_metrics(result.metrics))
         if result.curvature_jumps:
             print("note: the guideway has curvature jumps; the integrator stopped at each joint")
@@ -269,6 +285,7 @@ def _sweep(args: argparse.Namespace) -> int:
         scheduler=args.scheduler,
         resume=args.resume,
         progress=progress,
+        engine=args.engine,
     )
     print(
         f"{ran} runs in {time.perf_counter() - t0:.1f} s ({sweep.size} in the sweep); "
@@ -350,13 +367,17 @@ def _demo(args: argparse.Namespace) -> int:
     rows = _write_safely(table, lambda p: write_station_csv(guideway, p))
     print(f"wrote {mesh} ({faces} faces) and {table} ({rows} stations)")
     scenario, controller_guideway = load_scenario(default_scenario())
-    result = Simulation(scenario, controller_guideway).run(_progress_printer())
+    sim = Simulation(scenario, controller_guideway, engine=args.engine)
+    result = sim.run(_progress_printer())
     run_csv = args.out / "demo_controlled.csv"
     _write_safely(run_csv, lambda p: result.to_csv(p))
     from atn_viz.viz.recording import write_recording_file
 
     run_rrd = write_recording_file(result, scenario, args.out / "demo_controlled.rrd")
-    print(f"\n{scenario.name}: {result.t_s[-1]:.1f} s simulated ({result.end_reason})")
+    print(
+        f"\n{scenario.name}: {result.t_s[-1]:.1f} s simulated ({result.end_reason}, "
+        f"{result.engine} engine, {result.metrics['wall_s']:.3f} s)"
+    )
     print(format_metrics(result.metrics))
     print(f"wrote {run_csv} ({len(result.t_s)} samples) and {run_rrd} (open it: rerun {run_rrd})")
     print(f"all done in {time.perf_counter() - t0:.2f} s")

@@ -130,24 +130,40 @@ def open_loop_demo_80s(repeats: int) -> Result:
 
 @benchmark("rhs_eval")
 def rhs_eval(repeats: int) -> Result:
-    """Cost of one right-hand-side evaluation (track lookup + general model), microseconds."""
+    """One right-hand side (track lookup, controller, general model) in compiled code, µs."""
     import numpy as np
 
+    from atn_viz.sim import compiled
     from atn_viz.sim.runner import Simulation
 
-    scn, _ = _scenario("demo_open_loop.toml")
-    sim = Simulation(scn)
-    rhs = sim._rhs(None, 0.0)
-    ys = [np.array([s, 0.1, 12.0, 0.05]) for s in np.linspace(0.0, 1900.0, 2000)]
+    scn, cg = _scenario("demo_controlled.toml")
+    sim = Simulation(scn, cg, engine="compiled")
+    model = compiled.model_of(sim)
+    n = 20000
+    rng = np.random.default_rng(0)
+    t = np.linspace(0.0, 80.0, n)
+    states = np.array(
+        [
+            np.linspace(0.0, 1900.0, n),
+            rng.uniform(-0.3, 0.3, n),
+            rng.uniform(0.0, 12.0, n),
+            rng.uniform(-0.2, 0.2, n),
+        ]
+    )
+    compiled.series_at(model, t[:10], states[:, :10])
+    value = median_time(lambda: compiled.series_at(model, t, states), repeats) / n * 1e6
+    reference = Simulation(scn, cg, engine="reference")
+    rhs = reference._rhs(None, 0.0)
+    ys = [states[:, i].copy() for i in range(0, n, 10)]
 
-    def many() -> None:
+    def python() -> None:
         for y in ys:
             rhs(1.0, y)
 
-    value = median_time(many, repeats) / len(ys) * 1e6
+    python_us = median_time(python, repeats) / len(ys) * 1e6
     from dataclasses import replace
 
-    sym = Simulation(replace(scn, vehicle=scn.vehicle.replace(model="sympy")))
+    sym = Simulation(replace(scn, vehicle=scn.vehicle.replace(model="sympy")), cg)
     rhs_s = sym._rhs(None, 0.0)
     rhs_s(1.0, ys[0])
 
@@ -156,7 +172,96 @@ def rhs_eval(repeats: int) -> Result:
             rhs_s(1.0, y)
 
     base = median_time(many_sympy, repeats) / len(ys) * 1e6
-    return result(value, "us", base, "per evaluation on the demo loop; baseline: sympy lambdify")
+    return result(
+        value,
+        "us",
+        base,
+        "controlled demo loop (preview station, controller model, plant); the reference "
+        f"Python path: {python_us:.1f} us; baseline: the plant through sympy lambdify",
+    )
+
+
+def _controlled_80s(name: str, repeats: int) -> Result:
+    """A controlled 80 s run, compiled, against the sympy-lambdify + solve_ivp baseline."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from atn_viz.sim import compiled
+    from atn_viz.sim.runner import Simulation
+
+    scn, cg = _scenario(name)
+    compiled.warm_up()
+    runs: list[Any] = []
+    Simulation(scn, cg).run()  # the track is fitted once per guideway and kept
+
+    def run() -> None:
+        runs.append(Simulation(scn, cg).run())
+
+    value = median_time(run, max(repeats, 7))
+    fast = runs[-1]
+    assert fast.engine == "compiled"
+    reference = Simulation(scn, cg, engine="reference").run()
+    sympy_scn = replace(scn, vehicle=scn.vehicle.replace(model="sympy"))
+    Simulation(sympy_scn, cg)  # derive and lambdify once, outside the timing
+    baselines: list[Any] = []
+    base = median_time(
+        lambda: baselines.append(Simulation(sympy_scn, cg).run()), max(1, repeats // 2)
+    )
+    ds_ref = float(np.max(np.abs(fast["s_m"] - reference["s_m"])))
+    ds_base = float(np.max(np.abs(fast["s_m"] - baselines[-1]["s_m"])))
+    return result(
+        value,
+        "s",
+        base,
+        f"target ≤ 0.05 s and ≥ 20x; {fast.rhs_evaluations} RHS evaluations, DOP853 rtol = "
+        f"atol = {scn.solver.rtol:g}; max |Δs| {ds_ref:.1e} m against the reference Python "
+        f"path ({reference.metrics['wall_s']:.2f} s), {ds_base:.1e} m against the baseline: "
+        "the plant's sympy.physics.mechanics equations through lambdify, solve_ivp",
+    )
+
+
+@benchmark("controlled_circle_80s")
+def controlled_circle_80s(repeats: int) -> Result:
+    """Study 4 (poles [−4, −4]) on the general model on the 100-point table circle."""
+    return _controlled_80s("controlled_table_circle_4.toml", repeats)
+
+
+@benchmark("controlled_demo_80s")
+def controlled_demo_80s(repeats: int) -> Result:
+    """The controlled demo-loop trip (the default run)."""
+    return _controlled_80s("demo_controlled.toml", repeats)
+
+
+@benchmark("compiled_start")
+def compiled_start(repeats: int) -> Result:
+    """The compiled engine's start-up in a fresh process: with the disk cache, and cold."""
+    import os
+    import tempfile
+
+    code = (
+        "import time; t0 = time.perf_counter(); from atn_viz.sim import compiled; "
+        "compiled.warm_up(); print(time.perf_counter() - t0)"
+    )
+
+    def start(cache: str) -> float:
+        env = {**os.environ, "ATN_VIZ_CACHE_DIR": cache}
+        out = subprocess.run(
+            [sys.executable, "-c", code], check=True, capture_output=True, text=True, env=env
+        )
+        return float(out.stdout.split()[-1])
+
+    with tempfile.TemporaryDirectory() as tmp:
+        cold = start(tmp)  # compiles and fills the cache
+        warm = statistics.median(start(tmp) for _ in range(max(1, repeats)))
+    return result(
+        warm,
+        "s",
+        cold,
+        "import numba, load the compiled engine from the disk cache and run 0.05 s; "
+        f"baseline: the same with an empty cache (compiling): {cold:.1f} s, once per machine "
+        "and source version. The editor does this in the background at start",
+    )
 
 
 _RECORDING: dict[str, float] = {}
@@ -289,7 +394,8 @@ def editor_simulate(repeats: int) -> Result:
         value,
         "s",
         None,
-        f"demo loop, general model, rtol 1e-8, {evals} RHS evaluations, recording written",
+        f"demo loop, general model, compiled engine, rtol 1e-10, {evals} RHS evaluations, "
+        "recording written",
     )
 
 
@@ -312,7 +418,21 @@ def sweep_1000(repeats: int) -> Result:
         t0 = time.perf_counter()
         run_sweep(sweep, Path(tmp) / "rows.csv", workers=2)
         value = time.perf_counter() - t0
-    return result(value, "s", None, "target ≤ 60 s; one measurement (it is long)")
+        # baseline: the first 20 runs on the reference Python engine, scaled to 1,000
+        part = Sweep(
+            sweep.base,
+            {"bogie_poles": values["bogie_poles"][:4], "tilt_poles": values["tilt_poles"]},
+        )
+        t0 = time.perf_counter()
+        run_sweep(part, Path(tmp) / "reference.csv", workers=2, engine="reference")
+        base = (time.perf_counter() - t0) * sweep.size / part.size
+    return result(
+        value,
+        "s",
+        base,
+        "target ≤ 60 s; one measurement (it is long); baseline: the reference Python engine "
+        f"on {part.size} of the runs, scaled to {sweep.size} (estimated, not run in full)",
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

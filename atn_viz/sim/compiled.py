@@ -23,6 +23,7 @@ import hashlib
 import math
 import os
 import sys
+import time
 import types
 from collections.abc import Callable
 from pathlib import Path
@@ -639,3 +640,22 @@ def model_of(sim: Any) -> Model:
         open_loop=open_loop,
         winds=winds,
     )
+
+
+def warm_up() -> float:
+    """Compile everything a run uses, or load it from the disk cache; returns the seconds.
+
+    About 0.3 s with the cache (numba's import included), tens of seconds the first time on
+    a machine. The editor calls this in a background thread at start and the sweep before
+    it starts its workers, so no interactive run waits for the compiler.
+    """
+    from dataclasses import replace
+
+    from atn_viz.io.scenario_file import load_scenario
+    from atn_viz.resources import default_scenario
+    from atn_viz.sim.runner import Simulation
+
+    t0 = time.perf_counter()
+    scn, cg = load_scenario(default_scenario())
+    Simulation(replace(scn, duration_s=0.05), cg, engine="compiled").run()
+    return time.perf_counter() - t0

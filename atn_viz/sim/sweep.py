@@ -178,7 +178,9 @@ def scenario_for(base_path: str, params: dict[str, Any]) -> tuple[Any, Any]:
     return replace(scn, **changes), cg
 
 
-def run_one(base_path: str, run_id: int, params: dict[str, Any]) -> dict[str, Any]:
+def run_one(
+    base_path: str, run_id: int, params: dict[str, Any], engine: str = "auto"
+) -> dict[str, Any]:
     """One sweep run as a row; a run that fails (bad combination or diverged) is a row too."""
     from atn_viz.sim.runner import Simulation
 
@@ -186,7 +188,7 @@ def run_one(base_path: str, run_id: int, params: dict[str, Any]) -> dict[str, An
     t0 = time.perf_counter()
     try:
         scn, cg = scenario_for(base_path, params)
-        metrics = Simulation(scn, cg).run().metrics
+        metrics = Simulation(scn, cg, engine=engine).run().metrics
     except InputError as exc:
         metrics = {"end_reason": f"failed: {exc.one_line()}"}
     except Exception as exc:  # one broken run must not end the sweep
@@ -225,11 +227,12 @@ def run_sweep(
     scheduler: str | None = None,
     resume: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    engine: str = "auto",
 ) -> int:
     """Run every combination not yet in ``out``; returns how many ran now.
 
     ``scheduler`` is a Dask distributed address (``tcp://host:port``), or None for a local
-    pool of ``workers`` processes.
+    pool of ``workers`` processes; ``engine`` as :class:`~atn_viz.sim.runner.Simulation`'s.
     """
     if out.suffix.lower() not in (".csv", ".parquet"):
         raise InputError("output must end in .csv or .parquet", str(out), "--out")
@@ -238,6 +241,8 @@ def run_sweep(
     if not resume and journal.exists():
         journal.unlink()
     todo = [(i, p) for i, p in sweep.runs() if i not in done]
+    if todo and engine != "reference":
+        _warm_up()
     total = sweep.size
     base = str(sweep.base)
     columns = sweep.columns
@@ -258,15 +263,26 @@ def run_sweep(
                 progress(len(done) + count, total)
 
         if scheduler is not None:
-            _run_dask(scheduler, base, todo, write)
+            _run_dask(scheduler, base, todo, write, engine)
         elif workers <= 1:
             for i, p in todo:
-                write(run_one(base, i, p))
+                write(run_one(base, i, p, engine))
         else:
-            _run_pool(workers, base, todo, write)
+            _run_pool(workers, base, todo, write, engine)
     if out.suffix.lower() == ".parquet":
         _to_parquet(journal, out)
     return count
+
+
+def _warm_up() -> None:
+    """Compile the simulator once here, so forked workers start with it and others load
+    it from the disk cache instead of compiling it each."""
+    try:
+        from atn_viz.sim import compiled
+
+        compiled.warm_up()
+    except ImportError:  # no numba: the runs use the reference engine
+        pass
 
 
 def _run_pool(
@@ -274,6 +290,7 @@ def _run_pool(
     base: str,
     todo: list[tuple[int, dict[str, Any]]],
     write: Callable[[dict[str, Any]], None],
+    engine: str,
 ) -> None:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
@@ -281,14 +298,14 @@ def _run_pool(
         pending = set()
         it = iter(todo)
         for i, p in itertools.islice(it, 4 * workers):
-            pending.add(pool.submit(run_one, base, i, p))
+            pending.add(pool.submit(run_one, base, i, p, engine))
         while pending:
             finished, pending = wait(pending, return_when=FIRST_COMPLETED)
             for fut in finished:
                 write(fut.result())
                 nxt = next(it, None)
                 if nxt is not None:
-                    pending.add(pool.submit(run_one, base, nxt[0], nxt[1]))
+                    pending.add(pool.submit(run_one, base, nxt[0], nxt[1], engine))
 
 
 def _run_dask(
@@ -296,6 +313,7 @@ def _run_dask(
     base: str,
     todo: list[tuple[int, dict[str, Any]]],
     write: Callable[[dict[str, Any]], None],
+    engine: str,
 ) -> None:
     try:
         from dask.distributed import Client, as_completed
@@ -310,7 +328,7 @@ def _run_dask(
             f"cannot reach the Dask scheduler ({exc})", address, "--scheduler"
         ) from None
     try:
-        futures = [client.submit(run_one, base, i, p, pure=False) for i, p in todo]
+        futures = [client.submit(run_one, base, i, p, engine, pure=False) for i, p in todo]
         for fut in as_completed(futures):
             write(fut.result())
     finally:
