@@ -230,3 +230,28 @@ def test_the_cache_folder_follows_the_sources(tmp_path, monkeypatch):
     edited.write_text(Path(general.__file__).read_text() + "\n# edited\n")
     monkeypatch.setattr(general, "__file__", str(edited))
     assert compiled._cache_dir() != first
+    for i in range(6):  # and old versions are cleared away
+        edited.write_text(edited.read_text() + f"# {i}\n")
+        compiled._cache_dir()
+    assert len(list((tmp_path / "numba").iterdir())) == compiled._KEEP
+
+
+def test_cli_engine_option(capsys, tmp_path):
+    from atn_viz.cli import main
+
+    short = tmp_path / "short.toml"
+    text = (SCENARIOS / "demo_controlled.toml").read_text()
+    short.write_text(
+        text.replace("duration_s = 80.0", "duration_s = 2.0").replace(
+            '"../guideways/', f'"{ROOT}/guideways/'
+        )
+    )
+    assert main(["simulate", str(short)]) == 0
+    assert "(compiled engine)" in capsys.readouterr().out
+    assert main(["simulate", str(short), "--engine", "reference"]) == 0
+    assert "(reference engine)" in capsys.readouterr().out
+    planar = SCENARIOS / "controlled_planar_4.toml"
+    assert main(["simulate", str(planar), "--engine", "compiled"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "controlled_planar_4.toml" in err[0] and "engine" in err[0]
+    assert "Traceback" not in err[0]

@@ -14,6 +14,7 @@ import itertools
 import math
 from collections import OrderedDict
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
@@ -172,20 +173,7 @@ class Track:
         for _ in range(DEGREE - 1):
             t.append(two_x * t[-1] - t[-2])
         v = np.dot(t, self.coef[i]).tolist()
-        rows, k, dk = frame_kernel(
-            v[1],
-            v[2],
-            math.sin(v[0]),
-            math.cos(v[0]),
-            math.sin(v[3]),
-            math.cos(v[3]),
-            v[4],
-            v[5],
-            math.sin(v[6]),
-            math.cos(v[6]),
-            v[7],
-            v[8],
-        )
+        rows, k, dk = series_frame(v)
         return Station((v[9], v[10], v[11]), rows, k, dk)
 
     def evaluate(self, s: Array) -> Frames:
@@ -208,6 +196,24 @@ class Track:
         roll = Jet([v[:, 6], v[:, 7], v[:, 8]])
         grade = np.tan(v[:, 3])
         return frames_from_angles(s, v[:, 9:12].copy(), theta, beta, roll, grade + zero)
+
+
+def series_frame(v: Any) -> tuple[Rows, Vec, Vec]:
+    """Rows, ``k`` and ``dk/ds`` from one station's series values (see :data:`N_SERIES`)."""
+    return frame_kernel(
+        v[1],
+        v[2],
+        math.sin(v[0]),
+        math.cos(v[0]),
+        math.sin(v[3]),
+        math.cos(v[3]),
+        v[4],
+        v[5],
+        math.sin(v[6]),
+        math.cos(v[6]),
+        v[7],
+        v[8],
+    )
 
 
 def _require_frenet(guideway: Guideway) -> None:

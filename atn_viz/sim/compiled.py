@@ -22,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import math
 import os
+import shutil
 import sys
 import time
 import types
@@ -37,6 +38,7 @@ Array = NDArray[np.float64]
 #: the modules whose functions are compiled; their source names the cache folder
 _SOURCES = (
     "atn_viz.geometry.frames",
+    "atn_viz.geometry.track",
     "atn_viz.dynamics.forces",
     "atn_viz.dynamics.general",
     "atn_viz.geometry.comfort",
@@ -44,6 +46,10 @@ _SOURCES = (
     "atn_viz.control.feedback",
     "atn_viz.sim.compiled",
 )
+
+
+#: compiled versions kept on disk
+_KEEP = 4
 
 
 def _cache_dir() -> Path:
@@ -54,7 +60,17 @@ def _cache_dir() -> Path:
         module = sys.modules.get(name) or __import__(name, fromlist=["_"])
         digest.update(Path(module.__file__ or "").read_bytes())
     root = os.environ.get("ATN_VIZ_CACHE_DIR") or Path.home() / ".cache" / "atn-viz"
-    return Path(root) / "numba" / digest.hexdigest()[:16]
+    folder = Path(root) / "numba" / digest.hexdigest()[:16]
+    if not folder.exists():  # a new source version: keep the few most recent others (~2 MB each)
+        try:
+            folder.mkdir(parents=True)
+            others = [f for f in folder.parent.iterdir() if f != folder]
+            others.sort(key=lambda f: f.stat().st_mtime)
+            for old in others[: max(0, len(others) - (_KEEP - 1))]:
+                shutil.rmtree(old, ignore_errors=True)
+        except OSError:
+            pass  # numba falls back to compiling in memory
+    return folder
 
 
 def _configure_numba() -> Any:
@@ -71,7 +87,7 @@ _jit = numba.njit(cache=True, error_model="numpy")
 # -- the shared equations, compiled from their own code ---------------------------------
 from atn_viz.control import feedback, profile  # noqa: E402
 from atn_viz.dynamics import forces, general  # noqa: E402
-from atn_viz.geometry import comfort, frames  # noqa: E402
+from atn_viz.geometry import comfort, frames, track  # noqa: E402
 
 _compiled: dict[str, Any] = {}
 
@@ -91,6 +107,7 @@ for _f in (
     frames.cross,
     frames.world_vector,
     frames.frame_kernel,
+    track.series_frame,
     forces.davis_resistance,
     forces.friction_coefficient,
     forces.arm_friction_torque,
@@ -109,7 +126,7 @@ for _f in (
 ):
     _compile(_f)
 
-frame_kernel = _compiled["frame_kernel"]
+series_frame = _compiled["series_frame"]
 vehicle_mass_forcing = _compiled["vehicle_mass_forcing"]
 solve_2x2 = _compiled["solve_2x2"]
 tilt_setpoint = _compiled["tilt_setpoint"]
@@ -179,20 +196,7 @@ def _series(edges: Array, coef: Array, lo: int, hi: int, s: float, out: Array) -
 @_jit
 def _station(edges: Array, coef: Array, lo: int, hi: int, s: float, v: Array) -> Any:
     _series(edges, coef, lo, hi, s, v)
-    return frame_kernel(
-        v[1],
-        v[2],
-        math.sin(v[0]),
-        math.cos(v[0]),
-        math.sin(v[3]),
-        math.cos(v[3]),
-        v[4],
-        v[5],
-        math.sin(v[6]),
-        math.cos(v[6]),
-        v[7],
-        v[8],
-    )
+    return series_frame(v)
 
 
 @_jit
@@ -600,7 +604,7 @@ def model_of(sim: Any) -> Model:
     from atn_viz.control.feedback import FeedbackLinearization, OpenLoopInputs
     from atn_viz.control.profile import profile_numbers
 
-    track, model_track = sim.track, sim.model_track or sim.track
+    plant_track, model_track = sim.track, sim.model_track or sim.track
     plant = sim.plant
     winds = np.array(
         [(w.peak_N, w.start_s, w.end_s, *w.direction) for w in sim.scenario.winds], dtype=float
@@ -618,11 +622,11 @@ def model_of(sim: Any) -> Model:
         numbers, s0 = (1.0, 1.0, 1.0, 0.0), 0.0
         open_loop = (float(inputs.F_P), float(inputs.T_A))
     return Model(
-        edges=np.ascontiguousarray(track.edges, dtype=float),
-        coef=np.ascontiguousarray(track.coef, dtype=float),
-        pieces=np.array(track.stretch_pieces, dtype=np.int64).reshape(-1, 2),
-        length_m=float(track.length_m),
-        closed=bool(track.closed),
+        edges=np.ascontiguousarray(plant_track.edges, dtype=float),
+        coef=np.ascontiguousarray(plant_track.coef, dtype=float),
+        pieces=np.array(plant_track.stretch_pieces, dtype=np.int64).reshape(-1, 2),
+        length_m=float(plant_track.length_m),
+        closed=bool(plant_track.closed),
         m_edges=np.ascontiguousarray(model_track.edges, dtype=float),
         m_coef=np.ascontiguousarray(model_track.coef, dtype=float),
         m_length_m=float(model_track.length_m),
