@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from atn_viz.cli import main
-from atn_viz.sim.sweep import load_sweep, run_sweep
+from atn_viz.sim.sweep import completed_ids, load_sweep, run_sweep
 
 DATA = Path(__file__).parent / "data"
 SWEEP = DATA / "sweep_small.toml"
@@ -67,10 +67,19 @@ def test_dask_local_cluster_gives_identical_rows(local_rows, tmp_path):
     assert _rows(out) == local_rows
 
 
-def test_interrupt_and_resume(local_rows, tmp_path):
+def test_interrupt_and_resume(tmp_path):
+    """Killed mid-sweep (SIGKILL, a row possibly half-written), resumed: no run lost or
+    repeated, and the rows equal an uninterrupted sweep's."""
+    sweep = tmp_path / "long.toml"
+    sweep.write_text(
+        f'base = "{DATA / "short_controlled.toml"}"\n'
+        "[vary]\ngust_peak_N = {from = 2.0, to = 600.0, steps = 300}\n"
+    )
+    whole = tmp_path / "whole.csv"
+    assert run_sweep(load_sweep(sweep), whole) == 300
     out = tmp_path / "resume.csv"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "atn_viz", "sweep", str(SWEEP), "--out", str(out)],
+        [sys.executable, "-m", "atn_viz", "sweep", str(sweep), "--out", str(out)],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         start_new_session=True,
@@ -79,14 +88,16 @@ def test_interrupt_and_resume(local_rows, tmp_path):
     while time.monotonic() < deadline:
         if out.exists() and len(out.read_text().splitlines()) >= 4:  # header + 3 rows
             break
-        time.sleep(0.05)
+        time.sleep(0.005)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    before = _rows(out)
-    assert 3 <= len(before) < 16
-    assert main(["sweep", str(SWEEP), "--out", str(out), "--resume"]) == 0
+    with out.open("a") as f:  # as if killed while writing a row
+        f.write("299,600.0,1.2")
+    before = completed_ids(out)
+    assert 3 <= len(before) < 300 and 299 not in before
+    assert main(["sweep", str(sweep), "--out", str(out), "--resume"]) == 0
     after = _rows(out)  # asserts no id twice
-    assert sorted(after) == list(range(16)) and after == local_rows
+    assert sorted(after) == list(range(300)) and after == _rows(whole)
 
 
 def test_a_failing_run_is_a_row(tmp_path):

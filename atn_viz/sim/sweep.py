@@ -213,7 +213,21 @@ def completed_ids(path: Path) -> set[int]:
     if not journal.is_file():
         return set()
     with journal.open(newline="") as f:
-        return {int(r["run_id"]) for r in csv.DictReader(f) if r.get("run_id", "").isdigit()}
+        return {
+            int(r["run_id"])
+            for r in csv.DictReader(f)
+            if r.get("run_id", "").isdigit() and None not in r.values() and None not in r
+        }
+
+
+def _drop_partial_row(journal: Path) -> None:
+    """Cut a row a killed sweep left half-written, so the next row starts on its own line."""
+    if not journal.is_file():
+        return
+    data = journal.read_bytes()
+    if data and not data.endswith(b"\n"):
+        with journal.open("r+b") as f:
+            f.truncate(data.rfind(b"\n") + 1)
 
 
 def _journal(path: Path) -> Path:
@@ -237,6 +251,8 @@ def run_sweep(
     if out.suffix.lower() not in (".csv", ".parquet"):
         raise InputError("output must end in .csv or .parquet", str(out), "--out")
     journal = _journal(out)
+    if resume:
+        _drop_partial_row(journal)
     done = completed_ids(out) if resume else set()
     if not resume and journal.exists():
         journal.unlink()
