@@ -89,6 +89,7 @@ class EditorApp:
         self._pi_handles: list[Any] = []
         self._check_buttons: list[Any] = []
         self._sim_thread: threading.Thread | None = None
+        self.warm_up_thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._build_gui()
         self._build_scene_static()
@@ -96,7 +97,11 @@ class EditorApp:
         self._offer_restore()
         if background:
             threading.Thread(target=self._worker, daemon=True, name="editor-worker").start()
-            threading.Thread(target=_warm_up, daemon=True, name="editor-warm-up").start()
+            # compile the simulator (or load it from disk) before the first Simulate
+            self.warm_up_thread = threading.Thread(
+                target=_warm_up, daemon=True, name="editor-warm-up"
+            )
+            self.warm_up_thread.start()
 
     # -- lifecycle ------------------------------------------------------------------------
     @property

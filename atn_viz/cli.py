@@ -200,6 +200,19 @@ def _engine_option(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _say_if_compiling(engine: str) -> None:
+    """The first compiled run on a machine compiles for a while: say so before it starts."""
+    if engine == "compiled":
+        from atn_viz.sim import compiled
+
+        if not compiled.is_cached():
+            print(
+                "compiling the simulator for this machine (once, ~15 s; cached after)…",
+                file=sys.stderr,
+                flush=True,
+            )
+
+
 def _simulate(args: argparse.Namespace) -> int:
     from atn_viz.io.scenario_file import load_scenario
     from atn_viz.sim.runner import Simulation
@@ -209,6 +222,7 @@ def _simulate(args: argparse.Namespace) -> int:
             raise InputError("folder does not exist", str(target.parent))
     scenario, controller_guideway = load_scenario(args.scenario)
     sim = Simulation(scenario, controller_guideway, engine=args.engine)
+    _say_if_compiling(sim.engine)
     result = sim.run(_progress_printer())
     if args.csv is not None:
         _write_safely(args.csv, lambda p: result.to_csv(p))
@@ -264,6 +278,7 @@ def _sweep(args: argparse.Namespace) -> int:
     if not args.out.parent.exists():
         raise InputError("folder does not exist", str(args.out.parent), "--out")
     sweep = load_sweep(args.sweep)
+    _say_if_compiling("reference" if args.engine == "reference" else "compiled")
     t0 = time.perf_counter()
     tty = sys.stderr.isatty()
 
@@ -368,6 +383,7 @@ def _demo(args: argparse.Namespace) -> int:
     print(f"wrote {mesh} ({faces} faces) and {table} ({rows} stations)")
     scenario, controller_guideway = load_scenario(default_scenario())
     sim = Simulation(scenario, controller_guideway, engine=args.engine)
+    _say_if_compiling(sim.engine)
     result = sim.run(_progress_printer())
     run_csv = args.out / "demo_controlled.csv"
     _write_safely(run_csv, lambda p: result.to_csv(p))

@@ -255,3 +255,23 @@ def test_cli_engine_option(capsys, tmp_path):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "controlled_planar_4.toml" in err[0] and "engine" in err[0]
     assert "Traceback" not in err[0]
+
+
+def test_a_cold_cache_is_announced(tmp_path):
+    """With an empty cache the CLI says it is compiling before the long wait, once."""
+    import os
+    import subprocess
+
+    env = {**os.environ, "ATN_VIZ_CACHE_DIR": str(tmp_path)}
+    env.pop("NUMBA_CACHE_DIR", None)
+    code = "from atn_viz.sim import compiled; print(compiled.is_cached())"
+    check = [sys.executable, "-c", code]
+    assert subprocess.run(check, env=env, capture_output=True, text=True).stdout.strip() == "False"
+    scenario = DATA / "short_controlled.toml"
+    run = [sys.executable, "-m", "atn_viz", "simulate", str(scenario)]
+    first = subprocess.run(run, env=env, capture_output=True, text=True)
+    assert first.returncode == 0 and "compiling the simulator" in first.stderr
+    assert "(compiled engine)" in first.stdout
+    again = subprocess.run(run, env=env, capture_output=True, text=True)
+    assert again.returncode == 0 and "compiling" not in again.stderr
+    assert subprocess.run(check, env=env, capture_output=True, text=True).stdout.strip() == "True"

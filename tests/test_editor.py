@@ -194,3 +194,21 @@ def test_csv_upload_opens_read_only(app):
     assert not app.state.editable and app.state.guideway.kind == "points"
     # an uploaded table opens as an open guideway through its 100 points: 99 intervals
     assert abs(app.state.guideway.length_m - 0.99 * 628.3185) < 1e-3
+
+
+def test_the_simulator_is_warmed_in_the_background(design, tmp_path):
+    """At start the editor compiles (or loads) the simulator off the GUI thread; a run after
+    it uses the compiled engine."""
+    from apps.editor import EditorApp
+
+    a = EditorApp(design, port=0, out_dir=tmp_path, background=True)
+    try:
+        assert a.warm_up_thread is not None and a.warm_up_thread.daemon
+        a.warm_up_thread.join(timeout=120)
+        assert not a.warm_up_thread.is_alive()
+        a.sim_inputs["duration"].value = 5.0
+        a.simulate(wait=True)
+        assert a.result is not None and a.result.engine == "compiled"
+        assert "compiled engine" in a.message
+    finally:
+        a.stop()

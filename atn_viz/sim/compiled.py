@@ -646,6 +646,15 @@ def model_of(sim: Any) -> Model:
     )
 
 
+def is_cached() -> bool:
+    """Whether this machine has the compiled engine on disk already (no compiling ahead)."""
+    try:
+        folder = Path(integrate._cache._cache_path)
+    except AttributeError:  # a numba without this internal: assume so, say nothing
+        return True
+    return any(folder.glob("compiled.integrate-*.nbi"))
+
+
 def warm_up() -> float:
     """Compile everything a run uses, or load it from the disk cache; returns the seconds.
 
