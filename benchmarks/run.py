@@ -404,15 +404,9 @@ def sweep_1000(repeats: int) -> Result:
     """1,000 runs of the controlled demo trip (80 s each) with --workers 2 (target ≤ 60 s)."""
     import tempfile
 
-    from atn_viz.sim.sweep import Sweep, run_sweep
+    from atn_viz.sim.sweep import Sweep, load_sweep, run_sweep
 
-    values = {
-        "bogie_poles": [2.0, 3.0, 4.0, 6.0, 8.0],
-        "tilt_poles": [4.0, 6.0, 8.0, 10.0, 12.0],
-        "cabin_mass_kg": [100.0, 200.0, 300.0, 400.0, 500.0],
-        "gust_peak_N": [0.0, 150.0, 300.0, 450.0, 600.0, 750.0, 900.0, 1050.0],
-    }
-    sweep = Sweep(ROOT / "scenarios" / "demo_controlled.toml", values)
+    sweep = load_sweep(ROOT / "scenarios" / "sweep_1000.toml")
     assert sweep.size == 1000
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
@@ -421,7 +415,10 @@ def sweep_1000(repeats: int) -> Result:
         # baseline: the first 20 runs on the reference Python engine, scaled to 1,000
         part = Sweep(
             sweep.base,
-            {"bogie_poles": values["bogie_poles"][:4], "tilt_poles": values["tilt_poles"]},
+            {
+                "bogie_poles": sweep.values["bogie_poles"][:4],
+                "tilt_poles": sweep.values["tilt_poles"],
+            },
         )
         t0 = time.perf_counter()
         run_sweep(part, Path(tmp) / "reference.csv", workers=2, engine="reference")

@@ -16,6 +16,7 @@ from atn_viz.cli import main
 from atn_viz.sim.sweep import completed_ids, load_sweep, run_sweep
 
 DATA = Path(__file__).parent / "data"
+ROOT = Path(__file__).resolve().parent.parent
 SWEEP = DATA / "sweep_small.toml"
 
 
@@ -65,6 +66,29 @@ def test_dask_local_cluster_gives_identical_rows(local_rows, tmp_path):
             == 0
         )
     assert _rows(out) == local_rows
+
+
+def test_the_1000_run_sweep_on_two_workers_and_on_dask_gives_identical_rows(tmp_path):
+    """The benchmark's sweep (``scenarios/sweep_1000.toml``), run in full both ways."""
+    distributed = pytest.importorskip("dask.distributed")
+    sweep = load_sweep(ROOT / "scenarios" / "sweep_1000.toml")
+    assert sweep.size == 1000
+    local = tmp_path / "local.csv"
+    assert run_sweep(sweep, local, workers=2) == 1000
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        dask = tmp_path / "dask.csv"
+        assert run_sweep(sweep, dask, scheduler=cluster.scheduler_address) == 1000
+    rows = _rows(local)
+    assert sorted(rows) == list(range(1000)) and _rows(dask) == rows
+    assert all(r["end_reason"] == "duration" for r in rows.values())
+    # the varied parameters reached the runs: tracking error grows as the bogie pole falls
+    errors = {
+        lam: max(float(r["max_tracking_error_m"]) for r in rows.values() if r["bogie_poles"] == lam)
+        for lam in ("2.0", "8.0")
+    }
+    assert errors["2.0"] > errors["8.0"]
 
 
 def test_interrupt_and_resume(tmp_path):
@@ -150,3 +174,9 @@ def test_bad_sweep_files(tmp_path, capsys, text, expected):
     assert main(["sweep", str(path), "--out", str(tmp_path / "x.csv")]) == 2
     err = capsys.readouterr().err
     assert "bad.toml" in err and expected in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "scenarios").glob("sweep_*.toml")))
+def test_shipped_sweep_files_load(path):
+    sweep = load_sweep(path)
+    assert sweep.size >= 2 and sweep.base.is_file()

@@ -30,7 +30,7 @@ PARAMETERS = {
     "bogie_mass_kg": "plant bogie mass > 0",
     "cabin_mass_kg": "plant cabin mass > 0",
     "cruise_speed_mps": "profile cruise speed > 0",
-    "gust_peak_N": "peak of the scenario's first gust (or of a new one, 20 s to 40 s)",
+    "gust_peak_N": "peak of the scenario's first gust (or of a new one, 20 s to 40 s); 0: none",
     "gust_direction": "direction [x, y, z] of that gust",
     "guideway": "guideway file, relative to the sweep file",
 }
@@ -113,8 +113,8 @@ def _values(vary: Fields, name: str, base_dir: Path) -> list[Any]:
         else:
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
                 raise vary.error(key, f"expected a finite number, got {v!r}")
-            lam_ok = name == "tilt_poles" and v == 0
-            if not (v > 0 or lam_ok):
+            zero_ok = name == "tilt_poles" and v == 0
+            if not (v > 0 or zero_ok or name == "gust_peak_N"):
                 raise vary.error(key, f"must be > 0 ({PARAMETERS[name]}), got {v:g}")
             out.append(float(v))
     return out
