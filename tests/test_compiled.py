@@ -275,3 +275,20 @@ def test_a_cold_cache_is_announced(tmp_path):
     again = subprocess.run(run, env=env, capture_output=True, text=True)
     assert again.returncode == 0 and "compiling" not in again.stderr
     assert subprocess.run(check, env=env, capture_output=True, text=True).stdout.strip() == "True"
+
+
+def test_a_compiler_failure_falls_back_to_the_reference(monkeypatch):
+    """``auto`` survives numba refusing to compile (a warning, the reference path runs);
+    an explicit ``compiled`` does not hide it."""
+    from numba.core.errors import TypingError
+
+    def refuse(*args, **kwargs):  # type: ignore[no-untyped-def]
+        raise TypingError("no compiler today")
+
+    monkeypatch.setattr(compiled, "integrate", refuse)
+    scn = replace(VARIANTS["demo_controlled"][0], duration_s=2.0)
+    with pytest.warns(RuntimeWarning, match="compiled engine failed"):
+        result = Simulation(scn).run()
+    assert result.engine == "reference" and result.t_s[-1] == 2.0
+    with pytest.raises(TypingError):
+        Simulation(scn, engine="compiled").run()

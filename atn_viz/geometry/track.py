@@ -12,6 +12,7 @@ import bisect
 import functools
 import itertools
 import math
+import threading
 from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any
@@ -37,6 +38,7 @@ _NOISE_FLOOR = np.array([1e-15] * 9 + [2e-11] * 3)
 _MIN_PIECE_M = 1e-3
 _RECENT: OrderedDict[tuple[int, str], Track] = OrderedDict()
 _RECENT_SIZE = 16
+_RECENT_LOCK = threading.Lock()
 
 
 @dataclass(frozen=True)
@@ -96,13 +98,15 @@ class Track:
         guideway is not changed after it is built, so its series can be reused.
         """
         key = (id(guideway), frame or guideway.frame)
-        track = _RECENT.get(key)
+        with _RECENT_LOCK:
+            track = _RECENT.get(key)
         if track is None or track.guideway is not guideway:
             track = cls(guideway, frame)
+        with _RECENT_LOCK:  # the editor simulates and warms up on two threads
             _RECENT[key] = track
+            _RECENT.move_to_end(key)
             while len(_RECENT) > _RECENT_SIZE:
                 _RECENT.popitem(last=False)
-        _RECENT.move_to_end(key)
         return track
 
     @functools.cached_property

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -89,6 +90,7 @@ class Simulation:
         try:
             self._prepare(scenario, controller_guideway)
             self.engine = self._choose_engine(engine)
+            self._auto = engine == "auto"
         except InputError as exc:
             raise exc.located(scenario.source or scenario.name) from None
         self._model: Any = None  # the compiled engine's Model, built on first use
@@ -235,32 +237,51 @@ class Simulation:
         result.metrics["wall_s"] = time.perf_counter() - wall0
         return result
 
+    def _compiled_leg(
+        self, t: float, T: float, y: Array, stretch: int | None, offset: float, lo: float, hi: float
+    ) -> _Leg:
+        from atn_viz.sim import compiled
+
+        solver = self.scenario.solver
+        if self._model is None:
+            self._model = compiled.model_of(self)
+        status, event, t_end, y_end, ts, y_old, F, nfev = compiled.integrate(
+            self._model,
+            t,
+            T,
+            y,
+            solver.rtol,
+            solver.atol,
+            offset,
+            -1 if stretch is None else stretch,
+            lo,
+            hi,
+            (MAX_SPEED_MPS, MAX_TILT_RATE_RADPS),
+        )
+        self.evaluations += nfev
+        message = "Required step size is less than spacing between numbers."
+        return _Leg(status, event, t_end, y_end, compiled.DenseSteps(ts, y_old, F), message)
+
     def _leg(
         self, t: float, T: float, y: Array, stretch: int | None, offset: float, lo: float, hi: float
     ) -> _Leg:
         """Integrate from ``t`` towards ``T`` on one stretch (or anywhere, ``stretch=None``)."""
         solver = self.scenario.solver
         if self.engine == "compiled":
-            from atn_viz.sim import compiled
+            try:
+                return self._compiled_leg(t, T, y, stretch, offset, lo, hi)
+            except Exception as exc:
+                from numba.core.errors import NumbaError
 
-            if self._model is None:
-                self._model = compiled.model_of(self)
-            status, event, t_end, y_end, ts, y_old, F, nfev = compiled.integrate(
-                self._model,
-                t,
-                T,
-                y,
-                solver.rtol,
-                solver.atol,
-                offset,
-                -1 if stretch is None else stretch,
-                lo,
-                hi,
-                (MAX_SPEED_MPS, MAX_TILT_RATE_RADPS),
-            )
-            self.evaluations += nfev
-            message = "Required step size is less than spacing between numbers."
-            return _Leg(status, event, t_end, y_end, compiled.DenseSteps(ts, y_old, F), message)
+                if not (self._auto and isinstance(exc, NumbaError)):
+                    raise
+                warnings.warn(
+                    f"the compiled engine failed ({type(exc).__name__}); "
+                    "running the reference Python path",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
+                self.engine = "reference"
         events: list[Callable[[float, Array], float]] = [_diverged]
         if stretch is not None:
             events += [_crossing(hi, +1), _crossing(lo, -1)]
