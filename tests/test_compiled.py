@@ -50,7 +50,13 @@ def _variants():  # type: ignore[no-untyped-def]
         controller=replace(no_tilt.controller, model="general"),
     )
     s_curve, _ = _load(SCENARIOS / "s_curve_controlled.toml")  # open guideway
+    planar, _ = _load(SCENARIOS / "controlled_planar_4.toml")  # planar plant and model
+    study6_planar, _ = _load(SCENARIOS / "general_controller_4.toml")  # planar plant only
+    no_tilt_planar, _ = _load(SCENARIOS / "no_tilt_control_4.toml")
     return {
+        "controlled_planar": (planar, None),
+        "study6": (study6_planar, cg6),
+        "no_tilt_planar": (no_tilt_planar, None),
         "demo_controlled": (demo, None),
         "table_circle": (circle, None),
         "study6_general_plant": (study6, cg6),
@@ -121,6 +127,8 @@ def test_output_inputs_equal_the_vectorized_reference(name):
 
 
 RUNS = {
+    "controlled_planar": VARIANTS["controlled_planar"],
+    "study6": VARIANTS["study6"],
     "demo_controlled": VARIANTS["demo_controlled"],
     "table_circle": VARIANTS["table_circle"],
     "study6_general_plant": VARIANTS["study6_general_plant"],
@@ -198,12 +206,18 @@ def test_dense_output_matches_scipys():
     assert np.max(np.abs(dense(t) - ref.sol(t))) <= 1e-7
 
 
+def _sympy_plant():  # type: ignore[no-untyped-def]
+    scn = VARIANTS["demo_controlled"][0]
+    return replace(scn, vehicle=scn.vehicle.replace(model="sympy"))
+
+
 def test_auto_falls_back_where_the_compiled_engine_does_not_apply():
-    planar, _ = _load(SCENARIOS / "controlled_planar_4.toml")
-    assert Simulation(planar).engine == "reference"
-    with pytest.raises(InputError, match="planar") as info:
-        Simulation(planar, engine="compiled")
+    assert Simulation(VARIANTS["controlled_planar"][0]).engine == "compiled"
+    assert Simulation(_sympy_plant()).engine == "reference"
+    with pytest.raises(InputError, match="sympy") as info:
+        Simulation(_sympy_plant(), engine="compiled")
     assert info.value.key == "engine"
+    planar = VARIANTS["controlled_planar"][0]
     rk45 = replace(
         VARIANTS["demo_controlled"][0],
         solver=replace(VARIANTS["demo_controlled"][0].solver, method="RK45"),
@@ -250,10 +264,11 @@ def test_cli_engine_option(capsys, tmp_path):
     assert "(compiled engine)" in capsys.readouterr().out
     assert main(["simulate", str(short), "--engine", "reference"]) == 0
     assert "(reference engine)" in capsys.readouterr().out
-    planar = SCENARIOS / "controlled_planar_4.toml"
-    assert main(["simulate", str(planar), "--engine", "compiled"]) == 2
+    sympy = tmp_path / "sympy.toml"
+    sympy.write_text(short.read_text().replace('model = "general"', 'model = "sympy"', 1))
+    assert main(["simulate", str(sympy), "--engine", "compiled"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "controlled_planar_4.toml" in err[0] and "engine" in err[0]
+    assert len(err) == 1 and "sympy.toml" in err[0] and "engine" in err[0]
     assert "Traceback" not in err[0]
 
 

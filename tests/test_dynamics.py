@@ -100,7 +100,8 @@ def test_planar_general_sympy_agree_on_the_circle(guideway):
     (sdd_g, qdd_g), mf = _general(fr, p)
     circle = Circle.of(g)
     mp = planar_mass_forcing(
-        circle,
+        circle.curvature_1pm,
+        circle.phase0_rad,
         s,
         p["s_dot"],
         p["q"],

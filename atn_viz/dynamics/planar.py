@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from atn_viz.dynamics.general import MassForcing
+from atn_viz.dynamics.general import MassForcing, vehicle_arm_torque, vehicle_resistance
 from atn_viz.errors import InputError
 from atn_viz.geometry.frames import Vec
 from atn_viz.geometry.guideway import Guideway
@@ -44,14 +44,9 @@ class Circle:
         phase0 = math.atan2(p0[1] - centre[1], p0[0] - centre[0])
         return Circle((float(centre[0]), float(centre[1]), float(p0[2])), kappa, phase0)
 
-    def axes(self, s: Any) -> tuple[list[Any], list[Any]]:
+    def axes(self, s: Any) -> tuple[Vec, Vec]:
         """``Sx`` and ``Sy`` (world) at arc length ``s``; ``Sz = +z``."""
-        phase = self.phase0_rad + self.curvature_1pm * s
-        c, sn = np.cos(phase), np.sin(phase)
-        sign = 1.0 if self.curvature_1pm > 0 else -1.0
-        Sx = [-sign * sn, sign * c, 0.0 * c]
-        Sy = [-c, -sn, 0.0 * c] if sign > 0 else [c, sn, 0.0 * c]
-        return Sx, Sy
+        return circle_axes(self.curvature_1pm, self.phase0_rad, s)
 
     def position(self, s: Any) -> list[Any]:
         phase = self.phase0_rad + self.curvature_1pm * s
@@ -63,8 +58,38 @@ class Circle:
         ]
 
 
+def circle_axes(kappa: float, phase0_rad: float, s: Any) -> tuple[Vec, Vec]:
+    """``Sx`` and ``Sy`` (world) at arc length ``s`` on a circle of signed curvature ``κ``."""
+    phase = phase0_rad + kappa * s
+    c, sn = np.cos(phase), np.sin(phase)
+    sign = 1.0 if kappa > 0 else -1.0
+    Sx = (-sign * sn, sign * c, 0.0 * c)
+    Sy = (-c, -sn, 0.0 * c) if sign > 0 else (c, sn, 0.0 * c)
+    return Sx, Sy
+
+
+def planar_vehicle_mass_forcing(
+    kappa: float,
+    phase0_rad: float,
+    s: Any,
+    s_dot: Any,
+    q: Any,
+    q_dot: Any,
+    p: tuple[float, ...],
+    friction: tuple[float, ...] | None,
+    wind_N: Vec,
+) -> MassForcing:
+    """:func:`planar_mass_forcing` with the resistance and arm torque of a vehicle
+    (parameters ``p`` as :func:`~atn_viz.dynamics.general.vehicle_mass_forcing`'s)."""
+    F_R, T_arm = vehicle_resistance(s_dot, p), vehicle_arm_torque(q_dot, p, friction)
+    return planar_mass_forcing(
+        kappa, phase0_rad, s, s_dot, q, q_dot, p[0], p[1], p[2], p[3], F_R, T_arm, wind_N
+    )
+
+
 def planar_mass_forcing(
-    circle: Circle,
+    kappa: float,
+    phase0_rad: float,
     s: Any,
     s_dot: Any,
     q: Any,
@@ -83,8 +108,7 @@ def planar_mass_forcing(
     ``s̈ = (F_P − F_R + F_W·Sx (1 + a) + 2 l_c m_C κ cos q · a · q̇ ṡ) / (m_B + m_C a²)`` and
     ``q̈ = (T_A − c_c q̇ − T_f + l_c F_W·Ay)/(m_C l_c²) − (g/l_c) sin q − κ cos q · a · ṡ²/l_c``.
     """
-    kappa = circle.curvature_1pm
-    Sx, Sy = circle.axes(s)
+    Sx, Sy = circle_axes(kappa, phase0_rad, s)
     sq, cq = np.sin(q), np.cos(q)
     a = 1.0 - l_c * kappa * sq
     w_sx = wind_N[0] * Sx[0] + wind_N[1] * Sx[1] + wind_N[2] * Sx[2]

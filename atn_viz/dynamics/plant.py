@@ -18,7 +18,7 @@ from atn_viz.dynamics.general import (
     vehicle_mass_forcing,
     vehicle_resistance,
 )
-from atn_viz.dynamics.planar import Circle, planar_mass_forcing
+from atn_viz.dynamics.planar import Circle, planar_vehicle_mass_forcing
 from atn_viz.dynamics.vehicle import Vehicle
 from atn_viz.geometry.frames import Rows, Vec, frame_rates
 from atn_viz.geometry.guideway import Guideway
@@ -66,10 +66,17 @@ class Plant:
     ) -> MassForcing:
         """Mass matrix and input-free forcing (general or planar formulation)."""
         if self.circle is not None:
-            m_B, m_C, l_c, g = self._p
-            F_R, T_arm = self.resistance(s_dot), self.arm_torque(q_dot)
-            return planar_mass_forcing(
-                self.circle, s, s_dot, q, q_dot, m_B, m_C, l_c, g, F_R, T_arm, wind_N
+            c = self.circle
+            return planar_vehicle_mass_forcing(
+                c.curvature_1pm,
+                c.phase0_rad,
+                s,
+                s_dot,
+                q,
+                q_dot,
+                self.parameters,
+                self.friction,
+                wind_N,
             )
         if isinstance(q, float):
             cq, sq = math.cos(q), math.sin(q)

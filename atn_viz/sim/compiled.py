@@ -41,6 +41,7 @@ _SOURCES = (
     "atn_viz.geometry.track",
     "atn_viz.dynamics.forces",
     "atn_viz.dynamics.general",
+    "atn_viz.dynamics.planar",
     "atn_viz.geometry.comfort",
     "atn_viz.control.profile",
     "atn_viz.control.feedback",
@@ -86,7 +87,7 @@ _jit = numba.njit(cache=True, error_model="numpy")
 
 # -- the shared equations, compiled from their own code ---------------------------------
 from atn_viz.control import feedback, profile  # noqa: E402
-from atn_viz.dynamics import forces, general  # noqa: E402
+from atn_viz.dynamics import forces, general, planar  # noqa: E402
 from atn_viz.geometry import comfort, frames, track  # noqa: E402
 
 _compiled: dict[str, Any] = {}
@@ -118,6 +119,9 @@ for _f in (
     general.vehicle_arm_torque,
     general.vehicle_mass_forcing,
     general.solve_2x2,
+    planar.circle_axes,
+    planar.planar_mass_forcing,
+    planar.planar_vehicle_mass_forcing,
     comfort.apparent_gravity,
     feedback.tilt_setpoint,
     feedback.feedback_law,
@@ -128,6 +132,7 @@ for _f in (
 
 series_frame = _compiled["series_frame"]
 vehicle_mass_forcing = _compiled["vehicle_mass_forcing"]
+planar_vehicle_mass_forcing = _compiled["planar_vehicle_mass_forcing"]
 solve_2x2 = _compiled["solve_2x2"]
 tilt_setpoint = _compiled["tilt_setpoint"]
 feedback_law = _compiled["feedback_law"]
@@ -158,6 +163,11 @@ class Model(NamedTuple):
     own_model_track: bool
     plant: tuple[float, ...]
     friction: tuple[float, ...]
+    #: the planar model's circles (κ, phase at s = 0), used where ``*_planar``
+    plant_planar: bool
+    plant_circle: tuple[float, float]
+    model_planar: bool
+    model_circle: tuple[float, float]
     controlled: bool
     feedforward: bool
     gains: tuple[float, float]
@@ -239,9 +249,15 @@ def evaluate(
             q_ref = tilt_setpoint(p_rows, p_k, s_dot, g_model)
         else:
             q_ref = tilt_setpoint(m_rows, m_k, s_dot, g_model)
-        mf = vehicle_mass_forcing(
-            m_rows, m_k, m_dk, s_dot, cq, sq, q_dot, M.model, NO_FRICTION, (0.0, 0.0, 0.0)
-        )
+        if M.model_planar:
+            kappa, phase0 = M.model_circle
+            mf = planar_vehicle_mass_forcing(
+                kappa, phase0, s, s_dot, q, q_dot, M.model, NO_FRICTION, (0.0, 0.0, 0.0)
+            )
+        else:
+            mf = vehicle_mass_forcing(
+                m_rows, m_k, m_dk, s_dot, cq, sq, q_dot, M.model, NO_FRICTION, (0.0, 0.0, 0.0)
+            )
         F_P, T_A = feedback_law(
             mf, s, s_dot, q, q_dot, s_ref, v_ref, a_ref, q_ref, M.gains, M.feedforward
         )
@@ -254,7 +270,14 @@ def evaluate(
         w = M.winds[i]
         m = gust_magnitude(t, w[0], w[1], w[2])
         wx, wy, wz = wx + m * w[3], wy + m * w[4], wz + m * w[5]
-    mf = vehicle_mass_forcing(rows, k, dk, s_dot, cq, sq, q_dot, M.plant, M.friction, (wx, wy, wz))
+    wind = (wx, wy, wz)
+    if M.plant_planar:
+        kappa, phase0 = M.plant_circle
+        mf = planar_vehicle_mass_forcing(
+            kappa, phase0, s, s_dot, q, q_dot, M.plant, M.friction, wind
+        )
+    else:
+        mf = vehicle_mass_forcing(rows, k, dk, s_dot, cq, sq, q_dot, M.plant, M.friction, wind)
     s_dd, q_dd = solve_2x2(mf, F_P, T_A)
     return s_dd, q_dd, F_P, T_A, s_ref, q_ref
 
@@ -634,6 +657,10 @@ def model_of(sim: Any) -> Model:
         own_model_track=sim.model_track is not None,
         plant=tuple(float(x) for x in plant.parameters),
         friction=tuple(float(x) for x in plant.friction) if plant.friction else NO_FRICTION,
+        plant_planar=plant.circle is not None,
+        plant_circle=_circle(plant),
+        model_planar=controlled and inputs.model.circle is not None,
+        model_circle=_circle(inputs.model) if controlled else (0.0, 0.0),
         controlled=controlled,
         feedforward=bool(feedforward),
         gains=(float(gains[0]), float(gains[1])),
@@ -653,6 +680,11 @@ def is_cached() -> bool:
     except AttributeError:  # a numba without this internal: assume so, say nothing
         return True
     return any(folder.glob("compiled.integrate-*.nbi"))
+
+
+def _circle(plant: Any) -> tuple[float, float]:
+    c = plant.circle
+    return (float(c.curvature_1pm), float(c.phase0_rad)) if c is not None else (0.0, 0.0)
 
 
 def warm_up() -> float:

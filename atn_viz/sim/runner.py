@@ -66,11 +66,8 @@ ENGINES = ("auto", "compiled", "reference")
 
 def compiled_unsupported(scenario: Scenario) -> str | None:
     """Why the compiled engine cannot run ``scenario``, or ``None`` when it can."""
-    if scenario.vehicle.model != "general":
-        return f'it runs the general model, and the plant is "{scenario.vehicle.model}"'
-    c = scenario.controller
-    if c is not None and c.model != "general":
-        return f'it runs the general model, and the controller\'s is "{c.model}"'
+    if scenario.vehicle.model == "sympy":
+        return 'it runs the general and planar models, and the plant is "sympy"'
     if scenario.solver.method != "DOP853":
         return f'it integrates with DOP853, and the scenario asks for "{scenario.solver.method}"'
     return None
