@@ -250,6 +250,14 @@ class EditorApp:
         return self.state.path.stem if self.state.path else "design"
 
     # -- actions (the GUI's callbacks end here; tests call them directly too) -------------
+    def _gizmo_moved(self, i: int, ctl: Any, phase: str) -> None:
+        """A PI's gizmo moved: ``phase`` is ``"start"``, ``"update"`` or ``"end"`` (release)."""
+        self.request_move(i, tuple(ctl.position))
+        if phase == "start":
+            self.dragging = True
+        elif phase == "end":
+            self.end_drag()
+
     def request_move(self, i: int, position: tuple[float, float, float]) -> None:
         """A gizmo moved: remember the latest position; the worker rebuilds."""
         with self.lock:
@@ -622,9 +630,8 @@ class EditorApp:
         pts = self.state.points
         bad = self.state.problem.point if self.state.problem else None
         if len(self._pi_handles) != len(pts):
-            for handles in self._pi_handles:
-                for h in handles:
-                    h.remove()
+            for ctl, _, _ in self._pi_handles:
+                ctl.remove()  # its label and dot are its children and go with it
             self._pi_handles = []
             for i in range(len(pts)):
                 ctl = sc.add_transform_controls(
@@ -633,9 +640,7 @@ class EditorApp:
                     disable_rotations=True,
                     translation_limits=((-1e5, 1e5), (-1e5, 1e5), (-100.0, 500.0)),
                 )
-                ctl.on_update(lambda _, i=i, c=ctl: self.request_move(i, tuple(c.position)))
-                ctl.on_drag_start(lambda _: setattr(self, "dragging", True))
-                ctl.on_drag_end(lambda _: self.end_drag())
+                ctl.on_update(lambda event, i=i, c=ctl: self._gizmo_moved(i, c, event.phase))
                 label = sc.add_label(f"/pi/{i}/label", f"PI {i}", position=(0.0, 0.0, 4.0))
                 dot = sc.add_icosphere(f"/pi/{i}/dot", radius=1.5, color=PI_COLOUR_OK)
                 self._pi_handles.append((ctl, label, dot))
