@@ -75,6 +75,8 @@ class ArcLengthMap:
                     float(self.s_edges[i + 1] - self.s_edges[i]),
                 )
         self.length = float(self.s_edges[-1])
+        self._forward_T = _stacked(self._forward)
+        self._inverse_T = _stacked(self._inverse)
 
     def _fit_piece(self, i: int, a: float, b: float, speed: Speed) -> None:
         """Fit piece ``i`` on ``[a, b]``: its forward series, inverse series and end station."""
@@ -127,46 +129,51 @@ class ArcLengthMap:
         """Arc length at parameter values ``p``."""
         p = np.asarray(p, dtype=float)
         idx = self.piece_of_p(p, side)
-        out = np.empty_like(p)
-        for i, sel in _groups(idx):
-            a, b = self.edges[i], self.edges[i + 1]
-            if self.constant_speed[i] > 0:
-                out[sel] = self.s_edges[i] + self.constant_speed[i] * (p[sel] - a)
-            else:
-                x = (2.0 * p[sel] - (a + b)) / (b - a)
-                out[sel] = self.s_edges[i] + cheb.chebval(x, self._forward[i])
+        a, b = self.edges[idx], self.edges[idx + 1]
+        out = self.s_edges[idx] + self.constant_speed[idx] * (p - a)
+        curved = self.constant_speed[idx] <= 0
+        if curved.any():
+            c = idx[curved]
+            x = (2.0 * p[curved] - (a[curved] + b[curved])) / (b[curved] - a[curved])
+            out[curved] = self.s_edges[c] + _clenshaw(x, self._forward_T, c)
         return out
 
     def p_of_s(self, s: Array, side: str = "right") -> tuple[Array, NDArray[np.intp]]:
         """Parameter values at arc lengths ``s``, and the piece of each."""
         s = np.asarray(s, dtype=float)
         idx = self.piece_of_s(s, side)
-        out = np.empty_like(s)
-        for i, sel in _groups(idx):
-            a, b = self.edges[i], self.edges[i + 1]
-            sa, sb = self.s_edges[i], self.s_edges[i + 1]
-            if self.constant_speed[i] > 0:
-                out[sel] = a + (s[sel] - sa) / self.constant_speed[i]
-            else:
-                sigma = (2.0 * s[sel] - (sa + sb)) / (sb - sa)
-                x = cheb.chebval(sigma, self._inverse[i])
-                out[sel] = a + (x + 1.0) * 0.5 * (b - a)
+        a, b = self.edges[idx], self.edges[idx + 1]
+        sa = self.s_edges[idx]
+        speed = self.constant_speed[idx]
+        curved = speed <= 0
+        out = a + (s - sa) / np.where(curved, 1.0, speed)
+        if curved.any():
+            c = idx[curved]
+            sa_c, sb_c = sa[curved], self.s_edges[c + 1]
+            sigma = (2.0 * s[curved] - (sa_c + sb_c)) / (sb_c - sa_c)
+            x = _clenshaw(sigma, self._inverse_T, c)
+            out[curved] = a[curved] + (x + 1.0) * 0.5 * (b[curved] - a[curved])
         return out, idx
 
 
-def _groups(idx: NDArray[np.intp]) -> list[tuple[int, slice | NDArray[np.intp]]]:
-    """Split stations by piece: contiguous slices when sorted, index arrays otherwise."""
-    if idx.size == 0:
-        return []
-    if idx.size == 1 or np.all(idx[1:] >= idx[:-1]):
-        cuts = np.flatnonzero(np.diff(idx)) + 1
-        starts = np.concatenate(([0], cuts))
-        ends = np.concatenate((cuts, [idx.size]))
-        return [(int(idx[a]), slice(int(a), int(b))) for a, b in zip(starts, ends, strict=True)]
-    order = np.argsort(idx, kind="stable")
-    sorted_idx = idx[order]
-    cuts = np.flatnonzero(np.diff(sorted_idx)) + 1
-    return [
-        (int(part[0]), order_part)
-        for part, order_part in zip(np.split(sorted_idx, cuts), np.split(order, cuts), strict=True)
-    ]
+def _stacked(series: list[Array]) -> Array:
+    """Coefficient lists as one zero-padded array, shape (degree + 1, pieces)."""
+    K = max([2, *(len(c) for c in series)])
+    out = np.zeros((K, len(series)))
+    for i, c in enumerate(series):
+        out[: len(c), i] = c
+    return out
+
+
+def _clenshaw(x: Array, coef_T: Array, piece: NDArray[np.intp]) -> Array:
+    """``Σ_k c_k T_k(x)`` with each point's own piece's coefficients, all points at once.
+
+    One pass over the degree for every piece together, where a ``chebval`` per piece costs
+    its Python overhead once per piece; zero padding leaves shorter series unchanged.
+    """
+    b1 = np.zeros_like(x)
+    b2 = np.zeros_like(x)
+    x2 = 2.0 * x
+    for k in range(coef_T.shape[0] - 1, 0, -1):
+        b1, b2 = coef_T[k][piece] + x2 * b1 - b2, b1
+    return np.asarray(coef_T[0][piece] + x * b1 - b2)
