@@ -104,15 +104,22 @@ class ArcLengthMap:
     def _build_inverse(integral: Array, coef: Array, half: float, length: float) -> Array:
         """Chebyshev series of x(σ), σ ∈ [-1, 1] ↦ s − s_a = (σ + 1) length / 2, by Newton."""
 
+        n_int, n_coef = len(integral), len(coef)
+        degree = max(n_int, n_coef) - 1
+
+        def newton_step(x: Array, target: Array) -> Array:
+            # one table of T_k(x) serves both series (a third of chebval's work, twice)
+            T = cheb.chebvander(x, degree)
+            return (T[:, :n_int] @ integral - target) / (T[:, :n_coef] @ coef * half)
+
         def x_of_sigma(sigma: Array) -> Array:
             target = 0.5 * (sigma + 1.0) * length
             x = sigma.copy()
             for _ in range(30):  # Newton: quadratic, so one more step after 1e-13 is exact
-                step = (cheb.chebval(x, integral) - target) / (cheb.chebval(x, coef) * half)
+                step = newton_step(x, target)
                 x = np.clip(x - step, -1.0, 1.0)
                 if np.max(np.abs(step)) < 1e-13:
-                    step = (cheb.chebval(x, integral) - target) / (cheb.chebval(x, coef) * half)
-                    return np.clip(x - step, -1.0, 1.0)
+                    return np.clip(x - newton_step(x, target), -1.0, 1.0)
             return x
 
         return _adaptive_cheb(x_of_sigma)
