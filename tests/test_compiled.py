@@ -203,7 +203,8 @@ def test_dense_output_matches_scipys():
         dense_output=True,
     )
     t = np.linspace(0.0, 30.0, 3001)
-    assert np.max(np.abs(dense(t) - ref.sol(t))) <= 1e-7
+    # the two take their own steps (rounding moves them), so they agree to the tolerance
+    assert np.max(np.abs(dense(t) - ref.sol(t))) <= RUN_AGREEMENT_M
 
 
 def _sympy_plant():  # type: ignore[no-untyped-def]
