@@ -416,6 +416,9 @@ class EditorApp:
         self.sim_btn.disabled = True
         self.progress.visible = True
         self.progress.value = 0.0
+        if self.warm_up_thread is not None and self.warm_up_thread.is_alive():
+            self.message = "⏳ the simulator is still compiling (first start); the run follows"
+            self._show_status()
 
         def run() -> None:
             try:
