@@ -25,7 +25,7 @@ from atn_viz.errors import InputError
 from atn_viz.geometry.criteria import Criteria
 from atn_viz.io.mesh import BeamSection, beam_mesh
 from atn_viz.sim.result import SimulationResult
-from atn_viz.sim.runner import Simulation
+from atn_viz.sim.runner import Simulation, warm_up_compiled
 from atn_viz.sim.scenario import Initial, Scenario, Solver
 from atn_viz.viz import scene as scene_math
 from atn_viz.viz.editor_state import (
@@ -99,7 +99,7 @@ class EditorApp:
             threading.Thread(target=self._worker, daemon=True, name="editor-worker").start()
             # compile the simulator (or load it from disk) before the first Simulate
             self.warm_up_thread = threading.Thread(
-                target=_warm_up, daemon=True, name="editor-warm-up"
+                target=warm_up_compiled, daemon=True, name="editor-warm-up"
             )
             self.warm_up_thread.start()
 
@@ -745,16 +745,6 @@ class EditorApp:
         if st.autosave_enabled:
             lines.append(f"autosave: `{st.autosave_path}`")
         self.status.content = "  \n".join(lines)
-
-
-def _warm_up() -> None:
-    """Compile the simulator (or load it from the disk cache) before the first Simulate."""
-    try:
-        from atn_viz.sim import compiled
-
-        compiled.warm_up()
-    except Exception:  # no numba, or no compiler: runs use the reference engine
-        pass
 
 
 def run_editor(path: Path | None, host: str = "127.0.0.1", port: int = 8080) -> None:

@@ -203,8 +203,10 @@ def _engine_option(parser: argparse.ArgumentParser) -> None:
 def _say_if_compiling(engine: str) -> None:
     """The first compiled run on a machine compiles for a while: say so before it starts."""
     if engine == "compiled":
-        from atn_viz.sim import compiled
-
+        try:
+            from atn_viz.sim import compiled
+        except ImportError:  # no numba: the runs take the reference path
+            return
         if not compiled.is_cached():
             print(
                 "compiling the simulator for this machine (once, ~15 s; cached after)…",

@@ -42,9 +42,7 @@ class Plant:
         self.model = vehicle.model
         self.circle = Circle.of(guideway) if self.model == "planar" else None
         self.friction = vehicle.arm_friction if with_disturbances else None
-        v = vehicle
-        self._p = (v.bogie_mass_kg, v.cabin_mass_kg, v.arm_length_m, v.gravity_mps2)
-        self.parameters = v.parameters
+        self.parameters = vehicle.parameters
 
     def resistance(self, s_dot: Any) -> Any:
         return vehicle_resistance(s_dot, self.parameters)
@@ -118,7 +116,7 @@ class Plant:
     ) -> tuple[Any, Any]:
         from atn_viz.dynamics.derivation import sympy_accelerations
 
-        m_B, m_C, l_c, g = self._p
+        m_B, m_C, l_c, g = self.parameters[:4]
         if np.ndim(s_dot) == 0:
             d1, d2 = frame_rates(rows, k, dk)
             return sympy_accelerations(

@@ -9,7 +9,8 @@ What is new here is glue the interpreter cannot do quickly: the track's Chebyshe
 at one station, the right-hand side assembled from those pieces, and scipy's DOP853 step,
 error norm, dense output and event location, ported line by line (``scipy.integrate``'s
 ``rk.py``, ``common.py`` and ``ivp.py``; Brent's root finder from its ``brentq.c``), so the
-compiled run takes the same steps as ``solve_ivp`` to rounding.
+compiled run takes ``solve_ivp``'s steps until rounding in the error estimate moves them
+(by parts in a million), and agrees with it to the tolerance.
 
 Compiled code is cached on disk (``ATN_VIZ_CACHE_DIR``, default ``~/.cache/atn-viz``) in a
 folder named by a hash of the sources it is compiled from, so an edited equation is never
@@ -89,6 +90,17 @@ _jit = numba.njit(cache=True, error_model="numpy")
 from atn_viz.control import feedback, profile  # noqa: E402
 from atn_viz.dynamics import forces, general, planar  # noqa: E402
 from atn_viz.geometry import comfort, frames, track  # noqa: E402
+
+# what :func:`integrate` stopped on, and on which event: the runner's codes
+from atn_viz.sim.runner import (  # noqa: E402, F401
+    DIVERGED,
+    EVENT,
+    FAILED,
+    FINISHED,
+    LOWER,
+    UPPER,
+    Simulation,
+)
 
 _compiled: dict[str, Any] = {}
 
@@ -333,11 +345,6 @@ _N_STAGES = 12
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
 _ERROR_EXPONENT = -1.0 / 8.0  # error estimator order 7
 _EPS = float(np.finfo(float).eps)
-
-#: what :func:`integrate` stopped on
-FINISHED, EVENT, FAILED = 0, 1, -1
-#: its events: divergence, the stretch's upper end (rising), its lower end (falling)
-DIVERGED, UPPER, LOWER = 0, 1, 2
 
 
 @_jit
@@ -690,15 +697,14 @@ def _circle(plant: Any) -> tuple[float, float]:
 def warm_up() -> float:
     """Compile everything a run uses, or load it from the disk cache; returns the seconds.
 
-    About 0.3 s with the cache (numba's import included), tens of seconds the first time on
-    a machine. The editor calls this in a background thread at start and the sweep before
-    it starts its workers, so no interactive run waits for the compiler.
+    Well under a second with the cache, about 15 s the first time on a machine
+    (``benchmarks/run.py compiled_start``). The editor and the sweep call it through
+    :func:`~atn_viz.sim.runner.warm_up_compiled`, so no interactive run waits for the compiler.
     """
     from dataclasses import replace
 
     from atn_viz.io.scenario_file import load_scenario
     from atn_viz.resources import default_scenario
-    from atn_viz.sim.runner import Simulation
 
     t0 = time.perf_counter()
     scn, cg = load_scenario(default_scenario())

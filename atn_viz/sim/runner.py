@@ -58,10 +58,25 @@ class _Leg:
     message: str
 
 
-#: how a leg stopped, and on which event (the compiled engine's codes)
+#: how a leg stopped, and on which event (the compiled engine uses these too)
 FINISHED, EVENT, FAILED = 0, 1, -1
 DIVERGED, UPPER, LOWER = 0, 1, 2
 ENGINES = ("auto", "compiled", "reference")
+
+
+def warm_up_compiled() -> bool:
+    """Compile the compiled engine now (or load it from disk), if it can be; never raises.
+
+    The editor calls this in a background thread at start and a sweep before it starts
+    its workers; ``False`` when numba is missing or refuses, and runs use the reference.
+    """
+    try:
+        from atn_viz.sim import compiled
+
+        compiled.warm_up()
+    except Exception:  # no numba, or no compiler: the runs fall back themselves
+        return False
+    return True
 
 
 def compiled_unsupported(scenario: Scenario) -> str | None:
@@ -81,6 +96,9 @@ class Simulation:
     scenario : Scenario
     controller_guideway : Guideway, optional
         The frame the controller's general model sees (thesis study 6); default the plant's.
+    engine : {"auto", "compiled", "reference"}
+        ``auto`` runs the compiled engine where it applies (:func:`compiled_unsupported`)
+        and numba imports, else the reference Python path; ``compiled`` insists on it.
     """
 
     def __init__(self, scenario: Scenario, controller_guideway: Any = None, engine: str = "auto"):

@@ -258,7 +258,10 @@ def run_sweep(
         journal.unlink()
     todo = [(i, p) for i, p in sweep.runs() if i not in done]
     if todo and engine != "reference":
-        _warm_up()
+        # once here: forked workers start with it, others load it from the disk cache
+        from atn_viz.sim.runner import warm_up_compiled
+
+        warm_up_compiled()
     total = sweep.size
     base = str(sweep.base)
     columns = sweep.columns
@@ -288,17 +291,6 @@ def run_sweep(
     if out.suffix.lower() == ".parquet":
         _to_parquet(journal, out)
     return count
-
-
-def _warm_up() -> None:
-    """Compile the simulator once here, so forked workers start with it and others load
-    it from the disk cache instead of compiling it each."""
-    try:
-        from atn_viz.sim import compiled
-
-        compiled.warm_up()
-    except ImportError:  # no numba: the runs use the reference engine
-        pass
 
 
 def _run_pool(
