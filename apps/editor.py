@@ -23,6 +23,7 @@ from atn_viz.dynamics.forces import WindGust
 from atn_viz.dynamics.vehicle import Vehicle
 from atn_viz.errors import InputError
 from atn_viz.geometry.criteria import Criteria
+from atn_viz.geometry.stations import wrap_station
 from atn_viz.io.mesh import BeamSection, beam_mesh
 from atn_viz.sim.result import SimulationResult
 from atn_viz.sim.runner import Simulation, warm_up_compiled
@@ -507,7 +508,7 @@ class EditorApp:
         i = int(np.clip(np.searchsorted(r.t_s, t), 0, len(r.t_s) - 1))
         g = scn.guideway
         s = float(r["s_m"][i])
-        fr = g.at(s % g.length_m if g.closed else min(max(s, 0.0), g.length_m))
+        fr = g.at(wrap_station(s, g.length_m, g.closed))
         self.vehicle_frame.position = fr.position_m[0]
         self.vehicle_frame.wxyz = _wxyz_from_rows(fr.R[0])
         q = float(r["q_rad"][i])
@@ -695,7 +696,7 @@ class EditorApp:
         """Mark station ``s_m`` and move the camera(s) there; returns the marked point."""
         g = self.state.guideway
         assert g is not None
-        fr = g.at(s_m % g.length_m if g.closed else min(max(s_m, 0.0), g.length_m))
+        fr = g.at(wrap_station(s_m, g.length_m, g.closed))
         p = fr.position_m[0]
         self.check_marker.position = p
         self.check_marker.visible = True
@@ -756,7 +757,8 @@ def run_editor(path: Path | None, host: str = "127.0.0.1", port: int = 8080) -> 
     if path is None:  # the shipped file stays untouched: autosave into the working directory
         state.path = None
     app = EditorApp(state, host=host, port=port, out_dir=Path.cwd() / "out")
-    shown = "127.0.0.1" if host in ("0.0.0.0", "") else host
+    # the address shown to the user for a wildcard bind (bandit's B104), not a bind itself
+    shown = "127.0.0.1" if host in ("0.0.0.0", "") else host  # nosec B104
     print(f"atn-viz editor: http://{shown}:{app.port}  (Ctrl-C to stop)", flush=True)
     app.simulate()
     try:

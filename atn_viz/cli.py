@@ -312,13 +312,13 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _editor(args: argparse.Namespace) -> int:
-    from apps.editor import run_editor
+    from atn_viz.resources import editor_app
 
     if args.guideway is not None and not args.guideway.is_file():
         raise InputError("file not found", str(args.guideway))
     if not 0 <= args.port <= 65535:
         raise InputError(f"must be 0..65535, got {args.port}", key="--port")
-    run_editor(args.guideway, host=args.host, port=args.port)
+    editor_app().run_editor(args.guideway, host=args.host, port=args.port)
     return EXIT_OK
 
 
@@ -404,10 +404,10 @@ def _demo(args: argparse.Namespace) -> int:
     if not report.passed:
         return EXIT_CHECK_FAILED
     if not args.no_editor:
-        from apps.editor import run_editor
+        from atn_viz.resources import editor_app
 
         print("\nstarting the editor on the demo loop (--no-editor to skip)", flush=True)
-        run_editor(None, port=args.port)
+        editor_app().run_editor(None, port=args.port)
     return EXIT_OK
 
 
