@@ -22,6 +22,7 @@ from atn_viz.geometry.horizontal import HorizontalAlignment
 from atn_viz.geometry.jets import Jet, atan2, reparametrize
 from atn_viz.geometry.pi_layout import ControlPoint, CurveAtPoint
 from atn_viz.geometry.point_table import PointSpline
+from atn_viz.geometry.stations import wrap_stations
 from atn_viz.geometry.vertical import VerticalProfile
 
 Array = NDArray[np.float64]
@@ -84,6 +85,11 @@ class AnalyticLayout:
             raise InputError("vertical profile and horizontal alignment differ in length")
         self.length_m = profile.arc.length
 
+    @property
+    def horizontal_length_m(self) -> float:
+        """Length in plan (the distance bank and PVI stations are measured in)."""
+        return float(self.horizontal.length_m)
+
     def joints_u(self) -> Array:
         L = self.horizontal.length_m
         u = np.concatenate((self.horizontal.joints_m, self.profile.joints_m, self.bank.joints_m))
@@ -130,6 +136,11 @@ class TableLayout:
         self.arc = ArcLengthMap(spline.knots, speed)
         self.horizontal_arc = ArcLengthMap(spline.knots, horizontal_speed)
         self.length_m = self.arc.length
+
+    @property
+    def horizontal_length_m(self) -> float:
+        """Length in plan (the distance bank stations are measured in)."""
+        return float(self.horizontal_arc.length)
 
     def joints_s(self) -> Array:
         # spline knots are C4 joints: no jumps, but listed so the validator checks them
@@ -202,11 +213,9 @@ class Guideway:
         """Stations brought into ``[0, L]``: modulo ``L`` when closed, checked when open."""
         s = np.asarray(s, dtype=float)
         L = self.length_m
-        if self.closed:
-            return np.mod(s, L)
-        if s.size and (np.min(s) < -1e-9 or np.max(s) > L + 1e-9):
+        if not self.closed and s.size and (np.min(s) < -1e-9 or np.max(s) > L + 1e-9):
             raise ValueError(f"station outside the open guideway [0, {L:.6g}] m")
-        return np.clip(s, 0.0, L)
+        return wrap_stations(s, L, self.closed)
 
     def evaluate(self, s_m: Array, frame: str | None = None, side: str = "right") -> Frames:
         """Positions, frames and derivatives at stations ``s_m`` (shape (n,)).

@@ -25,6 +25,7 @@ from atn_viz.errors import InputError
 from atn_viz.geometry.frames import Frames, Rows, Vec, frame_kernel, frames_from_angles
 from atn_viz.geometry.guideway import Guideway
 from atn_viz.geometry.jets import Jet
+from atn_viz.geometry.stations import wrap_station, wrap_stations  # noqa: F401
 
 Array = NDArray[np.float64]
 
@@ -39,6 +40,21 @@ _MIN_PIECE_M = 1e-3
 _RECENT: OrderedDict[tuple[int, str], Track] = OrderedDict()
 _RECENT_SIZE = 16
 _RECENT_LOCK = threading.Lock()
+
+
+@dataclass(frozen=True)
+class Location:
+    """Where an unwrapped station lies: its lap and its stretch between joints.
+
+    ``offset_m`` is the lap's start (a multiple of the length; 0 when open); ``stretch`` the
+    stretch index, or ``None`` on a closed guideway without joints (no stops needed);
+    ``lo_m, hi_m`` the stretch's ends as unwrapped stations (NaN without a stretch).
+    """
+
+    offset_m: float
+    stretch: int | None
+    lo_m: float
+    hi_m: float
 
 
 @dataclass(frozen=True)
@@ -89,6 +105,9 @@ class Track:
         self.coef = np.stack(coefs)  # (pieces, DEGREE + 1, N_SERIES)
         #: True where stretches meet at real joints (the integrator stops there)
         self.has_joints = joints.size > 0
+        #: a stretch is left only this far past its end, far above the rounding of laps
+        #: (``L`` × 1e-13 is ~450 ulp), so a state on a joint never re-enters its stretch
+        self.hysteresis_m = 1e-9 + 1e-13 * L
 
     @classmethod
     def of(cls, guideway: Guideway, frame: str | None = None) -> Track:
@@ -151,15 +170,25 @@ class Track:
         return self._fit(a, mid, depth + 1) + self._fit(mid, b, depth + 1)
 
     # -- lookup -----------------------------------------------------------------------
-    def wrap(self, s: float) -> float:
-        if self.closed:
-            return s % self.length_m
-        return s
-
-    def stretch_of(self, s: float) -> int:
-        """Index of the stretch between joints that holds station ``s`` (in [0, L])."""
-        i = int(np.searchsorted(self.boundaries, s, side="right")) - 1
+    def stretch_of(self, s: float, forward: bool = True) -> int:
+        """Index of the stretch between joints that holds station ``s`` (in [0, L]); on a
+        joint, the one after it when moving ``forward``, else the one before."""
+        i = int(np.searchsorted(self.boundaries, s, side="right" if forward else "left")) - 1
         return min(max(i, 0), len(self.stretch_pieces) - 1)
+
+    def locate(self, s_m: float, forward: bool = True) -> Location:
+        """The lap and stretch of the unwrapped station ``s_m`` (the one place that maps
+        a station to them; the simulator integrates one stretch at a time)."""
+        L = self.length_m
+        lap = math.floor(s_m / L) if self.closed else 0
+        offset = lap * L
+        local = s_m - offset
+        if self.closed and local >= L:  # rounding of s/L just below a whole lap
+            offset, local = offset + L, local - L
+        if self.closed and not self.has_joints:
+            return Location(offset, None, math.nan, math.nan)
+        j = self.stretch_of(local, forward)
+        return Location(offset, j, offset + self.boundaries[j], offset + self.boundaries[j + 1])
 
     def station(self, s: float, stretch: int | None = None) -> Station:
         """Frame at station ``s`` (already in [0, L]); within ``stretch`` if given, extended

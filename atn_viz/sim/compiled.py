@@ -40,6 +40,7 @@ Array = NDArray[np.float64]
 _SOURCES = (
     "atn_viz.geometry.frames",
     "atn_viz.geometry.track",
+    "atn_viz.geometry.stations",
     "atn_viz.dynamics.forces",
     "atn_viz.dynamics.general",
     "atn_viz.dynamics.planar",
@@ -89,7 +90,7 @@ _jit = numba.njit(cache=True, error_model="numpy")
 # -- the shared equations, compiled from their own code ---------------------------------
 from atn_viz.control import feedback, profile  # noqa: E402
 from atn_viz.dynamics import forces, general, planar  # noqa: E402
-from atn_viz.geometry import comfort, frames, track  # noqa: E402
+from atn_viz.geometry import comfort, frames, stations, track  # noqa: E402
 
 # what :func:`integrate` stopped on, and on which event: the runner's codes
 from atn_viz.sim.runner import (  # noqa: E402, F401
@@ -121,6 +122,7 @@ for _f in (
     frames.world_vector,
     frames.frame_kernel,
     track.series_frame,
+    stations.wrap_station,
     forces.davis_resistance,
     forces.friction_coefficient,
     forces.arm_friction_torque,
@@ -143,6 +145,7 @@ for _f in (
     _compile(_f)
 
 series_frame = _compiled["series_frame"]
+wrap_station = _compiled["wrap_station"]
 vehicle_mass_forcing = _compiled["vehicle_mass_forcing"]
 planar_vehicle_mass_forcing = _compiled["planar_vehicle_mass_forcing"]
 solve_2x2 = _compiled["solve_2x2"]
@@ -222,11 +225,6 @@ def _station(edges: Array, coef: Array, lo: int, hi: int, s: float, v: Array) ->
 
 
 @_jit
-def _wrap(x: float, length_m: float, closed: bool) -> float:
-    return x % length_m if closed else min(max(x, 0.0), length_m)
-
-
-@_jit
 def evaluate(
     M: Model, t: float, y: Array, offset: float, stretch: int, v: Array
 ) -> tuple[float, float, float, float, float, float]:
@@ -241,7 +239,7 @@ def evaluate(
         lo, hi = M.pieces[stretch, 0], M.pieces[stretch, 1]
     else:
         lo, hi = 0, M.coef.shape[0] - 1
-        local = _wrap(local, M.length_m, M.closed)
+        local = wrap_station(local, M.length_m, M.closed)
     rows, k, dk = _station(M.edges, M.coef, lo, hi, local, v)
     cq, sq = math.cos(q), math.sin(q)
     if M.controlled:
@@ -251,12 +249,12 @@ def evaluate(
         g_model = M.model[3]
         last = M.m_coef.shape[0] - 1
         if M.own_model_track:
-            x = local % M.m_length_m if M.m_closed else local
+            x = wrap_station(local, M.m_length_m, M.m_closed)
             m_rows, m_k, m_dk = _station(M.m_edges, M.m_coef, 0, last, x, v)
         else:
             m_rows, m_k, m_dk = rows, k, dk
         if M.preview_s > 0.0:
-            x = _wrap(s + s_dot * M.preview_s, M.m_length_m, M.m_closed)
+            x = wrap_station(s + s_dot * M.preview_s, M.m_length_m, M.m_closed)
             p_rows, p_k, _ = _station(M.m_edges, M.m_coef, 0, last, x, v)
             q_ref = tilt_setpoint(p_rows, p_k, s_dot, g_model)
         else:

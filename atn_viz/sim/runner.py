@@ -25,6 +25,7 @@ from atn_viz.dynamics.general import cabin_kinematics
 from atn_viz.dynamics.plant import Plant
 from atn_viz.errors import InputError
 from atn_viz.geometry.frames import Frames, Rows, Vec, dot
+from atn_viz.geometry.stations import wrap_station, wrap_stations
 from atn_viz.geometry.track import Track
 from atn_viz.sim.metrics import compute_metrics
 from atn_viz.sim.result import SimulationResult
@@ -35,8 +36,6 @@ Array = NDArray[np.float64]
 #: a state beyond these is "diverged"
 MAX_SPEED_MPS = 1000.0
 MAX_TILT_RATE_RADPS = 200.0
-#: stretches shorter than this are stepped over at once
-_TINY_M = 1e-9
 
 
 @dataclass
@@ -163,12 +162,13 @@ class Simulation:
             self.evaluations += 1
             s, q, s_dot, q_dot = float(y[0]), float(y[1]), float(y[2]), float(y[3])
             local = s - lap_offset
-            if closed and stretch is None:
-                local = local % L
+            if stretch is None:
+                local = wrap_station(local, L, closed)
             st = track.station(local, stretch)
             mf = None
             if model_track is not None:
-                m = model_track.station(local % model_track.length_m if closed else local)
+                mt = model_track
+                m = mt.station(wrap_station(local, mt.length_m, mt.closed))
                 mf = (m.rows, m.k, m.dk)
             F_P, T_A, _, _ = inputs(t, s, s_dot, q, q_dot, st.rows, st.k, st.dk, mf)
             wind = total_wind_N(winds, t) if winds else (0.0, 0.0, 0.0)
@@ -184,9 +184,9 @@ class Simulation:
         scn = self.scenario
         wall0 = time.perf_counter()
         T = scn.duration_s
-        L, closed = self.track.length_m, self.track.closed
-        B = self.track.boundaries
-        stretches = self.track.has_joints or not closed
+        track = self.track
+        last_stretch = len(track.stretch_pieces) - 1
+        margin = track.hysteresis_m
         y = np.array(
             [scn.initial.s_m, scn.initial.q_rad, scn.initial.s_dot_mps, scn.initial.q_dot_radps]
         )
@@ -196,18 +196,11 @@ class Simulation:
         stops = 0
         stalls = 0
         while t < T:
-            lap = math.floor(y[0] / L) if closed else 0
-            offset = lap * L
-            stretch: int | None = None
-            lo = hi = math.nan
-            if stretches:
-                local = y[0] - offset
-                forward = y[2] >= 0.0
-                j = int(np.searchsorted(B, local, side="right" if forward else "left")) - 1
-                j = min(max(j, 0), len(B) - 2)
-                stretch = j
-                lo, hi = offset + B[j], offset + B[j + 1]
-            leg = self._leg(t, T, y, stretch, offset, lo, hi)
+            # a stretch is left only ``margin`` past its ends, so a state on a joint (at
+            # rest, dwelling, or just stepped across) starts inside the stretch it is in
+            at = track.locate(float(y[0]), forward=y[2] >= 0.0)
+            lo, hi = at.lo_m - margin, at.hi_m + margin
+            leg = self._leg(t, T, y, at.stretch, at.offset_m, lo, hi)
             t_end = leg.t_end
             t_final = t_end
             if t_end > t:
@@ -234,17 +227,15 @@ class Simulation:
             t = t_end
             y = y_end
             stops += 1
-            if not closed and hit_hi and abs(hi - L) < _TINY_M:
+            if not track.closed and hit_hi and at.stretch == last_stretch:
                 end_reason = "end_of_guideway"
                 break
-            if not closed and not hit_hi and abs(lo) < _TINY_M:
+            if not track.closed and not hit_hi and at.stretch == 0:
                 end_reason = f"failed: left the guideway at its start (t = {t:.6g} s)"
                 break
             if stalls > 3:
                 end_reason = f"failed: no progress at a joint (t = {t:.6g} s, s = {y[0]:.6g} m)"
                 break
-            # step onto the next stretch: the state sits exactly on the boundary
-            y[0] = hi if hit_hi else lo
         result = self._outputs(segments, t_final if end_reason != "duration" else T, end_reason)
         result.joint_stops = stops
         result.rhs_evaluations = self.evaluations
@@ -350,8 +341,7 @@ class Simulation:
         """Every output column at sample times ``t`` for states ``[s, q, ṡ, q̇]`` (4, n)."""
         scn, v = self.scenario, self.scenario.vehicle
         s, q, s_dot, q_dot = states
-        L = self.track.length_m
-        local = np.mod(s, L) if self.track.closed else np.clip(s, 0.0, L)
+        local = wrap_stations(s, self.track.length_m, self.track.closed)
         fr = self.track.evaluate(local)
         rows, k, dk = _components(fr)
         if self.engine == "compiled":
@@ -364,7 +354,7 @@ class Simulation:
             model_frame = None
             if self.model_track is not None:
                 mt = self.model_track
-                mfr = mt.evaluate(np.mod(s, mt.length_m) if mt.closed else local)
+                mfr = mt.evaluate(wrap_stations(s, mt.length_m, mt.closed))
                 model_frame = _components(mfr)
             F_P, T_A, s_ref, q_ref = self.inputs(t, s, s_dot, q, q_dot, rows, k, dk, model_frame)
             F_P = np.broadcast_to(F_P, t.shape).astype(float)
@@ -430,11 +420,9 @@ class _Lookup:
     def __call__(self, s: Any) -> tuple[Rows, Vec, Vec]:
         t = self.track
         if np.ndim(s) == 0:
-            x = float(s) % t.length_m if t.closed else min(max(float(s), 0.0), t.length_m)
-            st = t.station(x)
+            st = t.station(wrap_station(float(s), t.length_m, t.closed))
             return st.rows, st.k, st.dk
-        x = np.mod(s, t.length_m) if t.closed else np.clip(s, 0.0, t.length_m)
-        return _components(t.evaluate(x))
+        return _components(t.evaluate(wrap_stations(s, t.length_m, t.closed)))
 
 
 def _components(fr: Frames) -> tuple[Rows, Vec, Vec]:

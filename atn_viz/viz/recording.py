@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from atn_viz.geometry.stations import wrap_station, wrap_stations
 from atn_viz.io.mesh import BeamSection, beam_mesh
 from atn_viz.io.stations import station_grid
 from atn_viz.sim.result import SimulationResult
@@ -184,7 +185,7 @@ def _log_samples(rec: rr.RecordingStream, result: SimulationResult, scenario: Sc
     times = [rr.TimeColumn(TIMELINE, duration=t)]
     L = g.length_m
     s = result["s_m"]
-    local = np.mod(s, L) if g.closed else np.clip(s, 0.0, L)
+    local = wrap_stations(s, L, g.closed)
     fr = g.evaluate(local)
     from scipy.spatial.transform import Rotation
 
@@ -231,7 +232,7 @@ def _log_samples(rec: rr.RecordingStream, result: SimulationResult, scenario: Sc
     )
     s_ref = result["s_ref_m"]
     if np.all(np.isfinite(s_ref)):
-        ref_local = np.mod(s_ref, L) if g.closed else np.clip(s_ref, 0.0, L)
+        ref_local = wrap_stations(s_ref, L, g.closed)
         ref = g.evaluate(ref_local)
         rec.send_columns(
             "world/reference",
@@ -305,7 +306,7 @@ def write_recording(result: SimulationResult, scenario: Scenario, path: Path) ->
 
     rec = rr.RecordingStream(APPLICATION_ID, send_properties=True)
     g = scenario.guideway
-    start = g.at(float(result["s_m"][0]) % g.length_m if g.closed else float(result["s_m"][0]))
+    start = g.at(wrap_station(float(result["s_m"][0]), g.length_m, g.closed))
     p0, R0 = start.position_m[0], start.R[0]
     eye = (p0 - 18.0 * R0[0] + 9.0 * R0[1] + 7.0 * R0[2], p0)  # behind, to the left, above
     rec.save(str(path), default_blueprint=blueprint(eye))
