@@ -197,3 +197,29 @@ def test_validation_samples_every_quarter_metre(guideway):
     assert np.max(np.diff(s)) <= 0.25 + 1e-12
     assert all(np.min(np.abs(s - j)) == 0.0 for j in g.joints_s_m)
     assert load_guideway(GUIDEWAYS / "s_curve.toml").length_m == g.length_m
+
+
+def test_pvi_and_bank_rows_at_both_ends_are_accepted():
+    """Design tools export a PVI at the start and one at the end; both are the profile's ends."""
+    inner = [{"station_m": 80.0, "elevation_m": 3.0, "curve_m": 40.0}]
+    plain = guideway_from_dict(_layout(pvi=inner))  # level after the last PVI
+    ends = guideway_from_dict(
+        _layout(
+            pvi=[
+                {"station_m": 0.0, "elevation_m": 0.0},
+                *inner,
+                {"station_m": 160.0, "elevation_m": 3.0},
+            ],
+            bank=[
+                {"station_m": 0.0, "bank_deg": 0.0},
+                {"station_m": 160.0, "bank_deg": 2.0},
+            ],
+        )
+    )
+    s = np.linspace(0.0, plain.length_m, 301)
+    assert ends.length_m == pytest.approx(plain.length_m, abs=1e-12)
+    assert np.max(np.abs(ends.evaluate(s).position_m - plain.evaluate(s).position_m)) < 1e-12
+    assert math.degrees(ends.evaluate([ends.length_m]).R[0][1, 2]) != 0.0  # banked at the end
+    # an end PVI sets the final grade; rounded stations (a design tool's) snap to the ends
+    rising = guideway_from_dict(_layout(pvi=[*inner, {"station_m": 160.0004, "elevation_m": 5.0}]))
+    assert rising.evaluate([rising.length_m]).position_m[0, 2] == pytest.approx(5.0, abs=1e-9)

@@ -24,6 +24,9 @@ from atn_viz.io.fields import Fields, read_toml
 #: a closed segment layout must meet its start this closely to be accepted
 CLOSURE_INPUT_M = 1e-6
 CLOSURE_INPUT_RAD = 1e-6
+#: a [[pvi]] or [[bank]] row this close to an end of the alignment is on that end
+#: (design tools round their stations; a vertex 1 mm from the end would make a wild grade)
+END_SNAP_M = 1e-3
 
 
 def load_guideway(path: str | Path) -> Guideway:
@@ -105,6 +108,13 @@ def _build(top: Fields, source: str, base_dir: Path) -> Guideway:
             layout = TableLayout(PointSpline(pts, closed, param, degree), bank)
         except InputError as exc:
             raise exc.located(str(base_dir / csv_name)) from None
+    beyond = np.flatnonzero(bank.stations > layout.horizontal_length_m + END_SNAP_M)
+    if beyond.size:
+        raise top.error(
+            f"bank[{int(beyond[0])}].station_m",
+            f"must lie on the alignment [0, {layout.horizontal_length_m:.6g}] m "
+            "(stations are horizontal distances)",
+        )
     if closed and bank.bank.size and bank.bank[0] != bank.bank[-1]:
         raise top.error("bank", "a closed guideway must end with the bank it starts with")
     top.done()
@@ -181,29 +191,44 @@ def _segments_layout(
     pvi_rows = top.take_tables("pvi")
     if pvi_rows and has_grade:
         raise top.error("start.grade", "give either [start].grade or [[pvi]] rows, not both")
-    vertices = [Vertex(0.0, position[2], 0.0, "the start")]
+    start_z = position[2]
+    vertices = [Vertex(0.0, start_z, 0.0, "the start")]
+    end: Vertex | None = None
     for row in pvi_rows:
-        station = row.take_float("station_m", positive=True)
-        if station >= L:
-            raise row.error("station_m", f"must lie inside the alignment (0, {L:.6g}) m")
-        vertices.append(
-            Vertex(
-                station,
-                row.take_float("elevation_m"),
-                row.take_float("curve_m", 0.0, nonnegative=True),
-                row.prefix,
-            )
-        )
+        station = row.take_float("station_m", minimum=0.0)
+        elevation = row.take_float("elevation_m")
+        curve = row.take_float("curve_m", 0.0, nonnegative=True)
         row.done()
-    if closed:
-        end_z = position[2]
+        if end is not None:
+            raise row.error("station_m", f"comes after the PVI at the end ({end.name})")
+        at_start, at_end = station <= END_SNAP_M, station >= L - END_SNAP_M
+        if station > L + END_SNAP_M:
+            raise row.error("station_m", f"must lie on the alignment [0, {L:.6g}] m")
+        if (at_start or at_end) and curve > 0.0:
+            where = "start" if at_start else "end"
+            raise row.error("curve_m", f"a PVI at the {where} of the alignment has no curve")
+        if at_start:
+            if len(vertices) > 1:
+                raise row.error("station_m", "a PVI at the start must come first")
+            _same_elevation(row, elevation, start_z, "[start].position_m[2]")
+            vertices[0] = Vertex(0.0, elevation, 0.0, row.prefix)
+        elif at_end:
+            if closed:
+                _same_elevation(row, elevation, start_z, "[start].position_m[2] (closed)")
+            end = Vertex(L, elevation, 0.0, row.prefix)
+        else:
+            vertices.append(Vertex(station, elevation, curve, row.prefix))
+    if end is not None:
+        end_z = end.elevation_m
+    elif closed:
+        end_z = start_z
         if not pvi_rows and grade != 0.0:
             raise top.error("start.grade", "a closed guideway without [[pvi]] rows must be level")
     elif pvi_rows:
         end_z = vertices[-1].elevation_m  # level after the last PVI
     else:
-        end_z = position[2] + grade * L
-    vertices.append(Vertex(L, end_z, 0.0, "the end"))
+        end_z = start_z + grade * L
+    vertices.append(end or Vertex(L, end_z, 0.0, "the end"))
     try:
         profile = VerticalProfile(vertices, curve_kind)
     except InputError as exc:
@@ -211,6 +236,15 @@ def _segments_layout(
     if closed:
         _check_closure(top, horizontal, position, heading, profile)
     return AnalyticLayout(horizontal, profile, bank)
+
+
+def _same_elevation(row: Fields, elevation: float, expected: float, what: str) -> None:
+    """A PVI on an end of the alignment must agree with the elevation already given there."""
+    if abs(elevation - expected) > CLOSURE_INPUT_M:
+        raise row.error(
+            "elevation_m",
+            f"{elevation:.6g} m disagrees with {what} = {expected:.6g} m at the same station",
+        )
 
 
 def _check_closure(
