@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import ipaddress
 import math
 import re
 import threading
@@ -357,7 +358,7 @@ class EditorApp:
                 raise
             toml = f'name = "{Path(safe).stem}"\nclosed = false\n\n[points]\ncsv = "{safe}"\n'
             self.state.path = self.out_dir / (Path(safe).stem + ".toml")
-            self.state.load_bytes(Path(safe).stem + ".toml", toml.encode())
+            self.state.load_bytes(Path(safe).stem + ".toml", toml.encode(), frozenset({target}))
         else:
             self.state.load_bytes(safe, content)
         self.message = f"opened {safe}"
@@ -748,6 +749,14 @@ class EditorApp:
         self.status.content = "  \n".join(lines)
 
 
+def _is_wildcard(host: str) -> bool:
+    """``0.0.0.0``, ``::`` or empty: every interface."""
+    try:
+        return not host or ipaddress.ip_address(host).is_unspecified
+    except ValueError:  # a host name
+        return False
+
+
 def run_editor(path: Path | None, host: str = "127.0.0.1", port: int = 8080) -> None:
     """``atn-viz editor``: open ``path`` (default: the demo loop) and serve until Ctrl-C."""
     from atn_viz.resources import default_guideway
@@ -757,8 +766,7 @@ def run_editor(path: Path | None, host: str = "127.0.0.1", port: int = 8080) -> 
     if path is None:  # the shipped file stays untouched: autosave into the working directory
         state.path = None
     app = EditorApp(state, host=host, port=port, out_dir=Path.cwd() / "out")
-    # the address shown to the user for a wildcard bind (bandit's B104), not a bind itself
-    shown = "127.0.0.1" if host in ("0.0.0.0", "") else host  # nosec B104
+    shown = "127.0.0.1" if _is_wildcard(host) else host  # a browser cannot open 0.0.0.0
     print(f"atn-viz editor: http://{shown}:{app.port}  (Ctrl-C to stop)", flush=True)
     app.simulate()
     try:

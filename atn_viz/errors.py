@@ -26,9 +26,10 @@ class InputError(ValueError):
         super().__init__(self.one_line())
 
     def one_line(self) -> str:
+        """``source: key: message`` on one line, whatever characters the parts hold."""
         parts = [p for p in (self.source, self.key) if p]
         head = ": ".join(parts)
-        return f"{head}: {self.message}" if head else self.message
+        return printable(f"{head}: {self.message}" if head else self.message)
 
     def located(self, source: str | None = None, key_prefix: str | None = None) -> InputError:
         """A copy with the source filled in (if missing) and the key prefixed."""
@@ -36,3 +37,14 @@ class InputError(ValueError):
         if key_prefix and not (key and (key == key_prefix or key.startswith(key_prefix + "."))):
             key = f"{key_prefix}.{key}" if key else key_prefix
         return InputError(self.message, self.source or source, key)
+
+
+def printable(text: str) -> str:
+    """``text`` with control characters and line breaks escaped (``\\n``, ``\\x1b``), so a
+    message stays one line and cannot drive the terminal; other characters stay as they are."""
+    if text.isprintable():
+        return text
+    return "".join(
+        c if c.isprintable() or c == " " else c.encode("unicode_escape").decode("ascii")
+        for c in text
+    )

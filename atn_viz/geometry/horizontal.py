@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -199,17 +200,38 @@ def _clothoid_offset(t: Array, th0: Array, k0: Array, c: Array) -> tuple[Array, 
 
 
 def _clothoid_quadrature(t: Array, th0: Array, k0: Array, c: Array) -> tuple[Array, Array]:
-    """Composite 24-point Gauss–Legendre, panels short enough that the heading turns < 0.5 rad."""
-    turn = np.abs(k0) * t + 0.5 * np.abs(c) * t * t
-    panels = np.maximum(1, np.ceil(turn / 0.5)).astype(int)
+    """Composite 24-point Gauss–Legendre on panels over which the heading turns < 0.5 rad.
+
+    Stations on the same clothoid share its panels: each panel is integrated once and the
+    panels are summed in order, so a station costs one partial panel however far along it
+    lies (a 200 km spiral turning 10⁵ rad is 4·10⁵ panels, not that many per station).
+    """
     dx = np.zeros_like(t)
     dy = np.zeros_like(t)
-    for j in range(len(t)):
-        edges = np.linspace(0.0, t[j], panels[j] + 1)
-        a, b = edges[:-1, None], edges[1:, None]
-        v = 0.5 * (b - a) * _GAUSS_X[None, :] + 0.5 * (a + b)
-        th = th0[j] + k0[j] * v + 0.5 * c[j] * v * v
-        w = 0.5 * (b - a) * _GAUSS_W[None, :]
-        dx[j] = np.sum(w * np.cos(th))
-        dy[j] = np.sum(w * np.sin(th))
+    keys = np.stack([th0, k0, c], axis=1)
+    _, group = np.unique(keys, axis=0, return_inverse=True)
+    for g in range(int(group.max()) + 1 if group.size else 0):
+        sel = np.flatnonzero(group.ravel() == g)
+        a0, b0, c0 = float(th0[sel[0]]), float(k0[sel[0]]), float(c[sel[0]])
+        end = float(np.max(t[sel]))
+        turn_rate = abs(b0) + abs(c0) * end  # bounds |dθ/dv| on [0, end]
+        panels = max(1, math.ceil(turn_rate * end / 0.5))
+        h = end / panels
+        edges = np.arange(panels + 1) * h
+        px, py = _gauss(edges[:-1], edges[1:], a0, b0, c0)
+        cx = np.concatenate(([0.0], np.cumsum(px)))
+        cy = np.concatenate(([0.0], np.cumsum(py)))
+        ts = t[sel]
+        j = np.minimum((ts / h).astype(np.int64) if h > 0 else np.zeros(ts.size, np.int64), panels)
+        rx, ry = _gauss(edges[j], ts, a0, b0, c0)
+        dx[sel], dy[sel] = cx[j] + rx, cy[j] + ry
     return dx, dy
+
+
+def _gauss(a: Any, b: Any, th0: float, k0: float, c: float) -> tuple[Array, Array]:
+    """``∫_a^b exp(i θ(v)) dv`` by 24-point Gauss–Legendre, for each pair ``a, b``."""
+    a, b = a[:, None], b[:, None]
+    v = 0.5 * (b - a) * _GAUSS_X[None, :] + 0.5 * (a + b)
+    th = th0 + k0 * v + 0.5 * c * v * v
+    w = 0.5 * (b - a) * _GAUSS_W[None, :]
+    return np.sum(w * np.cos(th), axis=1), np.sum(w * np.sin(th), axis=1)

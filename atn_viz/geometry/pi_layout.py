@@ -6,12 +6,14 @@ Turns a list of PIs into a horizontal segment chain and the vertical tangent pol
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.special import fresnel
 
+from atn_viz import limits
 from atn_viz.errors import InputError
 from atn_viz.geometry.horizontal import Segment
 from atn_viz.geometry.vertical import Vertex
@@ -106,8 +108,12 @@ def solve_points(points: list[ControlPoint], closed: bool) -> PiSolution:
         j = (i + 1) % n
         v = xy[j] - xy[i]
         ell[i] = math.hypot(*v)
-        if ell[i] < 1e-6:
-            raise InputError(f"coincides horizontally with {_name(i)}", key=_name(j))
+        if ell[i] < limits.MIN_LENGTH_M:
+            raise InputError(
+                f"coincides horizontally with {_name(i)} (points at least "
+                f"{limits.MIN_LENGTH_M:g} m apart in plan)",
+                key=_name(j),
+            )
         d[i] = v / ell[i]
     curves: dict[int, CurveAtPoint] = {}
     turning = range(n) if closed else range(1, n - 1)
@@ -209,6 +215,14 @@ def solve_points(points: list[ControlPoint], closed: bool) -> PiSolution:
             Vertex(mids[i], z[i], points[i].vertical_curve_m, _name(i)) for i in range(1, n - 1)
         ]
         vertices.append(Vertex(total, z[-1], 0.0, _name(n - 1)))
+    for a, b in itertools.pairwise(vertices):
+        rise, run = abs(b.elevation_m - a.elevation_m), b.station_m - a.station_m
+        if rise > limits.MAX_GRADE * run:
+            raise InputError(
+                f"the grade from {a.name} is {rise / max(run, 1e-300):.4g}; at most "
+                f"{limits.MAX_GRADE:g} (points too close in plan for their heights)",
+                key=b.name if b.name.startswith("pi[") else a.name,
+            )
     return PiSolution(
         (float(start[0]), float(start[1])),
         heading,

@@ -7,35 +7,60 @@ A :class:`Fields` wraps one table; each ``take_*`` call consumes a key and
 from __future__ import annotations
 
 import math
+import stat
 import tomllib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from atn_viz import limits
 from atn_viz.errors import InputError
 
 _MISSING: Any = object()
 
 
-def read_toml(path: Path) -> dict[str, Any]:
-    """Parse a TOML file, turning every failure into an :class:`InputError`."""
+def read_input_text(path: Path, what: str = "TOML file") -> str:
+    """The text of an input file, read safely: a regular file, at most
+    :data:`~atn_viz.limits.MAX_FILE_BYTES`, UTF-8 (a byte-order mark is dropped)."""
     source = str(path)
     try:
-        raw = path.read_bytes()
+        st = path.stat()
     except FileNotFoundError:
         raise InputError("file not found", source) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, expected a TOML file", source) from None
     except OSError as exc:
         raise InputError(f"cannot read: {exc.strerror}", source) from None
+    if stat.S_ISDIR(st.st_mode):
+        raise InputError(f"is a directory, expected a {what}", source)
+    if not stat.S_ISREG(st.st_mode):  # a FIFO, a device (/dev/zero), a socket
+        raise InputError(f"not a regular file, expected a {what}", source)
+    if st.st_size > limits.MAX_FILE_BYTES:
+        raise InputError(
+            f"{st.st_size / 2**20:.1f} MiB is larger than a {what} may be "
+            f"({limits.MAX_FILE_BYTES // 2**20} MiB)",
+            source,
+        )
     try:
-        text = raw.decode("utf-8")
+        with path.open("rb") as f:
+            raw = f.read(limits.MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc.strerror}", source) from None
+    if len(raw) > limits.MAX_FILE_BYTES:  # grew while we looked
+        raise InputError(f"larger than a {what} may be", source)
+    try:
+        return raw.decode("utf-8-sig")
     except UnicodeDecodeError:
-        raise InputError("not UTF-8 text, expected a TOML file", source) from None
+        raise InputError(f"not UTF-8 text, expected a {what}", source) from None
+
+
+def read_toml(path: Path) -> dict[str, Any]:
+    """Parse a TOML file, turning every failure into an :class:`InputError`."""
+    text = read_input_text(path)
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"not valid TOML ({exc})", source) from None
+        raise InputError(f"not valid TOML ({exc})", str(path)) from None
+    except RecursionError:
+        raise InputError("not valid TOML (arrays or tables nested too deeply)", str(path)) from None
 
 
 class Fields:
@@ -110,9 +135,14 @@ class Fields:
     ) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.error(key, f"expected a number, got {_kind(value)}")
-        x = float(value)
+        try:
+            x = float(value)
+        except OverflowError:  # an integer beyond any float
+            x = math.inf
         if not math.isfinite(x):
-            raise self.error(key, f"expected a finite number, got {value}")
+            raise self.error(key, f"expected a finite number, got {_kind(value)}")
+        if abs(x) > limits.MAX_MAGNITUDE:
+            raise self.error(key, f"{_fmt(x)} is beyond any value here (±{limits.MAX_MAGNITUDE:g})")
         if positive and x <= 0:
             raise self.error(key, f"must be > 0, got {_fmt(x)}")
         if nonnegative and x < 0:
@@ -135,17 +165,24 @@ class Fields:
             raise self.error(key, f"expected a string, got {_kind(value)}")
         if choices and value not in choices:
             options = ", ".join(f'"{c}"' for c in choices)
-            raise self.error(key, f'expected one of {options}, got "{value}"')
+            raise self.error(key, f"expected one of {options}, got {_short(value)}")
         return value
 
-    def take_vector(self, key: str, length: int, default: Any = _MISSING) -> tuple[float, ...]:
+    def take_vector(
+        self, key: str, length: int, default: Any = _MISSING, *, bound: float | None = None
+    ) -> tuple[float, ...]:
+        """A list of ``length`` numbers, each within ``±bound`` if given."""
         if key not in self.data and default is not _MISSING:
             self._used.add(key)
             return tuple(default)
         value = self._raw(key, default)
         if not isinstance(value, list) or len(value) != length:
             raise self.error(key, f"expected a list of {length} numbers, got {_kind(value)}")
-        return tuple(self._check_number(f"{key}[{i}]", v) for i, v in enumerate(value))
+        lo = None if bound is None else -bound
+        return tuple(
+            self._check_number(f"{key}[{i}]", v, minimum=lo, maximum=bound)
+            for i, v in enumerate(value)
+        )
 
     def take_table(self, key: str, required: bool = False) -> Fields | None:
         value = self._raw(key, _MISSING if required else None)
@@ -159,21 +196,31 @@ class Fields:
         value = self._raw(key, [])
         if not isinstance(value, list):
             raise self.error(key, f"expected an array of tables [[{key}]], got {_kind(value)}")
+        if len(value) > limits.MAX_ROWS:
+            raise self.error(key, f"{len(value)} rows is more than {limits.MAX_ROWS} allowed")
         return [Fields(v, self.source, f"{self.path(key)}[{i}]") for i, v in enumerate(value)]
 
 
 def _kind(value: Any) -> str:
     if isinstance(value, bool):
         return f"boolean {str(value).lower()}"
+    if isinstance(value, int) and abs(value) > 10**15:
+        return f"an integer of {len(str(abs(value)))} digits"
     if isinstance(value, int | float):
         return f"number {value}"
     if isinstance(value, str):
-        return f'string "{value}"'
+        return f"string {_short(value)}"
     if isinstance(value, list):
         return f"a list of {len(value)}"
     if isinstance(value, dict):
         return "a table"
     return type(value).__name__
+
+
+def _short(text: str, width: int = 40) -> str:
+    """A string as shown in a message: quoted, cut to ``width`` characters (control
+    characters are escaped when the message is printed, :meth:`InputError.one_line`)."""
+    return '"' + (text if len(text) <= width else text[: width - 1] + "…") + '"'
 
 
 def _fmt(x: float) -> str:

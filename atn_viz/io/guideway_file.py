@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from atn_viz import limits
 from atn_viz.errors import InputError
 from atn_viz.geometry.bank import BankProfile
 from atn_viz.geometry.criteria import Criteria
@@ -19,7 +20,7 @@ from atn_viz.geometry.horizontal import SEGMENT_KINDS, HorizontalAlignment, Segm
 from atn_viz.geometry.pi_layout import ControlPoint, solve_points
 from atn_viz.geometry.point_table import SPLINE_DEGREES, PointSpline
 from atn_viz.geometry.vertical import CURVE_KINDS, Vertex, VerticalProfile
-from atn_viz.io.fields import Fields, read_toml
+from atn_viz.io.fields import Fields, read_input_text, read_toml
 
 #: a closed segment layout must meet its start this closely to be accepted
 CLOSURE_INPUT_M = 1e-6
@@ -42,18 +43,33 @@ def load_guideway(path: str | Path) -> Guideway:
 
 
 def guideway_from_dict(
-    data: dict, source: str = "<guideway>", base_dir: Path | None = None
+    data: dict,
+    source: str = "<guideway>",
+    base_dir: Path | None = None,
+    allowed_files: frozenset[Path] | None = None,
 ) -> Guideway:
+    """Build a guideway from a parsed document.
+
+    Parameters
+    ----------
+    base_dir : Path, optional
+        Where file references (``[points] csv``) are resolved; default the working folder.
+    allowed_files : frozenset of Path, optional
+        For documents from elsewhere (an upload): the only files a reference may name
+        (resolved paths); ``None`` allows any, as for the operator's own files.
+    """
     top = Fields(data, source)
     try:
-        return _build(top, source, base_dir or Path.cwd())
+        return _build(top, source, base_dir or Path.cwd(), allowed_files)
     except InputError as exc:
         if exc.source:
             raise
         raise exc.located(source) from None
 
 
-def _build(top: Fields, source: str, base_dir: Path) -> Guideway:
+def _build(
+    top: Fields, source: str, base_dir: Path, allowed_files: frozenset[Path] | None
+) -> Guideway:
     name = top.take_str("name", Path(source).stem)
     closed = top.take_bool("closed", False)
     frame = top.take_str("frame", "vertical", FRAME_KINDS)
@@ -85,6 +101,7 @@ def _build(top: Fields, source: str, base_dir: Path) -> Guideway:
         horizontal = HorizontalAlignment(
             solution.start_xy_m, solution.heading_rad, solution.segments
         )
+        _check_route_meets_points(top, horizontal, points, closed)
         profile = VerticalProfile(solution.vertices, curve_kind)
         layout = AnalyticLayout(horizontal, profile, bank)
         curves = solution.curves
@@ -93,21 +110,20 @@ def _build(top: Fields, source: str, base_dir: Path) -> Guideway:
             raise top.error("pvi", "not used with [points]: elevations come from the table")
         table = top.take_table("points", required=True)
         assert table is not None
-        csv_name = table.take_str("csv")
+        csv_path = _referenced_file(table, "csv", base_dir, allowed_files)
         degree = int(table.take_float("degree", 5.0))
         if degree not in SPLINE_DEGREES or degree != table.data.get("degree", 5):
             raise table.error(
                 "degree", f"expected one of {SPLINE_DEGREES}, got {table.data.get('degree')!r}"
             )
         table.done()
-        csv_path = base_dir / csv_name
-        if not csv_path.is_file():
-            raise table.error("csv", f"point table not found: {csv_path}")
         pts, param = read_point_csv(csv_path)
         try:
             layout = TableLayout(PointSpline(pts, closed, param, degree), bank)
         except InputError as exc:
-            raise exc.located(str(base_dir / csv_name)) from None
+            raise exc.located(str(csv_path)) from None
+        except (ValueError, np.linalg.LinAlgError) as exc:  # scipy's spline refuses the table
+            raise InputError(f"no spline through these points ({exc})", str(csv_path)) from None
     beyond = np.flatnonzero(bank.stations > layout.horizontal_length_m + END_SNAP_M)
     if beyond.size:
         raise top.error(
@@ -117,6 +133,12 @@ def _build(top: Fields, source: str, base_dir: Path) -> Guideway:
         )
     if closed and bank.bank.size and bank.bank[0] != bank.bank[-1]:
         raise top.error("bank", "a closed guideway must end with the bank it starts with")
+    if not layout.length_m <= limits.MAX_LENGTH_M:
+        raise top.error(
+            kind,
+            f"the guideway is {layout.length_m:.4g} m long; at most {limits.MAX_LENGTH_M:g} m "
+            "(split a longer route into several guideways)",
+        )
     top.done()
     return Guideway(
         name=name,
@@ -130,6 +152,26 @@ def _build(top: Fields, source: str, base_dir: Path) -> Guideway:
         curves=curves,
         vertical_curve_kind=curve_kind,
     )
+
+
+def _referenced_file(
+    f: Fields, key: str, base_dir: Path, allowed_files: frozenset[Path] | None
+) -> Path:
+    """The file a key names, relative to the document's folder; confined to
+    ``allowed_files`` when the document came from elsewhere (no absolute paths, no ``..``)."""
+    name = f.take_str(key)
+    path = base_dir / name
+    if allowed_files is not None:
+        parts = Path(name).parts
+        if Path(name).is_absolute() or ".." in parts or path.resolve() not in allowed_files:
+            raise f.error(
+                key,
+                "an uploaded guideway may name only files uploaded with it "
+                "(upload the CSV point table itself)",
+            )
+    if not path.is_file():
+        raise f.error(key, f"file not found: {path}")
+    return path
 
 
 def _criteria(table: Fields | None) -> Criteria:
@@ -146,7 +188,7 @@ def _criteria(table: Fields | None) -> Criteria:
 def _bank(rows: list[Fields]) -> BankProfile:
     stations, angles = [], []
     for row in rows:
-        stations.append(row.take_float("station_m", nonnegative=True))
+        stations.append(row.take_float("station_m", minimum=0.0, maximum=limits.MAX_LENGTH_M))
         bank_deg = row.take_float("bank_deg", minimum=-45.0, maximum=45.0)
         angles.append(math.radians(bank_deg))
         row.done()
@@ -155,16 +197,17 @@ def _bank(rows: list[Fields]) -> BankProfile:
 
 def _segment(f: Fields) -> Segment:
     kind = f.take_str("kind", choices=SEGMENT_KINDS)
-    length = f.take_float("length_m", positive=True)
+    length = _take_length(f, "length_m")
     if kind == "straight":
         seg = Segment.straight(length)
     elif kind == "arc":
-        radius = f.take_float("radius_m", positive=True)
+        radius = float(_take_radius(f, "radius_m") or 0.0)
         turn = f.take_str("turn", choices=("left", "right"))
         seg = Segment.arc(length, (1.0 if turn == "left" else -1.0) / radius)
     else:
-        k0 = f.take_float("start_curvature_1pm", 0.0)
-        k1 = f.take_float("end_curvature_1pm", 0.0)
+        k_max = 1.0 / limits.MIN_RADIUS_M
+        k0 = f.take_float("start_curvature_1pm", 0.0, minimum=-k_max, maximum=k_max)
+        k1 = f.take_float("end_curvature_1pm", 0.0, minimum=-k_max, maximum=k_max)
         if k0 == k1:
             raise f.error("end_curvature_1pm", "a spiral's curvature must change along it")
         seg = Segment.spiral(length, k0, k1)
@@ -177,7 +220,7 @@ def _segments_layout(
 ) -> AnalyticLayout:
     start = top.take_table("start", required=True)
     assert start is not None
-    position = start.take_vector("position_m", 3)
+    position = start.take_vector("position_m", 3, bound=limits.MAX_COORDINATE_M)
     heading = math.radians(start.take_float("heading_deg", 0.0))
     has_grade = start.has("grade")
     grade = start.take_float("grade", 0.0, minimum=-1.0, maximum=1.0)
@@ -195,9 +238,11 @@ def _segments_layout(
     vertices = [Vertex(0.0, start_z, 0.0, "the start")]
     end: Vertex | None = None
     for row in pvi_rows:
-        station = row.take_float("station_m", minimum=0.0)
-        elevation = row.take_float("elevation_m")
-        curve = row.take_float("curve_m", 0.0, nonnegative=True)
+        station = row.take_float("station_m", minimum=0.0, maximum=limits.MAX_LENGTH_M)
+        elevation = row.take_float(
+            "elevation_m", minimum=-limits.MAX_COORDINATE_M, maximum=limits.MAX_COORDINATE_M
+        )
+        curve = _take_length(row, "curve_m", optional=True)
         row.done()
         if end is not None:
             raise row.error("station_m", f"comes after the PVI at the end ({end.name})")
@@ -217,6 +262,12 @@ def _segments_layout(
                 _same_elevation(row, elevation, start_z, "[start].position_m[2] (closed)")
             end = Vertex(L, elevation, 0.0, row.prefix)
         else:
+            if station - vertices[-1].station_m < limits.MIN_LENGTH_M:
+                raise row.error(
+                    "station_m",
+                    f"{station:.6g} m must lie at least {limits.MIN_LENGTH_M:g} m after "
+                    f"{vertices[-1].name} ({vertices[-1].station_m:.6g} m)",
+                )
             vertices.append(Vertex(station, elevation, curve, row.prefix))
     if end is not None:
         end_z = end.elevation_m
@@ -236,6 +287,24 @@ def _segments_layout(
     if closed:
         _check_closure(top, horizontal, position, heading, profile)
     return AnalyticLayout(horizontal, profile, bank)
+
+
+def _check_route_meets_points(
+    top: Fields, horizontal: HorizontalAlignment, points: list[ControlPoint], closed: bool
+) -> None:
+    """The laid-out route must end where the points say: at the last PI, or back at its
+    start when closed (a safety net under the PI method's own checks)."""
+    x, y, _, _ = horizontal.end_state()
+    target = horizontal.x0[0], horizontal.y0[0]
+    if not closed:
+        target = points[-1].position_m[0], points[-1].position_m[1]
+    gap = math.hypot(x - target[0], y - target[1])
+    if not gap <= CLOSURE_INPUT_M:
+        last = f"pi[{len(points) - 1}]"
+        raise top.error(
+            last,
+            f"the laid-out route ends {gap:.4g} m from where it should; check radii and spirals",
+        )
 
 
 def _same_elevation(row: Fields, elevation: float, expected: float, what: str) -> None:
@@ -271,11 +340,33 @@ def _check_closure(
         )
 
 
+def _take_length(f: Fields, key: str, optional: bool = False) -> float:
+    """A length within the limits; an ``optional`` one defaults to 0, which means "none"."""
+    x = f.take_float(key, 0.0, nonnegative=True) if optional else f.take_float(key, positive=True)
+    if optional and x == 0.0:
+        return x
+    if not limits.MIN_LENGTH_M <= x <= limits.MAX_LENGTH_M:
+        raise f.error(
+            key, f"must be between {limits.MIN_LENGTH_M:g} and {limits.MAX_LENGTH_M:g} m, got {x:g}"
+        )
+    return x
+
+
+def _take_radius(f: Fields, key: str, optional: bool = False) -> float | None:
+    """A radius of at least :data:`~atn_viz.limits.MIN_RADIUS_M` (``None``: optional, absent)."""
+    if optional and not f.has(key):
+        return f.take_float(key, None)
+    r = f.take_float(key, positive=True)
+    if r < limits.MIN_RADIUS_M:
+        raise f.error(key, f"must be ≥ {limits.MIN_RADIUS_M:g} m, got {r:g}")
+    return r
+
+
 def _control_point(f: Fields) -> ControlPoint:
-    pos = f.take_vector("position_m", 3)
-    radius = f.take_float("radius_m", None, positive=True)
-    spiral = f.take_float("spiral_m", 0.0, nonnegative=True)
-    vcurve = f.take_float("vertical_curve_m", 0.0, nonnegative=True)
+    pos = f.take_vector("position_m", 3, bound=limits.MAX_COORDINATE_M)
+    radius = _take_radius(f, "radius_m", optional=True)
+    spiral = _take_length(f, "spiral_m", optional=True)
+    vcurve = _take_length(f, "vertical_curve_m", optional=True)
     f.done()
     try:
         return ControlPoint((pos[0], pos[1], pos[2]), radius, spiral, vcurve)
@@ -286,24 +377,33 @@ def _control_point(f: Fields) -> ControlPoint:
 def read_point_csv(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
     """Read a point table with columns ``x_m, y_m, z_m`` and optional ``s_m``."""
     source = str(path)
+    text = read_input_text(path, "point table (CSV)")
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("point table not found", source) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read the point table ({exc})", source) from None
-    rows = list(csv.reader(line for line in text.splitlines() if line.strip()))
+        rows = list(csv.reader(line for line in text.splitlines() if line.strip()))
+    except csv.Error as exc:  # a field beyond the csv module's limit, a NUL byte
+        raise InputError(f"not a readable CSV table ({exc})", source) from None
     if not rows:
         raise InputError("point table is empty", source)
+    if len(rows) - 1 > limits.MAX_ROWS:
+        raise InputError(
+            f"{len(rows) - 1} rows is more than {limits.MAX_ROWS} allowed", source, "rows"
+        )
     header = [h.strip() for h in rows[0]]
     for col in ("x_m", "y_m", "z_m"):
         if col not in header:
-            raise InputError(f"missing column {col} (header: {','.join(header)})", source, "header")
+            # the header is not echoed: the file may be anything the user pointed at
+            raise InputError(
+                f"missing column {col} (a point table has x_m, y_m, z_m)", source, "header"
+            )
     unknown = [h for h in header if h not in ("x_m", "y_m", "z_m", "s_m")]
     if unknown:
-        raise InputError(f"unknown column {unknown[0]}", source, "header")
+        raise InputError(f"unknown column {unknown[0][:40]!r}", source, "header")
+    repeated = [h for i, h in enumerate(header) if h in header[:i]]
+    if repeated:
+        raise InputError(f"column {repeated[0]} appears twice", source, "header")
     cols = {h: i for i, h in enumerate(header)}
     values = np.zeros((len(rows) - 1, len(header)))
+    bound = limits.MAX_COORDINATE_M
     for r, row in enumerate(rows[1:], start=2):
         if len(row) != len(header):
             raise InputError(f"expected {len(header)} values, got {len(row)}", source, f"row {r}")
@@ -311,12 +411,44 @@ def read_point_csv(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
             try:
                 v = float(cell)
             except ValueError:
+                shown = cell.strip()[:40]
                 raise InputError(
-                    f"{header[c]}: not a number: {cell.strip()!r}", source, f"row {r}"
+                    f"{header[c]}: not a number: {shown!r}", source, f"row {r}"
                 ) from None
             if not math.isfinite(v):
                 raise InputError(f"{header[c]}: not finite: {cell.strip()}", source, f"row {r}")
+            if abs(v) > bound:
+                raise InputError(f"{header[c]}: {v:g} is beyond ±{bound:g} m", source, f"row {r}")
             values[r - 2, c] = v
     pts = values[:, [cols["x_m"], cols["y_m"], cols["z_m"]]]
     param = values[:, cols["s_m"]] if "s_m" in cols else None
+    _check_table_spacing(pts, source)
     return pts, param
+
+
+def _check_table_spacing(pts: np.ndarray, source: str) -> None:
+    """Neighbouring points at least :data:`~atn_viz.limits.MIN_LENGTH_M` apart, no steeper
+    than :data:`~atn_viz.limits.MAX_GRADE` (a vertical run has no heading)."""
+    if len(pts) < 2:
+        return
+    step = np.diff(pts, axis=0)
+    chord = np.linalg.norm(step, axis=1)
+    plan = np.linalg.norm(step[:, :2], axis=1)
+    close = np.flatnonzero(chord < limits.MIN_LENGTH_M)
+    if close.size:
+        i = int(close[0])
+        what = "repeats" if chord[i] < 1e-9 else f"is {chord[i]:.3g} m from"
+        raise InputError(
+            f"point {i + 2} {what} point {i + 1} (points at least {limits.MIN_LENGTH_M:g} m apart)",
+            source,
+            f"row {i + 3}",
+        )
+    steep = np.flatnonzero(np.abs(step[:, 2]) > limits.MAX_GRADE * plan)
+    if steep.size:
+        i = int(steep[0])
+        raise InputError(
+            f"points {i + 1} and {i + 2} rise {abs(step[i, 2]):.4g} m over {plan[i]:.4g} m in "
+            f"plan; the steepest grade is {limits.MAX_GRADE:g}",
+            source,
+            f"row {i + 3}",
+        )

@@ -71,6 +71,8 @@ class EditorState:
     redo_stack: list[dict[str, Any]] = field(default_factory=list)
     autosave_enabled: bool = True
     validate_step_m: float | None = None
+    #: an uploaded document may name only these files (``None``: the operator's own file)
+    allowed_files: frozenset[Path] | None = None
 
     # -- construction -------------------------------------------------------------------
     @classmethod
@@ -112,7 +114,9 @@ class EditorState:
     def _rebuild(self) -> bool:
         """Build the guideway from the document; keep the last valid one on failure."""
         try:
-            g = guideway_from_dict(copy.deepcopy(self.doc), self.source, self.base_dir)
+            g = guideway_from_dict(
+                copy.deepcopy(self.doc), self.source, self.base_dir, self.allowed_files
+            )
         except InputError as exc:
             self.problem = Problem(exc.one_line(), _point_index(exc))
             self.version += 1
@@ -261,8 +265,9 @@ class EditorState:
     def to_toml(self) -> str:
         return dumps(self.doc)
 
-    def load_bytes(self, name: str, content: bytes) -> None:
-        """Replace the design with an uploaded TOML file (CSV tables: see :meth:`add_table`).
+    def load_bytes(self, name: str, content: bytes, files: frozenset[Path] = frozenset()) -> None:
+        """Replace the design with an uploaded TOML file, which may name only ``files``
+        (the files uploaded with it; none for a plain upload).
 
         Raises
         ------
@@ -279,7 +284,9 @@ class EditorState:
             raise InputError("not UTF-8 text", name) from None
         except tomllib.TOMLDecodeError as exc:
             raise InputError(f"not valid TOML ({exc})", name) from None
-        guideway_from_dict(copy.deepcopy(doc), name, self.base_dir)  # validate before replacing
+        files = frozenset(f.resolve() for f in files)
+        guideway_from_dict(copy.deepcopy(doc), name, self.base_dir, files)  # check, then replace
+        self.allowed_files = files
         self.undo_stack.append(copy.deepcopy(self.doc))
         self.redo_stack.clear()
         self.doc = doc
