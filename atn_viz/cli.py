@@ -7,12 +7,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from atn_viz.errors import InputError
+from atn_viz.errors import InputError, printable
 
 if TYPE_CHECKING:
     from atn_viz.geometry.guideway import Guideway
@@ -122,7 +123,7 @@ def _validate(args: argparse.Namespace) -> int:
     guideway = _load(args.guideway)
     report = validate(guideway)
     if args.json:
-        print(json.dumps(report.as_dict(), indent=2, allow_nan=False))
+        print(_json(report.as_dict()))
     else:
         print(format_report(report, guideway))
     return EXIT_OK if report.passed else EXIT_CHECK_FAILED
@@ -216,25 +217,28 @@ def _say_if_compiling(engine: str) -> None:
 
 
 def _simulate(args: argparse.Namespace) -> int:
+    from atn_viz.io.output import output_target
     from atn_viz.io.scenario_file import load_scenario
     from atn_viz.sim.runner import Simulation
 
-    for target in (args.csv, args.rrd):
-        if target is not None and not target.parent.exists():
-            raise InputError("folder does not exist", str(target.parent))
     scenario, controller_guideway = load_scenario(args.scenario)
+    inputs = _inputs(args.scenario, scenario.guideway, controller_guideway)
+    for target, key in ((args.csv, "--csv"), (args.rrd, "--rrd")):
+        if target is not None:
+            output_target(target, inputs, key)
     sim = Simulation(scenario, controller_guideway, engine=args.engine)
     _say_if_compiling(sim.engine)
     result = sim.run(_progress_printer())
     if args.csv is not None:
-        _write_safely(args.csv, lambda p: result.to_csv(p))
+        _write(args.csv, lambda p: result.to_csv(p), inputs, "--csv")
+        print(f"wrote {args.csv} ({len(result.t_s)} samples)", file=sys.stderr)
     if args.rrd is not None:
-        from atn_viz.viz.recording import write_recording_file
+        from atn_viz.viz.recording import write_recording
 
-        write_recording_file(result, scenario, args.rrd)
+        _write(args.rrd, lambda p: write_recording(result, scenario, p), inputs, "--rrd")
         print(f"wrote {args.rrd}", file=sys.stderr)
     if args.json:
-        print(json.dumps({"scenario": scenario.name, **result.metrics}, indent=2, allow_nan=False))
+        print(_json({"scenario": scenario.name, **result.metrics}))
     else:
         print(
             f"{scenario.name}: {result.t_s[-1]:.2f} s simulated, {len(result.t_s)} samples "
@@ -244,9 +248,40 @@ def _simulate(args: argparse.Namespace) -> int:
         if result.curvature_jumps:
             print("note: the guideway has curvature jumps; the integrator stopped at each joint")
     if result.failed:
-        print(f"atn-viz: run failed: {result.end_reason}", file=sys.stderr)
+        print(f"atn-viz: run failed: {printable(result.end_reason)}", file=sys.stderr)
         return EXIT_RUN_FAILED
     return EXIT_OK
+
+
+def _inputs(*sources: Any) -> list[Path]:
+    """The files a command reads (paths, guideways' own files), never to be written over."""
+    out: list[Path] = []
+    for s in sources:
+        if s is None:
+            continue
+        out += [Path(f) for f in getattr(s, "files", ())] if hasattr(s, "files") else [Path(s)]
+    return out
+
+
+def _write(path: Path, write: Any, inputs: list[Path], key: str) -> Any:
+    from atn_viz.io.output import write_atomically
+
+    return write_atomically(path, write, inputs=inputs, key=key)
+
+
+def _json(obj: Any) -> str:
+    """Strict JSON (no NaN): a value that is not a finite number is ``null``."""
+    return json.dumps(_finite(obj), indent=2, allow_nan=False)
+
+
+def _finite(obj: Any) -> Any:
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_finite(v) for v in obj]
+    return obj
 
 
 def _reproduce(args: argparse.Namespace) -> int:
@@ -268,7 +303,7 @@ def _reproduce(args: argparse.Namespace) -> int:
             print(study.table, flush=True)
             print()
     if args.json:
-        print(json.dumps({"studies": out}, indent=2, allow_nan=False))
+        print(_json({"studies": out}))
     return EXIT_OK
 
 
@@ -323,6 +358,9 @@ def _editor(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
+    from atn_viz.io.output import output_target
+    from atn_viz.io.stations import station_count
+
     if args.mesh is None and args.csv is None:
         raise InputError("give --mesh F.glb/.stl/.obj and/or --csv F", key="export")
     if args.mesh is not None:
@@ -330,38 +368,27 @@ def _export(args: argparse.Namespace) -> int:
 
         check_mesh_path(args.mesh)
     guideway = _load(args.guideway)
+    inputs = _inputs(args.guideway, guideway)
+    station_count(guideway, args.step_m, key="--step-m")  # before anything is written
+    for target, key in ((args.csv, "--csv"), (args.mesh, "--mesh")):
+        if target is not None:
+            output_target(target, inputs, key)
     if args.csv is not None:
         from atn_viz.io.stations import write_station_csv
 
-        rows = _write_safely(args.csv, lambda p: write_station_csv(guideway, p, args.step_m))
+        rows = _write(
+            args.csv, lambda p: write_station_csv(guideway, p, args.step_m), inputs, "--csv"
+        )
         print(f"wrote {args.csv} ({rows} stations)")
     if args.mesh is not None:
         from atn_viz.io.mesh import BeamSection, export_mesh
 
         section = BeamSection(kind=args.section)
-        faces = _write_safely(
-            args.mesh, lambda p: export_mesh(guideway, p, section, args.step_m), keep_suffix=True
+        faces = _write(
+            args.mesh, lambda p: export_mesh(guideway, p, section, args.step_m), inputs, "--mesh"
         )
         print(f"wrote {args.mesh} ({faces} faces)")
     return EXIT_OK
-
-
-def _write_safely(path: Path, write: Any, keep_suffix: bool = False) -> Any:
-    """Write to a temporary name beside ``path`` and rename, so no half file is left."""
-    if path.parent and not path.parent.exists():
-        raise InputError("folder does not exist", str(path.parent))
-    # trimesh picks the format from the suffix, so the temporary name keeps it
-    tmp = path.with_name(f".{path.stem}.partial{path.suffix if keep_suffix else ''}")
-    try:
-        result = write(tmp)
-        tmp.replace(path)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise InputError(f"cannot write: {exc.strerror}", str(path)) from None
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return result
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -377,21 +404,27 @@ def _demo(args: argparse.Namespace) -> int:
     guideway = _load(default_guideway())
     report = validate(guideway)
     print(format_report(report, guideway))
-    args.out.mkdir(parents=True, exist_ok=True)
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(
+            f"cannot make the folder: {exc.strerror}", str(args.out), "--out"
+        ) from None
     mesh = args.out / "demo_loop.glb"
     table = args.out / "demo_loop_stations.csv"
-    faces = _write_safely(mesh, lambda p: export_mesh(guideway, p), keep_suffix=True)
-    rows = _write_safely(table, lambda p: write_station_csv(guideway, p))
+    faces = _write(mesh, lambda p: export_mesh(guideway, p), [], "--out")
+    rows = _write(table, lambda p: write_station_csv(guideway, p), [], "--out")
     print(f"wrote {mesh} ({faces} faces) and {table} ({rows} stations)")
     scenario, controller_guideway = load_scenario(default_scenario())
     sim = Simulation(scenario, controller_guideway, engine=args.engine)
     _say_if_compiling(sim.engine)
     result = sim.run(_progress_printer())
     run_csv = args.out / "demo_controlled.csv"
-    _write_safely(run_csv, lambda p: result.to_csv(p))
-    from atn_viz.viz.recording import write_recording_file
+    _write(run_csv, lambda p: result.to_csv(p), [], "--out")
+    from atn_viz.viz.recording import write_recording
 
-    run_rrd = write_recording_file(result, scenario, args.out / "demo_controlled.rrd")
+    run_rrd = args.out / "demo_controlled.rrd"
+    _write(run_rrd, lambda p: write_recording(result, scenario, p), [], "--out")
     print(
         f"\n{scenario.name}: {result.t_s[-1]:.1f} s simulated ({result.end_reason}, "
         f"{result.engine} engine, {result.metrics['wall_s']:.3f} s)"

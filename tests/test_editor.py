@@ -212,3 +212,48 @@ def test_the_simulator_is_warmed_in_the_background(design, tmp_path):
         assert "compiled engine" in a.message
     finally:
         a.stop()
+
+
+# -- uploads cannot reach other files on the server ------------------------------------
+
+
+@pytest.mark.parametrize(
+    "reference",
+    [
+        "table7_circle.csv",  # a real table beside the opened file: still not uploaded
+        str(GUIDEWAYS / "table7_circle.csv"),  # absolute
+        "../../../../../../etc/passwd",  # out of the folder
+        "sub/../table7_circle.csv",
+    ],
+)
+@pytest.mark.parametrize("host", ["127.0.0.1", "0.0.0.0"])
+def test_an_uploaded_guideway_cannot_name_server_files(tmp_path, reference, host):
+    from apps.editor import EditorApp
+
+    for name in ("table7_circle.toml", "table7_circle.csv"):
+        shutil.copy(GUIDEWAYS / name, tmp_path / name)
+    state = EditorState.open(tmp_path / "table7_circle.toml")  # the operator's: may name it
+    assert state.guideway.kind == "points"
+    app = EditorApp(state, host=host, port=0, out_dir=tmp_path, background=False)
+    try:
+        before = app.state.doc
+        upload = f'closed = true\n[points]\ncsv = "{reference}"\n'.encode()
+        with pytest.raises(InputError) as err:
+            app.load_upload("evil.toml", upload)
+        message = err.value.one_line()
+        assert "points.csv: an uploaded guideway may name only files uploaded with it" in message
+        assert "root:" not in message
+        assert app.state.doc == before and app.state.guideway.kind == "points"
+        # through the GUI handle: rejected with the reason on screen, nothing changed
+        app._on_upload(type("U", (), {"name": "evil.toml", "content": upload})())
+        assert "rejected" in app.message and "uploaded guideway may name only" in app.message
+    finally:
+        app.stop()
+
+
+def test_an_uploaded_csv_table_is_the_one_file_its_guideway_names(app, tmp_path):
+    content = (GUIDEWAYS / "table7_circle.csv").read_bytes()
+    app.load_upload("../../up one.csv", content)  # the name is cut to a safe base name
+    assert (tmp_path / "up_one.csv").read_bytes() == content
+    assert app.state.allowed_files == frozenset({(tmp_path / "up_one.csv").resolve()})
+    assert app.state.guideway.files[-1] == str(tmp_path / "up_one.csv")

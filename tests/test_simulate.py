@@ -96,8 +96,9 @@ def test_open_guideway_ends_cleanly(tmp_path, capsys):
 def test_failed_run_exits_3_and_keeps_its_samples(tmp_path, capsys):
     out = tmp_path / "diverge.csv"
     assert main(["simulate", str(DATA / "diverge.toml"), "--csv", str(out)]) == 3
-    err = capsys.readouterr().err
-    assert "run failed: failed: diverged" in err and err.count("\n") == 1
+    err = capsys.readouterr().err.splitlines()
+    assert err == [f"wrote {out} ({len(_csv(out))} samples)", err[1]]  # says what it wrote
+    assert err[1].startswith("atn-viz: run failed: failed: diverged")
     d = _csv(out)
     assert 1 < len(d) < 3001 and np.all(np.isfinite(d["q_dot_radps"]))
     assert np.abs(d["q_dot_radps"]).max() > 100

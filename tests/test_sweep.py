@@ -86,9 +86,9 @@ def test_the_1000_run_sweep_on_two_workers_and_on_dask_gives_identical_rows(tmp_
     # the varied parameters reached the runs: tracking error grows as the bogie pole falls
     errors = {
         lam: max(float(r["max_tracking_error_m"]) for r in rows.values() if r["bogie_poles"] == lam)
-        for lam in ("2.0", "8.0")
+        for lam in ("-2.0", "-8.0")
     }
-    assert errors["2.0"] > errors["8.0"]
+    assert errors["-2.0"] > errors["-8.0"]
 
 
 def test_interrupt_and_resume(tmp_path):
@@ -150,15 +150,34 @@ def test_parquet_output(tmp_path, local_rows):
 @pytest.mark.parametrize(
     ("text", "expected"),
     [
-        ('base = "nope.toml"\n[vary]\nbogie_poles = [1.0]\n', "base scenario not found"),
+        ('base = "nope.toml"\n[vary]\nbogie_poles = [-1.0]\n', "base scenario not found"),
         (
             'base = "short_controlled.toml"\n[vary]\nwheel_count = [4]\n',
             "vary.wheel_count: cannot vary",
         ),
         (
-            'base = "short_controlled.toml"\n[vary]\nbogie_poles = [-1.0]\n',
-            "vary.bogie_poles[0]: must be > 0",
+            'base = "short_controlled.toml"\n[vary]\nbogie_poles = [1.0]\n',
+            "vary.bogie_poles[0]: poles must be negative, as in a scenario file",
         ),
+        (
+            'base = "short_controlled.toml"\n[vary]\nbogie_poles = [[-4.0, -5.0]]\n',
+            "vary.bogie_poles[0]: expected a repeated pair",
+        ),
+        (
+            'base = "short_controlled.toml"\n[vary]\ncabin_mass_kg = {from = 100.0, to = 200.0, '
+            "steps = 2.7}\n",
+            "vary.cabin_mass_kg.steps: expected a whole number",
+        ),
+        (
+            'base = "short_controlled.toml"\n[vary]\ngust_direction = [[true, 1.0, 0.0]]\n',
+            "vary.gust_direction[0]: expected [x, y, z], three numbers",
+        ),
+        ('base = "bad.toml"\n[vary]\nbogie_poles = [-1.0]\n', "names the sweep file itself"),
+        (
+            'base = "../guideway.toml"\n[vary]\nbogie_poles = [-1.0]\n',
+            "guideway.toml: guideway: missing (required)",
+        ),
+        ('base = "broken.toml"\n[vary]\nbogie_poles = [-1.0]\n', "broken.toml: not valid TOML"),
         ('base = "short_controlled.toml"\n[vary]\nbogie_poles = []\n', "non-empty list"),
         ('base = "short_controlled.toml"\n[vary]\nbogie_poles = {from = 1.0, to = 2.0}\n', "steps"),
     ],
@@ -170,10 +189,15 @@ def test_bad_sweep_files(tmp_path, capsys, text, expected):
         .read_text()
         .replace("../../guideways", str(DATA.parent.parent / "guideways"))
     )
+    (tmp_path / "broken.toml").write_text("duration_s = [\n")
+    (tmp_path.parent / "guideway.toml").write_text(
+        (ROOT / "guideways" / "s_curve.toml").read_text()
+    )
     path.write_text(text)
     assert main(["sweep", str(path), "--out", str(tmp_path / "x.csv")]) == 2
     err = capsys.readouterr().err
-    assert "bad.toml" in err and expected in err and err.count("\n") == 1
+    assert expected in err and err.count("\n") == 1, err
+    assert not (tmp_path / "x.csv").exists()
 
 
 @pytest.mark.parametrize("path", sorted((ROOT / "scenarios").glob("sweep_*.toml")))

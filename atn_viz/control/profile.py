@@ -19,15 +19,6 @@ def _ramp(v0: float, T: float, tau: float) -> tuple[float, float, float]:
     return k * (0.5 * tau * tau + (c - 1.0) / (w * w)), k * (tau - s / w), k * (1.0 - c)
 
 
-def reference_at(profile: Profile, t: float) -> tuple[float, float, float]:
-    """``s_ref, ṡ_ref, s̈_ref`` from the profile's start at time ``t``.
-
-    Ramps follow ``a(τ) = (v0/T)(1 − cos(2πτ/T))``, ``0 ≤ τ ≤ T = 2 v0 / a_max``: peak
-    ``a_max``, peak jerk ``π a_max / T``, zero acceleration and jerk at both ends.
-    """
-    return profile_reference(*profile_numbers(profile), t)
-
-
 def profile_numbers(profile: Profile) -> tuple[float, float, float, float]:
     """``v0, T, D, t0``: the numbers :func:`profile_reference` takes."""
     return profile.cruise_speed_mps, profile.ramp_s, profile.distance_m, profile.dwell_s
@@ -36,7 +27,12 @@ def profile_numbers(profile: Profile) -> tuple[float, float, float, float]:
 def profile_reference(
     v0: float, T: float, D: float, t0: float, t: float
 ) -> tuple[float, float, float]:
-    """:func:`reference_at` on plain numbers (cruise speed, ramp time, distance, dwell)."""
+    """``s_ref, ṡ_ref, s̈_ref`` at time ``t`` from plain numbers (cruise speed, ramp time,
+    distance, dwell; :func:`profile_numbers`).
+
+    Ramps follow ``a(τ) = (v0/T)(1 − cos(2πτ/T))``, ``0 ≤ τ ≤ T = 2 v0 / a_max``: peak
+    ``a_max``, peak jerk ``π a_max / T``, zero acceleration and jerk at both ends.
+    """
     cruise = (D - v0 * T) / v0
     t_down = t0 + T + cruise
     if t < t0 + T:
@@ -50,7 +46,7 @@ def profile_reference(
 
 
 def reference(profile: Profile, t: Any) -> tuple[Any, Any, Any]:
-    """:func:`reference_at` for a number or an array of times."""
+    """:func:`profile_reference` of a profile for a number or an array of times."""
     numbers = profile_numbers(profile)
     if np.ndim(t) == 0:
         return profile_reference(*numbers, float(t))

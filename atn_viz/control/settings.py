@@ -5,11 +5,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from atn_viz import limits
 from atn_viz.dynamics.vehicle import Vehicle
 from atn_viz.errors import InputError
 
 CONTROLLER_KINDS = ("feedback_linearization", "open_loop")
 CONTROLLER_MODELS = ("planar", "general")
+
+
+#: the fastest pole: gains λ² = 1e6 already ask for a force far beyond any motor
+MAX_POLE = 1000.0
+#: the largest constant input, N and N·m
+MAX_INPUT = 1e7
 
 
 def _double_pole(poles: tuple[float, ...] | None, key: str) -> float | None:
@@ -24,6 +31,8 @@ def _double_pole(poles: tuple[float, ...] | None, key: str) -> float | None:
         )
     if poles[0] >= 0:
         raise InputError(f"poles must be negative (stable), got {list(poles)}", key=key)
+    if poles[0] < -MAX_POLE:
+        raise InputError(f"poles faster than −{MAX_POLE:g} 1/s, got {list(poles)}", key=key)
     return -poles[0]
 
 
@@ -33,6 +42,12 @@ class OpenLoop:
 
     propulsion_N: float = 0.0
     tilt_torque_Nm: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("propulsion_N", "tilt_torque_Nm"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and abs(v) <= MAX_INPUT):
+                raise InputError(f"must be within ±{MAX_INPUT:g}, got {v:g}", key=name)
 
 
 @dataclass(frozen=True)
@@ -49,8 +64,14 @@ class Profile:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise InputError(f"must be > 0, got {v:g}", key=name)
-        if not (math.isfinite(self.dwell_s) and self.dwell_s >= 0):
-            raise InputError(f"must be ≥ 0, got {self.dwell_s:g}", key="dwell_s")
+        if not (math.isfinite(self.dwell_s) and 0 <= self.dwell_s <= limits.MAX_DURATION_S):
+            raise InputError(
+                f"must be between 0 and {limits.MAX_DURATION_S:g} s, got {self.dwell_s:g}",
+                key="dwell_s",
+            )
+        for name, top in (("max_accel_mps2", 100.0), ("cruise_speed_mps", 1000.0)):
+            if getattr(self, name) > top:
+                raise InputError(f"must be ≤ {top:g}, got {getattr(self, name):g}", key=name)
         if self.distance_m < self.cruise_speed_mps * self.ramp_s:
             raise InputError(
                 f"D = {self.distance_m:g} m is shorter than the ramps need "

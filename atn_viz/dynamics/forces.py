@@ -58,9 +58,13 @@ class WindGust:
     direction: tuple[float, float, float] = (0.0, 1.0, 0.0)
 
     def __post_init__(self) -> None:
-        for name in ("peak_N", "start_s", "end_s"):
-            if not math.isfinite(getattr(self, name)):
-                raise InputError("expected a finite number", key=name)
+        for name, bound in (("peak_N", 1e7), ("start_s", 1e6), ("end_s", 1e6)):
+            if not (math.isfinite(getattr(self, name)) and abs(getattr(self, name)) <= bound):
+                raise InputError(f"expected a number within ±{bound:g}", key=name)
+        if isinstance(self.direction, tuple | list) and any(
+            isinstance(c, bool) for c in self.direction
+        ):
+            raise InputError("expected three numbers, got a boolean", key="direction")
         if not self.end_s > self.start_s:
             raise InputError(f"must be after start_s ({self.start_s:g} s)", key="end_s")
         norm = math.sqrt(sum(c * c for c in self.direction))

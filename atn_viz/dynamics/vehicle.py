@@ -3,14 +3,25 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 from atn_viz.errors import InputError
 
 MODELS = ("general", "planar", "sympy")
 
-#: thesis Table 8: Makkar friction coefficients γ1..γ6
-THESIS_ARM_FRICTION = (0.025, 100.0, 10.0, 0.025, 100.0, 0.0)
+
+#: what each parameter may be: a vehicle of this kind, with room on either side; beyond
+#: these the equations turn so stiff or so fast that a run would not end (docs/model.md)
+RANGES: dict[str, tuple[float, float]] = {
+    "bogie_mass_kg": (1.0, 1e5),
+    "cabin_mass_kg": (1.0, 1e5),
+    "arm_length_m": (0.05, 20.0),
+    "davis_c0_N": (0.0, 1e5),
+    "davis_c1_Ns_per_m": (0.0, 1e5),
+    "davis_c2_Ns2_per_m2": (0.0, 1e4),
+    "arm_damping_Nms": (0.0, 1e5),
+    "gravity_mps2": (0.1, 100.0),
+}
 
 
 @dataclass(frozen=True)
@@ -46,23 +57,20 @@ class Vehicle:
     arm_friction: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
-        positive = ("bogie_mass_kg", "cabin_mass_kg", "arm_length_m", "gravity_mps2")
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if f.name in ("model", "arm_friction"):
-                continue
-            if not (isinstance(value, int | float) and math.isfinite(value)):
-                raise InputError(f"expected a finite number, got {value!r}", key=f.name)
-            if f.name in positive and value <= 0:
-                raise InputError(f"must be > 0, got {value:g}", key=f.name)
-            if value < 0:
-                raise InputError(f"must be ≥ 0, got {value:g}", key=f.name)
+        for name, (lo, hi) in RANGES.items():
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise InputError(f"expected a number, got {value!r}", key=name)
+            if not (math.isfinite(value) and lo <= value <= hi):
+                raise InputError(f"must be between {lo:g} and {hi:g}, got {value:g}", key=name)
         if self.model not in MODELS:
             raise InputError(f"expected one of {MODELS}, got {self.model!r}", key="model")
         if self.arm_friction is not None:
             g = self.arm_friction
-            if len(g) != 6 or not all(math.isfinite(x) for x in g):
-                raise InputError("expected six finite numbers γ1..γ6", key="arm_friction")
+            if len(g) != 6 or not all(math.isfinite(x) and 0.0 <= x <= 1e4 for x in g):
+                raise InputError(
+                    "expected six numbers γ1..γ6 between 0 and 1e4", key="arm_friction"
+                )
 
     @property
     def parameters(self) -> tuple[float, float, float, float, float, float, float, float]:

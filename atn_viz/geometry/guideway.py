@@ -55,9 +55,9 @@ class Angles:
 class Layout(Protocol):
     length_m: float
 
-    def joints_s(self) -> Array: ...
+    def joints_s_m(self) -> Array: ...
 
-    def smoothness_breaks_s(self) -> Array: ...
+    def smoothness_breaks_s_m(self) -> Array: ...
 
     def angles(self, s: Array, side: str) -> Angles: ...
 
@@ -96,12 +96,12 @@ class AnalyticLayout:
         u = np.unique(u[(u > 1e-9) & (u < L - 1e-9)])
         return u
 
-    def joints_s(self) -> Array:
+    def joints_s_m(self) -> Array:
         return self.profile.arc.s_of_p(self.joints_u())
 
-    def smoothness_breaks_s(self) -> Array:
+    def smoothness_breaks_s_m(self) -> Array:
         """Stations where some derivative may jump: the joints."""
-        return self.joints_s()
+        return self.joints_s_m()
 
     def angles(self, s: Array, side: str = "right") -> Angles:
         u, _ = self.profile.arc.p_of_s(s, side)
@@ -142,7 +142,7 @@ class TableLayout:
         """Length in plan (the distance bank stations are measured in)."""
         return float(self.horizontal_arc.length)
 
-    def joints_s(self) -> Array:
+    def joints_s_m(self) -> Array:
         # spline knots are C4 joints: no jumps, but listed so the validator checks them
         stations = self.bank.joints_m
         if stations.size:
@@ -150,9 +150,9 @@ class TableLayout:
             return np.asarray(self.arc.s_of_p(t), dtype=float)
         return np.zeros(0)
 
-    def smoothness_breaks_s(self) -> Array:
+    def smoothness_breaks_s_m(self) -> Array:
         """The spline's knots (its 5th derivative jumps there) and the bank stations."""
-        return np.concatenate([self.arc.s_of_p(self.spline.knots), self.joints_s()])
+        return np.concatenate([self.arc.s_of_p(self.spline.knots), self.joints_s_m()])
 
     def angles(self, s: Array, side: str = "right") -> Angles:
         t, _ = self.arc.p_of_s(s, side)
@@ -194,7 +194,8 @@ class Guideway:
     criteria: object | None = None
     points: list[ControlPoint] = field(default_factory=list)
     curves: list[CurveAtPoint] = field(default_factory=list)
-    vertical_curve_kind: str = "smooth"
+    #: the files it was read from (the guideway file, a point table): never overwritten
+    files: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.frame not in FRAME_KINDS:
@@ -207,7 +208,7 @@ class Guideway:
     @property
     def joints_s_m(self) -> Array:
         """Stations (3D arc length) where layout pieces meet, interior only."""
-        return self.layout.joints_s()
+        return self.layout.joints_s_m()
 
     def wrap(self, s: Array) -> Array:
         """Stations brought into ``[0, L]``: modulo ``L`` when closed, checked when open."""

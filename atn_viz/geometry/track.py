@@ -90,7 +90,7 @@ class Track:
         edges: list[float] = [0.0]
         coefs: list[Array] = []
         self.stretch_pieces: list[tuple[int, int]] = []  # piece range of each stretch
-        breaks = np.asarray(guideway.layout.smoothness_breaks_s(), dtype=float)
+        breaks = np.asarray(guideway.layout.smoothness_breaks_s_m(), dtype=float)
         for a, b in zip(self.boundaries[:-1], self.boundaries[1:], strict=True):
             first = len(coefs)
             inner = breaks[(breaks > a + _MIN_PIECE_M) & (breaks < b - _MIN_PIECE_M)]

@@ -88,6 +88,7 @@ def _build(
     points: list[ControlPoint] = []
     curves = []
     layout: AnalyticLayout | TableLayout
+    files = [source]
     if kind == "segments":
         layout = _segments_layout(top, closed, curve_kind, bank)
     elif kind == "pi":
@@ -118,6 +119,7 @@ def _build(
             )
         table.done()
         pts, param = read_point_csv(csv_path)
+        files.append(str(csv_path))
         try:
             layout = TableLayout(PointSpline(pts, closed, param, degree), bank)
         except InputError as exc:
@@ -150,7 +152,7 @@ def _build(
         criteria=criteria,
         points=points,
         curves=curves,
-        vertical_curve_kind=curve_kind,
+        files=tuple(files),
     )
 
 

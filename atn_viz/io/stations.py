@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from atn_viz import limits
 from atn_viz.errors import InputError
 from atn_viz.geometry.guideway import Guideway
 
@@ -18,15 +19,23 @@ STATION_COLUMNS = (
 ).split(",")
 
 
+def station_count(guideway: Guideway, step_m: float, key: str = "step_m") -> int:
+    """How many stations a grid of ``step_m`` has, checked against
+    :data:`~atn_viz.limits.MAX_STATIONS` (``key`` names the option that set the step)."""
+    if not (np.isfinite(step_m) and step_m > 0):
+        raise InputError(f"must be > 0, got {step_m:g}", key=key)
+    n = guideway.length_m / step_m + guideway.joints_s_m.size + 2
+    if n > limits.MAX_STATIONS:
+        raise InputError(
+            f"{n:.3g} stations is more than {limits.MAX_STATIONS:,}; use a larger step", key=key
+        )
+    return int(n)
+
+
 def station_grid(guideway: Guideway, step_m: float = 1.0) -> Array:
     """Stations every ``step_m`` from 0 to the end, plus every joint, sorted and unique."""
-    if not (np.isfinite(step_m) and step_m > 0):
-        raise InputError(f"must be > 0, got {step_m:g}", key="--step-m")
+    station_count(guideway, step_m)
     L = guideway.length_m
-    if L / step_m > 5e7:
-        raise InputError(
-            f"{L / step_m:.3g} stations is too many; use a larger step", key="--step-m"
-        )
     s = np.arange(0.0, L, step_m)
     return np.unique(np.concatenate([s, guideway.joints_s_m, [L]]))
 

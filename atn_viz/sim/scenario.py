@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from atn_viz import limits
 from atn_viz.control.settings import Controller, OpenLoop, Profile
 from atn_viz.dynamics.forces import WindGust
 from atn_viz.dynamics.vehicle import Vehicle
@@ -59,16 +60,34 @@ class Scenario:
 
     def __post_init__(self) -> None:
         src = self.source or None
-        if not (math.isfinite(self.duration_s) and self.duration_s > 0):
-            raise InputError(f"must be > 0, got {self.duration_s:g}", src, "duration_s")
+        T_max = limits.MAX_DURATION_S
+        if not (math.isfinite(self.duration_s) and 0 < self.duration_s <= T_max):
+            raise InputError(
+                f"must be in (0, {T_max:g}] s, got {self.duration_s:g}", src, "duration_s"
+            )
         if not (math.isfinite(self.output_rate_hz) and 0 < self.output_rate_hz <= 10000):
             raise InputError(
                 f"must be in (0, 10000], got {self.output_rate_hz:g}", src, "output_rate_hz"
             )
-        if self.duration_s * self.output_rate_hz > 5e6:
+        samples = self.duration_s * self.output_rate_hz
+        if samples > limits.MAX_OUTPUT_SAMPLES:
             raise InputError(
-                "more than 5 million output samples; lower output_rate_hz", src, "output_rate_hz"
+                f"{samples:.3g} output samples is more than {limits.MAX_OUTPUT_SAMPLES:,}; "
+                "lower output_rate_hz or duration_s",
+                src,
+                "output_rate_hz",
             )
+        ini = self.initial
+        for name, value, bound in (
+            ("s_m", ini.s_m, limits.MAX_LENGTH_M),
+            ("s_dot_mps", ini.s_dot_mps, 1000.0),
+            ("q_rad", ini.q_rad, math.pi),
+            ("q_dot_radps", ini.q_dot_radps, 200.0),
+        ):
+            if not (math.isfinite(value) and abs(value) <= bound):
+                raise InputError(
+                    f"must be within ±{bound:g}, got {value:g}", src, f"initial.{name}"
+                )
         L = self.guideway.length_m
         if not self.guideway.closed and not (0.0 <= self.initial.s_m < L):
             raise InputError(

@@ -19,14 +19,15 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
+from atn_viz import limits
 from atn_viz.errors import InputError
 from atn_viz.io.fields import Fields, read_toml
 from atn_viz.sim.result import METRIC_KEYS
 
 #: the parameters a sweep may vary, and what each value must be
 PARAMETERS = {
-    "bogie_poles": "λ > 0 of the bogie's pole pair [−λ, −λ]",
-    "tilt_poles": "λ > 0 of the tilt pole pair [−λ, −λ] (0: tilt control off)",
+    "bogie_poles": "the bogie's pole pair [p, p], p < 0 (or p alone), as in a scenario file",
+    "tilt_poles": "the tilt pole pair [p, p], p < 0 (or p alone; 0: tilt control off)",
     "bogie_mass_kg": "plant bogie mass > 0",
     "cabin_mass_kg": "plant cabin mass > 0",
     "cruise_speed_mps": "profile cruise speed > 0",
@@ -60,12 +61,15 @@ class Sweep:
 
 
 def load_sweep(path: Path) -> Sweep:
-    """Read a sweep file; every error names the file and the key."""
+    """Read a sweep file and its base scenario; every error names the file and the key."""
     path = Path(path)
     top = Fields(read_toml(path), str(path))
     base = path.parent / top.take_str("base")
     if not base.is_file():
         raise top.error("base", f"base scenario not found: {base}")
+    if base.resolve() == path.resolve():
+        raise top.error("base", "names the sweep file itself; it must name a scenario file")
+    _base(str(base))  # a broken base (or a guideway file) is an error now, not 1,000 failed rows
     vary = top.take_table("vary", required=True)
     assert vary is not None
     values: dict[str, list[Any]] = {}
@@ -78,8 +82,15 @@ def load_sweep(path: Path) -> Sweep:
     if not values:
         raise top.error("vary", "nothing to vary")
     sweep = Sweep(base, values, str(path))
-    if sweep.size > 1_000_000:
-        raise top.error("vary", f"{sweep.size} runs is too many (at most 1,000,000)")
+    if sweep.size > limits.MAX_SWEEP_RUNS:
+        raise top.error(
+            "vary", f"{sweep.size} runs is too many (at most {limits.MAX_SWEEP_RUNS:,})"
+        )
+    for _, params in itertools.islice(sweep.runs(), 1):
+        try:  # the first combination applies to the base: the parameters fit the scenario
+            scenario_for(str(base), params)
+        except InputError as exc:
+            raise exc.located(str(path), "vary") from None
     return sweep
 
 
@@ -88,7 +99,10 @@ def _values(vary: Fields, name: str, base_dir: Path) -> list[Any]:
     if isinstance(raw, dict):
         r = Fields(raw, vary.source, vary.path(name))
         lo, hi = r.take_float("from"), r.take_float("to")
-        steps = int(r.take_float("steps", minimum=1.0, maximum=10000.0))
+        steps_raw = r.take_float("steps", minimum=1.0, maximum=10000.0)
+        if steps_raw != int(steps_raw):
+            raise r.error("steps", f"expected a whole number, got {r.data['steps']!r}")
+        steps = int(steps_raw)
         r.done()
         raw = [lo + (hi - lo) * k / (steps - 1) for k in range(steps)] if steps > 1 else [lo]
     if not isinstance(raw, list) or not raw:
@@ -103,21 +117,41 @@ def _values(vary: Fields, name: str, base_dir: Path) -> list[Any]:
                 raise vary.error(key, f"guideway file not found: {base_dir / v}")
             out.append(str(base_dir / v))
         elif name == "gust_direction":
-            if not (
-                isinstance(v, list) and len(v) == 3 and all(isinstance(x, int | float) for x in v)
-            ):
-                raise vary.error(key, "expected [x, y, z]")
+            if not (isinstance(v, list) and len(v) == 3 and all(_is_number(x) for x in v)):
+                raise vary.error(key, "expected [x, y, z], three numbers")
             if not any(v) or not all(math.isfinite(x) for x in v):
                 raise vary.error(key, "expected a finite non-zero direction")
             out.append([float(x) for x in v])
+        elif name in ("bogie_poles", "tilt_poles"):
+            out.append(_pole(vary, key, name, v))
         else:
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            if not (_is_number(v) and math.isfinite(v)):
                 raise vary.error(key, f"expected a finite number, got {v!r}")
-            zero_ok = name == "tilt_poles" and v == 0
-            if not (v > 0 or zero_ok or name == "gust_peak_N"):
+            if not (v > 0 or name == "gust_peak_N"):
                 raise vary.error(key, f"must be > 0 ({PARAMETERS[name]}), got {v:g}")
             out.append(float(v))
     return out
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+def _pole(vary: Fields, key: str, name: str, v: Any) -> float:
+    """A pole value: ``[p, p]`` or ``p``, negative as in a scenario file (0: tilt off)."""
+    if isinstance(v, list):
+        if len(v) != 2 or not all(_is_number(x) for x in v) or v[0] != v[1]:
+            raise vary.error(key, f"expected a repeated pair [p, p], got {v!r}")
+        v = v[0]
+    if not (_is_number(v) and math.isfinite(v)):
+        raise vary.error(key, f"expected a pole p < 0 or a pair [p, p], got {v!r}")
+    if v == 0 and name == "tilt_poles":
+        return 0.0
+    if v >= 0:
+        raise vary.error(
+            key, f"poles must be negative, as in a scenario file ({name} = [{-abs(v):g}, ...])"
+        )
+    return float(v)
 
 
 @lru_cache(maxsize=64)
@@ -148,11 +182,11 @@ def scenario_for(base_path: str, params: dict[str, Any]) -> tuple[Any, Any]:
     ctrl = scn.controller
     if ctrl is not None:
         if "bogie_poles" in params:
-            lam = params["bogie_poles"]
-            ctrl = replace(ctrl, bogie_poles=(-lam, -lam))
+            p = params["bogie_poles"]
+            ctrl = replace(ctrl, bogie_poles=(p, p))
         if "tilt_poles" in params:
-            lam = params["tilt_poles"]
-            tilt = None if lam == 0 else (-lam, -lam)
+            p = params["tilt_poles"]
+            tilt = None if p == 0 else (p, p)
             ctrl = replace(
                 ctrl, tilt_poles=tilt, tilt_preview_s=ctrl.tilt_preview_s if tilt else 0.0
             )
@@ -231,7 +265,30 @@ def _drop_partial_row(journal: Path) -> None:
 
 
 def _journal(path: Path) -> Path:
+    """Where rows are appended as they finish: the CSV itself, or ``F.parquet.rows.csv``
+    beside a parquet file until it is written (the resume journal)."""
     return path if path.suffix.lower() == ".csv" else path.with_name(path.name + ".rows.csv")
+
+
+def _check_resumable(journal: Path, columns: list[str], out: Path) -> None:
+    """``--resume`` appends only to this sweep's own rows: the header must be its columns."""
+    with journal.open(newline="") as f:
+        header = next(csv.reader(f), [])
+    if header != columns:
+        raise InputError(
+            "has other columns than this sweep's rows, so it is not this sweep's output; "
+            "give another --out, or drop --resume to start afresh",
+            str(out),
+            "--resume",
+        )
+
+
+def _parquet_to_journal(out: Path, journal: Path) -> None:
+    """A finished parquet sweep kept no journal: its rows become the journal again."""
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    pacsv.write_csv(pq.read_table(out), journal)
 
 
 def run_sweep(
@@ -247,15 +304,47 @@ def run_sweep(
 
     ``scheduler`` is a Dask distributed address (``tcp://host:port``), or None for a local
     pool of ``workers`` processes; ``engine`` as :class:`~atn_viz.sim.runner.Simulation`'s.
+    Nothing is written before the output and the scheduler are known to be usable.
     """
+    from atn_viz.io.output import output_target
+
     if out.suffix.lower() not in (".csv", ".parquet"):
         raise InputError("output must end in .csv or .parquet", str(out), "--out")
-    journal = _journal(out)
-    if resume:
-        _drop_partial_row(journal)
-    done = completed_ids(out) if resume else set()
-    if not resume and journal.exists():
+    inputs = [Path(sweep.source), sweep.base]
+    out = output_target(out, inputs, "--out")
+    journal = output_target(_journal(out), inputs, "--out")
+    client = _dask_client(scheduler) if scheduler is not None else None
+    try:
+        if resume and not journal.exists() and out.suffix.lower() == ".parquet" and out.exists():
+            _parquet_to_journal(out, journal)
+        if resume and journal.exists():
+            _check_resumable(journal, sweep.columns, out)
+            _drop_partial_row(journal)
+        done = completed_ids(out) if resume else set()
+        if not resume:
+            journal.unlink(missing_ok=True)
+        count = _run(sweep, journal, done, workers, client, progress, engine)
+    except OSError as exc:
+        raise InputError(f"cannot write: {exc.strerror or exc}", str(journal), "--out") from None
+    finally:
+        if client is not None:
+            client.close()
+    if out.suffix.lower() == ".parquet":
+        _to_parquet(journal, out)
         journal.unlink()
+    return count
+
+
+def _run(
+    sweep: Sweep,
+    journal: Path,
+    done: set[int],
+    workers: int,
+    client: Any,
+    progress: Callable[[int, int], None] | None,
+    engine: str,
+) -> int:
+    """Append a row to ``journal`` for every run not in ``done``; returns how many."""
     todo = [(i, p) for i, p in sweep.runs() if i not in done]
     if todo and engine != "reference":
         # once here: forked workers start with it, others load it from the disk cache
@@ -264,11 +353,10 @@ def run_sweep(
         warm_up_compiled()
     total = sweep.size
     base = str(sweep.base)
-    columns = sweep.columns
     new_file = not journal.exists()
     count = 0
     with journal.open("a", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=columns)
+        writer = csv.DictWriter(f, fieldnames=sweep.columns)
         if new_file:
             writer.writeheader()
             f.flush()
@@ -281,15 +369,13 @@ def run_sweep(
             if progress is not None:
                 progress(len(done) + count, total)
 
-        if scheduler is not None:
-            _run_dask(scheduler, base, todo, write, engine)
+        if client is not None:
+            _run_dask(client, base, todo, write, engine)
         elif workers <= 1:
             for i, p in todo:
                 write(run_one(base, i, p, engine))
         else:
             _run_pool(workers, base, todo, write, engine)
-    if out.suffix.lower() == ".parquet":
-        _to_parquet(journal, out)
     return count
 
 
@@ -316,38 +402,42 @@ def _run_pool(
                     pending.add(pool.submit(run_one, base, nxt[0], nxt[1], engine))
 
 
-def _run_dask(
-    address: str,
-    base: str,
-    todo: list[tuple[int, dict[str, Any]]],
-    write: Callable[[dict[str, Any]], None],
-    engine: str,
-) -> None:
+def _dask_client(address: str) -> Any:
+    """A client of the Dask scheduler at ``address``, or one line saying why not."""
     try:
-        from dask.distributed import Client, as_completed
+        from dask.distributed import Client
     except ImportError:
         raise InputError(
             "Dask is not installed: pip install 'dask[distributed]'", key="--scheduler"
         ) from None
     try:
-        client = Client(address, timeout=10)
-    except (OSError, TimeoutError) as exc:
+        return Client(address, timeout=10)
+    except Exception as exc:  # a malformed address raises anything from ValueError on
+        reason = str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__
         raise InputError(
-            f"cannot reach the Dask scheduler ({exc})", address, "--scheduler"
+            f"cannot reach the Dask scheduler ({reason})", address, "--scheduler"
         ) from None
-    try:
-        futures = [client.submit(run_one, base, i, p, engine, pure=False) for i, p in todo]
-        for fut in as_completed(futures):
-            write(fut.result())
-    finally:
-        client.close()
+
+
+def _run_dask(
+    client: Any,
+    base: str,
+    todo: list[tuple[int, dict[str, Any]]],
+    write: Callable[[dict[str, Any]], None],
+    engine: str,
+) -> None:
+    from dask.distributed import as_completed
+
+    futures = [client.submit(run_one, base, i, p, engine, pure=False) for i, p in todo]
+    for fut in as_completed(futures):
+        write(fut.result())
 
 
 def _to_parquet(journal: Path, out: Path) -> None:
     import pyarrow.csv as pacsv
     import pyarrow.parquet as pq
 
-    table = pacsv.read_csv(journal)
-    tmp = out.with_name(f".{out.name}.partial")
-    pq.write_table(table.sort_by("run_id"), tmp)
-    tmp.replace(out)
+    from atn_viz.io.output import write_atomically
+
+    table = pacsv.read_csv(journal).sort_by("run_id")
+    write_atomically(out, lambda p: pq.write_table(table, p), key="--out")

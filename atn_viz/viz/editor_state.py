@@ -295,11 +295,9 @@ class EditorState:
 
     def save(self, path: Path) -> Path:
         """Write the document as TOML (temporary file, then rename)."""
-        path = Path(path)
-        tmp = path.with_name(f".{path.name}.partial")
-        tmp.write_text(self.to_toml(), encoding="utf-8")
-        tmp.replace(path)
-        return path
+        from atn_viz.io.output import write_text_atomically
+
+        return write_text_atomically(Path(path), self.to_toml())
 
     def autosave(self) -> Path | None:
         """Write the current document beside the opened file (every change calls this)."""

@@ -10,7 +10,6 @@ time-varying goes in with ``send_columns``.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -317,12 +316,8 @@ def write_recording(result: SimulationResult, scenario: Scenario, path: Path) ->
 
 
 def write_recording_file(result: SimulationResult, scenario: Scenario, path: Path) -> Path:
-    """Write to a temporary name beside ``path`` and rename, so no half file is ever left."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.partial")
-    try:
-        write_recording(result, scenario, tmp)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+    """:func:`write_recording` through a temporary name, so no half file is ever left."""
+    from atn_viz.io.output import write_atomically
+
+    write_atomically(Path(path), lambda p: write_recording(result, scenario, p))
+    return Path(path)
