@@ -26,9 +26,9 @@ from atn_viz.errors import InputError
 from atn_viz.geometry.criteria import Criteria
 from atn_viz.geometry.stations import wrap_station
 from atn_viz.io.mesh import BeamSection, beam_mesh
+from atn_viz.scenario import Initial, Scenario, Solver
 from atn_viz.sim.result import SimulationResult
 from atn_viz.sim.runner import Simulation, warm_up_compiled
-from atn_viz.sim.scenario import Initial, Scenario, Solver
 from atn_viz.viz import scene as scene_math
 from atn_viz.viz.editor_state import (
     CRITERIA_KEYS,

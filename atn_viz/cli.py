@@ -297,7 +297,8 @@ def _reproduce(args: argparse.Namespace) -> int:
     for name in names:
         if not args.json:
             print(f"== {name} ==", flush=True)
-        study = studies.STUDIES[name](plots=args.plots, rrd_dir=args.rrd_dir)
+        study = studies.STUDIES[name]()
+        _study_outputs(study, args.plots, args.rrd_dir)
         out[name] = study.data
         if not args.json:
             print(study.table, flush=True)
@@ -305,6 +306,32 @@ def _reproduce(args: argparse.Namespace) -> int:
     if args.json:
         print(_json({"studies": out}))
     return EXIT_OK
+
+
+def _study_outputs(study: Any, plots: Path | None, rrd_dir: Path | None) -> None:
+    """A study's figure (controlled studies) and one recording per run, where asked for."""
+    for folder, key in ((plots, "--plots"), (rrd_dir, "--rrd-dir")):
+        if folder is not None:
+            try:
+                folder.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise InputError(
+                    f"cannot make the folder: {exc.strerror}", str(folder), key
+                ) from None
+    if plots is not None and study.figure:
+        from atn_viz.viz.plots import controlled_figure
+
+        title = study.table.splitlines()[0]
+        png = plots / f"{study.figure}.png"
+        _write(
+            png, lambda p: controlled_figure(study.results, study.labels, p, title), [], "--plots"
+        )
+    if rrd_dir is not None:
+        from atn_viz.viz.recording import write_recording
+
+        for result, scn in study.sources:
+            rrd = rrd_dir / f"{Path(scn.source).stem}.rrd"
+            _write(rrd, lambda p, r=result, s=scn: write_recording(r, s, p), [], "--rrd-dir")
 
 
 def _sweep(args: argparse.Namespace) -> int:

@@ -187,11 +187,10 @@ def _controlled_80s(name: str, repeats: int) -> Result:
 
     import numpy as np
 
-    from atn_viz.sim import compiled
-    from atn_viz.sim.runner import Simulation
+    from atn_viz.sim.runner import Simulation, warm_up_compiled
 
     scn, cg = _scenario(name)
-    compiled.warm_up()
+    warm_up_compiled()
     runs: list[Any] = []
     Simulation(scn, cg).run()  # the track is fitted once per guideway and kept
 
@@ -240,8 +239,8 @@ def compiled_start(repeats: int) -> Result:
     import tempfile
 
     code = (
-        "import time; t0 = time.perf_counter(); from atn_viz.sim import compiled; "
-        "compiled.warm_up(); print(time.perf_counter() - t0)"
+        "import time; t0 = time.perf_counter(); from atn_viz.sim import runner; "
+        "assert runner.warm_up_compiled(); print(time.perf_counter() - t0)"
     )
 
     def start(cache: str) -> float:

@@ -14,8 +14,8 @@ from atn_viz.control.settings import OpenLoop
 from atn_viz.geometry.stations import wrap_station, wrap_stations
 from atn_viz.geometry.track import Track
 from atn_viz.io.scenario_file import load_scenario
+from atn_viz.scenario import Initial
 from atn_viz.sim.runner import Simulation
-from atn_viz.sim.scenario import Initial
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"

@@ -18,7 +18,7 @@ from atn_viz.errors import InputError
 from atn_viz.geometry.guideway import Guideway
 from atn_viz.io.fields import Fields, read_toml
 from atn_viz.io.guideway_file import load_guideway
-from atn_viz.sim.scenario import SOLVER_METHODS, Initial, Scenario, Solver
+from atn_viz.scenario import SOLVER_METHODS, Initial, Scenario, Solver
 
 _VEHICLE_FLOATS = (
     "bogie_mass_kg",

@@ -15,7 +15,7 @@ compiled run takes ``solve_ivp``'s steps until rounding in the error estimate mo
 Compiled code is cached on disk (``ATN_VIZ_CACHE_DIR``, default ``~/.cache/atn-viz``) in a
 folder named by a hash of the sources it is compiled from, so an edited equation is never
 served stale. The first compilation on a machine takes tens of seconds; loading the cache
-well under one (see :func:`warm_up`).
+well under one (see :func:`~atn_viz.sim.runner.warm_up_compiled`).
 """
 
 from __future__ import annotations
@@ -25,7 +25,6 @@ import math
 import os
 import shutil
 import sys
-import time
 import types
 from collections.abc import Callable
 from pathlib import Path
@@ -47,6 +46,7 @@ _SOURCES = (
     "atn_viz.geometry.comfort",
     "atn_viz.control.profile",
     "atn_viz.control.feedback",
+    "atn_viz.sim.codes",
     "atn_viz.sim.compiled",
 )
 
@@ -93,15 +93,7 @@ from atn_viz.dynamics import forces, general, planar  # noqa: E402
 from atn_viz.geometry import comfort, frames, stations, track  # noqa: E402
 
 # what :func:`integrate` stopped on, and on which event: the runner's codes
-from atn_viz.sim.runner import (  # noqa: E402, F401
-    DIVERGED,
-    EVENT,
-    FAILED,
-    FINISHED,
-    LOWER,
-    UPPER,
-    Simulation,
-)
+from atn_viz.sim.codes import DIVERGED, EVENT, FAILED, FINISHED, UPPER  # noqa: E402
 
 _compiled: dict[str, Any] = {}
 
@@ -690,21 +682,3 @@ def is_cached() -> bool:
 def _circle(plant: Any) -> tuple[float, float]:
     c = plant.circle
     return (float(c.curvature_1pm), float(c.phase0_rad)) if c is not None else (0.0, 0.0)
-
-
-def warm_up() -> float:
-    """Compile everything a run uses, or load it from the disk cache; returns the seconds.
-
-    Well under a second with the cache, about 15 s the first time on a machine
-    (``benchmarks/run.py compiled_start``). The editor and the sweep call it through
-    :func:`~atn_viz.sim.runner.warm_up_compiled`, so no interactive run waits for the compiler.
-    """
-    from dataclasses import replace
-
-    from atn_viz.io.scenario_file import load_scenario
-    from atn_viz.resources import default_scenario
-
-    t0 = time.perf_counter()
-    scn, cg = load_scenario(default_scenario())
-    Simulation(replace(scn, duration_s=0.05), cg, engine="compiled").run()
-    return time.perf_counter() - t0

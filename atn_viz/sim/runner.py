@@ -27,15 +27,20 @@ from atn_viz.errors import InputError
 from atn_viz.geometry.frames import Frames, Rows, Vec, dot
 from atn_viz.geometry.stations import wrap_station, wrap_stations
 from atn_viz.geometry.track import Track
+from atn_viz.scenario import Scenario
+from atn_viz.sim.codes import (
+    DIVERGED,
+    EVENT,
+    FAILED,
+    FINISHED,
+    MAX_SPEED_MPS,
+    MAX_TILT_RATE_RADPS,
+    UPPER,
+)
 from atn_viz.sim.metrics import compute_metrics
 from atn_viz.sim.result import SimulationResult
-from atn_viz.sim.scenario import Scenario
 
 Array = NDArray[np.float64]
-
-#: a state beyond these is "diverged"
-MAX_SPEED_MPS = 1000.0
-MAX_TILT_RATE_RADPS = 200.0
 
 
 @dataclass
@@ -57,25 +62,29 @@ class _Leg:
     message: str
 
 
-#: how a leg stopped, and on which event (the compiled engine uses these too)
-FINISHED, EVENT, FAILED = 0, 1, -1
-DIVERGED, UPPER, LOWER = 0, 1, 2
 ENGINES = ("auto", "compiled", "reference")
 
 
-def warm_up_compiled() -> bool:
-    """Compile the compiled engine now (or load it from disk), if it can be; never raises.
+def warm_up_compiled() -> float | None:
+    """Compile the compiled engine now (or load it from disk); the seconds it took, or
+    ``None`` when numba is missing or refuses (runs then use the reference). Never raises.
 
-    The editor calls this in a background thread at start and a sweep before it starts
-    its workers; ``False`` when numba is missing or refuses, and runs use the reference.
+    Well under a second with the disk cache, about 15 s the first time on a machine
+    (``benchmarks/run.py compiled_start``). The editor calls this in a background thread
+    at start and a sweep before it starts its workers, so no interactive run waits for it.
     """
-    try:
-        from atn_viz.sim import compiled
+    from dataclasses import replace
 
-        compiled.warm_up()
+    from atn_viz.io.scenario_file import load_scenario
+    from atn_viz.resources import default_scenario
+
+    t0 = time.perf_counter()
+    try:
+        scn, cg = load_scenario(default_scenario())
+        Simulation(replace(scn, duration_s=0.05), cg, engine="compiled").run()
     except Exception:  # no numba, or no compiler: the runs fall back themselves
-        return False
-    return True
+        return None
+    return time.perf_counter() - t0
 
 
 def compiled_unsupported(scenario: Scenario) -> str | None:

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -18,9 +17,9 @@ from atn_viz.geometry.validation import frame_errors
 from atn_viz.io.guideway_file import guideway_from_dict, load_guideway
 from atn_viz.io.scenario_file import load_scenario
 from atn_viz.resources import guideways_dir, scenarios_dir
+from atn_viz.scenario import Scenario
 from atn_viz.sim.result import SimulationResult
 from atn_viz.sim.runner import Simulation
-from atn_viz.sim.scenario import Scenario
 
 STATE_KEYS = (
     ("s_m", "s_m"),
@@ -32,10 +31,20 @@ STATE_KEYS = (
 
 @dataclass
 class Study:
+    """What a study found: its numbers, its table, and the runs behind them (the command
+    line draws the figure and writes the recordings from these)."""
+
     data: dict[str, Any]
     table: str
     results: list[SimulationResult] = field(default_factory=list)
     sources: list[tuple[SimulationResult, Scenario]] = field(default_factory=list)
+    #: the figure's file stem for a controlled study (thesis Figures 44–50), else ""
+    figure: str = ""
+
+    @property
+    def labels(self) -> list[str]:
+        """One legend label per run: its bogie poles, or its controller form."""
+        return [_run_label(r) for r in self.data.get("runs", [])]
 
 
 def _scenario(name: str) -> tuple[Scenario, Guideway | None]:
@@ -72,7 +81,7 @@ def _pairs_table(title: str, pairs: list[dict[str, Any]], thesis: str) -> str:
     return "\n".join(lines)
 
 
-def planar_comparison(**_: Any) -> Study:
+def planar_comparison() -> Study:
     """Study 1: hand (planar), general and sympy models on the analytic circle, 300 s."""
     scn, _cg = _scenario("planar_comparison.toml")
     runs = {
@@ -94,7 +103,7 @@ def planar_comparison(**_: Any) -> Study:
     return Study({"pairs": pairs}, table, list(runs.values()))
 
 
-def general_comparison(**_: Any) -> Study:
+def general_comparison() -> Study:
     """Study 3: the general model on the 100-point table circle vs the hand model."""
     hand_scn, _cg = _scenario("planar_comparison.toml")
     gen_scn, _cg = _scenario("general_comparison.toml")
@@ -159,7 +168,7 @@ def _frame_table(title: str, cases: list[dict[str, Any]], thesis: str) -> str:
     return "\n".join(lines)
 
 
-def frame_validation(**_: Any) -> Study:
+def frame_validation() -> Study:
     """Study 2: the circle as analytic segments and as the 100-point table, over 24 laps."""
     s = np.linspace(0.0, 15072.0, 60289)  # every 0.25 m
     exact = _circle_frame(s)
@@ -192,7 +201,7 @@ def frame_validation(**_: Any) -> Study:
     return Study({"cases": cases}, table)
 
 
-def euler_spiral(**_: Any) -> Study:
+def euler_spiral() -> Study:
     """Study 7: open loop along the Euler spiral from rest at s = 0 until its end."""
     scn, _cg = _scenario("euler_spiral.toml")
     g = scn.guideway
@@ -281,13 +290,7 @@ def _metrics_table(title: str, runs: list[dict[str, Any]], notes: list[str]) -> 
     return "\n".join([*lines, *notes])
 
 
-def _controlled(
-    prefix: str,
-    title: str,
-    notes: list[str],
-    plots: Path | None = None,
-    rrd_dir: Path | None = None,
-) -> Study:
+def _controlled(prefix: str, title: str, notes: list[str]) -> Study:
     runs, results = [], []
     sources: list[tuple[SimulationResult, Scenario]] = []
     for key, _lam in POLE_SETS:
@@ -297,26 +300,7 @@ def _controlled(
         runs.append({**r.metrics, "bogie_poles": list(scn.controller.bogie_poles)})
         results.append(r)
         sources.append((r, scn))
-    study = Study({"runs": runs}, _metrics_table(title, runs, notes), results, sources)
-    _extras(prefix, study, plots, rrd_dir)
-    return study
-
-
-def _extras(prefix: str, study: Study, plots: Path | None, rrd_dir: Path | None) -> None:
-    if plots is not None:
-        from atn_viz.viz.plots import controlled_figure
-
-        plots.mkdir(parents=True, exist_ok=True)
-        labels = [_run_label(r) for r in study.data["runs"]]
-        controlled_figure(
-            study.results, labels, plots / f"{prefix}.png", study.table.splitlines()[0]
-        )
-    if rrd_dir is not None:
-        from atn_viz.viz.recording import write_recording_file
-
-        rrd_dir.mkdir(parents=True, exist_ok=True)
-        for result, scn in study.sources:
-            write_recording_file(result, scn, rrd_dir / f"{Path(scn.source).stem}.rrd")
+    return Study({"runs": runs}, _metrics_table(title, runs, notes), results, sources, prefix)
 
 
 _STUDY4_NOTES = [
@@ -328,29 +312,25 @@ _STUDY4_NOTES = [
 ]
 
 
-def controlled_planar(plots: Path | None = None, rrd_dir: Path | None = None, **_: Any) -> Study:
+def controlled_planar() -> Study:
     """Study 4: the planar plant under planar feedback linearization, three bogie pole sets."""
     return _controlled(
         "controlled_planar",
         "Study 4, controlled planar (thesis §6.5, Table 16)",
         _STUDY4_NOTES,
-        plots,
-        rrd_dir,
     )
 
 
-def no_tilt_control(plots: Path | None = None, rrd_dir: Path | None = None, **_: Any) -> Study:
+def no_tilt_control() -> Study:
     """Study 5: study 4 with T_A = 0: the horizontal reaction the tilt control removes."""
     return _controlled(
         "no_tilt_control",
         "Study 5, no tilt control (thesis §6.6)",
         ["as study 4, with the tilt control off (T_A = 0)"],
-        plots,
-        rrd_dir,
     )
 
 
-def general_controller(plots: Path | None = None, rrd_dir: Path | None = None, **_: Any) -> Study:
+def general_controller() -> Study:
     """Study 6: the controller linearizes with the general model on the point-table circle."""
     return _controlled(
         "general_controller",
@@ -359,12 +339,10 @@ def general_controller(plots: Path | None = None, rrd_dir: Path | None = None, *
             "as study 4, but the controller's model is the general model on the 100-point "
             "table circle (study 2b); the plant stays planar"
         ],
-        plots,
-        rrd_dir,
     )
 
 
-def feedforward(plots: Path | None = None, rrd_dir: Path | None = None, **_: Any) -> Study:
+def feedforward() -> Study:
     """Beyond the thesis: study 4 at [−4, −4] with and without the feed-forward form."""
     thesis_scn, _cg = _scenario("controlled_planar_4.toml")
     ff_scn, _cg = _scenario("controlled_planar_feedforward_4.toml")
@@ -388,9 +366,9 @@ def feedforward(plots: Path | None = None, rrd_dir: Path | None = None, **_: Any
         {"runs": runs, "tracking_error_ratio": ratio, "peak_accel_excess": over},
         table,
         [thesis, ff],
+        [(thesis, thesis_scn), (ff, ff_scn)],
+        "controlled_feedforward",
     )
-    study.sources = [(thesis, thesis_scn), (ff, ff_scn)]
-    _extras("controlled_feedforward", study, plots, rrd_dir)
     return study
 
 

@@ -19,8 +19,8 @@ from numpy.typing import NDArray
 from atn_viz.geometry.stations import wrap_station, wrap_stations
 from atn_viz.io.mesh import BeamSection, beam_mesh
 from atn_viz.io.stations import station_grid
+from atn_viz.scenario import Scenario
 from atn_viz.sim.result import SimulationResult
-from atn_viz.sim.scenario import Scenario
 
 if TYPE_CHECKING:
     import rerun as rr

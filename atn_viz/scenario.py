@@ -1,4 +1,6 @@
-"""A simulation scenario: guideway, vehicle, initial state, inputs or controller, wind."""
+"""A simulation scenario: guideway, vehicle, initial state, inputs or controller, wind, solver.
+
+Below both the simulator (which runs it) and the readers (which build it from a file)."""
 
 from __future__ import annotations
 

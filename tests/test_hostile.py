@@ -1,0 +1,528 @@
+"""Hostile files of every kind, generated from the documented keys (hypothesis).
+
+Guideway, point-table, scenario and sweep documents are drawn key by key: each value is a
+sensible one or a hostile one (huge, tiny, negative, NaN, infinite, of the wrong type,
+unicode, a path out of the folder), lines are sometimes repeated. Every document is run
+through the commands that read it, and for every one: the exit status is 0, 1, 2 or 3
+only; on 2 exactly one line on stderr naming the file; no traceback (an exception would
+fail the test); no output file under its final name after a refusal; under 10 s each and
+under 2 GB of memory in all.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import os
+import resource
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from atn_viz.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+GUIDEWAYS = ROOT / "guideways"
+SHORT_SCENARIO = Path(__file__).parent / "data" / "short_controlled.toml"
+#: the issue's bounds for one hostile document, and for the whole run's memory
+SECONDS_PER_DOCUMENT = 10.0
+MEMORY_GROWTH_BYTES = 2 * 2**30
+
+pytestmark = pytest.mark.slow
+#: ATN_VIZ_HOSTILE_EXAMPLES=5000 hunts further, on fresh random documents each time
+_HUNT = int(os.environ.get("ATN_VIZ_HOSTILE_EXAMPLES", "0"))
+SETTINGS = settings(
+    max_examples=_HUNT or 120,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+    derandomize=not _HUNT,  # in CI the same documents every run: a failure can be rerun
+    database=None,
+)
+
+HOSTILE: list[Any] = [
+    1e308,
+    -1e308,
+    1e300,
+    10**400,
+    -(10**30),
+    2**63,
+    5e-324,
+    1e-300,
+    1e-200,
+    -1.0,
+    -1e9,
+    0,
+    0.0,
+    math.nan,
+    math.inf,
+    -math.inf,
+    "",
+    "Zürich ☃",
+    "\u202e\n\t\x1b[31m",
+    True,
+    False,
+    [],
+    [1.0, 2.0, "x"],
+    [[[[1.0]]]],
+    {"a": 1.0},
+    "../../../../../../etc/passwd",
+    "/dev/zero",
+]
+
+
+def value(valid: st.SearchStrategy[Any]) -> st.SearchStrategy[Any]:
+    """A key's value: mostly sensible, one in eight hostile."""
+    return st.integers(0, 7).flatmap(lambda i: st.sampled_from(HOSTILE) if i == 0 else valid)
+
+
+def number(lo: float, hi: float) -> st.SearchStrategy[Any]:
+    return value(st.floats(lo, hi, allow_nan=False))
+
+
+def vector(n: int, lo: float, hi: float) -> st.SearchStrategy[Any]:
+    return value(st.lists(st.floats(lo, hi, allow_nan=False), min_size=n, max_size=n))
+
+
+def table(keys: dict[str, st.SearchStrategy[Any]]) -> st.SearchStrategy[dict[str, Any]]:
+    """Some of ``keys``, sometimes an unknown one besides."""
+    return st.fixed_dictionaries({}, optional={**keys, "unknown_key": st.sampled_from(HOSTILE[:6])})
+
+
+CRITERIA = table(
+    {
+        "design_speed_mps": number(1, 30),
+        "max_lateral_accel_mps2": number(0.5, 2),
+        "max_tilt_deg": number(5, 40),
+        "max_lateral_jerk_mps3": number(0.2, 1),
+        "max_roll_rate_degps": number(2, 10),
+        "max_grade": number(0.05, 0.2),
+        "max_vertical_accel_mps2": number(0.2, 1),
+        "gravity_mps2": number(9, 10),
+    }
+)
+PI = table(
+    {
+        "position_m": vector(3, -500, 500),
+        "radius_m": number(20, 300),
+        "spiral_m": number(0, 60),
+        "vertical_curve_m": number(0, 60),
+    }
+)
+SEGMENT = table(
+    {
+        "kind": value(st.sampled_from(["straight", "arc", "spiral"])),
+        "length_m": number(1, 300),
+        "radius_m": number(20, 300),
+        "turn": value(st.sampled_from(["left", "right"])),
+        "start_curvature_1pm": number(-0.05, 0.05),
+        "end_curvature_1pm": number(-0.05, 0.05),
+    }
+)
+ROWS = {
+    "pvi": table(
+        {"station_m": number(0, 400), "elevation_m": number(-20, 20), "curve_m": number(0, 60)}
+    ),
+    "bank": table({"station_m": number(0, 400), "bank_deg": number(-10, 10)}),
+}
+
+
+@st.composite
+def guideway_documents(draw: st.DrawFn) -> dict[str, Any]:
+    doc: dict[str, Any] = draw(
+        table(
+            {
+                "name": value(st.text(max_size=20)),
+                "closed": value(st.booleans()),
+                "frame": value(st.sampled_from(["vertical", "frenet"])),
+                "vertical_curve_kind": value(st.sampled_from(["smooth", "parabolic"])),
+                "criteria": CRITERIA,
+            }
+        )
+    )
+    layout = draw(st.sampled_from(["pi", "segments", "points", "none"]))
+    if layout == "pi":
+        doc["pi"] = draw(st.lists(PI, min_size=0, max_size=6))
+    elif layout == "segments":
+        doc["start"] = draw(
+            table(
+                {
+                    "position_m": vector(3, -100, 100),
+                    "heading_deg": number(-180, 180),
+                    "grade": number(-0.05, 0.05),
+                }
+            )
+        )
+        doc["segments"] = draw(st.lists(SEGMENT, min_size=0, max_size=5))
+        if draw(st.booleans()):
+            doc["pvi"] = draw(st.lists(ROWS["pvi"], max_size=4))
+    elif layout == "points":
+        doc["points"] = draw(
+            table({"csv": value(st.just("table.csv")), "degree": value(st.sampled_from([5, 7]))})
+        )
+    if draw(st.booleans()):
+        doc["bank"] = draw(st.lists(ROWS["bank"], max_size=3))
+    return doc
+
+
+@st.composite
+def point_tables(draw: st.DrawFn) -> str:
+    """A CSV point table: a circle's points with hostile cells, headers and rows."""
+    header = draw(
+        st.sampled_from(
+            ["x_m,y_m,z_m", "x_m,y_m,z_m,s_m", "x_m,y_m", "x_m,x_m,z_m", "\ufeffx_m,y_m,z_m", ""]
+        )
+    )
+    n = draw(st.integers(0, 40))
+    rows = []
+    for i in range(n):
+        a = 2 * math.pi * i / max(n, 1)
+        cells = [f"{100 * math.cos(a):.6f}", f"{100 * math.sin(a):.6f}", "5.0", f"{i * 10.0}"]
+        if draw(st.integers(0, 9)) == 0:
+            cells[draw(st.integers(0, 2))] = draw(
+                st.sampled_from(["nan", "1e400", "", "x", "1e300", "inf", "9" * 5000])
+            )
+        rows.append(",".join(cells[: header.count(",") + 1]))
+    return "\n".join([header, *rows]) + "\n"
+
+
+def _guideway_path() -> st.SearchStrategy[Any]:
+    shipped = [str(GUIDEWAYS / f) for f in ("s_curve.toml", "demo_loop.toml", "circle_100m.toml")]
+    return value(st.sampled_from(shipped))
+
+
+@st.composite
+def scenario_documents(draw: st.DrawFn) -> dict[str, Any]:
+    doc: dict[str, Any] = draw(
+        table(
+            {
+                "name": value(st.text(max_size=20)),
+                "output_rate_hz": number(5, 100),
+                "vehicle": table(
+                    {
+                        "bogie_mass_kg": number(500, 2000),
+                        "cabin_mass_kg": number(50, 400),
+                        "arm_length_m": number(0.5, 1.5),
+                        "davis_c0_N": number(0, 50),
+                        "davis_c1_Ns_per_m": number(0, 10),
+                        "davis_c2_Ns2_per_m2": number(0, 1),
+                        "arm_damping_Nms": number(0, 100),
+                        "gravity_mps2": number(9, 10),
+                        "model": value(st.sampled_from(["general", "planar"])),
+                        "arm_friction": vector(6, 0, 100),
+                    }
+                ),
+                "initial": table(
+                    {
+                        "s_m": number(0, 50),
+                        "s_dot_mps": number(-5, 15),
+                        "q_rad": number(-0.3, 0.3),
+                        "q_dot_radps": number(-1, 1),
+                    }
+                ),
+                "open_loop": table(
+                    {"propulsion_N": number(-500, 500), "tilt_torque_Nm": number(-50, 50)}
+                ),
+                "solver": table(
+                    {
+                        "method": value(st.sampled_from(["DOP853", "RK45"])),
+                        "rtol": number(1e-10, 1e-6),
+                        "atol": number(1e-10, 1e-6),
+                    }
+                ),
+            }
+        )
+    )
+    doc["guideway"] = draw(_guideway_path())
+    doc["duration_s"] = draw(number(0.2, 2.0))
+    if draw(st.booleans()):
+        doc["controller"] = draw(
+            table(
+                {
+                    "kind": value(st.sampled_from(["feedback_linearization", "open_loop"])),
+                    "model": value(st.sampled_from(["general", "planar"])),
+                    "bogie_poles": value(st.sampled_from([[-4.0, -4.0], [-2.0, -2.0]])),
+                    "tilt_poles": value(st.sampled_from([[-6.0, -6.0], [-3.0, -3.0]])),
+                    "feedforward": value(st.booleans()),
+                    "tilt_preview_s": number(0, 1),
+                }
+            )
+        )
+        doc["profile"] = draw(
+            table(
+                {
+                    "max_accel_mps2": number(0.5, 2),
+                    "cruise_speed_mps": number(1, 5),
+                    "distance_m": number(30, 100),
+                    "dwell_s": number(0, 1),
+                }
+            )
+        )
+    if draw(st.booleans()):
+        doc["wind"] = draw(
+            st.lists(
+                table(
+                    {
+                        "peak_N": number(-500, 500),
+                        "start_s": number(0, 1),
+                        "end_s": number(1, 2),
+                        "direction": vector(3, -1, 1),
+                    }
+                ),
+                max_size=2,
+            )
+        )
+    return doc
+
+
+def _pole_values() -> st.SearchStrategy[Any]:
+    return value(st.lists(st.sampled_from([-2.0, -4.0, [-6.0, -6.0]]), min_size=1, max_size=2))
+
+
+@st.composite
+def sweep_documents(draw: st.DrawFn) -> dict[str, Any]:
+    base = draw(value(st.just(str(SHORT_SCENARIO))))
+    vary = draw(
+        table(
+            {
+                "bogie_poles": _pole_values(),
+                "tilt_poles": _pole_values(),
+                "cabin_mass_kg": value(
+                    st.one_of(
+                        st.lists(st.floats(50, 400), min_size=1, max_size=2),
+                        st.fixed_dictionaries(
+                            {
+                                "from": number(50, 100),
+                                "to": number(100, 400),
+                                "steps": value(st.integers(1, 2)),
+                            }
+                        ),
+                    )
+                ),
+                "gust_peak_N": value(st.lists(st.floats(0, 500), min_size=1, max_size=2)),
+                "gust_direction": value(st.just([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])),
+            }
+        )
+    )
+    return {"base": base, "vary": vary}
+
+
+# -- shipped files, mutated: mostly valid documents with a few hostile leaves -------------
+def _shipped(folder: Path, names: list[str], fix: Any) -> list[dict[str, Any]]:
+    import tomllib
+
+    docs = []
+    for name in names:
+        doc = tomllib.loads((folder / name).read_text())
+        fix(doc, folder)
+        docs.append(doc)
+    return docs
+
+
+def _fix_guideway(doc: dict[str, Any], folder: Path) -> None:
+    if "points" in doc:
+        doc["points"]["csv"] = str(folder / doc["points"]["csv"])
+
+
+def _fix_scenario(doc: dict[str, Any], folder: Path) -> None:
+    doc["guideway"] = str((folder / doc["guideway"]).resolve())
+    doc["duration_s"] = min(doc["duration_s"], 2.0)
+    if "controller" in doc and "guideway" in doc["controller"]:
+        doc["controller"]["guideway"] = str((folder / doc["controller"]["guideway"]).resolve())
+
+
+def _fix_sweep(doc: dict[str, Any], folder: Path) -> None:
+    doc["base"] = str(SHORT_SCENARIO)
+
+
+SHIPPED_GUIDEWAYS = _shipped(
+    GUIDEWAYS,
+    [
+        "s_curve.toml",
+        "demo_loop.toml",
+        "circle_100m.toml",
+        "banked_hills.toml",
+        "table7_circle.toml",
+    ],
+    _fix_guideway,
+)
+SHIPPED_SCENARIOS = _shipped(
+    ROOT / "scenarios",
+    [
+        "demo_controlled.toml",
+        "demo_open_loop.toml",
+        "controlled_planar_4.toml",
+        "general_controller_4.toml",
+    ],
+    _fix_scenario,
+)
+SHIPPED_SWEEPS = _shipped(Path(__file__).parent / "data", ["sweep_small.toml"], _fix_sweep)
+
+
+def _leaves(doc: Any, path: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
+    if isinstance(doc, dict):
+        return [p for k, v in doc.items() for p in _leaves(v, (*path, k))] or [path]
+    if isinstance(doc, list) and doc and all(isinstance(x, dict) for x in doc):
+        return [p for i, v in enumerate(doc) for p in _leaves(v, (*path, i))]
+    return [path]
+
+
+@st.composite
+def mutated(draw: st.DrawFn, docs: list[dict[str, Any]]) -> dict[str, Any]:
+    """A shipped document with up to three leaves made hostile, removed or doubled."""
+    import copy
+
+    doc = copy.deepcopy(draw(st.sampled_from(docs)))
+    for _ in range(draw(st.integers(0, 3))):
+        leaves = [p for p in _leaves(doc) if p]
+        path = draw(st.sampled_from(leaves))
+        parent = doc
+        for key in path[:-1]:
+            parent = parent[key]
+        action = draw(st.sampled_from(["hostile", "hostile", "delete", "unknown"]))
+        hostile = copy.deepcopy(draw(st.sampled_from(HOSTILE)))  # never share HOSTILE's lists
+        if action == "hostile":
+            parent[path[-1]] = hostile
+        elif action == "delete":
+            del parent[path[-1]]
+        elif isinstance(parent, dict):
+            parent["extra_" + str(path[-1])] = hostile
+    return doc
+
+
+# -- writing and running --------------------------------------------------------------------
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.encode("unicode_escape").decode("ascii").replace('"', '\\"') + '"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return "{" + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + "}"
+
+
+def _toml(doc: dict[str, Any], repeat: int | None) -> str:
+    lines: list[str] = []
+    for k, v in doc.items():
+        if not isinstance(v, dict) and not (
+            isinstance(v, list) and v and all(isinstance(x, dict) for x in v)
+        ):
+            lines.append(f"{k} = {_toml_value(v)}")
+    for k, v in doc.items():
+        if isinstance(v, dict):
+            lines += [f"[{k}]", *(f"{a} = {_toml_value(b)}" for a, b in v.items())]
+        elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
+            for row in v:
+                lines += [f"[[{k}]]", *(f"{a} = {_toml_value(b)}" for a, b in row.items())]
+    if repeat is not None and lines:  # a repeated line: a duplicate key or table
+        i = repeat % len(lines)
+        lines.insert(i, lines[i])
+    return "\n".join(lines) + "\n"
+
+
+def _run(argv: list[str], named: Path, outputs: list[Path], refs: tuple[str, ...] = ()) -> int:
+    """Run one command; ``named`` is the file it was given, ``refs`` the files that one
+    names (an error in a referenced file names that file instead)."""
+    err = io.StringIO()
+    t0 = time.perf_counter()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+        code = main(argv)
+    elapsed = time.perf_counter() - t0
+    text = err.getvalue()
+    assert code in (0, 1, 2, 3), (code, text)
+    assert elapsed < SECONDS_PER_DOCUMENT, (elapsed, argv)
+    assert "Traceback" not in text
+    if code == 2:
+        lines = [line for line in text.splitlines() if line.startswith("atn-viz: error: ")]
+        assert len(lines) == 1 and text.strip() == lines[0], text
+        line = lines[0].removeprefix("atn-viz: error: ")
+        files = (str(named), *(str(named.parent / r) for r in refs), *refs)
+        assert any(line.startswith(f + ": ") for f in files) or line.startswith("--"), text
+        for out in outputs:
+            assert not out.exists(), (out, text)
+    return code
+
+
+def _refs(doc: Any) -> tuple[str, ...]:
+    """Every string in a document (any may name a file, whose own error then names it),
+    and the shipped files that the shipped references name in turn."""
+    if isinstance(doc, str):
+        return (doc,)
+    if isinstance(doc, dict):
+        doc = list(doc.values())
+    if isinstance(doc, list):
+        found = [r for v in doc for r in _refs(v)]
+        return (*found, str(GUIDEWAYS / "demo_loop.toml"), str(GUIDEWAYS / "table7_circle.csv"))
+    return ()
+
+
+#: now and then one line of the file is written twice (a duplicate key or table)
+REPEAT = st.integers(0, 5).flatmap(lambda i: st.integers(0, 99) if i == 0 else st.none())
+_PEAK = [0]
+
+
+def _memory_ok() -> None:
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    if not _PEAK[0]:
+        _PEAK[0] = peak
+    assert peak - _PEAK[0] < MEMORY_GROWTH_BYTES
+
+
+@SETTINGS
+@given(
+    doc=st.one_of(guideway_documents(), mutated(SHIPPED_GUIDEWAYS)),
+    csv_text=point_tables(),
+    repeat=REPEAT,
+)
+def test_hostile_guideways_and_point_tables(doc, csv_text, repeat):
+    _memory_ok()
+    with tempfile.TemporaryDirectory() as d:
+        folder = Path(d)
+        path = folder / "guideway.toml"
+        path.write_text(_toml(doc, repeat), encoding="utf-8")
+        (folder / "table.csv").write_text(csv_text, encoding="utf-8")
+        refs = ("table.csv", *_refs(doc))
+        _run(["validate", str(path), "--json"], path, [], refs)
+        out = folder / "stations.csv"
+        _run(["export", str(path), "--csv", str(out)], path, [out], refs)
+
+
+@SETTINGS
+@given(
+    doc=st.one_of(scenario_documents(), mutated(SHIPPED_SCENARIOS)),
+    repeat=REPEAT,
+)
+def test_hostile_scenarios(doc, repeat):
+    _memory_ok()
+    with tempfile.TemporaryDirectory() as d:
+        folder = Path(d)
+        path = folder / "scenario.toml"
+        path.write_text(_toml(doc, repeat), encoding="utf-8")
+        csv_out, rrd_out = folder / "run.csv", folder / "run.rrd"
+        argv = ["simulate", str(path), "--json", "--csv", str(csv_out), "--rrd", str(rrd_out)]
+        _run(argv, path, [csv_out, rrd_out], _refs(doc))
+
+
+@SETTINGS
+@given(doc=st.one_of(sweep_documents(), mutated(SHIPPED_SWEEPS)), repeat=REPEAT)
+def test_hostile_sweeps(doc, repeat):
+    _memory_ok()
+    with tempfile.TemporaryDirectory() as d:
+        folder = Path(d)
+        path = folder / "sweep.toml"
+        path.write_text(_toml(doc, repeat), encoding="utf-8")
+        out = folder / "rows.csv"
+        _run(["sweep", str(path), "--out", str(out)], path, [out], _refs(doc))
