@@ -12,6 +12,8 @@ import io
 import ipaddress
 import math
 import re
+import shutil
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -27,7 +29,7 @@ from atn_viz.geometry.criteria import Criteria
 from atn_viz.geometry.stations import wrap_station
 from atn_viz.io.mesh import BeamSection, beam_mesh
 from atn_viz.scenario import Initial, Scenario, Solver
-from atn_viz.sim.result import SimulationResult
+from atn_viz.sim.result import SimulationResult, metric_label
 from atn_viz.sim.runner import Simulation, warm_up_compiled
 from atn_viz.viz import scene as scene_math
 from atn_viz.viz.editor_state import (
@@ -74,7 +76,10 @@ class EditorApp:
         with contextlib.redirect_stdout(io.StringIO()):  # viser prints a banner; we print our URL
             self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.state = state
-        self.out_dir = out_dir or state.base_dir
+        # run recordings (for download) and uploaded tables: a folder of the app's own,
+        # removed when it stops, so the editor writes nothing the README does not name
+        self._own_dir = None if out_dir is not None else tempfile.mkdtemp(prefix="atn-viz-editor-")
+        self.out_dir = out_dir or Path(self._own_dir or ".")
         self.lock = threading.RLock()
         self.quantity = "curvature"
         self.selected = 0
@@ -114,6 +119,8 @@ class EditorApp:
         self._stop.set()
         with contextlib.redirect_stdout(io.StringIO()):
             self.server.stop()
+        if self._own_dir is not None:
+            shutil.rmtree(self._own_dir, ignore_errors=True)
 
     def _worker(self) -> None:
         """Coalesce drags (only the latest position matters) and advance the playback."""
@@ -142,12 +149,18 @@ class EditorApp:
                 self.redraw()
         if released:
             with self.lock:
+                self.state.end_gesture()  # the whole drag: one undo step, one autosave
                 self.state.validate_step_m = None
                 self.state.revalidate()
                 self.redraw()
 
     dragging = False
     _drag_released = False
+
+    def begin_drag(self) -> None:
+        with self.lock:
+            self.dragging = True
+            self.state.begin_gesture()
 
     def end_drag(self) -> None:
         with self.lock:
@@ -183,14 +196,15 @@ class EditorApp:
             self.undo_btn.on_click(lambda _: self._history(self.state.undo))
             self.redo_btn = gui.add_button("Redo")
             self.redo_btn.on_click(lambda _: self._history(self.state.redo))
+            self.end_note = gui.add_markdown("An end point: the route has no curve here.")
             with gui.add_folder("Design criteria", expand_by_default=False):
-                crit = self.state.guideway.criteria if self.state.guideway else Criteria()
                 self.criteria_inputs = {}
                 for key in CRITERIA_KEYS:
-                    value = getattr(crit, key)
-                    h = gui.add_number(key, float(value if value is not None else 12.0), min=0.0)
+                    label = f"{key} (0: none)" if key == "design_speed_mps" else key
+                    h = gui.add_number(label, 0.0, min=0.0)
                     h.on_update(lambda _, k=key, hh=h: self._set_criterion(k, hh.value))
                     self.criteria_inputs[key] = h
+                self._sync_criteria()
         with tabs.add_tab("Check"):
             self.checks_md = gui.add_markdown("")
             self.checks_folder = gui.add_folder("Failing checks: click to show")
@@ -254,10 +268,10 @@ class EditorApp:
     # -- actions (the GUI's callbacks end here; tests call them directly too) -------------
     def _gizmo_moved(self, i: int, ctl: Any, phase: str) -> None:
         """A PI's gizmo moved: ``phase`` is ``"start"``, ``"update"`` or ``"end"`` (release)."""
-        self.request_move(i, tuple(ctl.position))
         if phase == "start":
-            self.dragging = True
-        elif phase == "end":
+            self.begin_drag()
+        self.request_move(i, tuple(ctl.position))
+        if phase == "end":
             self.end_drag()
 
     def request_move(self, i: int, position: tuple[float, float, float]) -> None:
@@ -271,7 +285,13 @@ class EditorApp:
             return
         with self.lock:
             self.selected = int(m.group(1))
-            pt = self.state.points[self.selected] if self.selected < len(self.state.points) else {}
+            n = len(self.state.points)
+            pt = self.state.points[self.selected] if self.selected < n else {}
+            # an open layout's first and last points are its ends: no curve to set there
+            end = not self.state.doc.get("closed", False) and self.selected in (0, n - 1)
+            for h in (self.radius, self.spiral, self.vcurve):
+                h.visible = not end
+            self.end_note.visible = end
             self._quiet = True
             self.radius.value = float(pt.get("radius_m", 100.0))
             self.spiral.value = float(pt.get("spiral_m", 0.0))
@@ -291,9 +311,30 @@ class EditorApp:
             self.redraw()
 
     def _set_criterion(self, key: str, value: float) -> None:
+        if self._quiet:
+            return
         with self.lock:
-            self.state.set_criteria(**{key: float(value)})
+            if float(value) == self._criterion_shown(key):
+                return
+            # 0 is "none" for the design speed (its limits are then skipped)
+            none = key == "design_speed_mps" and float(value) == 0.0
+            self.state.set_criteria(**{key: None if none else float(value)})
             self.redraw()
+
+    def _criterion_shown(self, key: str) -> float:
+        value = getattr(self.state.criteria(), key)
+        return 0.0 if value is None else float(value)
+
+    def _sync_criteria(self) -> None:
+        """The criteria inputs show the open document's (after an upload, undo, restore)."""
+        self._quiet = True
+        try:
+            for key, h in self.criteria_inputs.items():
+                shown = self._criterion_shown(key)
+                if float(h.value) != shown:
+                    h.value = shown
+        finally:
+            self._quiet = False
 
     def _set_quantity(self, q: str) -> None:
         with self.lock:
@@ -338,7 +379,7 @@ class EditorApp:
             with self.lock:
                 self.load_upload(name, content)
         except InputError as exc:
-            self.message = f"⚠️ rejected: {exc.one_line()}"
+            self.message = f"⚠ rejected: {exc.one_line()}"
             self._show_status()
 
     def load_upload(self, name: str, content: bytes) -> None:
@@ -412,14 +453,14 @@ class EditorApp:
         try:
             scn = self.scenario()
         except InputError as exc:
-            self.message = f"⚠️ cannot simulate: {exc.one_line()}"
+            self.message = f"⚠ cannot simulate: {exc.one_line()}"
             self._show_status()
             return
         self.sim_btn.disabled = True
         self.progress.visible = True
         self.progress.value = 0.0
         if self.warm_up_thread is not None and self.warm_up_thread.is_alive():
-            self.message = "⏳ the simulator is still compiling (first start); the run follows"
+            self.message = "the simulator is still compiling (first start); the run follows"
             self._show_status()
 
         def run() -> None:
@@ -442,9 +483,9 @@ class EditorApp:
                     )
                     self._show_run()
             except InputError as exc:
-                self.message = f"⚠️ cannot simulate: {exc.one_line()}"
+                self.message = f"⚠ cannot simulate: {exc.one_line()}"
             except Exception as exc:  # a failed run must not take the editor down
-                self.message = f"⚠️ simulation failed: {type(exc).__name__}: {exc}"
+                self.message = f"⚠ simulation failed: {type(exc).__name__}: {exc}"
             finally:
                 self.sim_btn.disabled = False
                 self.progress.visible = False
@@ -463,7 +504,8 @@ class EditorApp:
         self.time_slider.value = 0.0
         rows = ["| metric | value |", "|---|---|"]
         for k, v in r.metrics.items():
-            rows.append(f"| {k} | {v:.4g} |" if isinstance(v, float) else f"| {k} | {v} |")
+            shown = f"{v:.4g}" if isinstance(v, float) else str(v)
+            rows.append(f"| {metric_label(k)} | {shown} |")
         self.metrics_md.content = "\n".join(rows)
         import viser.uplot as up
 
@@ -569,6 +611,7 @@ class EditorApp:
             self._draw_points()
             self._draw_checks()
             self._draw_profile(sampled)
+            self._sync_criteria()
         self._show_status()
         names = self._point_names()
         if names and tuple(self.point_pick.options) != names:
@@ -674,7 +717,8 @@ class EditorApp:
             return
         rows = ["| check | result | worst | limit | at s [m] |", "|---|---|---|---|---|"]
         for c in rep.checks:
-            result = "skip" if c.skipped else ("✅" if c.passed else "❌")
+            # ✓ and ✗ are in DejaVu Sans, which every Debian browser has (no emoji font needed)
+            result = "skip" if c.skipped else ("✓ pass" if c.passed else "✗ **FAIL**")
             val, lim, at = c.cells(digits=3, none="–")
             rows.append(f"| {c.name} | {result} | {val} | {lim} | {at} |")
         self.checks_md.content = "\n".join(rows)
@@ -712,19 +756,17 @@ class EditorApp:
     def _draw_profile(self, sampled: scene_math.Sampled) -> None:
         import viser.uplot as up
 
-        data = (sampled.s_m, sampled.values["curvature"], sampled.values[self.quantity])
-        series = (
-            up.Series(label="s [m]"),
-            up.Series(label="curvature [1/km]", stroke="#1f77b4"),
-            up.Series(
-                label=f"{self.quantity} [{scene_math.UNITS[self.quantity]}]", stroke="#d62728"
-            ),
-        )
+        data: tuple[Any, ...] = (sampled.s_m, sampled.values["curvature"])
+        series = [up.Series(label="s [m]"), up.Series(label="curvature [1/km]", stroke="#1f77b4")]
+        if self.quantity != "curvature":  # each series once in the legend
+            data = (*data, sampled.values[self.quantity])
+            label = f"{self.quantity} [{scene_math.UNITS[self.quantity]}]"
+            series.append(up.Series(label=label, stroke="#d62728"))
         if self.profile_plot is not None:
             self.profile_plot.remove()
         self.profile_plot = self.server.gui.add_uplot(
             data,
-            series,
+            tuple(series),
             title="along the guideway",
             aspect=1.6,
             scales={"x": up.Scale(time=False)},
@@ -741,7 +783,7 @@ class EditorApp:
             ro = "" if st.editable else " — read-only layout (view, validate, simulate)"
             lines.append(f"**{g.name}**: {g.length_m:.1f} m, {len(st.points)} PIs, {verdict}{ro}")
         if st.problem is not None:
-            lines.append(f"⚠️ {st.problem.message} — the last valid guideway stays on screen")
+            lines.append(f"⚠ {st.problem.message} — the last valid guideway stays on screen")
         if self.message:
             lines.append(self.message)
         if st.autosave_enabled:
@@ -765,7 +807,7 @@ def run_editor(path: Path | None, host: str = "127.0.0.1", port: int = 8080) -> 
     state = EditorState.open(target, workdir=Path.cwd())
     if path is None:  # the shipped file stays untouched: autosave into the working directory
         state.path = None
-    app = EditorApp(state, host=host, port=port, out_dir=Path.cwd() / "out")
+    app = EditorApp(state, host=host, port=port)
     shown = "127.0.0.1" if _is_wildcard(host) else host  # a browser cannot open 0.0.0.0
     print(f"atn-viz editor: http://{shown}:{app.port}  (Ctrl-C to stop)", flush=True)
     app.simulate()

@@ -175,7 +175,7 @@ def test_simulate_and_play_back(app):
     app.simulate(wait=True)
     assert app.result is not None and app.rrd_path.exists() and app.rrd_path.suffix == ".rrd"
     assert app.result.t_s[-1] == 30.0 and "simulated 30.0 s" in app.message
-    assert app.rrd_btn.visible and "max_tracking_error_m" in app.metrics_md.content
+    assert app.rrd_btn.visible and "max tracking error [m]" in app.metrics_md.content
     app.speed.value = 2.0
     app.advance(5.0)  # ten seconds of run at double speed
     assert abs(app.play_time - 10.0) < 1e-9
@@ -257,3 +257,101 @@ def test_an_uploaded_csv_table_is_the_one_file_its_guideway_names(app, tmp_path)
     assert (tmp_path / "up_one.csv").read_bytes() == content
     assert app.state.allowed_files == frozenset({(tmp_path / "up_one.csv").resolve()})
     assert app.state.guideway.files[-1] == str(tmp_path / "up_one.csv")
+
+
+# -- what a designer sees -----------------------------------------------------------------
+
+
+def test_a_drag_over_many_polls_is_one_undo_step_and_one_autosave(app, monkeypatch):
+    saves = []
+    real_save = app.state.save
+    monkeypatch.setattr(app.state, "save", lambda p: saves.append(p) or real_save(p))
+    depth = len(app.state.undo_stack)
+    app.begin_drag()
+    for x in (452.0, 455.0, 458.0, 461.0):  # the worker polls between each
+        app.request_move(1, (x, -40.0, 8.0))
+        app.process_pending()
+    app.request_move(1, (463.0, -40.0, 8.0))
+    app.end_drag()
+    app.process_pending()
+    assert len(app.state.undo_stack) == depth + 1 and len(saves) == 1
+    assert tomllib.loads(saves[0].read_text())["pi"][1]["position_m"] == [463.0, -40.0, 8.0]
+    app.state.undo()  # back to before the drag, in one step
+    assert app.state.doc["pi"][1]["position_m"] != [452.0, -40.0, 8.0]
+
+
+def test_criteria_inputs_follow_the_open_document(app):
+    speed = app.criteria_inputs["design_speed_mps"]
+    assert speed.value == 12.0  # the demo loop's file says 12
+    upload = (GUIDEWAYS / "s_curve.toml").read_text().replace("design_speed_mps = 10.0", "")
+    app.load_upload("no_speed.toml", upload.encode())
+    assert speed.value == 0.0  # none: shown as 0, not as some default speed
+    assert app.criteria_inputs["max_tilt_deg"].value == 25.0
+    app._history(app.state.undo)
+    assert speed.value == 12.0
+    speed.value = 0.0  # the user clears it: the limits are skipped
+    assert "design_speed_mps" not in app.state.doc.get("criteria", {})
+    assert any(c.skipped for c in app.state.report.checks)
+
+
+def test_an_end_point_shows_no_curve_inputs(app, tmp_path):
+    app.load_upload("s.toml", (GUIDEWAYS / "s_curve.toml").read_bytes())  # an open layout
+    app.point_pick.value = "PI 0"
+    assert not app.radius.visible and app.end_note.visible
+    app.point_pick.value = "PI 1"
+    assert app.radius.visible and not app.end_note.visible
+    last = f"PI {len(app.state.points) - 1}"
+    app.point_pick.value = last
+    assert not app.radius.visible
+
+
+def test_the_profile_legend_names_each_series_once(app):
+    for q in ("curvature", "required tilt"):
+        app.colour_by.value = q
+        labels = [s["label"] for s in app.profile_plot.series]
+        assert len(labels) == len(set(labels))
+
+
+def test_metrics_read_as_words_with_units(app):
+    app.sim_inputs["duration"].value = 5.0
+    app.simulate(wait=True)
+    text = app.metrics_md.content
+    assert "| max tracking error [m] |" in text and "max_tracking_error_m" not in text
+    assert "| max bogie accel [m/s²] |" in text and "| end reason |" in text
+
+
+def test_panel_text_renders_in_a_stock_debian_browser(app):
+    """Every character the panels show is in DejaVu Sans (Debian's default font, shipped with
+    matplotlib too), so no mark renders as an empty box where no emoji font is installed."""
+    from fontTools.ttLib import TTFont
+    from matplotlib import font_manager
+
+    cmap = TTFont(font_manager.findfont("DejaVu Sans")).getBestCmap()
+    app.criteria_inputs["max_lateral_jerk_mps3"].value = 0.3  # a failing check
+    app.state.set_point(2, radius_m=9000.0)  # a problem at a point
+    app.redraw()
+    app.sim_inputs["duration"].value = 2.0
+    app.simulate(wait=True)
+    shown = app.checks_md.content + app.status.content + app.metrics_md.content
+    assert "✗" in app.checks_md.content and "✓" in app.checks_md.content
+    missing = sorted({c for c in shown if ord(c) > 127 and ord(c) not in cmap})
+    assert not missing, missing
+
+
+def test_the_editor_writes_nothing_the_readme_does_not_name(design, tmp_path, monkeypatch):
+    """Run recordings go to the app's own temporary folder, gone when it stops."""
+    from apps.editor import EditorApp
+
+    work = tmp_path / "cwd"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    design.autosave_enabled = False
+    a = EditorApp(design, port=0, background=False)
+    try:
+        a.sim_inputs["duration"].value = 2.0
+        a.simulate(wait=True)
+        assert a.rrd_path is not None and a.rrd_path.is_file()
+        assert work not in a.rrd_path.parents and list(work.iterdir()) == []
+    finally:
+        a.stop()
+    assert not a.rrd_path.exists()

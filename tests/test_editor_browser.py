@@ -52,11 +52,14 @@ def test_edit_simulate_and_play_in_the_browser(tmp_path):
             _wait_text(
                 page, f"{state.guideway.length_m:.1f} m", 20
             )  # the panel shows the new length
+            # the Check tab's marks are text the stock fonts have (see test_editor)
+            page.get_by_role("tab", name="Check").click()
+            assert "✓ pass" in _wait_text(page, "orthonormality", 20)
             # simulate and wait for the playback
             page.get_by_role("tab", name="Simulate").click()
             page.get_by_role("button", name="Simulate").click()
             body = _wait_text(page, "simulated 80.0 s", 60)
-            assert "Download recording" in body and "max_tracking_error_m" in body
+            assert "Download recording" in body and "max tracking error [m]" in body
             page.get_by_label("Play").check()
             time.sleep(2.5)  # playback runs; WebGL renders in software
             shot = tmp_path / "editor.png"

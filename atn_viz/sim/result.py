@@ -55,6 +55,29 @@ METRIC_KEYS = (
     "wall_s",
 )
 
+#: name suffixes and the units they stand for, for labels people read
+_UNIT_SUFFIXES = (
+    ("_mps3", "m/s³"),
+    ("_mps2", "m/s²"),
+    ("_mps", "m/s"),
+    ("_kW", "kW"),
+    ("_rad", "rad"),
+    ("_deg", "°"),
+    ("_m", "m"),
+    ("_s", "s"),
+    ("_N", "N"),
+    ("_J", "J"),
+)
+
+
+def metric_label(key: str) -> str:
+    """A metric's key as words with its unit: ``max_tracking_error_m`` → ``max tracking
+    error [m]``, ``end_reason`` → ``end reason``."""
+    for suffix, unit in _UNIT_SUFFIXES:
+        if key.endswith(suffix):
+            return f"{key[: -len(suffix)].replace('_', ' ')} [{unit}]"
+    return key.replace("_", " ")
+
 
 @dataclass
 class SimulationResult:

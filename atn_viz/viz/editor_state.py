@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from atn_viz.errors import InputError
+from atn_viz.geometry.criteria import Criteria
 from atn_viz.geometry.guideway import Guideway
 from atn_viz.geometry.validation import Report, validate
 from atn_viz.io.guideway_file import guideway_from_dict
@@ -138,8 +139,23 @@ class EditorState:
             self.report = self._validate(self.guideway)
             self.version += 1
 
+    def begin_gesture(self) -> None:
+        """A drag starts: its many moves become one undo step and one autosave."""
+        self._gesture, self._gesture_pushed = True, False
+
+    def end_gesture(self) -> None:
+        """The drag ended: autosave what it changed, once."""
+        changed = self._gesture and self._gesture_pushed
+        self._gesture = self._gesture_pushed = False
+        if changed:
+            self.autosave()
+
+    _gesture = False
+    _gesture_pushed = False
+
     def _edit(self, change: Any) -> bool:
-        """Apply ``change(doc)`` to a copy, push undo, rebuild, autosave."""
+        """Apply ``change(doc)`` to a copy, push undo, rebuild, autosave (within a gesture:
+        undo is pushed by its first edit and the autosave waits for its end)."""
         if not self.editable:
             self.problem = Problem(
                 "this layout is read-only in the editor (only [[pi]] layouts are edited)", None
@@ -151,12 +167,15 @@ class EditorState:
         change(new)
         if new == before:
             return True
-        self.undo_stack.append(before)
-        del self.undo_stack[:-UNDO_DEPTH]
-        self.redo_stack.clear()
+        if not self._gesture_pushed:
+            self.undo_stack.append(before)
+            del self.undo_stack[:-UNDO_DEPTH]
+            self.redo_stack.clear()
+            self._gesture_pushed = self._gesture
         self.doc = new
         ok = self._rebuild()
-        self.autosave()
+        if not self._gesture:
+            self.autosave()
         return ok
 
     # -- edits --------------------------------------------------------------------------
@@ -230,18 +249,31 @@ class EditorState:
 
         return self._edit(change)
 
-    def set_criteria(self, **values: float) -> bool:
+    def set_criteria(self, **values: float | None) -> bool:
+        """Set design criteria; ``None`` removes one (no design speed: limits skipped)."""
         unknown = set(values) - set(CRITERIA_KEYS)
         if unknown:
             raise ValueError(f"unknown criterion {sorted(unknown)[0]}")
 
         def change(doc: dict[str, Any]) -> None:
-            doc.setdefault("criteria", {}).update({k: float(v) for k, v in values.items()})
+            crit = doc.setdefault("criteria", {})
+            for k, v in values.items():
+                if v is None:
+                    crit.pop(k, None)
+                else:
+                    crit[k] = float(v)
+            if not crit:
+                del doc["criteria"]
 
         if not self.editable:  # criteria are design settings: allowed on read-only layouts
-            self.doc.setdefault("criteria", {}).update({k: float(v) for k, v in values.items()})
+            change(self.doc)
             return self._rebuild()
         return self._edit(change)
+
+    def criteria(self) -> Criteria:
+        """The criteria the open document says (defaults where it says nothing)."""
+        g = self.guideway
+        return g.criteria if g is not None and isinstance(g.criteria, Criteria) else Criteria()
 
     def undo(self) -> bool:
         if not self.undo_stack:
