@@ -1,4 +1,4 @@
-"""The ``atn-viz`` command: parse, call the library, print (FORMATS.md, "Command line").
+"""The ``atn-viz`` command: parse, call the library, print (docs/formats.md, "Command line").
 
 Bad input of any kind is one line on stderr and exit status 2.
 """
@@ -12,6 +12,8 @@ import sys
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from atn_viz.errors import InputError, printable
 
@@ -43,7 +45,7 @@ def _parser() -> argparse.ArgumentParser:
 
     sm = sub.add_parser("simulate", help="run a scenario; print its metrics")
     sm.add_argument("scenario", type=Path)
-    sm.add_argument("--csv", type=Path, help="write the time series (FORMATS.md columns)")
+    sm.add_argument("--csv", type=Path, help="write the time series (docs/formats.md columns)")
     sm.add_argument("--rrd", type=Path, help="write a rerun recording")
     sm.add_argument("--json", action="store_true", help="print the metrics as JSON")
     _engine_option(sm)
@@ -97,7 +99,10 @@ def main(argv: list[str] | None = None) -> int:
         "sweep": _sweep,
     }[args.command]
     try:
-        return int(handler(args))
+        # floating-point warnings would print beside the one-line error: the code checks
+        # finiteness itself wherever a value matters
+        with np.errstate(all="ignore"):
+            return int(handler(args))
     except InputError as exc:
         print(f"atn-viz: error: {exc.one_line()}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -1,4 +1,4 @@
-"""Limits that protect the machine, checked where input is read (docs/guideways.md, "Limits").
+"""Limits that protect the machine, checked where input is read (docs/formats.md, "Limits").
 
 Each bounds what one file or key may ask for, so hostile or mistaken input is refused with
 a message naming the key before any sampling, integration or writing starts.

@@ -44,7 +44,7 @@ class Solver:
 
 @dataclass(frozen=True)
 class Scenario:
-    """Everything one run needs (FORMATS.md, "Scenario file")."""
+    """Everything one run needs (docs/formats.md, "Scenario file")."""
 
     guideway: Guideway
     duration_s: float

@@ -1,13 +1,13 @@
 """Tolerances used by the validator and the tests, in one documented place.
 
-Each value is in the unit its name says; see GEOMETRY.md ("Validation") for the origin.
+Each value is in the unit its name says; see docs/geometry.md ("Validation") for the origin.
 """
 
 #: max |R Rᵀ − I| a frame may show (validator limit).
 ORTHONORMALITY_LIMIT = 1e-9
 #: max |det R − 1| a frame may show (validator limit).
 DETERMINANT_LIMIT = 1e-9
-#: analytic layouts must reach this (GEOMETRY.md, "Accuracy").
+#: analytic layouts must reach this (docs/geometry.md, "Accuracy").
 ANALYTIC_FRAME_ERROR = 1e-12
 #: joint limits of the validator.
 POSITION_CONTINUITY_M = 1e-6

@@ -1,4 +1,4 @@
-"""atn-viz benchmarks: ``python benchmarks/run.py [--json] [NAME ...]`` (FORMATS.md, "Benchmarks").
+"""atn-viz benchmarks: ``python benchmarks/run.py [--json] [NAME ...]`` (docs/formats.md).
 
 Each benchmark runs several times and reports the median; where a baseline applies it is
 measured in the same process, and ``ratio`` is baseline / value (> 1: we are faster).

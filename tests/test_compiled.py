@@ -273,6 +273,7 @@ def test_cli_engine_option(capsys, tmp_path):
     assert "Traceback" not in err[0]
 
 
+@pytest.mark.slow
 def test_a_cold_cache_is_announced(tmp_path):
     """With an empty cache the CLI says it is compiling before the long wait, once."""
     import os

@@ -1,4 +1,4 @@
-"""The three formulations of the equations of motion agree; forces behave as MODEL.md says."""
+"""The three formulations of the equations of motion agree; forces behave as docs/model.md says."""
 
 from __future__ import annotations
 

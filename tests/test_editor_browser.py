@@ -26,6 +26,7 @@ def _wait_text(page, text: str, timeout_s: float) -> str:
     raise AssertionError(f"{text!r} did not appear; the page shows: {body[:600]}")
 
 
+@pytest.mark.slow
 def test_edit_simulate_and_play_in_the_browser(tmp_path):
     chromium = chromium_path()
     sync_api = pytest.importorskip("playwright.sync_api")

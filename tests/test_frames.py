@@ -1,4 +1,4 @@
-"""Frame accuracy on the shipped layouts (GEOMETRY.md, "Accuracy the project must reach")."""
+"""Frame accuracy on the shipped layouts (docs/geometry.md, "Accuracy the project must reach")."""
 
 from __future__ import annotations
 
@@ -115,7 +115,7 @@ def test_derivatives_match_finite_differences(guideway, name, frame):
 
 
 def test_darboux_components_match_their_definitions(guideway):
-    """k_x = dSy/ds·Sz, k_y = dSz/ds·Sx, k_z = dSx/ds·Sy (MODEL.md)."""
+    """k_x = dSy/ds·Sz, k_y = dSz/ds·Sx, k_z = dSx/ds·Sy (docs/model.md)."""
     g = guideway("banked_hills")
     fr = g.evaluate(np.linspace(0, g.length_m, 4001))
     R, dR = fr.R, fr.dR_ds

@@ -21,7 +21,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -34,7 +33,6 @@ SHORT_SCENARIO = Path(__file__).parent / "data" / "short_controlled.toml"
 SECONDS_PER_DOCUMENT = 10.0
 MEMORY_GROWTH_BYTES = 2 * 2**30
 
-pytestmark = pytest.mark.slow
 #: ATN_VIZ_HOSTILE_EXAMPLES=5000 hunts further, on fresh random documents each time
 _HUNT = int(os.environ.get("ATN_VIZ_HOSTILE_EXAMPLES", "0"))
 SETTINGS = settings(

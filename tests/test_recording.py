@@ -164,6 +164,7 @@ def test_reproduce_writes_one_recording_per_run(tmp_path, capsys):
     assert names == ["controlled_planar_4.rrd", "controlled_planar_feedforward_4.rrd"]
 
 
+@pytest.mark.slow
 def test_web_viewer_shows_the_recording(demo, tmp_path):
     """rerun's own web viewer, served locally, in headless chromium (Playwright)."""
     chromium = chromium_path()

@@ -1,4 +1,4 @@
-"""Known answers for the thesis studies 1, 2, 3 and 7 (SCENARIOS.md), with the reasons."""
+"""Known answers for the thesis studies 1, 2, 3 and 7 (docs/studies.md), with the reasons."""
 
 from __future__ import annotations
 
@@ -21,6 +21,7 @@ def study3():
     return studies.general_comparison()
 
 
+@pytest.mark.slow
 def test_study1_three_models_agree(study1):
     pairs = {(p["a"], p["b"]): p["max_abs_diff"] for p in study1.data["pairs"]}
     assert set(pairs) == {("hand", "general"), ("hand", "sympy"), ("general", "sympy")}
@@ -33,6 +34,7 @@ def test_study1_three_models_agree(study1):
     assert run.t_s[-1] == 300.0 and run["s_m"][-1] > 14000  # 24 laps at ~50 m/s
 
 
+@pytest.mark.slow
 def test_study1_gust_is_what_moves_the_cabin(study1):
     run = study1.results[0]
     before = run["t_s"] < 100
@@ -57,7 +59,7 @@ def test_study2_frame_validation_figures():
     by = {(c["name"], c["frame"]): c for c in data["cases"]}
     assert by[("circle, analytic segments", "vertical")]["max_curvature_error_1pm"] <= 1e-15
     # the quintic interpolant's own curvature error on 100 points (h = 6.28 m): the figure
-    # is set by the spline, 2.2e-10 1/m (GEOMETRY.md asks ≤ 1e-8); degree 7 removes it
+    # is set by the spline, 2.2e-10 1/m (docs/geometry.md asks ≤ 1e-8); degree 7 removes it
     quintic = by[("circle, 100-point table", "vertical")]["max_curvature_error_1pm"]
     assert quintic <= 1e-8
     assert by[("circle, table, degree-7 spline", "vertical")]["max_curvature_error_1pm"] <= 1e-11

@@ -68,6 +68,7 @@ def test_dask_local_cluster_gives_identical_rows(local_rows, tmp_path):
     assert _rows(out) == local_rows
 
 
+@pytest.mark.slow
 def test_the_1000_run_sweep_on_two_workers_and_on_dask_gives_identical_rows(tmp_path):
     """The benchmark's sweep (``scenarios/sweep_1000.toml``), run in full both ways."""
     distributed = pytest.importorskip("dask.distributed")

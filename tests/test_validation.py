@@ -1,4 +1,4 @@
-"""The validator: every check of GEOMETRY.md, the Frenet report, design limits, exit codes."""
+"""The validator: every check of docs/geometry.md, the Frenet report, design limits, exit codes."""
 
 from __future__ import annotations
 
@@ -150,7 +150,7 @@ def test_design_limits_match_closed_forms(guideway):
 
 
 def test_spiral_lateral_jerk_is_v3_over_R_Ls(guideway):
-    """A clothoid at constant speed: lateral jerk v³ dκ/ds (GEOMETRY.md)."""
+    """A clothoid at constant speed: lateral jerk v³ dκ/ds (docs/geometry.md)."""
     g = guideway("s_curve")
     report = validate(g)
     jerk = next(c for c in report.checks if c.name == "lateral_jerk")

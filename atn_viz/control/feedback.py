@@ -1,4 +1,4 @@
-"""Inputs to the plant: constant open-loop inputs, or feedback linearization (MODEL.md).
+"""Inputs to the plant: constant open-loop inputs, or feedback linearization (docs/model.md).
 
 Both give the inputs at one state (floats, inside the integrator) and at many (arrays, for
 the output series) through the same lines.

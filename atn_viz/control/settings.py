@@ -20,7 +20,7 @@ MAX_INPUT = 1e7
 
 
 def _double_pole(poles: tuple[float, ...] | None, key: str) -> float | None:
-    """``λ`` of a critically damped pair ``[−λ, −λ]`` (MODEL.md: the gains are λ², 2λ)."""
+    """``λ`` of a critically damped pair ``[−λ, −λ]`` (docs/model.md: the gains are λ², 2λ)."""
     if poles is None:
         return None
     if len(poles) != 2 or not all(math.isfinite(p) for p in poles):
@@ -88,7 +88,7 @@ class Profile:
 
 @dataclass(frozen=True)
 class Controller:
-    """Feedback linearization with pole placement (MODEL.md, "Controller")."""
+    """Feedback linearization with pole placement (docs/model.md, "Controller")."""
 
     model: str = "planar"
     bogie_poles: tuple[float, float] = (-12.0, -12.0)

@@ -1,4 +1,4 @@
-"""Forces on the vehicle (MODEL.md, "Forces" and "Disturbances and friction").
+"""Forces on the vehicle (docs/model.md, "Forces" and "Disturbances and friction").
 
 Plain functions of numbers or arrays: Davis resistance, the wind gust, arm friction.
 """

@@ -1,4 +1,4 @@
-"""The general equations of motion on any guideway frame (MODEL.md, Kane's method).
+"""The general equations of motion on any guideway frame (docs/model.md, Kane's method).
 
 Written as plain arithmetic on numbers or arrays, in tuples, so the simulator's
 single-state call, the tests' thousands of random states and the compiled right-hand side
@@ -26,7 +26,7 @@ class CabinKinematics(NamedTuple):
 def cabin_kinematics(
     rows: Rows, k: Vec, dk: Vec, s_dot: Any, cos_q: Any, sin_q: Any, q_dot: Any, l_c: float
 ) -> CabinKinematics:
-    """MODEL.md "Kinematics" from the frame rows ``Sx, Sy, Sz`` and ``k, dk/ds`` (S components)."""
+    """docs/model.md "Kinematics", from the frame rows ``Sx, Sy, Sz`` and ``k, dk/ds``."""
     Sx, Sy, Sz = rows
     Ay = (
         cos_q * Sy[0] + sin_q * Sz[0],
@@ -91,7 +91,7 @@ def general_mass_forcing(
     arm_torque_Nm: Any,
     wind_N: Vec,
 ) -> MassForcing:
-    """Mass matrix and forcing of the general model (MODEL.md, "Equations of motion").
+    """Mass matrix and forcing of the general model (docs/model.md, "Equations of motion").
 
     ``resistance_N`` is ``F_R(ṡ)``; ``arm_torque_Nm`` is ``c_c q̇ + T_f(q̇)`` (opposing the
     swing); ``wind_N`` the gust force on each particle as a world vector.

@@ -102,7 +102,7 @@ def planar_mass_forcing(
     arm_torque_Nm: Any,
     wind_N: Vec,
 ) -> MassForcing:
-    """MODEL.md's planar closed form as mass matrix and forcing, with ``κ = 1/r0`` signed.
+    """docs/model.md's planar closed form as mass matrix and forcing, with ``κ = 1/r0`` signed.
 
     ``a = 1 − l_c κ sin q``; the hand derivation reads
     ``s̈ = (F_P − F_R + F_W·Sx (1 + a) + 2 l_c m_C κ cos q · a · q̇ ṡ) / (m_B + m_C a²)`` and

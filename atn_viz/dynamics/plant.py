@@ -34,7 +34,7 @@ class Plant:
     guideway : Guideway
         Needed by the planar model, which checks that it is a horizontal circle.
     with_disturbances : bool
-        ``False`` for a controller's model: no wind, no arm friction (MODEL.md).
+        ``False`` for a controller's model: no wind, no arm friction (docs/model.md).
     """
 
     def __init__(self, vehicle: Vehicle, guideway: Guideway, with_disturbances: bool = True):

@@ -26,7 +26,7 @@ RANGES: dict[str, tuple[float, float]] = {
 
 @dataclass(frozen=True)
 class Vehicle:
-    """The suspended vehicle (MODEL.md, "Bodies" and "Forces").
+    """The suspended vehicle (docs/model.md, "Bodies" and "Forces").
 
     Parameters
     ----------

@@ -1,6 +1,6 @@
 """Steady apparent gravity along the guideway and the tilt that lines the cabin up with it.
 
-Shared by the validator (design limits) and the controller (tilt setpoint, MODEL.md).
+Shared by the validator (design limits) and the controller (tilt setpoint, docs/model.md).
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ def specific_force_components(
 
 
 def tilt_setpoint(frames: Frames, speed_mps: float | Array, gravity_mps2: float) -> Array:
-    """``q_ref = atan2(−f_y, f_z)`` (MODEL.md, "Tilt setpoint"), rad, shape (n,)."""
+    """``q_ref = atan2(−f_y, f_z)`` (docs/model.md, "Tilt setpoint"), rad, shape (n,)."""
     f_y, f_z = specific_force_components(frames, speed_mps, gravity_mps2)
     return np.arctan2(-f_y, f_z)
 

@@ -10,7 +10,7 @@ from atn_viz.errors import InputError
 
 @dataclass(frozen=True)
 class Criteria:
-    """The ``[criteria]`` table (FORMATS.md); without a design speed the limits are skipped."""
+    """The ``[criteria]`` table (docs/formats.md); without a design speed the limits are skipped."""
 
     design_speed_mps: float | None = None
     max_lateral_accel_mps2: float = 1.0

@@ -1,6 +1,6 @@
 """The moving frame ``R(s)`` and its arc-length derivatives, from heading, pitch and roll.
 
-Rows of ``R`` are the guideway axes ``Sx, Sy, Sz`` in world coordinates (MODEL.md): yaw
+Rows of ``R`` are the guideway axes ``Sx, Sy, Sz`` in world coordinates (docs/model.md): yaw
 ``θ`` about +z, pitch ``β`` up the grade, roll ``ρ`` about the tangent (bank, or the
 Frenet normal's angle). ``dR/ds`` and ``d²R/ds²`` follow from the Darboux vector ``k``.
 """
@@ -121,7 +121,7 @@ def world_vector(c: Vec, rows: Rows) -> Vec:
 
 
 def frame_rates(rows: Rows, k: Vec, dk: Vec) -> tuple[Rows, Rows]:
-    """``dS_i/ds = k × S_i`` and ``d²S_i/ds² = dk/ds × S_i + k × dS_i/ds`` (MODEL.md)."""
+    """``dS_i/ds = k × S_i`` and ``d²S_i/ds² = dk/ds × S_i + k × dS_i/ds`` (docs/model.md)."""
     kN, dkN = world_vector(k, rows), world_vector(dk, rows)
     d1 = (cross(kN, rows[0]), cross(kN, rows[1]), cross(kN, rows[2]))
 

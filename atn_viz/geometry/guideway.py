@@ -182,7 +182,7 @@ class Guideway:
     closed : bool
         ``s`` wraps modulo the length.
     frame : {"vertical", "frenet"}
-        The frame the vehicle rides in (MODEL.md).
+        The frame the vehicle rides in (docs/model.md).
     """
 
     name: str

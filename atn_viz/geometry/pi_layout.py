@@ -1,7 +1,7 @@
 """The control-point (PI) method: tangents between points, spiral–arc–spiral at each point.
 
 Turns a list of PIs into a horizontal segment chain and the vertical tangent polygon
-(GEOMETRY.md, "The control-point (PI) method").
+(docs/geometry.md, "The control-point (PI) method").
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Geometry validation: frame checks, joint continuity, closure and comfort design limits.
 
 :func:`validate` samples the guideway every 0.25 m and at every joint (both sides) and
-returns a :class:`Report` the command line prints as a table or JSON (FORMATS.md).
+returns a :class:`Report` the command line prints as a table or JSON (docs/formats.md).
 """
 
 from __future__ import annotations
@@ -141,7 +141,7 @@ def frenet_analysis(
 def validate(
     guideway: Guideway, criteria: Criteria | None = None, step_m: float = tol.VALIDATION_STEP_M
 ) -> Report:
-    """Run every check of GEOMETRY.md ("Validation") on ``guideway``.
+    """Run every check of docs/geometry.md ("Validation") on ``guideway``.
 
     ``step_m`` is the sampling step between joints (0.25 m; the editor may use a coarser
     one while a point is being dragged).
@@ -242,7 +242,7 @@ DESIGN_CHECKS = ("tilt", "lateral_accel", "lateral_jerk", "roll_rate", "grade", 
 
 
 def design_checks(frames: Frames, crit: Criteria) -> list[Check]:
-    """The ``[criteria]`` limits at the design speed (GEOMETRY.md, "Design limits")."""
+    """The ``[criteria]`` limits at the design speed (docs/geometry.md, "Design limits")."""
     v = crit.design_speed_mps
     if v is None:
         return [

@@ -105,7 +105,9 @@ class VerticalProfile:
         keys = [tuple(row[1:]) for row in self.coef.tolist()]
         self.arc = ArcLengthMap(self.edges, self._speed, keys)
         if not math.isfinite(self.arc.length):
-            raise InputError("vertical profile has a non-finite length")
+            raise InputError(
+                "the vertical profile has a non-finite length (grades too steep)", key="pvi"
+            )
 
     @property
     def joints_m(self) -> Array:

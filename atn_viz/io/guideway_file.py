@@ -1,4 +1,4 @@
-"""Reading guideway TOML files (FORMATS.md, "Guideway file") into :class:`Guideway`.
+"""Reading guideway TOML files (docs/formats.md, "Guideway file") into :class:`Guideway`.
 
 Every key is checked; errors name the file and the key path and exit with status 2.
 """

@@ -1,4 +1,4 @@
-"""Reading scenario TOML files (FORMATS.md, "Scenario file") into :class:`Scenario`."""
+"""Reading scenario TOML files (docs/formats.md, "Scenario file") into :class:`Scenario`."""
 
 from __future__ import annotations
 

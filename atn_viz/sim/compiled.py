@@ -155,7 +155,7 @@ class Model(NamedTuple):
 
     ``edges, coef, pieces`` are a :class:`~atn_viz.geometry.track.Track`'s series (the
     plant's); ``m_*`` the controller's guideway's when it has its own (study 6), else
-    the same. ``gains[1] == 0`` means the tilt is not controlled (MODEL.md).
+    the same. ``gains[1] == 0`` means the tilt is not controlled (docs/model.md).
     """
 
     edges: Array

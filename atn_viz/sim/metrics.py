@@ -1,4 +1,4 @@
-"""Run metrics with the FORMATS.md keys, from a run's output series."""
+"""Run metrics with the docs/formats.md keys, from a run's output series."""
 
 from __future__ import annotations
 

@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 
-#: ``simulate --csv`` columns (FORMATS.md), in order
+#: ``simulate --csv`` columns (docs/formats.md), in order
 CSV_COLUMNS = (
     "t_s",
     "s_m",
@@ -38,7 +38,7 @@ CSV_COLUMNS = (
     "z_m",
 )
 
-#: metric keys of ``simulate --json`` (FORMATS.md), in order
+#: metric keys of ``simulate --json`` (docs/formats.md), in order
 METRIC_KEYS = (
     "max_bogie_accel_mps2",
     "max_bogie_jerk_mps3",

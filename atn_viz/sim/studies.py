@@ -1,6 +1,6 @@
-"""The thesis studies (SCENARIOS.md) behind ``atn-viz reproduce``: each prints a table.
+"""The thesis studies (docs/studies.md) behind ``atn-viz reproduce``: each prints a table.
 
-Every study returns a :class:`Study` with the JSON data of FORMATS.md and the table text;
+Every study returns a :class:`Study` with the JSON data of docs/formats.md and the table text;
 the thesis's own figures are printed beside ours for comparison.
 """
 
