@@ -23,9 +23,10 @@ MIN_RADIUS_M = 1.0
 MAX_GRADE = 1.0
 #: rows of one kind in one file: PIs, segments, PVIs, bank rows, point-table rows
 MAX_ROWS = 20_000
-#: a simulation's duration (one day) and its output samples (a 1 GB CSV is ~3e6)
+#: a simulation's duration (one day) and its output samples (500,000 samples: a 150 MB
+#: CSV and a 220 MB recording, ~1 GB of memory at the peak)
 MAX_DURATION_S = 86_400.0
-MAX_OUTPUT_SAMPLES = 1_000_000
+MAX_OUTPUT_SAMPLES = 500_000
 #: stations in one station table or beam mesh (``export --step-m``)
 MAX_STATIONS = 2_000_000
 #: runs in one sweep
