@@ -25,6 +25,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from atn_viz.cli import main
+from atn_viz.io.toml_writer import dumps
 
 ROOT = Path(__file__).resolve().parent.parent
 GUIDEWAYS = ROOT / "guideways"
@@ -394,37 +395,9 @@ def mutated(draw: st.DrawFn, docs: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 # -- writing and running --------------------------------------------------------------------
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return '"' + v.encode("unicode_escape").decode("ascii").replace('"', '\\"') + '"'
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    return "{" + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + "}"
-
-
 def _toml(doc: dict[str, Any], repeat: int | None) -> str:
-    lines: list[str] = []
-    for k, v in doc.items():
-        if not isinstance(v, dict) and not (
-            isinstance(v, list) and v and all(isinstance(x, dict) for x in v)
-        ):
-            lines.append(f"{k} = {_toml_value(v)}")
-    for k, v in doc.items():
-        if isinstance(v, dict):
-            lines += [f"[{k}]", *(f"{a} = {_toml_value(b)}" for a, b in v.items())]
-        elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
-            for row in v:
-                lines += [f"[[{k}]]", *(f"{a} = {_toml_value(b)}" for a, b in row.items())]
+    """The document as TOML (the editor's writer), one line written twice if ``repeat``."""
+    lines = dumps(doc).splitlines()
     if repeat is not None and lines:  # a repeated line: a duplicate key or table
         i = repeat % len(lines)
         lines.insert(i, lines[i])
