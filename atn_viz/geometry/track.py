@@ -25,7 +25,10 @@ from atn_viz.errors import InputError
 from atn_viz.geometry.frames import Frames, Rows, Vec, frame_kernel, frames_from_angles
 from atn_viz.geometry.guideway import Guideway
 from atn_viz.geometry.jets import Jet
-from atn_viz.geometry.stations import wrap_station, wrap_stations  # noqa: F401
+from atn_viz.geometry.stations import (
+    wrap_station,  # noqa: F401
+    wrap_stations,
+)
 
 Array = NDArray[np.float64]
 
@@ -210,9 +213,10 @@ class Track:
         return Station((v[9], v[10], v[11]), rows, k, dk)
 
     def evaluate(self, s: Array) -> Frames:
-        """Vectorized evaluation of the series (for checking them against the guideway)."""
+        """Vectorized evaluation of the series, stations brought onto the track by
+        :func:`~atn_viz.geometry.stations.wrap_stations` (as the guideway's own evaluate)."""
         s = np.asarray(s, dtype=float)
-        sw = np.mod(s, self.length_m) if self.closed else s
+        sw = wrap_stations(s, self.length_m, self.closed)
         idx = np.clip(np.searchsorted(self.edges, sw, side="right") - 1, 0, len(self.coef) - 1)
         a, b = self.edges[idx], self.edges[idx + 1]
         x = (2.0 * sw - a - b) / (b - a)
