@@ -10,6 +10,7 @@ import json
 import math
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -23,7 +24,13 @@ if TYPE_CHECKING:
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_RUN_FAILED = 0, 1, 2, 3
 
 
-def _parser() -> argparse.ArgumentParser:
+#: the commands that record: they take rerun's viewer flags (docs/formats.md, "Live viewers")
+RECORDING_COMMANDS = ("demo", "simulate", "reproduce", "sweep", "compare")
+
+
+def _parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser; rerun's viewer flags go on the chosen recording command only, so other
+    commands (``validate``) start without importing rerun."""
     p = argparse.ArgumentParser(
         prog="atn-viz",
         description="Design, validate and simulate guideways for suspended ATN vehicles.",
@@ -43,10 +50,12 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("guideway", type=Path)
     v.add_argument("--json", action="store_true", help="print one JSON object")
 
-    sm = sub.add_parser("simulate", help="run a scenario; print its metrics")
-    sm.add_argument("scenario", type=Path)
+    sm = sub.add_parser("simulate", help="run scenarios; print their metrics")
+    sm.add_argument(
+        "scenario", type=Path, nargs="+", help="one scenario, or several to record side by side"
+    )
     sm.add_argument("--csv", type=Path, help="write the time series (docs/formats.md columns)")
-    sm.add_argument("--rrd", type=Path, help="write a rerun recording")
+    sm.add_argument("--rrd", type=Path, help="write a rerun recording (the same as --save)")
     sm.add_argument("--json", action="store_true", help="print the metrics as JSON")
     _engine_option(sm)
 
@@ -66,7 +75,18 @@ def _parser() -> argparse.ArgumentParser:
         "--out", type=Path, default=Path("sweep.csv"), help="F.csv or F.parquet (default sweep.csv)"
     )
     sw.add_argument("--resume", action="store_true", help="skip the runs already in --out")
+    sw.add_argument("--rrd", type=Path, help="record the --keep best and worst runs side by side")
+    sw.add_argument("--keep", type=int, default=3, help="runs kept from each end (default 3)")
+    sw.add_argument(
+        "--by", default="max_tracking_error_m", help="the metric that ranks them (lower is better)"
+    )
     _engine_option(sw)
+
+    cp = sub.add_parser("compare", help="recordings of runs side by side in one recording")
+    cp.add_argument("recordings", type=Path, nargs="+", metavar="RUN.rrd")
+    cp.add_argument(
+        "--out", type=Path, default=Path("compare.rrd"), help="the combined recording (compare.rrd)"
+    )
 
     ed = sub.add_parser("editor", help="the viser web editor: lay out, check and ride a guideway")
     ed.add_argument("guideway", type=Path, nargs="?", help="guideway file (default: the demo loop)")
@@ -81,11 +101,19 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("--csv", type=Path, help="station table")
     e.add_argument("--step-m", type=float, default=1.0, help="station spacing (default 1 m)")
     e.add_argument("--section", choices=("box", "i_beam"), default="box", help="beam cross-section")
+    if command in RECORDING_COMMANDS:
+        from atn_viz.viz.viewers import add_viewer_args
+
+        add_viewer_args(
+            {"demo": d, "simulate": sm, "reproduce": rp, "sweep": sw, "compare": cp}[command]
+        )
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    words = sys.argv[1:] if argv is None else argv
+    command = next((w for w in words if not w.startswith("-")), None)
+    args = _parser(command).parse_args(argv)
     if args.command is None:
         _parser().print_help()
         return EXIT_OK
@@ -97,6 +125,7 @@ def main(argv: list[str] | None = None) -> int:
         "reproduce": _reproduce,
         "editor": _editor,
         "sweep": _sweep,
+        "compare": _compare,
     }[args.command]
     try:
         # floating-point warnings would print beside the one-line error: the code checks
@@ -224,37 +253,136 @@ def _say_if_compiling(engine: str) -> None:
 def _simulate(args: argparse.Namespace) -> int:
     from atn_viz.io.output import output_target
     from atn_viz.io.scenario_file import load_scenario
-    from atn_viz.sim.runner import Simulation
+    from atn_viz.viz.viewers import destinations
 
-    scenario, controller_guideway = load_scenario(args.scenario)
-    inputs = _inputs(args.scenario, scenario.guideway, controller_guideway)
-    for target, key in ((args.csv, "--csv"), (args.rrd, "--rrd")):
+    where = destinations(args, args.rrd)
+    text = sys.stderr if where.stdout else sys.stdout  # --stdout carries the recording alone
+    loaded = [load_scenario(path) for path in args.scenario]
+    if len(loaded) > 1 and args.csv is not None:
+        raise InputError("one scenario per time-series CSV; give one scenario", key="--csv")
+    inputs = _inputs(*args.scenario, *(x for scn, cg in loaded for x in (scn.guideway, cg)))
+    for target, key in ((args.csv, "--csv"), (where.file, "--rrd")):
         if target is not None:
             output_target(target, inputs, key)
-    sim = Simulation(scenario, controller_guideway, engine=args.engine)
-    _say_if_compiling(sim.engine)
-    result = sim.run(_progress_printer())
+    if len(loaded) > 1:
+        return _simulate_several(args, loaded, where, inputs, text)
+    scenario, controller_guideway = loaded[0]
+    live = _live(where, scenario.name)
+    result = _run_streamed(scenario, controller_guideway, args.engine, live)
     if args.csv is not None:
         _write(args.csv, lambda p: result.to_csv(p), inputs, "--csv")
         print(f"wrote {args.csv} ({len(result.t_s)} samples)", file=sys.stderr)
-    if args.rrd is not None:
+    if where.file is not None:
         from atn_viz.viz.recording import write_recording
 
-        _write(args.rrd, lambda p: write_recording(result, scenario, p), inputs, "--rrd")
-        print(f"wrote {args.rrd}", file=sys.stderr)
+        _write(where.file, lambda p: write_recording(result, scenario, p), inputs, "--rrd")
+        print(f"wrote {where.file}", file=sys.stderr)
     if args.json:
         print(_json({"scenario": scenario.name, **result.metrics}))
     else:
         print(
             f"{scenario.name}: {result.t_s[-1]:.2f} s simulated, {len(result.t_s)} samples "
-            f"({result.engine} engine)"
+            f"({result.engine} engine)",
+            file=text,
         )
-        print(format_metrics(result.metrics))
+        print(format_metrics(result.metrics), file=text)
         if result.curvature_jumps:
-            print("note: the guideway has curvature jumps; the integrator stopped at each joint")
+            print(
+                "note: the guideway has curvature jumps; the integrator stopped at each joint",
+                file=text,
+            )
+    if live is not None:
+        live.close()
     if result.failed:
         print(f"atn-viz: run failed: {printable(result.end_reason)}", file=sys.stderr)
         return EXIT_RUN_FAILED
+    return EXIT_OK
+
+
+def _live(where: Any, name: str, blueprint: Any = None) -> Any:
+    """Live viewer streams when the flags ask for any (else ``None``: nothing opens)."""
+    if not where.live:
+        return None
+    from atn_viz.viz.viewers import LiveViewers
+
+    return LiveViewers(where, name, blueprint).open()
+
+
+def _run_streamed(scenario: Any, controller_guideway: Any, engine: str, live: Any) -> Any:
+    """Run a scenario; with live viewers, its samples go to them as they are computed."""
+    from atn_viz.sim.runner import Simulation
+
+    sim = Simulation(scenario, controller_guideway, engine=engine)
+    _say_if_compiling(sim.engine)
+    if live is None or not live.active:
+        return sim.run(_progress_printer())
+    from atn_viz.viz import recording
+
+    live.log(lambda r: r.send_blueprint(recording.run_blueprint(scenario)))
+    live.log(lambda r: recording.log_scene(r, scenario))
+
+    def stream(chunk: Any) -> None:
+        live.log(lambda r: recording.log_samples(r, chunk, scenario))
+
+    result = sim.run(_progress_printer(), on_samples=stream)
+    live.log(lambda r: recording.log_text(r, result, scenario))
+    return result
+
+
+def _simulate_several(
+    args: argparse.Namespace, loaded: list[Any], where: Any, inputs: list[Path], text: Any
+) -> int:
+    """Several scenarios: run each, record them side by side (one colour per run)."""
+    from atn_viz.io.output import output_target
+    from atn_viz.sim.runner import Simulation
+
+    runs = []
+    for scenario, cg in loaded:
+        sim = Simulation(scenario, cg, engine=args.engine)
+        _say_if_compiling(sim.engine)
+        runs.append((scenario.name, sim.run(_progress_printer()), scenario))
+    if where.file is not None:
+        output_target(where.file, inputs, "--rrd")
+    _record_side_by_side(runs, where, " vs ".join(name for name, _, _ in runs))
+    if args.json:
+        print(_json({"runs": [{"scenario": name, **r.metrics} for name, r, _ in runs]}))
+    else:
+        for name, r, _ in runs:
+            print(f"{name}: {r.t_s[-1]:.2f} s simulated ({r.engine} engine)", file=text)
+            print(format_metrics(r.metrics), file=text)
+    failed = [r for _, r, _ in runs if r.failed]
+    for r in failed:
+        print(f"atn-viz: run failed: {r.name}: {printable(r.end_reason)}", file=sys.stderr)
+    return EXIT_RUN_FAILED if failed else EXIT_OK
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from atn_viz.viz import recording
+    from atn_viz.viz.viewers import destinations
+
+    where = destinations(args, args.out)
+    assert where.file is not None
+    for path in args.recordings:
+        if not path.is_file():
+            raise InputError("file not found", str(path))
+    slugs = _write(
+        where.file,
+        lambda p: recording.compare_recordings(list(args.recordings), p),
+        list(args.recordings),
+        "--out",
+    )
+    text = sys.stderr if where.stdout else sys.stdout
+    print(f"wrote {where.file}: {', '.join(slugs)} side by side", file=text)
+    live = _live(where, " vs ".join(slugs))
+    if live is not None:
+        from rerun.chunk import RrdReader
+
+        reader = RrdReader(str(where.file))
+        chunks = list(reader.store().stream().to_chunks())
+        duration = recording.recording_duration_s(chunks)
+        live.log(lambda r: r.send_blueprint(recording.comparison_blueprint(slugs, duration)))
+        live.log(lambda r: r.send_chunks(chunks))
+        live.close()
     return EXIT_OK
 
 
@@ -298,19 +426,43 @@ def _reproduce(args: argparse.Namespace) -> int:
         raise InputError(
             f"unknown study {unknown[0]!r}; known: {', '.join(studies.STUDIES)}", key="reproduce"
         )
+    from atn_viz.viz.viewers import destinations
+
+    where = destinations(args, None)
+    text = sys.stderr if where.stdout else sys.stdout
     out: dict[str, Any] = {}
+    runs: list[tuple[str, Any, Any]] = []
     for name in names:
         if not args.json:
-            print(f"== {name} ==", flush=True)
+            print(f"== {name} ==", flush=True, file=text)
         study = studies.STUDIES[name]()
         _study_outputs(study, args.plots, args.rrd_dir)
+        runs += [(Path(scn.source).stem or scn.name, r, scn) for r, scn in study.sources]
         out[name] = study.data
         if not args.json:
-            print(study.table, flush=True)
-            print()
+            print(study.table, flush=True, file=text)
+            print(file=text)
     if args.json:
         print(_json({"studies": out}))
+    if runs and (where.file is not None or where.live):
+        _record_side_by_side(runs, where, "the thesis studies")
     return EXIT_OK
+
+
+def _record_side_by_side(runs: list[tuple[str, Any, Any]], where: Any, title: str) -> None:
+    """Runs side by side: into the ``--save`` file, and to the live viewers if asked."""
+    from atn_viz.viz import recording
+
+    if where.file is not None:
+        _write(where.file, lambda p: recording.write_comparison(runs, p), [], "--save")
+        print(f"wrote {where.file} ({len(runs)} runs side by side)", file=sys.stderr)
+    live = _live(where, title)
+    if live is not None:
+        slugs = recording.run_slugs([name for name, _, _ in runs])
+        duration = max(float(r.t_s[-1]) for _, r, _ in runs)
+        live.log(lambda r: r.send_blueprint(recording.comparison_blueprint(slugs, duration)))
+        live.log(lambda r: recording.log_comparison(r, runs))
+        live.close()
 
 
 def _study_outputs(study: Any, plots: Path | None, rrd_dir: Path | None) -> None:
@@ -341,9 +493,22 @@ def _study_outputs(study: Any, plots: Path | None, rrd_dir: Path | None) -> None
 
 def _sweep(args: argparse.Namespace) -> int:
     from atn_viz.sim.sweep import load_sweep, run_sweep
+    from atn_viz.viz.viewers import destinations
 
     if args.workers < 1:
         raise InputError(f"must be ≥ 1, got {args.workers}", key="--workers")
+    if args.keep < 1:
+        raise InputError(f"must be ≥ 1, got {args.keep}", key="--keep")
+    from atn_viz.sim.result import METRIC_KEYS
+
+    if args.by not in METRIC_KEYS or args.by in ("end_reason", "wall_s"):
+        known = ", ".join(k for k in METRIC_KEYS if k not in ("end_reason", "wall_s"))
+        raise InputError(f"not a metric; one of {known}", key="--by")
+    where = destinations(args, args.rrd)
+    if where.file is not None:
+        from atn_viz.io.output import output_target
+
+        output_target(where.file, [args.sweep], "--rrd")
     if not args.out.parent.exists():
         raise InputError("folder does not exist", str(args.out.parent), "--out")
     sweep = load_sweep(args.sweep)
@@ -362,6 +527,14 @@ def _sweep(args: argparse.Namespace) -> int:
                 flush=True,
             )
 
+    live = _live(where, f"sweep {args.sweep.stem}")
+    on_row = None
+    if live is not None:
+        from atn_viz.viz.recording import log_sweep_row
+
+        def on_row(row: dict[str, Any]) -> None:
+            live.log(lambda r: log_sweep_row(r, row, args.by))
+
     ran = run_sweep(
         sweep,
         args.out,
@@ -370,12 +543,36 @@ def _sweep(args: argparse.Namespace) -> int:
         resume=args.resume,
         progress=progress,
         engine=args.engine,
+        on_row=on_row,
     )
+    text = sys.stderr if where.stdout else sys.stdout
     print(
         f"{ran} runs in {time.perf_counter() - t0:.1f} s ({sweep.size} in the sweep); "
-        f"rows in {args.out}"
+        f"rows in {args.out}",
+        file=text,
     )
+    if live is not None:
+        live.close(wait_for_ctrl_c=where.file is None)
+    if where.file is not None:
+        _record_kept_runs(sweep, args, where)
     return EXIT_OK
+
+
+def _record_kept_runs(sweep: Any, args: argparse.Namespace, where: Any) -> None:
+    """The ``--keep`` best and worst runs by ``--by``, run again and recorded side by side."""
+    from atn_viz.sim.runner import Simulation
+    from atn_viz.sim.sweep import ranked_rows, scenario_for
+
+    chosen = ranked_rows(args.out, args.by, args.keep)
+    params = dict(sweep.runs())
+    runs = []
+    for label, row in chosen:
+        scn, cg = scenario_for(str(sweep.base), params[int(row["run_id"])])
+        runs.append((label, Simulation(scn, cg, engine=args.engine).run(), scn))
+    if runs:
+        _record_side_by_side(
+            runs, replace(where, connect=None, serve=False, stdout=False, spawn=False), args.by
+        )
 
 
 def _editor(args: argparse.Namespace) -> int:
@@ -430,7 +627,6 @@ def _demo(args: argparse.Namespace) -> int:
     from atn_viz.io.scenario_file import load_scenario
     from atn_viz.io.stations import write_station_csv
     from atn_viz.resources import default_guideway, default_scenario
-    from atn_viz.sim.runner import Simulation
 
     t0 = time.perf_counter()
     guideway = _load(default_guideway())
@@ -448,9 +644,17 @@ def _demo(args: argparse.Namespace) -> int:
     rows = _write(table, lambda p: write_station_csv(guideway, p), [], "--out")
     print(f"wrote {mesh} ({faces} faces) and {table} ({rows} stations)")
     scenario, controller_guideway = load_scenario(default_scenario())
-    sim = Simulation(scenario, controller_guideway, engine=args.engine)
-    _say_if_compiling(sim.engine)
-    result = sim.run(_progress_printer())
+    from atn_viz.viz.viewers import destinations
+
+    where = destinations(args, None)
+    live = _live(where, scenario.name)
+    result = _run_streamed(scenario, controller_guideway, args.engine, live)
+    if live is not None:
+        live.close(wait_for_ctrl_c=False)
+    if where.file is not None:
+        from atn_viz.viz.recording import write_recording
+
+        _write(where.file, lambda p: write_recording(result, scenario, p), [], "--save")
     run_csv = args.out / "demo_controlled.csv"
     _write(run_csv, lambda p: result.to_csv(p), [], "--out")
     from atn_viz.viz.recording import write_recording

@@ -82,6 +82,8 @@ def colour_pixels(png: Path, box: tuple[float, float, float, float], kind: str) 
         mask = (b > r + 60) & (b > g + 20)
     elif kind == "orange":  # the bogie (230, 120, 30), lit
         mask = (r > 150) & (g > 60) & (g < 170) & (b < 90) & (r > g + 40)
+    elif kind == "red":  # a comparison's second run (214, 39, 40)
+        mask = (r > 150) & (g < 90) & (b < 90)
     else:
         raise ValueError(kind)
     return int(mask.sum())

@@ -151,7 +151,7 @@ def test_no_half_file_under_the_final_name(tmp_path, demo, monkeypatch):
     def boom(*args, **kwargs):
         raise RuntimeError("disk on fire")
 
-    monkeypatch.setattr(recording, "_log_text", boom)
+    monkeypatch.setattr(recording, "log_text", boom)
     target = tmp_path / "crash.rrd"
     with pytest.raises(RuntimeError):
         write_recording_file(result, scn, target)

@@ -5,7 +5,7 @@ Recordings, CSV files and plots are all made from a :class:`SimulationResult`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -114,6 +114,11 @@ class SimulationResult:
 
     def __getitem__(self, key: str) -> Array:
         return self.series[key]
+
+    def subset(self, rows: Any) -> SimulationResult:
+        """The samples ``rows`` selects (a mask or indices), with the same metrics."""
+        series = {k: v[rows] for k, v in self.series.items()}
+        return replace(self, series=series)
 
     def to_csv(self, path: Path) -> None:
         table = np.column_stack([self.series[c] for c in CSV_COLUMNS])

@@ -63,6 +63,9 @@ class _Leg:
 
 
 ENGINES = ("auto", "compiled", "reference")
+#: a streamed run is sent in this many chunks of simulated time, none shorter than the minimum
+STREAM_CHUNKS = 50
+STREAM_MIN_CHUNK_S = 5.0
 
 
 def warm_up_compiled() -> float | None:
@@ -189,7 +192,17 @@ class Simulation:
         return rhs
 
     # -- integration --------------------------------------------------------------------
-    def run(self, progress: Callable[[float], None] | None = None) -> SimulationResult:
+    def run(
+        self,
+        progress: Callable[[float], None] | None = None,
+        on_samples: Callable[[SimulationResult], None] | None = None,
+    ) -> SimulationResult:
+        """Integrate the whole run and derive its outputs.
+
+        ``on_samples`` receives the samples as they are computed, a chunk of simulated time
+        at a time (:data:`STREAM_CHUNKS` chunks a run), for a live viewer; the integrator
+        then also stops at each chunk's end, which moves its steps within the tolerance.
+        """
         scn = self.scenario
         wall0 = time.perf_counter()
         T = scn.duration_s
@@ -204,12 +217,15 @@ class Simulation:
         end_reason = "duration"
         stops = 0
         stalls = 0
+        chunk = max(STREAM_MIN_CHUNK_S, T / STREAM_CHUNKS)
+        sent = 0.0  # samples before this time went to on_samples
         while t < T:
             # a stretch is left only ``margin`` past its ends, so a state on a joint (at
             # rest, dwelling, or just stepped across) starts inside the stretch it is in
             at = track.locate(float(y[0]), forward=y[2] >= 0.0)
             lo, hi = at.lo_m - margin, at.hi_m + margin
-            leg = self._leg(t, T, y, at.stretch, at.offset_m, lo, hi)
+            t_stop = T if on_samples is None else min(T, t + chunk)
+            leg = self._leg(t, t_stop, y, at.stretch, at.offset_m, lo, hi)
             t_end = leg.t_end
             t_final = t_end
             if t_end > t:
@@ -220,11 +236,16 @@ class Simulation:
             y_end = leg.y_end.copy()
             if progress is not None:
                 progress(min(t_end / T, 1.0))
+            if on_samples is not None and t_end - sent >= chunk and t_end < T:
+                on_samples(self._outputs(segments, t_end, "running", window=(sent, t_end)))
+                sent = t_end
             if leg.status == FAILED or not np.all(np.isfinite(y_end)):
                 end_reason = f"failed: integration stopped at t = {t_end:.6g} s ({leg.message})"
                 break
             if leg.status == FINISHED:
-                t = t_end
+                t, y = t_end, y_end
+                if t < T:  # a chunk's end: go on from there
+                    continue
                 break
             if leg.event == DIVERGED:
                 end_reason = (
@@ -246,6 +267,8 @@ class Simulation:
                 end_reason = f"failed: no progress at a joint (t = {t:.6g} s, s = {y[0]:.6g} m)"
                 break
         result = self._outputs(segments, t_final if end_reason != "duration" else T, end_reason)
+        if on_samples is not None:
+            on_samples(result.subset(result.t_s >= sent) if sent > 0.0 else result)
         result.joint_stops = stops
         result.rhs_evaluations = self.evaluations
         result.engine = self.engine
@@ -318,13 +341,19 @@ class Simulation:
 
     # -- outputs ----------------------------------------------------------------------
     def _outputs(
-        self, segments: list[_Segment], t_last: float, end_reason: str
+        self,
+        segments: list[_Segment],
+        t_last: float,
+        end_reason: str,
+        window: tuple[float, float] | None = None,
     ) -> SimulationResult:
         scn = self.scenario
         rate = scn.output_rate_hz
         n = math.floor(min(t_last, scn.duration_s) * rate + 1e-9) + 1 if segments else 0
         times = np.arange(n) / rate
-        if segments and times.size and times[-1] < t_last - 1e-9:
+        if window is not None:  # a streamed chunk: the samples in [from, to)
+            times = times[(times >= window[0]) & (times < window[1])]
+        elif segments and times.size and times[-1] < t_last - 1e-9:
             times = np.append(times, t_last)  # the final state of a run that ended early
         states = np.zeros((4, times.size))
         for i, seg in enumerate(segments):

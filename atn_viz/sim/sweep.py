@@ -299,8 +299,11 @@ def run_sweep(
     resume: bool = False,
     progress: Callable[[int, int], None] | None = None,
     engine: str = "auto",
+    on_row: Callable[[dict[str, Any]], None] | None = None,
 ) -> int:
     """Run every combination not yet in ``out``; returns how many ran now.
+
+    ``on_row`` sees each row as it is written (a live viewer plots them as they come).
 
     ``scheduler`` is a Dask distributed address (``tcp://host:port``), or None for a local
     pool of ``workers`` processes; ``engine`` as :class:`~atn_viz.sim.runner.Simulation`'s.
@@ -323,7 +326,7 @@ def run_sweep(
         done = completed_ids(out) if resume else set()
         if not resume:
             journal.unlink(missing_ok=True)
-        count = _run(sweep, journal, done, workers, client, progress, engine)
+        count = _run(sweep, journal, done, workers, client, progress, engine, on_row)
     except OSError as exc:
         raise InputError(f"cannot write: {exc.strerror or exc}", str(journal), "--out") from None
     finally:
@@ -343,6 +346,7 @@ def _run(
     client: Any,
     progress: Callable[[int, int], None] | None,
     engine: str,
+    on_row: Callable[[dict[str, Any]], None] | None = None,
 ) -> int:
     """Append a row to ``journal`` for every run not in ``done``; returns how many."""
     todo = [(i, p) for i, p in sweep.runs() if i not in done]
@@ -368,6 +372,8 @@ def _run(
             count += 1
             if progress is not None:
                 progress(len(done) + count, total)
+            if on_row is not None:
+                on_row(row)
 
         if client is not None:
             _run_dask(client, base, todo, write, engine)
@@ -441,3 +447,23 @@ def _to_parquet(journal: Path, out: Path) -> None:
 
     table = pacsv.read_csv(journal).sort_by("run_id")
     write_atomically(out, lambda p: pq.write_table(table, p), key="--out")
+
+
+def ranked_rows(out: Path, metric: str, keep: int) -> list[tuple[str, dict[str, str]]]:
+    """The ``keep`` best and ``keep`` worst finished rows of a sweep's output by ``metric``
+    (lower is better), as ``(label, row)``; failed runs and blanks are left out."""
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(out) if out.suffix.lower() == ".parquet" else pacsv.read_csv(out)
+    if metric not in table.column_names or metric in ("run_id", "end_reason"):
+        numeric = [c for c in METRIC_KEYS if c not in ("end_reason",)]
+        raise InputError(f"not a metric of the rows; one of {', '.join(numeric)}", key="--by")
+    rows = [r for r in table.to_pylist() if isinstance(r.get(metric), int | float)]
+    rows = [r for r in rows if not str(r.get("end_reason", "")).startswith("failed")]
+    rows.sort(key=lambda r: float(r[metric]))
+    best = rows[:keep]
+    worst = [r for r in rows[::-1][:keep] if r not in best]
+    return [(f"best {i + 1}: run {r['run_id']}", r) for i, r in enumerate(best)] + [
+        (f"worst {i + 1}: run {r['run_id']}", r) for i, r in enumerate(worst)
+    ]

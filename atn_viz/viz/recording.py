@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from atn_viz.errors import InputError
 from atn_viz.geometry.stations import wrap_station, wrap_stations
 from atn_viz.io.mesh import BeamSection, beam_mesh
 from atn_viz.io.stations import station_grid
@@ -23,7 +24,7 @@ from atn_viz.scenario import Scenario
 from atn_viz.sim.result import SimulationResult
 
 if TYPE_CHECKING:
-    import rerun as rr
+    pass
 
 Array = NDArray[np.float64]
 
@@ -56,16 +57,25 @@ FORCE_SCALE_M_PER_N = 1.0 / 200.0
 SPECIFIC_FORCE_SCALE = 0.25
 
 
-def blueprint(eye: tuple[Array, Array] | None = None) -> Any:
+def blueprint(eye: tuple[Array, Array] | None = None, duration_s: float | None = None) -> Any:
     """The 3D view large, plot panels beside it, the camera following the vehicle.
 
-    ``eye`` is the camera's first ``(position, look_target)`` in world coordinates.
+    ``eye`` is the camera's first ``(position, look_target)`` in world coordinates; the
+    plots' time axes open on ``[0, duration_s]`` (the whole run), not around the cursor.
     """
     import rerun.blueprint as rrb
 
+    axis = None
+    if duration_s is not None:
+        whole = rrb.TimeRange(
+            start=rrb.TimeRangeBoundary.absolute(seconds=0.0),
+            end=rrb.TimeRangeBoundary.absolute(seconds=float(duration_s)),
+        )
+        axis = rrb.archetypes.TimeAxis(view_range=whole)
+
     def series(name: str, origin: str, *names: str) -> Any:
         return rrb.TimeSeriesView(
-            origin=origin, name=name, contents=[f"+ $origin/{n}" for n in names]
+            origin=origin, name=name, contents=[f"+ $origin/{n}" for n in names], axis_x=axis
         )
 
     plots = rrb.Vertical(
@@ -86,7 +96,7 @@ def blueprint(eye: tuple[Array, Array] | None = None) -> Any:
             series("propulsion force", "plots/forces", "F_P"),
             series("tilt torque", "plots/forces", "T_A"),
             series("power", "plots/forces", "P_bogie", "P_tilt"),
-            rrb.TimeSeriesView(origin="plots/energy", name="energy"),
+            rrb.TimeSeriesView(origin="plots/energy", name="energy", axis_x=axis),
         ),
         rrb.Tabs(
             rrb.TextDocumentView(origin="run/metrics", name="metrics"),
@@ -114,8 +124,15 @@ def _box(size: tuple[float, float, float], centre: tuple[float, float, float]) -
     return box
 
 
-def log_result(rec: rr.RecordingStream, result: SimulationResult, scenario: Scenario) -> None:
+def log_result(rec: Any, result: SimulationResult, scenario: Scenario) -> None:
     """Log a run into ``rec`` (static guideway and vehicle shapes, then every sample)."""
+    log_scene(rec, scenario)
+    log_samples(rec, result, scenario)
+    log_text(rec, result, scenario)
+
+
+def log_scene(rec: Any, scenario: Scenario) -> None:
+    """The static part: guideway centreline, beam, station labels, the vehicle's shapes."""
     import rerun as rr
 
     g = scenario.guideway
@@ -172,11 +189,15 @@ def log_result(rec: rr.RecordingStream, result: SimulationResult, scenario: Scen
         ),
         static=True,
     )
-    _log_samples(rec, result, scenario)
-    _log_text(rec, result, scenario)
 
 
-def _log_samples(rec: rr.RecordingStream, result: SimulationResult, scenario: Scenario) -> None:
+def log_samples(
+    rec: Any, result: SimulationResult, scenario: Scenario, run: tuple[str, Any] | None = None
+) -> None:
+    """Every sample of ``result`` (all of a run, or the chunk a long run has done so far).
+
+    ``run = (label, colour)`` names and colours every series for a comparison of runs.
+    """
     import rerun as rr
 
     g = scenario.guideway
@@ -262,11 +283,14 @@ def _log_samples(rec: rr.RecordingStream, result: SimulationResult, scenario: Sc
         values = result[key] * scale
         if not np.any(np.isfinite(values)):
             continue
+        if run is not None:
+            label, colour = f"{label} · {run[0]}", run[1]
         rec.log(path, rr.SeriesLines(names=label, colors=[colour], widths=1.5), static=True)
         rec.send_columns(path, times, rr.Scalars.columns(scalars=values))
 
 
-def _log_text(rec: rr.RecordingStream, result: SimulationResult, scenario: Scenario) -> None:
+def log_text(rec: Any, result: SimulationResult, scenario: Scenario) -> None:
+    """The run's metrics and its scenario file, as text."""
     import rerun as rr
 
     lines = [
@@ -299,16 +323,21 @@ def _log_text(rec: rr.RecordingStream, result: SimulationResult, scenario: Scena
     )
 
 
+def run_blueprint(scenario: Scenario, duration_s: float | None = None) -> Any:
+    """:func:`blueprint` for one run: the camera behind, left of and above its start."""
+    g = scenario.guideway
+    start = g.at(wrap_station(float(scenario.initial.s_m), g.length_m, g.closed))
+    p0, R0 = start.position_m[0], start.R[0]
+    eye = (p0 - 18.0 * R0[0] + 9.0 * R0[1] + 7.0 * R0[2], p0)  # behind, to the left, above
+    return blueprint(eye, scenario.duration_s if duration_s is None else duration_s)
+
+
 def write_recording(result: SimulationResult, scenario: Scenario, path: Path) -> None:
     """Write the recording of a run to ``path`` (complete, with its blueprint)."""
     import rerun as rr
 
     rec = rr.RecordingStream(APPLICATION_ID, send_properties=True)
-    g = scenario.guideway
-    start = g.at(wrap_station(float(result["s_m"][0]), g.length_m, g.closed))
-    p0, R0 = start.position_m[0], start.R[0]
-    eye = (p0 - 18.0 * R0[0] + 9.0 * R0[1] + 7.0 * R0[2], p0)  # behind, to the left, above
-    rec.save(str(path), default_blueprint=blueprint(eye))
+    rec.save(str(path), default_blueprint=run_blueprint(scenario, float(result.t_s[-1])))
     rec.send_recording_name(scenario.name)
     log_result(rec, result, scenario)
     rec.flush()
@@ -321,3 +350,196 @@ def write_recording_file(result: SimulationResult, scenario: Scenario, path: Pat
 
     write_atomically(Path(path), lambda p: write_recording(result, scenario, p))
     return Path(path)
+
+
+# -- several runs in one recording ----------------------------------------------------------
+#: one colour per run in a comparison, in order (matplotlib's tab10)
+RUN_COLOURS = (
+    (31, 119, 180),
+    (214, 39, 40),
+    (44, 160, 44),
+    (255, 127, 14),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (127, 127, 127),
+    (188, 189, 34),
+    (23, 190, 207),
+)
+
+
+class Prefixed:
+    """A recording stream whose entity paths all start with ``prefix`` (one run's subtree)."""
+
+    def __init__(self, rec: Any, prefix: str):
+        self.rec, self.prefix = rec, prefix.rstrip("/") + "/"
+
+    def log(self, path: str, *args: Any, **kwargs: Any) -> None:
+        self.rec.log(self.prefix + path, *args, **kwargs)
+
+    def send_columns(self, path: str, *args: Any, **kwargs: Any) -> None:
+        self.rec.send_columns(self.prefix + path, *args, **kwargs)
+
+
+def run_slugs(names: list[str]) -> list[str]:
+    """Entity-path-safe, distinct names for runs (``runs/<slug>/…``)."""
+    import re
+
+    out: list[str] = []
+    for name in names:
+        base = re.sub(r"[^A-Za-z0-9_-]+", "_", name).strip("_")[:40] or "run"
+        slug, k = base, 2
+        while slug in out:
+            slug, k = f"{base}_{k}", k + 1
+        out.append(slug)
+    return out
+
+
+def comparison_blueprint(slugs: list[str], duration_s: float) -> Any:
+    """Every run's vehicle in one 3D view; each plot overlays the runs, one colour each."""
+    import rerun.blueprint as rrb
+
+    whole = rrb.TimeRange(
+        start=rrb.TimeRangeBoundary.absolute(seconds=0.0),
+        end=rrb.TimeRangeBoundary.absolute(seconds=float(duration_s)),
+    )
+    axis = rrb.archetypes.TimeAxis(view_range=whole)
+
+    def overlay(name: str, *paths: str) -> Any:
+        contents = [f"+ runs/{slug}/{p}" for slug in slugs for p in paths]
+        return rrb.TimeSeriesView(origin="/", name=name, contents=contents, axis_x=axis)
+
+    plots = rrb.Vertical(
+        rrb.Tabs(
+            overlay("tracking error", "plots/bogie/tracking_error"),
+            overlay("position s", "plots/bogie/s"),
+        ),
+        overlay("speed", "plots/bogie/s_dot"),
+        rrb.Tabs(
+            overlay("tilt q [deg]", "plots/cabin/q"), overlay("tilt rate", "plots/cabin/q_dot")
+        ),
+        rrb.Tabs(
+            overlay("lateral specific force", "plots/comfort/lateral"),
+            overlay("vertical", "plots/comfort/vertical"),
+        ),
+        rrb.Tabs(
+            overlay("propulsion force", "plots/forces/F_P"),
+            overlay("power", "plots/forces/P_bogie"),
+        ),
+        rrb.Tabs(*(rrb.TextDocumentView(origin=f"runs/{s}/run/metrics", name=s) for s in slugs)),
+    )
+    view3d = rrb.Spatial3DView(origin="runs", name="every run on the guideway")
+    return rrb.Blueprint(
+        rrb.Horizontal(view3d, plots, column_shares=[3, 2]),
+        rrb.TimePanel(state="expanded", timeline=TIMELINE, play_state="playing", loop_mode="all"),
+        collapse_panels=True,
+    )
+
+
+def log_comparison(rec: Any, runs: list[tuple[str, SimulationResult, Scenario]]) -> list[str]:
+    """Log ``(name, result, scenario)`` runs side by side under ``runs/<slug>/``; the slugs."""
+    import rerun as rr
+
+    slugs = run_slugs([name for name, _, _ in runs])
+    rec.log("runs", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    for i, ((name, result, scenario), slug) in enumerate(zip(runs, slugs, strict=True)):
+        sub = Prefixed(rec, f"runs/{slug}")
+        log_scene(sub, scenario)
+        log_samples(sub, result, scenario, run=(name, RUN_COLOURS[i % len(RUN_COLOURS)]))
+        log_text(sub, result, scenario)
+    return slugs
+
+
+def write_comparison(runs: list[tuple[str, SimulationResult, Scenario]], path: Path) -> None:
+    """One recording of several runs: :func:`log_comparison` with its blueprint."""
+    import rerun as rr
+
+    rec = rr.RecordingStream(APPLICATION_ID, send_properties=True)
+    duration = max(float(r.t_s[-1]) for _, r, _ in runs)
+    slugs = run_slugs([name for name, _, _ in runs])
+    rec.save(str(path), default_blueprint=comparison_blueprint(slugs, duration))
+    rec.send_recording_name(" vs ".join(name for name, _, _ in runs))
+    log_comparison(rec, runs)
+    rec.flush()
+    rec.disconnect()
+
+
+def compare_recordings(paths: list[Path], out: Path) -> list[str]:
+    """The recordings ``paths`` (atn-viz runs) side by side in one, written to ``out``.
+
+    Each one's entities move under ``runs/<its file stem>/``; its series are renamed and
+    recoloured so the overlaid plots tell the runs apart. Returns the slugs.
+    """
+    import rerun as rr
+    from rerun.chunk import RrdReader
+
+    slugs = run_slugs([p.stem for p in paths])
+    stores = []
+    duration = 0.0
+    for path in paths:
+        try:
+            reader = RrdReader(str(path))
+            chunks = list(reader.store().stream().to_chunks())
+        except (OSError, ValueError, RuntimeError) as exc:
+            raise InputError(
+                f"not a readable rerun recording ({_first_line(exc)})", str(path)
+            ) from None
+        if not any(str(c.entity_path).startswith("/plots/") for c in chunks):
+            raise InputError("not an atn-viz run recording (it has no plots/)", str(path))
+        stores.append(chunks)
+        duration = max(duration, recording_duration_s(chunks))
+    rec = rr.RecordingStream(APPLICATION_ID, send_properties=True)
+    rec.save(str(out), default_blueprint=comparison_blueprint(slugs, duration))
+    rec.send_recording_name(" vs ".join(slugs))
+    rec.log("runs", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    for i, (chunks, slug) in enumerate(zip(stores, slugs, strict=True)):
+        moved = [
+            c.with_entity_path(f"/runs/{slug}{c.entity_path}")
+            for c in chunks
+            if not str(c.entity_path).startswith("/__")  # recording properties stay behind
+        ]
+        rec.send_chunks(moved)
+        colour = RUN_COLOURS[i % len(RUN_COLOURS)]
+        for path_, _key, _scale, label, _colour in SERIES:
+            rec.log(
+                f"runs/{slug}/{path_}",
+                rr.SeriesLines(names=f"{label} · {slug}", colors=[colour], widths=1.5),
+                static=True,
+            )
+    rec.flush()
+    rec.disconnect()
+    return slugs
+
+
+def recording_duration_s(chunks: list[Any]) -> float:
+    """The last ``sim_time`` in a recording's chunks, seconds."""
+    last = 0.0
+    for c in chunks:
+        if TIMELINE in c.timeline_names:
+            col = c.to_record_batch().column(TIMELINE)
+            values = col.cast("int64").to_pylist()
+            if values:
+                last = max(last, max(v for v in values if v is not None) / 1e9)
+    return last
+
+
+def _first_line(exc: BaseException) -> str:
+    return (str(exc).splitlines() or [type(exc).__name__])[0][:120]
+
+
+def log_sweep_row(rec: Any, row: dict[str, Any], metric: str) -> None:
+    """One finished sweep run: every numeric metric at its ``run_id`` (``sweep/<metric>``)."""
+    import rerun as rr
+
+    rec.set_time("run_id", sequence=int(row["run_id"]))
+    for key, value in row.items():
+        if (
+            key in ("run_id", "wall_s")
+            or not isinstance(value, int | float)
+            or isinstance(value, bool)
+        ):
+            continue
+        if not np.isfinite(value):
+            continue
+        rec.log(f"sweep/{key}", rr.Scalars(float(value)))
+    rec.log("sweep/ranked_by", rr.TextLog(f"run {row['run_id']}: {metric} = {row.get(metric)}"))
