@@ -315,3 +315,14 @@ def test_two_runs_overlaid_in_rerun_web_viewer(tmp_path, capsys):
         assert blue > 150 and red > 150, f"overlay not drawn: {blue} blue, {red} red pixels"
     finally:
         stop_process_group(server)
+
+
+def test_reproduce_saves_a_studys_runs_side_by_side(tmp_path, capsys):
+    out = tmp_path / "study.rrd"
+    assert main(["reproduce", "controlled-feedforward", "--save", str(out)]) == 0
+    runs = sorted({e.split("/")[2] for e in _entities(out) if e.startswith("/runs/")})
+    assert runs == ["controlled_planar_4", "controlled_planar_feedforward_4"]
+    assert (
+        main(["reproduce", "controlled-feedforward", "--save", "a.rrd", "--url", "http://x"]) == 2
+    )
+    assert "--url: expected a rerun URL" in capsys.readouterr().err
