@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import signal
 import socket
 import subprocess
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -87,3 +89,23 @@ def colour_pixels(png: Path, box: tuple[float, float, float, float], kind: str) 
     else:
         raise ValueError(kind)
     return int(mask.sum())
+
+
+@contextlib.contextmanager
+def rerun_web_viewer(rrd: Path) -> Iterator[str]:
+    """rerun's own web viewer serving ``rrd`` on 127.0.0.1; yields the page's address."""
+    web, grpc = free_port(), free_port()
+    cmd = ["rerun", "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web)]
+    server = subprocess.Popen(
+        [*cmd, "--port", str(grpc), str(rrd)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env={**os.environ, "RERUN_ANALYTICS": "false"},
+        start_new_session=True,
+    )
+    try:
+        wait_for_port(web)
+        wait_for_port(grpc)
+        yield f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
+    finally:
+        stop_process_group(server)

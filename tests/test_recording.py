@@ -3,7 +3,6 @@ in rerun's web viewer in a real headless browser."""
 
 from __future__ import annotations
 
-import os
 import shutil
 import subprocess
 import sys
@@ -26,10 +25,8 @@ from browser_support import (
     CHROMIUM_ARGS,
     chromium_path,
     colour_pixels,
-    free_port,
     not_blank,
-    stop_process_group,
-    wait_for_port,
+    rerun_web_viewer,
 )
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -170,29 +167,7 @@ def test_web_viewer_shows_the_recording(demo, tmp_path):
     chromium = chromium_path()
     sync_api = pytest.importorskip("playwright.sync_api")
     path = demo[2]
-    web, grpc = free_port(), free_port()
-    env = {**os.environ, "RERUN_ANALYTICS": "false"}
-    server = subprocess.Popen(
-        [
-            "rerun",
-            "--serve-web",
-            "--bind",
-            "127.0.0.1",
-            "--web-viewer-port",
-            str(web),
-            "--port",
-            str(grpc),
-            str(path),
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        env=env,
-        start_new_session=True,
-    )
-    try:
-        wait_for_port(web)
-        wait_for_port(grpc)
-        url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
+    with rerun_web_viewer(path) as url:
         with sync_api.sync_playwright() as p:
             browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS)
             page = browser.new_page(viewport={"width": 1600, "height": 900})
@@ -217,5 +192,3 @@ def test_web_viewer_shows_the_recording(demo, tmp_path):
         assert cabin > 500 and bogie > 50, (
             f"vehicle not visible: {cabin} cabin, {bogie} bogie pixels"
         )
-    finally:
-        stop_process_group(server)

@@ -4,7 +4,6 @@ side (`simulate A B`, `compare`, `sweep --keep`), time axes from 0."""
 from __future__ import annotations
 
 import os
-import shutil
 import signal
 import socket
 import subprocess
@@ -20,6 +19,7 @@ from browser_support import (
     colour_pixels,
     free_port,
     not_blank,
+    rerun_web_viewer,
     stop_process_group,
     wait_for_port,
 )
@@ -262,7 +262,9 @@ def test_serve_binds_loopback_only(tmp_path):
         wait_for_port(web_port)
     finally:
         live.close(wait_for_ctrl_c=False)
-    assert live.server.poll() is not None  # stopped with the command
+    assert live.server.poll() is not None  # stopped with the command, and the real server too
+    with socket.socket() as s:
+        assert s.connect_ex(("127.0.0.1", web_port)) != 0
     assert any("serving the recording at http://127.0.0.1:" in n for n in notes)
 
 
@@ -272,28 +274,7 @@ def test_two_runs_overlaid_in_rerun_web_viewer(tmp_path, capsys):
     sync_api = pytest.importorskip("playwright.sync_api")
     path = tmp_path / "pair.rrd"
     assert main(["simulate", *map(str, PAIR), "--rrd", str(path)]) == 0
-    web, grpc = free_port(), free_port()
-    server = subprocess.Popen(
-        [
-            "rerun",
-            "--serve-web",
-            "--bind",
-            "127.0.0.1",
-            "--web-viewer-port",
-            str(web),
-            "--port",
-            str(grpc),
-            str(path),
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        env={**os.environ, "RERUN_ANALYTICS": "false"},
-        start_new_session=True,
-    )
-    try:
-        wait_for_port(web)
-        wait_for_port(grpc)
-        url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
+    with rerun_web_viewer(path) as url:
         with sync_api.sync_playwright() as p:
             browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS)
             page = browser.new_page(viewport={"width": 1600, "height": 900})
@@ -310,11 +291,8 @@ def test_two_runs_overlaid_in_rerun_web_viewer(tmp_path, capsys):
                 if blue > 150 and red > 150:
                     break
             browser.close()
-        shutil.copy(shot, tmp_path / "kept.png")
         assert not_blank(shot) > 0.05
         assert blue > 150 and red > 150, f"overlay not drawn: {blue} blue, {red} red pixels"
-    finally:
-        stop_process_group(server)
 
 
 def test_reproduce_saves_a_studys_runs_side_by_side(tmp_path, capsys):

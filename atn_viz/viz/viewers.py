@@ -106,6 +106,7 @@ class LiveViewers:
     streams: list[tuple[str, Any]] = field(default_factory=list)
     server: subprocess.Popen[bytes] | None = None
     web_url: str | None = None
+    ports: tuple[int, ...] = ()
 
     def open(self) -> LiveViewers:
         import rerun as rr
@@ -159,14 +160,21 @@ class LiveViewers:
         cmd = [exe, "--serve-web", "--bind", "127.0.0.1", "--port", str(grpc_port)]
         cmd += ["--web-viewer-port", str(web_port), "--hide-welcome-screen"]
         try:
+            # its own session: ``rerun`` may be a launcher whose child is the server, and
+            # stopping the group stops both
             self.server = subprocess.Popen(
-                cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+                cmd,
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                start_new_session=True,
             )
         except OSError as exc:
             raise InputError(
                 f"cannot start rerun's server ({exc.strerror})", key="--serve"
             ) from None
         _wait_for_port(grpc_port, 20.0)
+        self.ports = (grpc_port, web_port)
         url = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
         self.web_url = f"http://127.0.0.1:{web_port}/?url={url}"
         self.note(f"atn-viz: serving the recording at {self.web_url}")
@@ -210,9 +218,9 @@ class LiveViewers:
             except KeyboardInterrupt:
                 pass
             finally:
-                self.server.terminate()
-                with contextlib.suppress(subprocess.TimeoutExpired):
-                    self.server.wait(timeout=5)
+                _stop_group(self.server)
+                for port in self.ports:  # the server itself may outlive its launcher briefly
+                    _wait_closed(port, 5.0)
 
 
 class _Pump(threading.Thread):
@@ -247,6 +255,29 @@ class _Pump(threading.Thread):
         self.done.set()
         self.join(timeout=60)
         self.path.unlink(missing_ok=True)
+
+
+def _stop_group(proc: subprocess.Popen[bytes]) -> None:
+    """End a server and everything it started (its own process group)."""
+    import signal
+
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, sig)
+        try:
+            proc.wait(timeout=5)
+            return
+        except subprocess.TimeoutExpired:
+            continue
+
+
+def _wait_closed(port: int, timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) != 0:
+                return
+        time.sleep(0.05)
 
 
 def _wait_for_port(port: int, timeout_s: float) -> None:
