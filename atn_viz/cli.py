@@ -6,6 +6,7 @@ Bad input of any kind is one line on stderr and exit status 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
@@ -130,7 +131,13 @@ def main(argv: list[str] | None = None) -> int:
     try:
         # floating-point warnings would print beside the one-line error: the code checks
         # finiteness itself wherever a value matters
-        with np.errstate(all="ignore"):
+        # --stdout carries the recording alone: every other line goes to stderr
+        to_stderr = (
+            contextlib.redirect_stdout(sys.stderr)
+            if getattr(args, "stdout", False)
+            else contextlib.nullcontext()
+        )
+        with np.errstate(all="ignore"), to_stderr:
             return int(handler(args))
     except InputError as exc:
         print(f"atn-viz: error: {exc.one_line()}", file=sys.stderr)
@@ -256,7 +263,6 @@ def _simulate(args: argparse.Namespace) -> int:
     from atn_viz.viz.viewers import destinations
 
     where = destinations(args, args.rrd)
-    text = sys.stderr if where.stdout else sys.stdout  # --stdout carries the recording alone
     loaded = [load_scenario(path) for path in args.scenario]
     if len(loaded) > 1 and args.csv is not None:
         raise InputError("one scenario per time-series CSV; give one scenario", key="--csv")
@@ -265,7 +271,7 @@ def _simulate(args: argparse.Namespace) -> int:
         if target is not None:
             output_target(target, inputs, key)
     if len(loaded) > 1:
-        return _simulate_several(args, loaded, where, inputs, text)
+        return _simulate_several(args, loaded, where, inputs)
     scenario, controller_guideway = loaded[0]
     live = _live(where, scenario.name)
     result = _run_streamed(scenario, controller_guideway, args.engine, live)
@@ -282,15 +288,11 @@ def _simulate(args: argparse.Namespace) -> int:
     else:
         print(
             f"{scenario.name}: {result.t_s[-1]:.2f} s simulated, {len(result.t_s)} samples "
-            f"({result.engine} engine)",
-            file=text,
+            f"({result.engine} engine)"
         )
-        print(format_metrics(result.metrics), file=text)
+        print(format_metrics(result.metrics))
         if result.curvature_jumps:
-            print(
-                "note: the guideway has curvature jumps; the integrator stopped at each joint",
-                file=text,
-            )
+            print("note: the guideway has curvature jumps; the integrator stopped at each joint")
     if live is not None:
         live.close()
     if result.failed:
@@ -330,7 +332,7 @@ def _run_streamed(scenario: Any, controller_guideway: Any, engine: str, live: An
 
 
 def _simulate_several(
-    args: argparse.Namespace, loaded: list[Any], where: Any, inputs: list[Path], text: Any
+    args: argparse.Namespace, loaded: list[Any], where: Any, inputs: list[Path]
 ) -> int:
     """Several scenarios: run each, record them side by side (one colour per run)."""
     from atn_viz.io.output import output_target
@@ -348,8 +350,8 @@ def _simulate_several(
         print(_json({"runs": [{"scenario": name, **r.metrics} for name, r, _ in runs]}))
     else:
         for name, r, _ in runs:
-            print(f"{name}: {r.t_s[-1]:.2f} s simulated ({r.engine} engine)", file=text)
-            print(format_metrics(r.metrics), file=text)
+            print(f"{name}: {r.t_s[-1]:.2f} s simulated ({r.engine} engine)")
+            print(format_metrics(r.metrics))
     failed = [r for _, r, _ in runs if r.failed]
     for r in failed:
         print(f"atn-viz: run failed: {r.name}: {printable(r.end_reason)}", file=sys.stderr)
@@ -371,8 +373,7 @@ def _compare(args: argparse.Namespace) -> int:
         list(args.recordings),
         "--out",
     )
-    text = sys.stderr if where.stdout else sys.stdout
-    print(f"wrote {where.file}: {', '.join(slugs)} side by side", file=text)
+    print(f"wrote {where.file}: {', '.join(slugs)} side by side")
     live = _live(where, " vs ".join(slugs))
     if live is not None:
         from rerun.chunk import RrdReader
@@ -429,19 +430,18 @@ def _reproduce(args: argparse.Namespace) -> int:
     from atn_viz.viz.viewers import destinations
 
     where = destinations(args, None)
-    text = sys.stderr if where.stdout else sys.stdout
     out: dict[str, Any] = {}
     runs: list[tuple[str, Any, Any]] = []
     for name in names:
         if not args.json:
-            print(f"== {name} ==", flush=True, file=text)
+            print(f"== {name} ==", flush=True)
         study = studies.STUDIES[name]()
         _study_outputs(study, args.plots, args.rrd_dir)
         runs += [(Path(scn.source).stem or scn.name, r, scn) for r, scn in study.sources]
         out[name] = study.data
         if not args.json:
-            print(study.table, flush=True, file=text)
-            print(file=text)
+            print(study.table, flush=True)
+            print()
     if args.json:
         print(_json({"studies": out}))
     if runs and (where.file is not None or where.live):
@@ -545,11 +545,9 @@ def _sweep(args: argparse.Namespace) -> int:
         engine=args.engine,
         on_row=on_row,
     )
-    text = sys.stderr if where.stdout else sys.stdout
     print(
         f"{ran} runs in {time.perf_counter() - t0:.1f} s ({sweep.size} in the sweep); "
-        f"rows in {args.out}",
-        file=text,
+        f"rows in {args.out}"
     )
     if live is not None:
         live.close(wait_for_ctrl_c=where.file is None)

@@ -31,6 +31,7 @@ rc = pytest.importorskip("rerun.chunk")
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
 SHORT = Path(__file__).parent / "data" / "short_controlled.toml"
+DEMO = [sys.executable, "-m", "atn_viz", "demo", "--no-editor"]
 PAIR = [SCENARIOS / "controlled_planar_4.toml", SCENARIOS / "controlled_planar_feedforward_4.toml"]
 
 
@@ -198,6 +199,22 @@ def test_a_viewer_that_goes_away_does_not_stop_the_run(tmp_path, capsys):
     assert elapsed < 20, elapsed  # flushing to the dead viewer is bounded
     assert "went away" in capsys.readouterr().err
     assert _rows(own, "/plots/bogie/s") == 8001
+
+
+def test_demo_prints_nothing_on_stdout_but_the_stream(tmp_path):
+    out = tmp_path / "demo.rrd"
+    with out.open("wb") as f:
+        proc = subprocess.run(
+            [*DEMO, "--out", str(tmp_path), "--stdout"],
+            stdout=f,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=300,
+            env={**os.environ, "RERUN_ANALYTICS": "false"},
+        )
+    assert proc.returncode == 0, proc.stderr
+    assert "passed: 12 checks" in proc.stderr and "all done" in proc.stderr
+    assert _rows(out, "/plots/bogie/s") == 8001
 
 
 def test_stdout_carries_the_recording_alone(tmp_path):

@@ -233,7 +233,9 @@ class _Pump(threading.Thread):
         self.broken = False
 
     def run(self) -> None:
-        out = sys.stdout.buffer
+        out = (
+            sys.__stdout__ or sys.stdout
+        ).buffer  # the process's, even while print goes to stderr
         with self.path.open("rb") as f:
             while True:
                 finishing = self.done.is_set()
@@ -245,7 +247,7 @@ class _Pump(threading.Thread):
                     except (BrokenPipeError, OSError):
                         self.broken = True
                         self.note("atn-viz: note: the reader of stdout went away; the run goes on")
-                        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+                        os.dup2(os.open(os.devnull, os.O_WRONLY), out.fileno())
                 if not data:
                     if finishing:
                         return
