@@ -15,6 +15,7 @@ import contextlib
 import io
 import math
 import os
+import re
 import resource
 import tempfile
 import time
@@ -421,7 +422,12 @@ def _run(argv: list[str], named: Path, outputs: list[Path], refs: tuple[str, ...
         assert len(lines) == 1 and text.strip() == lines[0], text
         line = lines[0].removeprefix("atn-viz: error: ")
         files = (str(named), *(str(named.parent / r) for r in refs), *refs)
-        assert any(line.startswith(f + ": ") for f in files) or line.startswith("--"), text
+        named_file = [f for f in files if line.startswith(f + ": ")]
+        assert named_file or line.startswith("--"), text
+        if named_file:  # then the key, unless the whole file is at fault
+            rest = line[len(max(named_file, key=len)) + 2 :]
+            key = re.match(r"[^\s:]+: ", rest)
+            assert key or rest.startswith(WHOLE_FILE), text
         for out in outputs:
             assert not out.exists(), (out, text)
     return code
@@ -440,6 +446,17 @@ def _refs(doc: Any) -> tuple[str, ...]:
     return ()
 
 
+#: what an error about a whole file says (no key to name)
+WHOLE_FILE = (
+    "not valid TOML",
+    "not UTF-8",
+    "not a regular file",
+    "file not found",
+    "is a directory",
+    "point table is empty",
+    "not a readable CSV",
+    "exactly one layout is needed",  # a file with no layout at all
+)
 #: now and then one line of the file is written twice (a duplicate key or table)
 REPEAT = st.integers(0, 5).flatmap(lambda i: st.integers(0, 99) if i == 0 else st.none())
 _PEAK = [0]

@@ -60,7 +60,8 @@ class PointSpline:
         need = degree + 1
         if len(pts) < need:
             raise InputError(
-                f"a degree-{degree} spline needs at least {need} points, got {len(pts)}"
+                f"a degree-{degree} spline needs at least {need} points, got {len(pts)}",
+                key="rows",
             )
         chords = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         if np.any(chords < 1e-9):
