@@ -301,13 +301,13 @@ def _simulate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _live(where: Any, name: str, blueprint: Any = None) -> Any:
+def _live(where: Any, name: str) -> Any:
     """Live viewer streams when the flags ask for any (else ``None``: nothing opens)."""
     if not where.live:
         return None
     from atn_viz.viz.viewers import LiveViewers
 
-    return LiveViewers(where, name, blueprint).open()
+    return LiveViewers(where, name).open()
 
 
 def _run_streamed(scenario: Any, controller_guideway: Any, engine: str, live: Any) -> Any:
@@ -334,8 +334,8 @@ def _run_streamed(scenario: Any, controller_guideway: Any, engine: str, live: An
 def _simulate_several(
     args: argparse.Namespace, loaded: list[Any], where: Any, inputs: list[Path]
 ) -> int:
-    """Several scenarios: run each, record them side by side (one colour per run)."""
-    from atn_viz.io.output import output_target
+    """Several scenarios: run each, record them side by side (one colour per run); the
+    outputs were checked against ``inputs`` before the runs."""
     from atn_viz.sim.runner import Simulation
 
     runs = []
@@ -343,8 +343,6 @@ def _simulate_several(
         sim = Simulation(scenario, cg, engine=args.engine)
         _say_if_compiling(sim.engine)
         runs.append((scenario.name, sim.run(_progress_printer()), scenario))
-    if where.file is not None:
-        output_target(where.file, inputs, "--rrd")
     _record_side_by_side(runs, where, " vs ".join(name for name, _, _ in runs))
     if args.json:
         print(_json({"runs": [{"scenario": name, **r.metrics} for name, r, _ in runs]}))
@@ -362,7 +360,7 @@ def _compare(args: argparse.Namespace) -> int:
     from atn_viz.viz import recording
     from atn_viz.viz.viewers import destinations
 
-    where = destinations(args, args.out)
+    where = destinations(args, args.out, "--out")
     assert where.file is not None
     for path in args.recordings:
         if not path.is_file():
@@ -393,7 +391,7 @@ def _inputs(*sources: Any) -> list[Path]:
     for s in sources:
         if s is None:
             continue
-        out += [Path(f) for f in getattr(s, "files", ())] if hasattr(s, "files") else [Path(s)]
+        out += [Path(f) for f in s.files] if hasattr(s, "files") else [Path(s)]
     return out
 
 
@@ -492,18 +490,14 @@ def _study_outputs(study: Any, plots: Path | None, rrd_dir: Path | None) -> None
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from atn_viz.sim.sweep import load_sweep, run_sweep
+    from atn_viz.sim.sweep import check_rank_metric, load_sweep, run_sweep
     from atn_viz.viz.viewers import destinations
 
     if args.workers < 1:
         raise InputError(f"must be ≥ 1, got {args.workers}", key="--workers")
     if args.keep < 1:
         raise InputError(f"must be ≥ 1, got {args.keep}", key="--keep")
-    from atn_viz.sim.result import METRIC_KEYS
-
-    if args.by not in METRIC_KEYS or args.by in ("end_reason", "wall_s"):
-        known = ", ".join(k for k in METRIC_KEYS if k not in ("end_reason", "wall_s"))
-        raise InputError(f"not a metric; one of {known}", key="--by")
+    check_rank_metric(args.by)
     where = destinations(args, args.rrd)
     if where.file is not None:
         from atn_viz.io.output import output_target

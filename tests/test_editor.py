@@ -355,3 +355,11 @@ def test_the_editor_writes_nothing_the_readme_does_not_name(design, tmp_path, mo
     finally:
         a.stop()
     assert not a.rrd_path.exists()
+
+
+def test_an_upload_with_a_huge_integer_is_one_clear_refusal(app):
+    before = app.state.doc
+    with pytest.raises(InputError) as err:
+        app.load_upload("big.toml", ("name = " + "9" * 5000 + "\n").encode())
+    assert "big.toml: not valid TOML (an integer with thousands of digits)" in err.value.one_line()
+    assert app.state.doc == before

@@ -31,7 +31,6 @@ rc = pytest.importorskip("rerun.chunk")
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
 SHORT = Path(__file__).parent / "data" / "short_controlled.toml"
-DEMO = [sys.executable, "-m", "atn_viz", "demo", "--no-editor"]
 PAIR = [SCENARIOS / "controlled_planar_4.toml", SCENARIOS / "controlled_planar_feedforward_4.toml"]
 
 
@@ -201,17 +200,22 @@ def test_a_viewer_that_goes_away_does_not_stop_the_run(tmp_path, capsys):
     assert _rows(own, "/plots/bogie/s") == 8001
 
 
-def test_demo_prints_nothing_on_stdout_but_the_stream(tmp_path):
-    out = tmp_path / "demo.rrd"
+def _piped(args: list[str], out: Path) -> subprocess.CompletedProcess[str]:
+    """``python -m atn_viz ARGS --stdout > OUT``; stderr captured."""
     with out.open("wb") as f:
-        proc = subprocess.run(
-            [*DEMO, "--out", str(tmp_path), "--stdout"],
+        return subprocess.run(
+            [sys.executable, "-m", "atn_viz", *args, "--stdout"],
             stdout=f,
             stderr=subprocess.PIPE,
             text=True,
             timeout=300,
             env={**os.environ, "RERUN_ANALYTICS": "false"},
         )
+
+
+def test_demo_prints_nothing_on_stdout_but_the_stream(tmp_path):
+    out = tmp_path / "demo.rrd"
+    proc = _piped(["demo", "--no-editor", "--out", str(tmp_path)], out)
     assert proc.returncode == 0, proc.stderr
     assert "passed: 12 checks" in proc.stderr and "all done" in proc.stderr
     assert _rows(out, "/plots/bogie/s") == 8001
@@ -219,15 +223,7 @@ def test_demo_prints_nothing_on_stdout_but_the_stream(tmp_path):
 
 def test_stdout_carries_the_recording_alone(tmp_path):
     out = tmp_path / "piped.rrd"
-    with out.open("wb") as f:
-        proc = subprocess.run(
-            [sys.executable, "-m", "atn_viz", "simulate", str(SHORT), "--stdout"],
-            stdout=f,
-            stderr=subprocess.PIPE,
-            text=True,
-            timeout=120,
-            env={**os.environ, "RERUN_ANALYTICS": "false"},
-        )
+    proc = _piped(["simulate", str(SHORT)], out)
     assert proc.returncode == 0, proc.stderr
     assert "6.00 s simulated" in proc.stderr  # the table went to stderr
     assert _rows(out, "/plots/bogie/s") == 601

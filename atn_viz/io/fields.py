@@ -54,13 +54,19 @@ def read_input_text(path: Path, what: str = "TOML file") -> str:
 
 def read_toml(path: Path) -> dict[str, Any]:
     """Parse a TOML file, turning every failure into an :class:`InputError`."""
-    text = read_input_text(path)
+    return parse_toml(read_input_text(path), str(path))
+
+
+def parse_toml(text: str, source: str) -> dict[str, Any]:
+    """Parse TOML text from ``source``, turning every failure into an :class:`InputError`."""
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"not valid TOML ({exc})", str(path)) from None
+        raise InputError(f"not valid TOML ({exc})", source) from None
     except RecursionError:
-        raise InputError("not valid TOML (arrays or tables nested too deeply)", str(path)) from None
+        raise InputError("not valid TOML (arrays or tables nested too deeply)", source) from None
+    except ValueError:  # Python refuses integers of more than 4300 digits
+        raise InputError("not valid TOML (an integer with thousands of digits)", source) from None
 
 
 class Fields:

@@ -16,7 +16,7 @@ from atn_viz.dynamics.forces import WindGust
 from atn_viz.dynamics.vehicle import MODELS, Vehicle
 from atn_viz.errors import InputError
 from atn_viz.geometry.guideway import Guideway
-from atn_viz.io.fields import Fields, read_toml
+from atn_viz.io.fields import Fields, parse_toml, read_input_text
 from atn_viz.io.guideway_file import load_guideway
 from atn_viz.scenario import SOLVER_METHODS, Initial, Scenario, Solver
 
@@ -36,8 +36,8 @@ def load_scenario(path: str | Path) -> tuple[Scenario, Guideway | None]:
     """Read a scenario file; returns it and the controller's guideway if it names its own."""
     path = Path(path)
     source = str(path)
-    data = read_toml(path)
-    text = path.read_text(encoding="utf-8")
+    text = read_input_text(path)  # read once: parsed, and kept for the recording
+    data = parse_toml(text, source)
     try:
         return scenario_from_dict(data, source, path.parent, text)
     except InputError as exc:

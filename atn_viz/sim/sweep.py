@@ -449,16 +449,24 @@ def _to_parquet(journal: Path, out: Path) -> None:
     write_atomically(out, lambda p: pq.write_table(table, p), key="--out")
 
 
+#: the metrics sweep rows can be ranked by (numbers describing the run)
+RANK_METRICS = tuple(k for k in METRIC_KEYS if k not in ("end_reason", "wall_s"))
+
+
+def check_rank_metric(metric: str) -> None:
+    """``metric`` must be one of :data:`RANK_METRICS` (checked before a sweep starts)."""
+    if metric not in RANK_METRICS:
+        raise InputError(f"not a metric; one of {', '.join(RANK_METRICS)}", key="--by")
+
+
 def ranked_rows(out: Path, metric: str, keep: int) -> list[tuple[str, dict[str, str]]]:
     """The ``keep`` best and ``keep`` worst finished rows of a sweep's output by ``metric``
     (lower is better), as ``(label, row)``; failed runs and blanks are left out."""
     import pyarrow.csv as pacsv
     import pyarrow.parquet as pq
 
+    check_rank_metric(metric)
     table = pq.read_table(out) if out.suffix.lower() == ".parquet" else pacsv.read_csv(out)
-    if metric not in table.column_names or metric in ("run_id", "end_reason"):
-        numeric = [c for c in METRIC_KEYS if c not in ("end_reason",)]
-        raise InputError(f"not a metric of the rows; one of {', '.join(numeric)}", key="--by")
     rows = [r for r in table.to_pylist() if isinstance(r.get(metric), int | float)]
     rows = [r for r in rows if not str(r.get("end_reason", "")).startswith("failed")]
     rows.sort(key=lambda r: float(r[metric]))

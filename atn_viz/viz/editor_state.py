@@ -11,7 +11,6 @@ from __future__ import annotations
 import copy
 import math
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,6 +19,7 @@ from atn_viz.errors import InputError
 from atn_viz.geometry.criteria import Criteria
 from atn_viz.geometry.guideway import Guideway
 from atn_viz.geometry.validation import Report, validate
+from atn_viz.io.fields import parse_toml, read_toml
 from atn_viz.io.guideway_file import guideway_from_dict
 from atn_viz.io.toml_writer import dumps
 
@@ -79,8 +79,6 @@ class EditorState:
     @classmethod
     def open(cls, path: Path, **kwargs: Any) -> EditorState:
         """Open a guideway file (raises :class:`InputError` when it is not a valid one)."""
-        from atn_viz.io.fields import read_toml
-
         state = cls(read_toml(path), Path(path), **kwargs)
         state._rebuild()
         if state.guideway is None:
@@ -311,11 +309,10 @@ class EditorState:
         if not name.lower().endswith(".toml"):
             raise InputError("only .toml guideway files (and .csv point tables) are accepted", name)
         try:
-            doc = tomllib.loads(content.decode("utf-8"))
+            text = content.decode("utf-8-sig")
         except UnicodeDecodeError:
             raise InputError("not UTF-8 text", name) from None
-        except tomllib.TOMLDecodeError as exc:
-            raise InputError(f"not valid TOML ({exc})", name) from None
+        doc = parse_toml(text, name)
         files = frozenset(f.resolve() for f in files)
         guideway_from_dict(copy.deepcopy(doc), name, self.base_dir, files)  # check, then replace
         self.allowed_files = files
@@ -343,8 +340,8 @@ class EditorState:
         if not p.is_file():
             return None
         try:
-            doc = tomllib.loads(p.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+            doc = read_toml(p)
+        except InputError:  # an unreadable autosave is not offered
             return None
         return doc if doc != self.doc else None
 

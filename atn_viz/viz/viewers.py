@@ -58,12 +58,15 @@ class Destinations:
         return bool(self.connect or self.serve or self.stdout or self.spawn)
 
 
-def destinations(args: argparse.Namespace, rrd: Path | None = None) -> Destinations:
-    """The destinations the flags ask for; ``--save F`` is the same as ``--rrd F``."""
+def destinations(
+    args: argparse.Namespace, rrd: Path | None = None, rrd_key: str = "--rrd"
+) -> Destinations:
+    """The destinations the flags ask for; ``--save F`` is the same as the command's own
+    file option ``rrd_key`` (``--rrd F``, or ``compare``'s ``--out F``)."""
     save = getattr(args, "save", None)
     if save is not None and rrd is not None and Path(save) != Path(rrd):
         raise InputError(
-            f"--save {save} and --rrd {rrd} name different files; give one", key="--save"
+            f"--save {save} and {rrd_key} {rrd} name different files; give one", key="--save"
         )
     file = Path(save) if save is not None else rrd
     connect = None
@@ -94,13 +97,13 @@ def free_port() -> int:
 class LiveViewers:
     """One recording stream per live destination; a failing one is dropped with a note.
 
+    The blueprint goes with the data (``send_blueprint``), once the caller knows it.
     ``log(fn)`` calls ``fn(stream)`` on every live stream; :meth:`close` hands the data over
     (bounded by :data:`FLUSH_TIMEOUT_S`) and, for ``--serve``, keeps serving until Ctrl-C.
     """
 
     where: Destinations
     name: str
-    blueprint: Any = None
     recording_id: str = field(default_factory=lambda: str(uuid.uuid4()))
     note: Callable[[str], None] = field(default=lambda m: print(m, file=sys.stderr))
     streams: list[tuple[str, Any]] = field(default_factory=list)
@@ -114,16 +117,12 @@ class LiveViewers:
         w = self.where
         targets: list[tuple[str, Callable[[Any], None]]] = []
         if w.connect:
-            targets.append(
-                (w.connect, lambda r: r.connect_grpc(w.connect, default_blueprint=self.blueprint))
-            )
+            targets.append((w.connect, lambda r: r.connect_grpc(w.connect)))
         if w.serve:
             url = self._start_server()
-            targets.append((url, lambda r: r.connect_grpc(url, default_blueprint=self.blueprint)))
+            targets.append((url, lambda r: r.connect_grpc(url)))
         if w.spawn:
-            targets.append(
-                ("the native viewer", lambda r: r.spawn(default_blueprint=self.blueprint))
-            )
+            targets.append(("the native viewer", lambda r: r.spawn()))
         if w.stdout:
             targets.append(("stdout", self._attach_stdout))
         for label, attach in targets:
@@ -145,7 +144,7 @@ class LiveViewers:
 
         fd, name = tempfile.mkstemp(prefix="atn-viz-stream-", suffix=".rrd")
         os.close(fd)
-        rec.save(name, default_blueprint=self.blueprint)
+        rec.save(name)
         self.pump = _Pump(Path(name), self.note)
         self.pump.start()
 
