@@ -48,8 +48,16 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
     _engine_option(d)
 
     v = sub.add_parser("validate", help="frame, continuity and design checks of a guideway")
-    v.add_argument("guideway", type=Path)
+    v.add_argument("guideway", type=Path, help="a guideway: .toml, .ifc (IFC 4.3), .xml (LandXML)")
     v.add_argument("--json", action="store_true", help="print one JSON object")
+    _alignment_option(v)
+
+    cv = sub.add_parser(
+        "convert", help="a guideway from one format to another: .toml, .ifc, .xml (by suffix)"
+    )
+    cv.add_argument("input", type=Path, metavar="IN")
+    cv.add_argument("output", type=Path, metavar="OUT")
+    _alignment_option(cv)
 
     sm = sub.add_parser("simulate", help="run scenarios; print their metrics")
     sm.add_argument(
@@ -98,6 +106,7 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
 
     e = sub.add_parser("export", help="beam mesh (.glb/.stl/.obj) or station table (.csv)")
     e.add_argument("guideway", type=Path)
+    _alignment_option(e)
     e.add_argument("--mesh", type=Path, help="mesh file; format by extension")
     e.add_argument("--csv", type=Path, help="station table")
     e.add_argument("--step-m", type=float, default=1.0, help="station spacing (default 1 m)")
@@ -109,6 +118,12 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
             {"demo": d, "simulate": sm, "reproduce": rp, "sweep": sw, "compare": cp}[command]
         )
     return p
+
+
+def _alignment_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--alignment", metavar="NAME", help="which alignment of an IFC or LandXML file (by name)"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -127,6 +142,7 @@ def main(argv: list[str] | None = None) -> int:
         "editor": _editor,
         "sweep": _sweep,
         "compare": _compare,
+        "convert": _convert,
     }[args.command]
     try:
         # floating-point warnings would print beside the one-line error: the code checks
@@ -152,22 +168,65 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_OK
 
 
-def _load(path: Path) -> Guideway:
+def _load(path: Path, alignment: str | None = None) -> Guideway:
     from atn_viz.io.guideway_file import load_guideway
 
-    return load_guideway(path)
+    return load_guideway(path, alignment)
 
 
 def _validate(args: argparse.Namespace) -> int:
     from atn_viz.geometry.validation import validate
 
-    guideway = _load(args.guideway)
+    guideway = _load(args.guideway, args.alignment)
     report = validate(guideway)
+    gap = None
+    if args.guideway.suffix.lower() == ".ifc":
+        from atn_viz.io.ifc import representation_gap
+
+        gap = representation_gap(args.guideway, guideway.name, guideway)
     if args.json:
-        print(_json(report.as_dict()))
+        out = report.as_dict()
+        out["notes"] = list(guideway.notes)
+        if args.guideway.suffix.lower() == ".ifc":
+            out["representation_gap"] = (
+                None
+                if gap is None
+                else {"value_m": gap[0], "at_station_m": gap[1] + guideway.start_station_m}
+            )
+        print(_json(out))
     else:
         print(format_report(report, guideway))
+        for note in guideway.notes:
+            print(f"note: {note}")
+        if args.guideway.suffix.lower() == ".ifc":
+            if gap is None:
+                print("IFC geometric representation: none in the file (business logic only)")
+            else:
+                print(
+                    f"IFC geometric representation vs business logic: largest distance "
+                    f"{gap[0]:.3g} m at station {gap[1] + guideway.start_station_m:.3f} m "
+                    "(the representation evaluated by IfcOpenShell)"
+                )
     return EXIT_OK if report.passed else EXIT_CHECK_FAILED
+
+
+def _convert(args: argparse.Namespace) -> int:
+    from atn_viz.io.interchange import SUFFIXES, convert
+
+    for path, key in ((args.input, "IN"), (args.output, "OUT")):
+        if path.suffix.lower() not in SUFFIXES:
+            raise InputError(
+                f"unknown format {path.suffix or '(no suffix)'!r}: use {', '.join(SUFFIXES)}",
+                str(path),
+                key,
+            )
+    started = time.perf_counter()
+    notes = convert(args.input, args.output, args.alignment)
+    for note in notes:
+        print(f"inexact: {note}")
+    took = time.perf_counter() - started
+    print(f"wrote {args.output} ({len(notes)} inexact, {took:.2f} s)")
+    return EXIT_OK
 
 
 def format_report(report: Any, guideway: Any) -> str:
@@ -182,7 +241,7 @@ def format_report(report: Any, guideway: Any) -> str:
         result = "skip" if c.skipped else ("pass" if c.passed else "FAIL")
         value, limit, at = c.cells()
         lines.append(f"{c.name:<22}{result:<8}{value:>12}{limit:>12}{at:>12}")
-        if c.message and not c.passed:
+        if c.message and not c.skipped and (not c.passed or c.limit is None):
             lines.append(f"    {c.message}")
     fr = report.frenet
     note = f"Frenet frame: orthonormality {fr.max_orthonormality_error:.2g} where defined"
@@ -588,7 +647,7 @@ def _export(args: argparse.Namespace) -> int:
         from atn_viz.io.mesh import check_mesh_path
 
         check_mesh_path(args.mesh)
-    guideway = _load(args.guideway)
+    guideway = _load(args.guideway, args.alignment)
     inputs = _inputs(args.guideway, guideway)
     station_count(guideway, args.step_m, key="--step-m")  # before anything is written
     for target, key in ((args.csv, "--csv"), (args.mesh, "--mesh")):

@@ -106,8 +106,8 @@ def test_export_bad_step(capsys, tmp_path):
 def test_demo_validates_and_exports(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path), "--no-editor"]) == 0
     out = capsys.readouterr().out
-    assert "Demo loop" in out and "passed: 12 checks" in out
+    assert "Demo loop" in out and "passed: 14 checks" in out
     mesh = trimesh.load(str(tmp_path / "demo_loop.glb"), force="mesh")
     assert mesh.is_watertight
     table = np.loadtxt(tmp_path / "demo_loop_stations.csv", delimiter=",", skiprows=1)
-    assert table.shape[1] == 18 and table[-1, 0] > 1900
+    assert table.shape[1] == len(STATION_COLUMNS) and table[-1, 0] > 1900

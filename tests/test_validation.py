@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from atn_viz.cli import main
-from atn_viz.geometry.validation import validate
+from atn_viz.geometry.validation import DESIGN_CHECKS, ROLL_CHECKS, validate
 from atn_viz.io.guideway_file import guideway_from_dict, load_guideway
 
 GUIDEWAYS = Path(__file__).resolve().parent.parent / "guideways"
@@ -160,7 +160,8 @@ def test_spiral_lateral_jerk_is_v3_over_R_Ls(guideway):
 def test_missing_design_speed_skips_limits(guideway, capsys):
     assert main(["validate", str(GUIDEWAYS / "circle_100m.toml")]) == 0
     out = capsys.readouterr().out
-    assert sum(line.split()[1:2] == ["skip"] for line in out.splitlines()) == 6
+    skipped = len(DESIGN_CHECKS) + len(ROLL_CHECKS)
+    assert sum(line.split()[1:2] == ["skip"] for line in out.splitlines()) == skipped
 
 
 def test_human_table_and_exit_code_for_failures(tmp_path, capsys):

@@ -217,7 +217,7 @@ def test_demo_prints_nothing_on_stdout_but_the_stream(tmp_path):
     out = tmp_path / "demo.rrd"
     proc = _piped(["demo", "--no-editor", "--out", str(tmp_path)], out)
     assert proc.returncode == 0, proc.stderr
-    assert "passed: 12 checks" in proc.stderr and "all done" in proc.stderr
+    assert "passed: 14 checks" in proc.stderr and "all done" in proc.stderr
     assert _rows(out, "/plots/bogie/s") == 8001
 
 

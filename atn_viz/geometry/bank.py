@@ -1,6 +1,9 @@
-"""Bank: a roll angle about the tangent, changed between stations along a cosine ramp.
+"""Bank: a roll angle about the tangent, changed between stations along a ramp.
 
-The bank rate is zero at every given station, so the frame's twist ``k_x`` is continuous.
+The default ramp is the cosine, whose bank rate is zero at every given station, so the
+frame's twist ``k_x`` is continuous; a row may ask for another transition shape
+(:mod:`atn_viz.geometry.transitions`: linear, as IFC's LINEARTRANSITION cant, or Bloss,
+sine, Helmert).
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ from numpy.typing import NDArray
 
 from atn_viz.errors import InputError
 from atn_viz.geometry.jets import Jet
+from atn_viz.geometry.transitions import SHAPES, shape_jet
 
 Array = NDArray[np.float64]
 
@@ -23,14 +27,22 @@ class BankProfile:
         Horizontal stations, strictly increasing.
     bank_rad : sequence of float
         Bank at each station; held constant before the first and after the last.
+    shapes : sequence of str, optional
+        The ramp's shape into each station (the first entry is unused); default cosine.
     """
 
-    def __init__(self, stations_m: list[float], bank_rad: list[float]):
+    def __init__(
+        self, stations_m: list[float], bank_rad: list[float], shapes: list[str] | None = None
+    ):
         self.stations = np.asarray(stations_m, dtype=float)
         self.bank = np.asarray(bank_rad, dtype=float)
+        self.shapes = list(shapes) if shapes is not None else ["cosine"] * len(self.stations)
         if np.any(np.diff(self.stations) <= 0):
             i = int(np.flatnonzero(np.diff(self.stations) <= 0)[0]) + 1
             raise InputError("stations must increase", key=f"bank[{i}].station_m")
+        for i, shape in enumerate(self.shapes):
+            if shape not in SHAPES:
+                raise InputError(f"expected one of {SHAPES}, got {shape!r}", key=f"bank[{i}].shape")
 
     @property
     def joints_m(self) -> Array:
@@ -52,12 +64,15 @@ class BankProfile:
         pa, pb = self.bank[j], self.bank[j + 1]
         span = ub - ua
         xi = np.clip((u - ua) / span, 0.0, 1.0)
-        w = np.pi / span
-        half = 0.5 * (pb - pa)
-        s, c = np.sin(np.pi * xi), np.cos(np.pi * xi)
-        phi = pa + half * (1.0 - c)
-        d1 = np.where(inside, half * w * s, 0.0)
-        d2 = np.where(inside, half * w * w * c, 0.0)
-        d3 = np.where(inside, -half * w**3 * s, 0.0)
+        g = [np.zeros_like(u) for _ in range(4)]
+        for shape in set(self.shapes[1:]):
+            sel = np.flatnonzero(np.array(self.shapes)[j + 1] == shape)
+            for k, value in enumerate(shape_jet(shape, xi[sel])):
+                g[k][sel] = value
+        rise = pb - pa
+        phi = pa + rise * g[0]
+        d1 = np.where(inside, rise * g[1] / span, 0.0)
+        d2 = np.where(inside, rise * g[2] / span**2, 0.0)
+        d3 = np.where(inside, rise * g[3] / span**3, 0.0)
         phi = np.where(idx < 0, self.bank[0], np.where(idx >= n - 1, self.bank[-1], phi))
         return Jet([phi, d1, d2, d3])

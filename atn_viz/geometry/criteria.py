@@ -17,6 +17,7 @@ class Criteria:
     max_tilt_deg: float = 25.0
     max_lateral_jerk_mps3: float = 0.6
     max_roll_rate_degps: float = 7.0
+    max_roll_accel_degps2: float = 15.0
     max_grade: float = 0.10
     max_vertical_accel_mps2: float = 0.5
     gravity_mps2: float = 9.8

@@ -61,6 +61,8 @@ class Layout(Protocol):
 
     def angles(self, s: Array, side: str) -> Angles: ...
 
+    def horizontal_distance_m(self, s: Array) -> Array: ...
+
 
 def _atan_jet(x: Jet) -> Jet:
     """``atan(x)`` as a jet (derivatives 1/(1+x²), −2x/(1+x²)², (6x²−2)/(1+x²)³)."""
@@ -90,6 +92,10 @@ class AnalyticLayout:
         """Length in plan (the distance bank and PVI stations are measured in)."""
         return float(self.horizontal.length_m)
 
+    def horizontal_distance_m(self, s: Array) -> Array:
+        """Horizontal distance along the plan at 3D stations ``s``."""
+        return np.asarray(self.profile.arc.p_of_s(s)[0], dtype=float)
+
     def joints_u(self) -> Array:
         L = self.horizontal.length_m
         u = np.concatenate((self.horizontal.joints_m, self.profile.joints_m, self.bank.joints_m))
@@ -100,8 +106,12 @@ class AnalyticLayout:
         return self.profile.arc.s_of_p(self.joints_u())
 
     def smoothness_breaks_s_m(self) -> Array:
-        """Stations where some derivative may jump: the joints."""
-        return self.joints_s_m()
+        """Stations where some derivative may jump: the joints, and the middle of Helmert
+        curves (where ``d²κ/du²`` jumps)."""
+        inner = self.horizontal.inner_breaks_m
+        if inner.size == 0:
+            return self.joints_s_m()
+        return np.sort(np.concatenate([self.joints_s_m(), self.profile.arc.s_of_p(inner)]))
 
     def angles(self, s: Array, side: str = "right") -> Angles:
         u, _ = self.profile.arc.p_of_s(s, side)
@@ -111,8 +121,7 @@ class AnalyticLayout:
         gamma = Jet(z[1:5])
         beta_u = _atan_jet(gamma)
         du_ds = beta_u.cos()  # du/ds = cos β, as a jet in u
-        zero = np.zeros_like(u)
-        theta_u = Jet([h.heading_rad, h.curvature_1pm, h.sharpness_1pm2, zero])
+        theta_u = Jet([h.heading_rad, h.curvature_1pm, h.sharpness_1pm2, h.sharpness_rate_1pm3])
         theta = reparametrize(theta_u, du_ds)
         beta = reparametrize(beta_u, du_ds)
         bank = reparametrize(self.bank.evaluate(u, side).truncate(2), du_ds)
@@ -141,6 +150,11 @@ class TableLayout:
     def horizontal_length_m(self) -> float:
         """Length in plan (the distance bank stations are measured in)."""
         return float(self.horizontal_arc.length)
+
+    def horizontal_distance_m(self, s: Array) -> Array:
+        """Horizontal distance along the plan at 3D stations ``s``."""
+        t, _ = self.arc.p_of_s(s)
+        return np.asarray(self.horizontal_arc.s_of_p(t), dtype=float)
 
     def joints_s_m(self) -> Array:
         # spline knots are C4 joints: no jumps, but listed so the validator checks them
@@ -196,6 +210,10 @@ class Guideway:
     curves: list[CurveAtPoint] = field(default_factory=list)
     #: the files it was read from (the guideway file, a point table): never overwritten
     files: tuple[str, ...] = ()
+    #: the station at the start: ``station_m = start_station_m + horizontal distance``
+    start_station_m: float = 0.0
+    #: what reading it from an interchange file could not take exactly (docs/interchange.md)
+    notes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.frame not in FRAME_KINDS:
@@ -209,6 +227,12 @@ class Guideway:
     def joints_s_m(self) -> Array:
         """Stations (3D arc length) where layout pieces meet, interior only."""
         return self.layout.joints_s_m()
+
+    def station_m(self, s_m: Array) -> Array:
+        """Stations as IFC and LandXML count them: ``start_station_m`` + horizontal distance,
+        at 3D stations ``s_m`` in ``[0, L]`` (the end of a closed guideway is its last station)."""
+        s = np.clip(np.atleast_1d(np.asarray(s_m, dtype=float)), 0.0, self.length_m)
+        return self.start_station_m + self.layout.horizontal_distance_m(s)
 
     def wrap(self, s: Array) -> Array:
         """Stations brought into ``[0, L]``: modulo ``L`` when closed, checked when open."""

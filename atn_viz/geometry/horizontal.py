@@ -1,7 +1,10 @@
-"""The horizontal alignment: a chain of straights, circular arcs and Euler spirals.
+"""The horizontal alignment: a chain of straights, circular arcs and transitions.
 
-Every piece is a clothoid ``κ(u) = κ0 + c u`` in horizontal distance ``u``; positions come
-in closed form (chord formula for arcs, Fresnel integrals for spirals).
+Curvature is given in horizontal distance ``u``: constant on straights and arcs, linear on
+Euler spirals (clothoids), and a Bloss, cosine, sine or Helmert shape on the other
+transitions (:mod:`atn_viz.geometry.transitions`). Heading and curvature are analytic;
+positions come in closed form for straights, arcs and clothoids (chord formula, Fresnel
+integrals) and by composite Gauss–Legendre quadrature (to ~1e-12 m) for the other shapes.
 """
 
 from __future__ import annotations
@@ -15,20 +18,31 @@ from numpy.typing import NDArray
 from scipy.special import fresnel
 
 from atn_viz.errors import InputError
+from atn_viz.geometry.transitions import SPLIT_AT_HALF, shape_integral, shape_jet
 
 Array = NDArray[np.float64]
 
-SEGMENT_KINDS = ("straight", "arc", "spiral")
+#: transition kinds and the curvature shape each follows ("spiral" is the clothoid)
+TRANSITION_SHAPES = {
+    "spiral": "linear",
+    "bloss": "bloss",
+    "cosine": "cosine",
+    "sine": "sine",
+    "helmert": "helmert",
+}
+SEGMENT_KINDS = ("straight", "arc", *TRANSITION_SHAPES)
 _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(24)
 
 
 @dataclass(frozen=True)
 class Segment:
-    """One horizontal piece, curvature linear in horizontal distance.
+    """One horizontal piece.
 
     Parameters
     ----------
-    kind : {"straight", "arc", "spiral"}
+    kind : {"straight", "arc", "spiral", "bloss", "cosine", "sine", "helmert"}
+        A straight, an arc, or a transition whose curvature follows the kind's shape
+        from the start to the end curvature ("spiral": linearly, the clothoid).
     length_m : float
         Horizontal length, > 0.
     start_curvature_1pm, end_curvature_1pm : float
@@ -55,6 +69,8 @@ class Segment:
                 raise InputError("an arc has constant curvature", key="kind")
             if self.start_curvature_1pm == 0.0:
                 raise InputError("an arc needs a finite radius", key="radius_m")
+        if self.kind in TRANSITION_SHAPES and self.start_curvature_1pm == self.end_curvature_1pm:
+            raise InputError("a transition's curvature must change along it", key="kind")
 
     @staticmethod
     def straight(length_m: float) -> Segment:
@@ -65,12 +81,17 @@ class Segment:
         return Segment("arc", length_m, curvature_1pm, curvature_1pm)
 
     @staticmethod
-    def spiral(length_m: float, start_1pm: float, end_1pm: float) -> Segment:
-        return Segment("spiral", length_m, start_1pm, end_1pm)
+    def spiral(length_m: float, start_1pm: float, end_1pm: float, kind: str = "spiral") -> Segment:
+        return Segment(kind, length_m, start_1pm, end_1pm)
+
+    @property
+    def shape(self) -> str:
+        """The curvature's shape along the piece (straights and arcs: ``"linear"``, flat)."""
+        return TRANSITION_SHAPES.get(self.kind, "linear")
 
     @property
     def sharpness_1pm2(self) -> float:
-        """``dκ/du`` along the piece."""
+        """Mean ``dκ/du`` along the piece (the clothoid's constant one)."""
         return (self.end_curvature_1pm - self.start_curvature_1pm) / self.length_m
 
 
@@ -83,6 +104,8 @@ class HorizontalPoint:
     heading_rad: Array
     curvature_1pm: Array
     sharpness_1pm2: Array
+    #: ``d²κ/du²`` (zero on straights, arcs and clothoids)
+    sharpness_rate_1pm3: Array
     index: NDArray[np.intp]
 
 
@@ -110,6 +133,12 @@ class HorizontalAlignment:
         self.theta0 = np.zeros(n + 1)
         self.kappa0 = np.array([s.start_curvature_1pm for s in segments] + [0.0])
         self.c = np.array([s.sharpness_1pm2 for s in segments] + [0.0])
+        self.lengths = np.array([s.length_m for s in segments] + [1.0])
+        #: the pieces of each non-linear shape, by shape
+        self.shaped = {
+            shape: np.array([i for i, g in enumerate(segments) if g.shape == shape], np.intp)
+            for shape in {g.shape for g in segments} - {"linear"}
+        }
         self.x0[0], self.y0[0] = start_xy_m
         self.theta0[0] = heading_rad
         for i, seg in enumerate(segments):
@@ -127,6 +156,16 @@ class HorizontalAlignment:
     def joints_m(self) -> Array:
         """Horizontal stations where pieces meet (interior only)."""
         return self.u0[1:-1].copy()
+
+    @property
+    def inner_breaks_m(self) -> Array:
+        """Stations inside pieces where ``d²κ/du²`` jumps (the middle of Helmert curves)."""
+        mids = [
+            self.u0[i] + 0.5 * g.length_m
+            for i, g in enumerate(self.segments)
+            if g.shape in SPLIT_AT_HALF
+        ]
+        return np.array(mids, dtype=float)
 
     def end_state(self) -> tuple[float, float, float, float]:
         """``(x, y, heading, curvature)`` at the end of the chain."""
@@ -146,17 +185,44 @@ class HorizontalAlignment:
         """Position, heading, curvature and ``dκ/du`` at horizontal stations ``u``."""
         u = np.asarray(u, dtype=float)
         idx = self.piece_index(u, side)
-        x, y, theta = self._evaluate_in(u - self.u0[idx], idx)
-        kappa = self.kappa0[idx] + self.c[idx] * (u - self.u0[idx])
-        return HorizontalPoint(x, y, theta, kappa, self.c[idx], idx)
+        t = u - self.u0[idx]
+        x, y, theta = self._evaluate_in(t, idx)
+        kappa = self.kappa0[idx] + self.c[idx] * t
+        dkappa = self.c[idx].copy()
+        d2kappa = np.zeros_like(t)
+        for shape, pieces in self.shaped.items():
+            sel = np.flatnonzero(np.isin(idx, pieces))
+            if sel.size:
+                i = idx[sel]
+                L, dk = self.lengths[i], self.c[i] * self.lengths[i]
+                g, g1, g2, _ = shape_jet(shape, t[sel] / L)
+                kappa[sel] = self.kappa0[i] + dk * g
+                dkappa[sel] = dk * g1 / L
+                d2kappa[sel] = dk * g2 / (L * L)
+        return HorizontalPoint(x, y, theta, kappa, dkappa, d2kappa, idx)
 
     def _evaluate_in(self, t: Array, idx: NDArray[np.intp]) -> tuple[Array, Array, Array]:
-        """Closed-form position and heading at distance ``t`` into piece ``idx``."""
+        """Position and heading at distance ``t`` into piece ``idx``."""
         th0, k0, c = self.theta0[idx], self.kappa0[idx], self.c[idx]
         theta = th0 + k0 * t + 0.5 * c * t * t
         x = self.x0[idx].copy()
         y = self.y0[idx].copy()
-        const = c == 0.0
+        shaped = np.zeros(t.shape, dtype=bool)
+        for shape, pieces in self.shaped.items():
+            sel = np.flatnonzero(np.isin(idx, pieces))
+            if sel.size:
+                shaped[sel] = True
+                i = idx[sel]
+                L, dk = self.lengths[i], self.c[i] * self.lengths[i]
+                theta[sel] = (
+                    th0[sel] + k0[sel] * t[sel] + dk * L * shape_integral(shape, t[sel] / L)
+                )
+                for j in np.unique(i):
+                    at = sel[i == j]
+                    dx, dy = _shaped_offset(t[at], self.segments[int(j)], float(th0[at[0]]))
+                    x[at] += dx
+                    y[at] += dy
+        const = (c == 0.0) & ~shaped
         if np.any(const):  # straight or arc: chord of length t sinc(κt/2), at mid-heading
             tc, kc = t[const], k0[const]
             half = 0.5 * kc * tc
@@ -164,7 +230,7 @@ class HorizontalAlignment:
             mid = th0[const] + half
             x[const] += chord * np.cos(mid)
             y[const] += chord * np.sin(mid)
-        spiral = ~const
+        spiral = ~const & ~shaped
         if np.any(spiral):
             dx, dy = _clothoid_offset(t[spiral], th0[spiral], k0[spiral], c[spiral])
             x[spiral] += dx
@@ -228,10 +294,41 @@ def _clothoid_quadrature(t: Array, th0: Array, k0: Array, c: Array) -> tuple[Arr
     return dx, dy
 
 
-def _gauss(a: Any, b: Any, th0: float, k0: float, c: float) -> tuple[Array, Array]:
+def _shaped_offset(t: Array, seg: Segment, th0: float) -> tuple[Array, Array]:
+    """``∫_0^t exp(i θ(v)) dv`` on a transition of non-linear shape, for stations ``t``.
+
+    Composite 24-point Gauss–Legendre on equal panels over the whole piece, each turning the
+    heading < 0.25 rad (an even number of them, so a Helmert curve's middle, where its
+    ``d²κ/du²`` jumps, is a panel edge); panels are summed once and shared by the stations.
+    """
+    L, k0, k1 = seg.length_m, seg.start_curvature_1pm, seg.end_curvature_1pm
+    dk = k1 - k0
+    turn = max(abs(k0), abs(k1)) * L  # the shapes are monotone: |κ| ≤ max at the ends
+    panels = 2 * max(1, math.ceil(turn / 0.5), math.ceil(L / 2000.0))
+    h = L / panels
+    edges = np.arange(panels + 1) * h
+    edges[-1] = L
+
+    def theta(v: Array) -> Array:
+        return th0 + k0 * v + dk * L * shape_integral(seg.shape, v / L)
+
+    px, py = _gauss_of(edges[:-1], edges[1:], theta)
+    cx = np.concatenate(([0.0], np.cumsum(px)))
+    cy = np.concatenate(([0.0], np.cumsum(py)))
+    j = np.clip((t / h).astype(np.int64), 0, panels - 1)
+    rx, ry = _gauss_of(edges[j], t, theta)
+    return cx[j] + rx, cy[j] + ry
+
+
+def _gauss_of(a: Any, b: Any, theta: Any) -> tuple[Array, Array]:
     """``∫_a^b exp(i θ(v)) dv`` by 24-point Gauss–Legendre, for each pair ``a, b``."""
-    a, b = a[:, None], b[:, None]
-    v = 0.5 * (b - a) * _GAUSS_X[None, :] + 0.5 * (a + b)
-    th = th0 + k0 * v + 0.5 * c * v * v
-    w = 0.5 * (b - a) * _GAUSS_W[None, :]
+    a2, b2 = a[:, None], b[:, None]
+    v = 0.5 * (b2 - a2) * _GAUSS_X[None, :] + 0.5 * (a2 + b2)
+    th = theta(v)
+    w = 0.5 * (b2 - a2) * _GAUSS_W[None, :]
     return np.sum(w * np.cos(th), axis=1), np.sum(w * np.sin(th), axis=1)
+
+
+def _gauss(a: Any, b: Any, th0: float, k0: float, c: float) -> tuple[Array, Array]:
+    """``∫_a^b exp(i θ(v)) dv`` for the clothoid ``θ = th0 + k0 v + c v²/2``."""
+    return _gauss_of(a, b, lambda v: th0 + k0 * v + 0.5 * c * v * v)

@@ -15,11 +15,19 @@ from scipy.special import fresnel
 
 from atn_viz import limits
 from atn_viz.errors import InputError
-from atn_viz.geometry.horizontal import Segment
+from atn_viz.geometry.horizontal import HorizontalAlignment, Segment
 from atn_viz.geometry.vertical import Vertex
 
 #: deflections below this (rad) need no curve
 _STRAIGHT_THROUGH_RAD = 1e-12
+#: a PI's ``spiral_kind`` and the segment kind its spirals become
+SPIRAL_KINDS = {
+    "clothoid": "spiral",
+    "bloss": "bloss",
+    "cosine": "cosine",
+    "sine": "sine",
+    "helmert": "helmert",
+}
 
 
 @dataclass(frozen=True)
@@ -35,12 +43,15 @@ class ControlPoint:
         Entry and exit spiral length (0: arc only).
     vertical_curve_m : float
         Length of the vertical transition centred where the route passes the point.
+    spiral_kind : {"clothoid", "bloss", "cosine", "sine", "helmert"}
+        The shape of both spirals' curvature (docs/geometry.md, "Transition shapes").
     """
 
     position_m: tuple[float, float, float]
     radius_m: float | None = None
     spiral_m: float = 0.0
     vertical_curve_m: float = 0.0
+    spiral_kind: str = "clothoid"
 
     def __post_init__(self) -> None:
         if len(self.position_m) != 3 or not all(math.isfinite(v) for v in self.position_m):
@@ -51,6 +62,11 @@ class ControlPoint:
             raise InputError(f"must be ≥ 0, got {self.spiral_m:g}", key="spiral_m")
         if not (math.isfinite(self.vertical_curve_m) and self.vertical_curve_m >= 0):
             raise InputError(f"must be ≥ 0, got {self.vertical_curve_m:g}", key="vertical_curve_m")
+        if self.spiral_kind not in SPIRAL_KINDS:
+            raise InputError(
+                f"expected one of {tuple(SPIRAL_KINDS)}, got {self.spiral_kind!r}",
+                key="spiral_kind",
+            )
 
 
 @dataclass(frozen=True)
@@ -75,10 +91,18 @@ class PiSolution:
     curves: list[CurveAtPoint] = field(default_factory=list)
 
 
-def spiral_end(length_m: float, radius_m: float) -> tuple[float, float]:
-    """Local end point ``(Xs, Ys)`` of a spiral from curvature 0 to ``1/radius_m``."""
+def spiral_end(length_m: float, radius_m: float, kind: str = "clothoid") -> tuple[float, float]:
+    """Local end point ``(Xs, Ys)`` of a spiral from curvature 0 to ``1/radius_m``.
+
+    Every shape turns the heading by ``Ls / 2R`` (docs/geometry.md), so only the end point
+    depends on the kind.
+    """
     if length_m == 0:
         return 0.0, 0.0
+    if kind != "clothoid":
+        seg = Segment(SPIRAL_KINDS[kind], length_m, 0.0, 1.0 / radius_m)
+        x, y, _, _ = HorizontalAlignment((0.0, 0.0), 0.0, [seg]).end_state()
+        return x, y
     scale = math.sqrt(math.pi * radius_m * length_m)  # √π A with A² = R Ls
     s, c = fresnel(length_m / scale)
     return float(scale * c), float(scale * s)
@@ -141,7 +165,7 @@ def solve_points(points: list[ControlPoint], closed: bool) -> PiSolution:
             raise InputError(
                 f"deflection {math.degrees(delta):.4g}° is too sharp for a curve", key=_name(i)
             )
-        Xs, Ys = spiral_end(Ls, R)
+        Xs, Ys = spiral_end(Ls, R, p.spiral_kind)
         shift = Ys - R * (1 - math.cos(theta_s))
         k = Xs - R * math.sin(theta_s)
         T = (R + shift) * math.tan(abs(delta) / 2) + k
@@ -179,10 +203,11 @@ def solve_points(points: list[ControlPoint], closed: bool) -> PiSolution:
             return
         kappa = math.copysign(1.0 / c.radius_m, c.deflection_rad)
         curves[i] = replace(c, start_station_m=u)
-        add("spiral", c.spiral_m, 0.0, kappa)
+        spiral = SPIRAL_KINDS[points[i].spiral_kind]
+        add(spiral, c.spiral_m, 0.0, kappa)
         mids[i] = u + 0.5 * c.arc_m
         add("arc", c.arc_m, kappa, kappa)
-        add("spiral", c.spiral_m, kappa, 0.0)
+        add(spiral, c.spiral_m, kappa, 0.0)
 
     if closed:
         last = legs - 1

@@ -171,6 +171,7 @@ def validate(
         at = undefined[0][0] if undefined else (flips[0] if flips else None)
         checks.append(Check("frenet_frame", ok, float(len(undefined) + len(flips)), 0.0, at, msg))
     checks += design_checks(frames, crit)
+    checks += roll_checks(guideway, frames, crit)
     frame_summary = FrameErrors(float(np.max(ortho)), float(np.max(det)))
     return Report(
         guideway.name, guideway.length_m, checks, frame_summary, frenet_err, undefined, flips
@@ -239,6 +240,56 @@ def _closure_check(guideway: Guideway) -> Check:
 
 
 DESIGN_CHECKS = ("tilt", "lateral_accel", "lateral_jerk", "roll_rate", "grade", "vertical_accel")
+ROLL_CHECKS = ("roll_accel", "roll_rate_jump")
+
+
+def roll_checks(guideway: Guideway, frames: Frames, crit: Criteria) -> list[Check]:
+    """A tilting cabin's roll acceleration at design speed (docs/geometry.md, "Design limits").
+
+    ``roll_accel`` is ``v² d²q_ref/ds²`` between the samples inside pieces; where the
+    curvature rate jumps (a clothoid's ends) the roll rate itself jumps, an unbounded roll
+    acceleration that ``roll_rate_jump`` reports (Bloss, cosine, sine and Helmert
+    transitions make it zero).
+    """
+    v = crit.design_speed_mps
+    if v is None:
+        return [
+            Check(name, True, None, None, None, "no design_speed_mps in [criteria]", skipped=True)
+            for name in ROLL_CHECKS
+        ]
+    g = crit.gravity_mps2
+    s = frames.s_m
+    rate = tilt_setpoint_rate(frames, v, g)
+    breaks = np.asarray(guideway.layout.smoothness_breaks_s_m(), dtype=float)
+    # an interval [a, b] touching a break may mix the two sides of a jump (a sample on a
+    # joint can round into either piece): leave it out
+    straddles = np.searchsorted(breaks, s[1:], "right") > np.searchsorted(breaks, s[:-1], "left")
+    ds = np.diff(s)
+    inside = ~straddles & (ds > 0)
+    accel = np.zeros(max(len(s) - 1, 1))
+    accel[: len(ds)][inside] = np.abs(np.diff(rate))[inside] / ds[inside]
+    accel = np.degrees(v * v * accel)
+    mid = 0.5 * (s[:-1] + s[1:]) if len(s) > 1 else s
+    checks = [_limit_check("roll_accel", accel, mid, crit.max_roll_accel_degps2)]
+    if breaks.size:
+        left = guideway.evaluate(breaks, side="left")
+        right = guideway.evaluate(breaks, side="right")
+        jumps = np.degrees(
+            v * np.abs(tilt_setpoint_rate(right, v, g) - tilt_setpoint_rate(left, v, g))
+        )
+    else:
+        jumps = np.zeros(1)
+        breaks = np.array([math.nan])
+    worst, at = _worst(jumps, breaks)
+    count = int(np.sum(jumps > 1e-6))
+    msg = (
+        f"the roll rate jumps at {count} joint(s): roll acceleration is unbounded there "
+        "(a clothoid's ends; Bloss, cosine, sine or Helmert transitions avoid it)"
+        if count
+        else ""
+    )
+    checks.append(Check("roll_rate_jump", True, worst, None, at, msg))
+    return checks
 
 
 def design_checks(frames: Frames, crit: Criteria) -> list[Check]:

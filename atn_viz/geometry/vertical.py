@@ -1,7 +1,9 @@
 """The vertical profile: constant grades joined by vertical transitions, in horizontal distance.
 
 Transitions are the smooth kind (grade follows a cubic smoothstep, so vertical curvature
-rises from and returns to zero) or the road/rail parabolic kind (curvature jumps at the ends).
+rises from and returns to zero), or the road/rail kinds whose curvature jumps at the ends:
+the parabolic curve (IFC PARABOLICARC, LandXML ParaCurve) and the circular arc (IFC
+CIRCULARARC, LandXML CircCurve).
 """
 
 from __future__ import annotations
@@ -18,35 +20,59 @@ from atn_viz.geometry.arclength import ArcLengthMap
 
 Array = NDArray[np.float64]
 
-CURVE_KINDS = ("smooth", "parabolic")
+CURVE_KINDS = ("smooth", "parabolic", "circular")
 
 
 @dataclass(frozen=True)
 class Vertex:
-    """A vertex of the tangent polygon (a PVI): horizontal station, elevation, curve length."""
+    """A vertex of the tangent polygon (a PVI): horizontal station, elevation, curve length.
+
+    ``curve_m`` is the curve's horizontal length and ``kind`` its kind ("": the profile's).
+    A smooth or parabolic curve is centred on the PVI; a circular one reaches back
+    ``T cos α₁`` and on ``T cos α₂`` (tangent length ``T``, grade angles ``α``).
+    """
 
     station_m: float
     elevation_m: float
     curve_m: float = 0.0
     name: str = ""
+    kind: str = ""
+
+
+def circular_radius_m(curve_m: float, grade_in: float, grade_out: float) -> float:
+    """Radius of the circular vertical curve of horizontal length ``curve_m`` between grades."""
+    a1, a2 = math.atan(grade_in), math.atan(grade_out)
+    return curve_m / abs(math.sin(a2) - math.sin(a1))
+
+
+def curve_reach_m(v: Vertex, kind: str, grade_in: float, grade_out: float) -> tuple[float, float]:
+    """Horizontal reach of the curve at ``v`` before and after its station."""
+    if kind != "circular" or v.curve_m == 0.0 or grade_in == grade_out:
+        return 0.5 * v.curve_m, 0.5 * v.curve_m
+    a1, a2 = math.atan(grade_in), math.atan(grade_out)
+    T = circular_radius_m(v.curve_m, grade_in, grade_out) * math.tan(0.5 * abs(a2 - a1))
+    return T * math.cos(a1), T * math.cos(a2)
 
 
 class VerticalProfile:
-    """``z(u)`` from a tangent polygon with a transition of given length centred on each vertex.
+    """``z(u)`` from a tangent polygon with a vertical curve at each vertex.
 
     Parameters
     ----------
     vertices : list of Vertex
         Increasing stations; the first and last are the profile's ends (their curves
         must be 0), the others are PVIs.
-    kind : {"smooth", "parabolic"}
+    kind : {"smooth", "parabolic", "circular"}
+        The curve kind of vertices that do not name their own.
     """
 
     def __init__(self, vertices: list[Vertex], kind: str = "smooth"):
-        if kind not in CURVE_KINDS:
-            raise InputError(
-                f"expected one of {CURVE_KINDS}, got {kind!r}", key="vertical_curve_kind"
-            )
+        for v in [*vertices, Vertex(0.0, 0.0, kind=kind)]:
+            if v.kind and v.kind not in CURVE_KINDS:
+                raise InputError(
+                    f"expected one of {CURVE_KINDS}, got {v.kind!r}",
+                    key=f"{v.name}.kind" if v.name else "vertical_curve_kind",
+                )
         self.kind = kind
         self.vertices = vertices
         u = [v.station_m for v in vertices]
@@ -61,35 +87,50 @@ class VerticalProfile:
             for a, b in itertools.pairwise(vertices)
         ]
         self.start_grade = grades[0]
+        kinds = [v.kind or kind for v in vertices]
+        reach = [(0.0, 0.0)]
+        reach += [
+            curve_reach_m(vertices[i], kinds[i], grades[i - 1], grades[i])
+            for i in range(1, len(vertices) - 1)
+        ]
+        reach.append((0.0, 0.0))
         pieces: list[tuple[float, float, list[float]]] = []  # (u_a, u_b, z-polynomial in t)
+        #: circular pieces by index: (u_c, z_c, R, +1 sag / −1 crest)
+        self.circles: dict[int, tuple[float, float, float, float]] = {}
         cursor_u, cursor_z = u[0], vertices[0].elevation_m
         for i in range(1, len(vertices) - 1):
             v, g1, g2 = vertices[i], grades[i - 1], grades[i]
-            half = 0.5 * v.curve_m
-            ua, ub = v.station_m - half, v.station_m + half
+            before, after = reach[i]
+            ua, ub = v.station_m - before, v.station_m + after
             if ua < cursor_u - 1e-9:
                 prev = vertices[i - 1].name or "the start"
                 raise InputError(
                     f"vertical curve ({v.curve_m:g} m) overlaps {prev}'s", key=v.name or None
                 )
             nxt = vertices[i + 1]
-            nxt_half = 0.5 * nxt.curve_m if i + 1 < len(vertices) - 1 else 0.0
-            if ub > nxt.station_m - nxt_half + 1e-9:
+            if ub > nxt.station_m - reach[i + 1][0] + 1e-9:
                 what = "the end of the profile" if i + 1 == len(vertices) - 1 else nxt.name
                 raise InputError(
                     f"vertical curve ({v.curve_m:g} m) runs into {what}", key=v.name or None
                 )
-            za = v.elevation_m - g1 * half
+            za = v.elevation_m - g1 * before
             if ua > cursor_u:
                 pieces.append((cursor_u, ua, [cursor_z, g1]))
             if v.curve_m > 0:
-                L = v.curve_m
-                if kind == "smooth":
+                L = ub - ua
+                if kinds[i] == "smooth":
                     poly = [za, g1, 0.0, (g2 - g1) / L**2, -(g2 - g1) / (2 * L**3)]
-                else:
+                elif kinds[i] == "parabolic" or g1 == g2:
                     poly = [za, g1, (g2 - g1) / (2 * L)]
+                else:
+                    R = circular_radius_m(v.curve_m, g1, g2)
+                    sign = 1.0 if g2 > g1 else -1.0
+                    a1 = math.atan(g1)
+                    uc, zc = ua - sign * R * math.sin(a1), za + sign * R * math.cos(a1)
+                    self.circles[len(pieces)] = (uc, zc, R, sign)
+                    poly = [za, g1]  # placeholder: the circle table is what is evaluated
                 pieces.append((ua, ub, poly))
-            cursor_u, cursor_z = ub, v.elevation_m + g2 * half
+            cursor_u, cursor_z = ub, v.elevation_m + g2 * after
         pieces.append((cursor_u, u[-1], [cursor_z, grades[-1]]))
         self.end_grade = grades[-1]
         self.edges = np.array([p[0] for p in pieces] + [pieces[-1][1]])
@@ -101,8 +142,11 @@ class VerticalProfile:
         for _ in range(4):
             c = self._dcoef[-1]
             self._dcoef.append(c[:, 1:] * np.arange(1, c.shape[1])[None, :])
+        self._circle_pieces = np.array(sorted(self.circles), dtype=np.intp)
         # the speed on a piece depends only on its slope coefficients: reuse unchanged fits
-        keys = [tuple(row[1:]) for row in self.coef.tolist()]
+        keys: list[tuple[float, ...]] = [tuple(row[1:]) for row in self.coef.tolist()]
+        for i, (uc, _, R, sign) in self.circles.items():
+            keys[i] = (math.inf, R, sign, float(self.edges[i] - uc))
         self.arc = ArcLengthMap(self.edges, self._speed, keys)
         if not math.isfinite(self.arc.length):
             raise InputError(
@@ -114,16 +158,39 @@ class VerticalProfile:
         return self.edges[1:-1].copy()
 
     def _speed(self, u: Array, idx: NDArray[np.intp]) -> Array:
-        t = u - self.edges[idx]
-        g = _horner(self._dcoef[1], idx, t)
+        g = self._derivatives(u, idx, 1)[1]
         return np.sqrt(1.0 + g * g)
 
     def evaluate(self, u: Array, side: str = "right", order: int = 4) -> list[Array]:
         """``[z, z', z'', z''', z'''']`` (derivatives in ``u``) at stations ``u``."""
         u = np.asarray(u, dtype=float)
-        idx = self.arc.piece_of_p(u, side)
+        return self._derivatives(u, self.arc.piece_of_p(u, side), order)
+
+    def _derivatives(self, u: Array, idx: NDArray[np.intp], order: int) -> list[Array]:
         t = u - self.edges[idx]
-        return [_horner(self._dcoef[k], idx, t) for k in range(order + 1)]
+        out = [_horner(self._dcoef[k], idx, t) for k in range(order + 1)]
+        if self._circle_pieces.size:
+            on = np.flatnonzero(np.isin(idx, self._circle_pieces))
+            if on.size:
+                table = np.array([self.circles[int(i)] for i in idx[on]])
+                jet = _circle_jet(u[on] - table[:, 0], table[:, 1], table[:, 2], table[:, 3])
+                for k in range(order + 1):
+                    out[k][on] = jet[k]
+        return out
+
+
+def _circle_jet(w: Array, zc: Array, R: Array, sign: Array) -> list[Array]:
+    """``z`` and four derivatives of ``z = z_c − sign·√(R² − w²)``, ``w = u − u_c``."""
+    r2 = R * R - w * w
+    r = np.sqrt(r2)
+    R2 = R * R
+    return [
+        zc - sign * r,
+        sign * w / r,
+        sign * R2 / (r2 * r),
+        sign * 3.0 * R2 * w / (r2 * r2 * r),
+        sign * 3.0 * R2 * (r2 + 5.0 * w * w) / (r2 * r2 * r2 * r),
+    ]
 
 
 def _horner(coef: Array, idx: NDArray[np.intp], t: Array) -> Array:

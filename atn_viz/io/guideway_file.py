@@ -16,9 +16,15 @@ from atn_viz.errors import InputError
 from atn_viz.geometry.bank import BankProfile
 from atn_viz.geometry.criteria import Criteria
 from atn_viz.geometry.guideway import FRAME_KINDS, AnalyticLayout, Guideway, TableLayout
-from atn_viz.geometry.horizontal import SEGMENT_KINDS, HorizontalAlignment, Segment
-from atn_viz.geometry.pi_layout import ControlPoint, solve_points
+from atn_viz.geometry.horizontal import (
+    SEGMENT_KINDS,
+    TRANSITION_SHAPES,
+    HorizontalAlignment,
+    Segment,
+)
+from atn_viz.geometry.pi_layout import SPIRAL_KINDS, ControlPoint, solve_points
 from atn_viz.geometry.point_table import SPLINE_DEGREES, PointSpline
+from atn_viz.geometry.transitions import SHAPES
 from atn_viz.geometry.vertical import CURVE_KINDS, Vertex, VerticalProfile
 from atn_viz.io.fields import Fields, read_input_text, read_toml
 
@@ -30,8 +36,9 @@ CLOSURE_INPUT_RAD = 1e-6
 END_SNAP_M = 1e-3
 
 
-def load_guideway(path: str | Path) -> Guideway:
-    """Read and build a guideway file.
+def load_guideway(path: str | Path, alignment: str | None = None) -> Guideway:
+    """Read and build a guideway file: TOML, or IFC 4.3 (``.ifc``) and LandXML 1.2 (``.xml``)
+    (docs/interchange.md), whose ``alignment`` names one of several.
 
     Raises
     ------
@@ -39,6 +46,12 @@ def load_guideway(path: str | Path) -> Guideway:
         One line naming the file and the key for anything malformed or impossible.
     """
     path = Path(path)
+    if path.suffix.lower() in (".ifc", ".xml"):
+        from atn_viz.io.interchange import load_alignment
+
+        return load_alignment(path, alignment)
+    if alignment is not None:
+        raise InputError("alignment names one of an IFC or LandXML file's alignments", str(path))
     return guideway_from_dict(read_toml(path), source=str(path), base_dir=path.parent)
 
 
@@ -74,6 +87,9 @@ def _build(
     closed = top.take_bool("closed", False)
     frame = top.take_str("frame", "vertical", FRAME_KINDS)
     curve_kind = top.take_str("vertical_curve_kind", "smooth", CURVE_KINDS)
+    start_station = top.take_float(
+        "start_station_m", 0.0, minimum=-limits.MAX_COORDINATE_M, maximum=limits.MAX_COORDINATE_M
+    )
     criteria = _criteria(top.take_table("criteria"))
     layouts = [k for k in ("segments", "pi", "points") if top.has(k)]
     if top.has("start") and "segments" not in layouts:
@@ -84,13 +100,13 @@ def _build(
             None, f"exactly one layout is needed: [[segments]], [[pi]] or [points] (found {found})"
         )
     kind = layouts[0]
-    bank = _bank(top.take_tables("bank"))
+    bank = _bank(top.take_tables("bank"), start_station)
     points: list[ControlPoint] = []
     curves = []
     layout: AnalyticLayout | TableLayout
     files = [source]
     if kind == "segments":
-        layout = _segments_layout(top, closed, curve_kind, bank)
+        layout = _segments_layout(top, closed, curve_kind, bank, start_station)
     elif kind == "pi":
         if top.has("pvi"):
             raise top.error("pvi", "not used with [[pi]]: elevations come from each point's z")
@@ -153,6 +169,7 @@ def _build(
         points=points,
         curves=curves,
         files=tuple(files),
+        start_station_m=start_station,
     )
 
 
@@ -187,14 +204,22 @@ def _criteria(table: Fields | None) -> Criteria:
     return Criteria(**values)  # type: ignore[arg-type]
 
 
-def _bank(rows: list[Fields]) -> BankProfile:
-    stations, angles = [], []
+def _station(row: Fields, start_station: float) -> float:
+    """A row's ``station_m`` as horizontal distance from the start of the alignment."""
+    low = start_station
+    station = row.take_float("station_m", minimum=low, maximum=low + limits.MAX_LENGTH_M)
+    return station - start_station
+
+
+def _bank(rows: list[Fields], start_station: float) -> BankProfile:
+    stations, angles, shapes = [], [], []
     for row in rows:
-        stations.append(row.take_float("station_m", minimum=0.0, maximum=limits.MAX_LENGTH_M))
+        stations.append(_station(row, start_station))
         bank_deg = row.take_float("bank_deg", minimum=-45.0, maximum=45.0)
         angles.append(math.radians(bank_deg))
+        shapes.append(row.take_str("shape", "cosine", SHAPES))
         row.done()
-    return BankProfile(stations, angles)
+    return BankProfile(stations, angles, shapes)
 
 
 def _segment(f: Fields) -> Segment:
@@ -207,18 +232,19 @@ def _segment(f: Fields) -> Segment:
         turn = f.take_str("turn", choices=("left", "right"))
         seg = Segment.arc(length, (1.0 if turn == "left" else -1.0) / radius)
     else:
+        assert kind in TRANSITION_SHAPES
         k_max = 1.0 / limits.MIN_RADIUS_M
         k0 = f.take_float("start_curvature_1pm", 0.0, minimum=-k_max, maximum=k_max)
         k1 = f.take_float("end_curvature_1pm", 0.0, minimum=-k_max, maximum=k_max)
         if k0 == k1:
-            raise f.error("end_curvature_1pm", "a spiral's curvature must change along it")
-        seg = Segment.spiral(length, k0, k1)
+            raise f.error("end_curvature_1pm", f"a {kind}'s curvature must change along it")
+        seg = Segment.spiral(length, k0, k1, kind)
     f.done()
     return seg
 
 
 def _segments_layout(
-    top: Fields, closed: bool, curve_kind: str, bank: BankProfile
+    top: Fields, closed: bool, curve_kind: str, bank: BankProfile, start_station: float
 ) -> AnalyticLayout:
     start = top.take_table("start", required=True)
     assert start is not None
@@ -240,11 +266,12 @@ def _segments_layout(
     vertices = [Vertex(0.0, start_z, 0.0, "the start")]
     end: Vertex | None = None
     for row in pvi_rows:
-        station = row.take_float("station_m", minimum=0.0, maximum=limits.MAX_LENGTH_M)
+        station = _station(row, start_station)
         elevation = row.take_float(
             "elevation_m", minimum=-limits.MAX_COORDINATE_M, maximum=limits.MAX_COORDINATE_M
         )
         curve = _take_length(row, "curve_m", optional=True)
+        pvi_kind = row.take_str("kind", "", CURVE_KINDS) if row.has("kind") else ""
         row.done()
         if end is not None:
             raise row.error("station_m", f"comes after the PVI at the end ({end.name})")
@@ -270,7 +297,7 @@ def _segments_layout(
                     f"{station:.6g} m must lie at least {limits.MIN_LENGTH_M:g} m after "
                     f"{vertices[-1].name} ({vertices[-1].station_m:.6g} m)",
                 )
-            vertices.append(Vertex(station, elevation, curve, row.prefix))
+            vertices.append(Vertex(station, elevation, curve, row.prefix, pvi_kind))
     if end is not None:
         end_z = end.elevation_m
     elif closed:
@@ -369,9 +396,10 @@ def _control_point(f: Fields) -> ControlPoint:
     radius = _take_radius(f, "radius_m", optional=True)
     spiral = _take_length(f, "spiral_m", optional=True)
     vcurve = _take_length(f, "vertical_curve_m", optional=True)
+    spiral_kind = f.take_str("spiral_kind", "clothoid", tuple(SPIRAL_KINDS))
     f.done()
     try:
-        return ControlPoint((pos[0], pos[1], pos[2]), radius, spiral, vcurve)
+        return ControlPoint((pos[0], pos[1], pos[2]), radius, spiral, vcurve, spiral_kind)
     except InputError as exc:
         raise exc.located(f.source, f.prefix) from None
 

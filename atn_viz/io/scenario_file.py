@@ -47,11 +47,14 @@ def load_scenario(path: str | Path) -> tuple[Scenario, Guideway | None]:
 
 
 def _guideway(f: Fields, key: str, base: Path) -> Guideway:
+    """The guideway a ``guideway =`` key names; ``alignment =`` beside it picks one of an
+    IFC or LandXML file's alignments."""
     name = f.take_str(key)
     gpath = base / name
     if not gpath.is_file():
         raise f.error(key, f"guideway file not found: {gpath}")
-    return load_guideway(gpath)
+    alignment = f.take_str("alignment") if f.has("alignment") else None
+    return load_guideway(gpath, alignment)
 
 
 def _vehicle(f: Fields | None, base: Vehicle | None = None, allow_model: bool = True) -> Vehicle:

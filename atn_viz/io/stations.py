@@ -15,7 +15,7 @@ Array = NDArray[np.float64]
 
 STATION_COLUMNS = (
     "s_m,x_m,y_m,z_m,Sx_x,Sx_y,Sx_z,Sy_x,Sy_y,Sy_z,Sz_x,Sz_y,Sz_z,"
-    "k_x_1pm,k_y_1pm,k_z_1pm,curvature_1pm,grade"
+    "k_x_1pm,k_y_1pm,k_z_1pm,curvature_1pm,grade,station_m"
 ).split(",")
 
 
@@ -41,7 +41,7 @@ def station_grid(guideway: Guideway, step_m: float = 1.0) -> Array:
 
 
 def station_table(guideway: Guideway, step_m: float = 1.0) -> Array:
-    """Rows of :data:`STATION_COLUMNS`, shape (n, 18)."""
+    """Rows of :data:`STATION_COLUMNS`, shape (n, 19)."""
     fr = guideway.evaluate(station_grid(guideway, step_m))
     n = len(fr)
     return (
@@ -53,6 +53,7 @@ def station_table(guideway: Guideway, step_m: float = 1.0) -> Array:
                 fr.k_1pm,
                 fr.curvature_1pm,
                 fr.grade,
+                guideway.station_m(fr.s_m),
             ]
         )
         + 0.0

@@ -36,6 +36,7 @@ CRITERIA_KEYS = (
     "max_tilt_deg",
     "max_lateral_jerk_mps3",
     "max_roll_rate_degps",
+    "max_roll_accel_degps2",
     "max_grade",
     "max_vertical_accel_mps2",
 )

@@ -1,0 +1,65 @@
+"""Transition shapes: how curvature (or bank) runs from one value to another over a length.
+
+A shape is ``g(x)`` on ``x ∈ [0, 1]`` with ``g(0) = 0``, ``g(1) = 1``; a transition from
+``a`` to ``b`` over ``L`` is ``a + (b − a) g(u / L)``. The clothoid's ``g`` is linear; Bloss,
+cosine, sine and Helmert shapes have zero slope at both ends, so the curvature rate (and a
+tilting cabin's roll acceleration) is continuous where they meet arcs and straights
+(docs/geometry.md, "Transition shapes"; IFC 4.3 IfcAlignmentHorizontalSegmentTypeEnum).
+Every shape here has ``∫₀¹ g = 1/2``: a transition turns the heading by ``L (a + b) / 2``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+#: the shapes, by the name files use (``"linear"`` is the clothoid's)
+SHAPES = ("linear", "bloss", "cosine", "sine", "helmert")
+#: shapes whose ``g''`` jumps inside (at ``x = 1/2``): quadrature and smoothness breaks split there
+SPLIT_AT_HALF = frozenset({"helmert"})
+
+_PI = np.pi
+
+
+def shape_jet(shape: str, x: Array) -> tuple[Array, Array, Array, Array]:
+    """``g, g', g'', g'''`` of ``shape`` at ``x`` (derivatives in ``x``)."""
+    x = np.asarray(x, dtype=float)
+    one, zero = np.ones_like(x), np.zeros_like(x)
+    if shape == "linear":
+        return x.copy(), one, zero, zero
+    if shape == "bloss":  # 3x² − 2x³
+        return x * x * (3.0 - 2.0 * x), 6.0 * x * (1.0 - x), 6.0 - 12.0 * x, -12.0 * one
+    if shape == "cosine":  # (1 − cos πx) / 2
+        s, c = np.sin(_PI * x), np.cos(_PI * x)
+        return 0.5 * (1.0 - c), 0.5 * _PI * s, 0.5 * _PI**2 * c, -0.5 * _PI**3 * s
+    if shape == "sine":  # x − sin(2πx) / 2π
+        s, c = np.sin(2 * _PI * x), np.cos(2 * _PI * x)
+        return x - s / (2 * _PI), 1.0 - c, 2 * _PI * s, 4 * _PI**2 * c
+    if shape == "helmert":  # 2x² to the middle, then 1 − 2(1 − x)²
+        first = x < 0.5
+        y = 1.0 - x
+        g = np.where(first, 2.0 * x * x, 1.0 - 2.0 * y * y)
+        d1 = np.where(first, 4.0 * x, 4.0 * y)
+        d2 = np.where(first, 4.0, -4.0)
+        return g, d1, d2, zero
+    raise ValueError(f"unknown transition shape {shape!r}")
+
+
+def shape_integral(shape: str, x: Array) -> Array:
+    """``G(x) = ∫₀ˣ g``: the heading a transition has turned, in units of ``(b − a) L``."""
+    x = np.asarray(x, dtype=float)
+    if shape == "linear":
+        return 0.5 * x * x
+    if shape == "bloss":
+        return x**3 - 0.5 * x**4
+    if shape == "cosine":
+        return 0.5 * x - np.sin(_PI * x) / (2 * _PI)
+    if shape == "sine":
+        # written as 0.5 x² − sin²(πx) / 2π², which loses no digits near x = 0
+        return 0.5 * x * x - np.sin(_PI * x) ** 2 / (2 * _PI**2)
+    if shape == "helmert":
+        y = 1.0 - x
+        return np.where(x < 0.5, 2.0 * x**3 / 3.0, x - 0.5 + 2.0 * y**3 / 3.0)
+    raise ValueError(f"unknown transition shape {shape!r}")

@@ -1,0 +1,563 @@
+"""IFC 4.3 alignments through IfcOpenShell: read the business logic, write both layers.
+
+Reading takes ``IfcAlignmentHorizontal``, ``IfcAlignmentVertical`` and ``IfcAlignmentCant``
+segments exactly into :class:`~atn_viz.io.alignment.AlignmentData`; writing uses
+``ifcopenshell.api.alignment``, which also builds the geometric representation viewers
+draw (docs/interchange.md, "IFC 4.3").
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import math
+import re
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from atn_viz import limits
+from atn_viz.errors import InputError
+from atn_viz.geometry.guideway import AnalyticLayout, Guideway
+from atn_viz.geometry.horizontal import HorizontalAlignment, Segment
+from atn_viz.geometry.vertical import Vertex, VerticalProfile, curve_reach_m
+from atn_viz.io.alignment import JOIN_GAP_M, AlignmentData, alignment_of, check_joins
+from atn_viz.io.fields import read_input_text
+from atn_viz.io.output import write_atomically
+
+SCHEMA = "IFC4X3_ADD2"
+#: horizontal segment types and the segment kinds they become
+HORIZONTAL_KINDS = {
+    "LINE": "straight",
+    "CIRCULARARC": "arc",
+    "CLOTHOID": "spiral",
+    "BLOSSCURVE": "bloss",
+    "COSINECURVE": "cosine",
+    "SINECURVE": "sine",
+    "HELMERTCURVE": "helmert",
+}
+IFC_TYPE_OF_KIND = {v: k for k, v in HORIZONTAL_KINDS.items()}
+#: cant segment types and the bank ramp shapes they become
+CANT_SHAPES = {
+    "CONSTANTCANT": "linear",
+    "LINEARTRANSITION": "linear",
+    "BLOSSCURVE": "bloss",
+    "COSINECURVE": "cosine",
+    "SINECURVE": "sine",
+    "HELMERTCURVE": "helmert",
+}
+CANT_TYPE_OF_SHAPE = {v: k for k, v in CANT_SHAPES.items() if k != "CONSTANTCANT"}
+#: the rail-head distance written with bank (a guideway has no rails: 1 m makes cant = sin φ)
+RAIL_HEAD_DISTANCE_M = 1.0
+PSET = "AtnViz_Guideway"
+
+
+def open_ifc(path: Path) -> Any:
+    """The parsed file; IFC4X3 (buildingSMART's reference files) is read as IFC4X3_ADD2."""
+    import ifcopenshell
+
+    source = str(path)
+    text = read_input_text(path, "IFC file")
+    if not text.strip():
+        raise InputError("the file is empty", source)
+    m = re.search(r"FILE_SCHEMA\s*\(\s*\(\s*'([^']*)'", text[:20000], re.IGNORECASE)
+    if m is None:
+        raise InputError("not an IFC (STEP) file: no FILE_SCHEMA in its header", source)
+    schema = m.group(1).upper()
+    if schema not in ("IFC4X3", SCHEMA):
+        raise InputError(
+            f"schema {schema[:40]}: atn-viz reads IFC 4.3 alignments ({SCHEMA})",
+            source,
+            "FILE_SCHEMA",
+        )
+    if schema == "IFC4X3":
+        text = text[: m.start(1)] + SCHEMA + text[m.end(1) :]
+    try:
+        return ifcopenshell.file.from_string(text)
+    except Exception as exc:  # IfcOpenShell raises its own error types for bad STEP
+        reason = str(exc).splitlines()[0][:160] if str(exc) else type(exc).__name__
+        raise InputError(f"not a readable IFC (STEP) file ({reason})", source) from None
+
+
+def read_ifc(path: Path) -> list[tuple[AlignmentData, list[str]]]:
+    """Every ``IfcAlignment`` in the file, with notes on what was read inexactly."""
+    f = open_ifc(path)
+    return [_read_alignment(f, a, str(path)) for a in alignments(f, str(path))]
+
+
+def alignments(f: Any, source: str) -> list[Any]:
+    """The file's top-level alignments, checked for names (missing, repeated)."""
+    import ifcopenshell.api.alignment as al
+
+    found = [a for a in f.by_type("IfcAlignment") if al.get_parent_alignment(a) is None]
+    if not found:
+        raise InputError("no IfcAlignment in the file", source)
+    names: set[str] = set()
+    for a in found:
+        if not a.Name:
+            raise InputError("an IfcAlignment has no Name", source, f"#{a.id()}")
+        if a.Name in names:
+            raise InputError(f"two alignments are named {a.Name!r}", source, f"#{a.id()}")
+        names.add(a.Name)
+    return found
+
+
+def _units(f: Any) -> tuple[float, float]:
+    import ifcopenshell.util.unit
+
+    return (
+        float(ifcopenshell.util.unit.calculate_unit_scale(f)),
+        float(ifcopenshell.util.unit.calculate_unit_scale(f, "PLANEANGLEUNIT")),
+    )
+
+
+def _finite(entity: Any, attr: str, source: str, where: str, default: float | None = None) -> float:
+    value = getattr(entity, attr)
+    if value is None:
+        if default is not None:
+            return default
+        raise InputError(f"{attr} is missing", source, where)
+    x = float(value)
+    if not math.isfinite(x) or abs(x) > limits.MAX_MAGNITUDE:
+        raise InputError(f"{attr} = {x:g} is not a usable number", source, where)
+    return x
+
+
+def _curvature(radius: float) -> float:
+    """IFC radius (signed, + turns left; 0 = infinite) as curvature."""
+    return 0.0 if radius == 0.0 else 1.0 / radius
+
+
+def _read_alignment(f: Any, a: Any, source: str) -> tuple[AlignmentData, list[str]]:
+    import ifcopenshell.api.alignment as al
+
+    name = a.Name
+    length_scale, angle_scale = _units(f)
+    horizontal = al.get_horizontal_layout(a)
+    if horizontal is None:
+        raise InputError("has no horizontal layout (IfcAlignmentHorizontal)", source, name)
+    segments: list[Segment] = []
+    stated: list[tuple[float, float, float]] = []
+    notes: list[str] = []
+    for i, seg in enumerate(al.get_layout_segments(horizontal)):
+        p = seg.DesignParameters
+        where = f"{name}: IfcAlignmentHorizontalSegment {i + 1} (#{p.id()})"
+        kind = HORIZONTAL_KINDS.get(str(p.PredefinedType))
+        L = _finite(p, "SegmentLength", source, where) * length_scale
+        if L == 0.0:
+            continue  # the layout's closing zero-length segment
+        if kind is None:
+            raise InputError(
+                f"segment type {p.PredefinedType} is not supported (atn-viz reads "
+                f"{', '.join(HORIZONTAL_KINDS)})",
+                source,
+                where,
+            )
+        if not limits.MIN_LENGTH_M <= L <= limits.MAX_LENGTH_M:
+            raise InputError(f"SegmentLength {L:g} m is out of range", source, where)
+        k0 = _curvature(_finite(p, "StartRadiusOfCurvature", source, where, 0.0) * length_scale)
+        k1 = _curvature(_finite(p, "EndRadiusOfCurvature", source, where, 0.0) * length_scale)
+        if max(abs(k0), abs(k1)) > 1.0 / limits.MIN_RADIUS_M:
+            raise InputError(f"a radius under {limits.MIN_RADIUS_M:g} m", source, where)
+        if kind == "arc" and k0 != k1:  # IFC 4.3: an arc's radius is its start radius
+            notes.append(
+                f"{where}: EndRadiusOfCurvature differs from StartRadiusOfCurvature; the arc "
+                "has the start radius, as IFC 4.3 defines it"
+            )
+            k1 = k0
+        if kind != "straight" and k0 == k1:
+            kind = "straight" if k0 == 0.0 else "arc"
+        if kind == "straight":
+            k0 = k1 = 0.0
+        segments.append(Segment(kind, L, k0, k1))
+        xy = p.StartPoint.Coordinates if p.StartPoint is not None else (0.0, 0.0)
+        direction = _finite(p, "StartDirection", source, where, 0.0) * angle_scale
+        stated.append((float(xy[0]) * length_scale, float(xy[1]) * length_scale, direction))
+    if not segments:
+        raise InputError("the horizontal layout has no segments", source, name)
+    data = AlignmentData(name, stated[0][:2], stated[0][2], segments)
+    check_joins(name, data, stated, source, "IfcAlignmentHorizontalSegment")
+    data.vertices = _read_vertical(al.get_vertical_layout(a), data, length_scale, source, name)
+    cant = al.get_cant_layout(a)
+    if cant is not None:
+        data.bank, note = _read_cant(cant, data, length_scale, source, name)
+        notes += note
+    try:
+        data.start_station_m = float(al.get_alignment_start_station(f, a)) * length_scale
+    except Exception:  # a referent IfcOpenShell cannot place: stationing from 0
+        data.start_station_m = 0.0
+    data.extras = _read_pset(a)
+    return data, notes
+
+
+def _read_vertical(
+    layout: Any, data: AlignmentData, scale: float, source: str, name: str
+) -> list[Vertex]:
+    import ifcopenshell.api.alignment as al
+
+    L = data.length_m
+    if layout is None:
+        return [Vertex(0.0, 0.0, name="the start"), Vertex(L, 0.0, name="the end")]
+    rows = []
+    for i, seg in enumerate(al.get_layout_segments(layout)):
+        p = seg.DesignParameters
+        where = f"{name}: IfcAlignmentVerticalSegment {i + 1} (#{p.id()})"
+        length = _finite(p, "HorizontalLength", source, where) * scale
+        if length == 0.0:
+            continue
+        kind = str(p.PredefinedType)
+        if kind not in ("CONSTANTGRADIENT", "PARABOLICARC", "CIRCULARARC"):
+            raise InputError(
+                f"vertical segment type {kind} is not supported (atn-viz reads CONSTANTGRADIENT, "
+                "PARABOLICARC, CIRCULARARC)",
+                source,
+                where,
+            )
+        ua = _finite(p, "StartDistAlong", source, where) * scale
+        z = _finite(p, "StartHeight", source, where) * scale
+        g1 = _finite(p, "StartGradient", source, where)
+        g2 = g1 if kind == "CONSTANTGRADIENT" else _finite(p, "EndGradient", source, where)
+        for g in (g1, g2):
+            if abs(g) > limits.MAX_GRADE:
+                raise InputError(
+                    f"gradient {g:g} is steeper than {limits.MAX_GRADE:g}", source, where
+                )
+        rows.append((where, kind, ua, length, z, g1, g2))
+    if not rows:
+        raise InputError("the vertical layout has no segments", source, name)
+    if abs(rows[0][2]) > JOIN_GAP_M:
+        raise InputError(f"starts at {rows[0][2]:.6g} m, not at 0", source, rows[0][0])
+    vertices = [Vertex(0.0, rows[0][4], name="the start")]
+    cursor = 0.0
+    prev_grade = rows[0][5]
+    for where, kind, ua, length, z, g1, g2 in rows:
+        if abs(ua - cursor) > JOIN_GAP_M:
+            raise InputError(
+                f"does not join the segment before it: gap {abs(ua - cursor):.4g} m along",
+                source,
+                where,
+            )
+        if abs(g1 - prev_grade) > 1e-9 and kind == "CONSTANTGRADIENT" and ua > 0:
+            vertices.append(Vertex(ua, z, 0.0, where))  # a grade break without a curve
+        elif kind != "CONSTANTGRADIENT" and g1 != g2:
+            vkind = "parabolic" if kind == "PARABOLICARC" else "circular"
+            before, _ = curve_reach_m(Vertex(0.0, 0.0, length), vkind, g1, g2)
+            vertices.append(Vertex(ua + before, z + g1 * before, length, where, vkind))
+        cursor, prev_grade = ua + length, g2
+    # the end lies on the last grade line, which runs through the last vertex
+    end_z = vertices[-1].elevation_m + rows[-1][6] * (L - vertices[-1].station_m)
+    if abs(cursor - L) > JOIN_GAP_M:
+        raise InputError(
+            f"the vertical layout covers {cursor:.6g} m of a {L:.6g} m horizontal layout",
+            source,
+            f"{name}: IfcAlignmentVertical",
+        )
+    vertices.append(Vertex(L, end_z, name="the end"))
+    try:
+        profile = VerticalProfile(vertices, "parabolic")
+    except InputError as exc:
+        raise exc.located(source, f"{name}: IfcAlignmentVertical") from None
+    for where, _, ua, _, z, _, _ in rows:  # each segment's stated height must be on the profile
+        gap = abs(float(profile.evaluate(np.array([min(ua, L)]), order=0)[0][0]) - z)
+        if gap > JOIN_GAP_M:
+            raise InputError(
+                f"StartHeight is {gap:.4g} m off the segments before it", source, where
+            )
+    return vertices
+
+
+def _read_cant(
+    layout: Any, data: AlignmentData, scale: float, source: str, name: str
+) -> tuple[list[tuple[float, float, str]], list[str]]:
+    import ifcopenshell.api.alignment as al
+
+    d = _finite(layout, "RailHeadDistance", source, f"{name}: IfcAlignmentCant") * scale
+    if d <= 0:
+        raise InputError("RailHeadDistance must be > 0", source, f"{name}: IfcAlignmentCant")
+    rows: list[tuple[float, float, str]] = []
+    for i, seg in enumerate(al.get_layout_segments(layout)):
+        p = seg.DesignParameters
+        where = f"{name}: IfcAlignmentCantSegment {i + 1} (#{p.id()})"
+        length = _finite(p, "HorizontalLength", source, where) * scale
+        ua = _finite(p, "StartDistAlong", source, where) * scale
+        kind = str(p.PredefinedType)
+        if kind not in CANT_SHAPES:
+            raise InputError(
+                f"cant segment type {kind} is not supported "
+                f"(atn-viz reads {', '.join(CANT_SHAPES)})",
+                source,
+                where,
+            )
+
+        a0 = _cant_angle(p, "Start", d, scale, source, where)
+        a1 = a0 if kind == "CONSTANTCANT" else _cant_angle(p, "End", d, scale, source, where)
+        if rows and abs(rows[-1][0] - ua) <= JOIN_GAP_M:
+            if abs(rows[-1][1] - a0) > 1e-9:
+                raise InputError("the cant jumps where this segment starts", source, where)
+        else:
+            rows.append((ua, a0, "cosine"))
+        if length > 0:
+            rows.append((ua + length, a1, CANT_SHAPES[kind]))
+    notes = []
+    if any(a != b for (_, a, _), (_, b, _) in itertools.pairwise(rows)):
+        notes.append(
+            f"{name}: cant ramps (in rail height) read as ramps of the bank angle with the same "
+            "shape; the angle differs from asin(cant/d) inside them by < φ³/6"
+        )
+    return rows, notes
+
+
+def _cant_angle(p: Any, end: str, d: float, scale: float, source: str, where: str) -> float:
+    """Bank angle from a cant segment's rail heights at one end (left up = positive)."""
+    cl = _finite(p, f"{end}CantLeft", source, where, 0.0) * scale
+    cr = _finite(p, f"{end}CantRight", source, where, 0.0) * scale
+    ratio = (cl - cr) / d
+    if abs(ratio) > math.sin(math.radians(45.0)):
+        raise InputError(f"cant {cl - cr:.4g} m banks more than 45°", source, where)
+    return math.asin(ratio)
+
+
+def _read_pset(a: Any) -> dict[str, Any]:
+    import ifcopenshell.util.element
+
+    props = ifcopenshell.util.element.get_psets(a).get(PSET, {})
+    out: dict[str, Any] = {}
+    if isinstance(props.get("Closed"), bool):
+        out["closed"] = props["Closed"]
+    if props.get("Frame") in ("vertical", "frenet"):
+        out["frame"] = props["Frame"]
+    return out
+
+
+def representation_gap(
+    path: Path, alignment: str, guideway: Guideway
+) -> tuple[float, float] | None:
+    """Largest distance between the file's geometric representation (evaluated by
+    IfcOpenShell) and the guideway built from its business logic, and the horizontal
+    distance where it occurs; ``None`` when the file has no representation."""
+    import ifcopenshell.geom
+    from ifcopenshell import ifcopenshell_wrapper as wrapper
+
+    f = open_ifc(path)
+    a = next(x for x in alignments(f, str(path)) if x.Name == alignment)
+    curve = None
+    for rep in a.Representation.Representations if a.Representation else []:
+        for item in rep.Items:
+            if item.is_a("IfcGradientCurve") or item.is_a("IfcSegmentedReferenceCurve"):
+                curve = item
+            elif item.is_a("IfcCompositeCurve") and curve is None:
+                curve = item
+    if curve is None or not curve.Segments:
+        return None
+    settings = ifcopenshell.geom.settings()
+    evaluator = wrapper.function_item_evaluator(settings, wrapper.map_shape(settings, curve))
+    layout = guideway.layout
+    assert isinstance(layout, AnalyticLayout)  # read from business logic: segments
+    L = layout.horizontal_length_m
+    u = np.unique(np.concatenate([np.linspace(0.0, L, min(20001, int(L) + 2)), layout.joints_u()]))
+    scale, _ = _units(f)
+    theirs = np.array([np.array(evaluator.evaluate(float(x) / scale))[:3, 3] for x in u]) * scale
+    hp = layout.horizontal.evaluate(u)
+    z = layout.profile.evaluate(u, order=0)[0]
+    ours = np.stack([hp.x_m, hp.y_m, z], axis=1)
+    three_d = curve.is_a("IfcGradientCurve") or curve.is_a("IfcSegmentedReferenceCurve")
+    gap = np.linalg.norm((theirs - ours)[:, : 3 if three_d else 2], axis=1)
+    i = int(np.argmax(gap))
+    return float(gap[i]), float(u[i])
+
+
+def write_ifc(guideway: Guideway, path: Path) -> list[str]:
+    """Write the guideway as an IFC4X3_ADD2 alignment; returns the notes of :func:`alignment_of`."""
+    data, notes = alignment_of(guideway)
+    write_atomically(Path(path), lambda tmp: _build_file(data).write(str(tmp)), key="out")
+    return notes
+
+
+def _build_file(data: AlignmentData) -> Any:
+    import ifcopenshell.api.alignment as al
+    import ifcopenshell.api.nest
+    import ifcopenshell.api.project
+    import ifcopenshell.api.pset
+    import ifcopenshell.api.root
+    import ifcopenshell.api.unit
+    import ifcopenshell.guid
+
+    f = ifcopenshell.api.project.create_file(version=SCHEMA)  # type: ignore[arg-type]
+    ifcopenshell.api.root.create_entity(f, ifc_class="IfcProject", name=data.name)
+    ifcopenshell.api.unit.assign_unit(
+        f,
+        units=[
+            ifcopenshell.api.unit.add_si_unit(f, unit_type="LENGTHUNIT"),
+            ifcopenshell.api.unit.add_si_unit(f, unit_type="PLANEANGLEUNIT"),
+        ],
+    )
+    a = al.create(f, data.name, include_vertical=True, include_cant=False)
+    with _closing_segments_written_here():
+        _write_horizontal(f, a, data)
+    _write_vertical(f, a, data)
+    if data.bank:
+        cant = f.createIfcAlignmentCant(
+            GlobalId=ifcopenshell.guid.new(), RailHeadDistance=RAIL_HEAD_DISTANCE_M
+        )
+        ifcopenshell.api.nest.assign_object(f, related_objects=[cant], relating_object=a)
+        _write_cant(f, cant, data)
+    al.add_stationing_referent(
+        f, f"{data.start_station_m:.3f}", a, 0.0, float(data.start_station_m)
+    )
+    pset = ifcopenshell.api.pset.add_pset(f, product=a, name=PSET)
+    ifcopenshell.api.pset.edit_pset(
+        f,
+        pset=pset,
+        properties={
+            "Closed": bool(data.extras.get("closed", False)),
+            "Frame": str(data.extras.get("frame", "vertical")),
+        },
+    )
+    return f
+
+
+@contextlib.contextmanager
+def _closing_segments_written_here() -> Iterator[None]:
+    """IfcOpenShell 0.9 moves a layout's closing zero-length segment after each segment and
+    takes its heading as ``atan(dy/dx)``: it divides by zero heading due north (and is a
+    half-turn off past ±90°). Those failures are skipped; :func:`_write_horizontal` writes
+    the closing segment itself."""
+    import ifcopenshell.api.alignment._add_segment_to_layout as adder
+
+    original = adder._update_zero_length_segment_placement
+
+    def tolerant(*args: Any) -> None:
+        with contextlib.suppress(ZeroDivisionError):
+            original(*args)
+
+    adder._update_zero_length_segment_placement = tolerant  # type: ignore[assignment]
+    try:
+        yield
+    finally:
+        adder._update_zero_length_segment_placement = original
+
+
+def _radius(k: float) -> float:
+    return 0.0 if k == 0.0 else 1.0 / k
+
+
+def _write_horizontal(f: Any, a: Any, data: AlignmentData) -> None:
+    import ifcopenshell.api.alignment as al
+
+    h = HorizontalAlignment(data.start_xy_m, data.heading_rad, data.segments)
+    layout = al.get_horizontal_layout(a)
+    for i, seg in enumerate(data.segments):
+        p = f.createIfcAlignmentHorizontalSegment(
+            StartPoint=f.createIfcCartesianPoint((float(h.x0[i]), float(h.y0[i]))),
+            StartDirection=float(h.theta0[i]),
+            StartRadiusOfCurvature=_radius(seg.start_curvature_1pm),
+            EndRadiusOfCurvature=_radius(seg.end_curvature_1pm),
+            SegmentLength=float(seg.length_m),
+            PredefinedType=IFC_TYPE_OF_KIND[seg.kind],
+        )
+        al.create_layout_segment(f, layout, p)
+    curve = _axis_curve(a, "IfcCompositeCurve")
+    _place_helmert_halves(curve, h)
+    # the closing zero-length segment: IfcOpenShell takes its heading by atan (not atan2)
+    x, y, th, _ = h.end_state()
+    last = al.get_layout_segments(layout)[-1].DesignParameters
+    last.StartPoint.Coordinates = (x, y)
+    last.StartDirection = th
+    end = curve.Segments[-1].Placement
+    end.Location.Coordinates = (x, y)
+    end.RefDirection.DirectionRatios = (math.cos(th), math.sin(th))
+
+
+def _axis_curve(a: Any, kind: str) -> Any:
+    for rep in a.Representation.Representations:
+        for item in rep.Items:
+            if item.is_a() == kind:
+                return item
+    raise AssertionError(f"IfcOpenShell made no {kind}")
+
+
+def _place_helmert_halves(curve: Any, h: HorizontalAlignment) -> None:
+    """Place each Helmert curve's second half at the exact midpoint.
+
+    IfcOpenShell 0.9 places it where its own series puts the first half's end, ~1e-4 m and
+    ~6e-6 rad off over a 30 m curve; the midpoint and heading are exact here.
+    """
+    k = 0
+    for i, seg in enumerate(h.segments):
+        if seg.kind != "helmert":
+            k += 1
+            continue
+        mid = h.evaluate(np.array([h.u0[i] + 0.5 * seg.length_m]))
+        th = float(mid.heading_rad[0])
+        placement = curve.Segments[k + 1].Placement
+        placement.Location.Coordinates = (float(mid.x_m[0]), float(mid.y_m[0]))
+        placement.RefDirection.DirectionRatios = (math.cos(th), math.sin(th))
+        k += 2
+
+
+def _write_vertical(f: Any, a: Any, data: AlignmentData) -> None:
+    import ifcopenshell.api.alignment as al
+
+    layout = al.get_vertical_layout(a)
+    profile = VerticalProfile(data.vertices, "parabolic")
+    edges = profile.edges
+    for i in range(len(edges) - 1):
+        ua, ub = float(edges[i]), float(edges[i + 1])
+        if ub - ua <= 0:
+            continue
+        za, g1 = (float(v[0]) for v in profile.evaluate(np.array([ua]), "right", 1))
+        g2 = float(profile.evaluate(np.array([ub]), "left", 1)[1][0])
+        if i in profile.circles:
+            kind, radius = "CIRCULARARC", profile.circles[i][2] * profile.circles[i][3]
+        elif profile.coef[i, 2] != 0.0:
+            kind, radius = "PARABOLICARC", (ub - ua) / (g2 - g1)
+        else:
+            kind, radius, g2 = "CONSTANTGRADIENT", 0.0, g1
+        p = f.createIfcAlignmentVerticalSegment(
+            StartDistAlong=ua,
+            HorizontalLength=ub - ua,
+            StartHeight=za,
+            StartGradient=g1,
+            EndGradient=g2,
+            RadiusOfCurvature=radius if kind != "CONSTANTGRADIENT" else None,
+            PredefinedType=kind,
+        )
+        al.create_layout_segment(f, layout, p)
+    L = float(edges[-1])
+    z, g = (float(v[0]) for v in profile.evaluate(np.array([L]), "left", 1))
+    last = al.get_layout_segments(layout)[-1].DesignParameters
+    last.StartDistAlong, last.StartHeight, last.StartGradient, last.EndGradient = L, z, g, g
+
+
+def _write_cant(f: Any, layout: Any, data: AlignmentData) -> None:
+    import ifcopenshell.api.nest
+    import ifcopenshell.guid
+
+    d = RAIL_HEAD_DISTANCE_M
+    rows = list(data.bank)
+    L = data.length_m
+    if rows[0][0] > 0:
+        rows.insert(0, (0.0, rows[0][1], "linear"))
+    if rows[-1][0] < L:
+        rows.append((L, rows[-1][1], "linear"))
+
+    def segment(ua: float, length: float, a0: float, a1: float, kind: str) -> Any:
+        p = f.createIfcAlignmentCantSegment(
+            StartDistAlong=ua,
+            HorizontalLength=length,
+            StartCantLeft=0.5 * d * math.sin(a0),
+            EndCantLeft=0.5 * d * math.sin(a1) if kind != "CONSTANTCANT" else None,
+            StartCantRight=-0.5 * d * math.sin(a0),
+            EndCantRight=-0.5 * d * math.sin(a1) if kind != "CONSTANTCANT" else None,
+            PredefinedType=kind,
+        )
+        return f.createIfcAlignmentSegment(GlobalId=ifcopenshell.guid.new(), DesignParameters=p)
+
+    made = []
+    for (ua, a0, _), (ub, a1, shape) in itertools.pairwise(rows):
+        kind = "CONSTANTCANT" if a0 == a1 else CANT_TYPE_OF_SHAPE[shape]
+        made.append(segment(ua, ub - ua, a0, a1, kind))
+    made.append(segment(L, 0.0, rows[-1][1], rows[-1][1], "CONSTANTCANT"))
+    ifcopenshell.api.nest.assign_object(f, related_objects=made, relating_object=layout)
