@@ -243,6 +243,12 @@ DESIGN_CHECKS = ("tilt", "lateral_accel", "lateral_jerk", "roll_rate", "grade", 
 ROLL_CHECKS = ("roll_accel", "roll_rate_jump")
 
 
+def _skipped(names: tuple[str, ...]) -> list[Check]:
+    """Checks that need a design speed, skipped for want of one."""
+    msg = "no design_speed_mps in [criteria]"
+    return [Check(name, True, None, None, None, msg, skipped=True) for name in names]
+
+
 def roll_checks(guideway: Guideway, frames: Frames, crit: Criteria) -> list[Check]:
     """A tilting cabin's roll acceleration at design speed (docs/geometry.md, "Design limits").
 
@@ -253,10 +259,7 @@ def roll_checks(guideway: Guideway, frames: Frames, crit: Criteria) -> list[Chec
     """
     v = crit.design_speed_mps
     if v is None:
-        return [
-            Check(name, True, None, None, None, "no design_speed_mps in [criteria]", skipped=True)
-            for name in ROLL_CHECKS
-        ]
+        return _skipped(ROLL_CHECKS)
     g = crit.gravity_mps2
     s = frames.s_m
     rate = tilt_setpoint_rate(frames, v, g)
@@ -296,10 +299,7 @@ def design_checks(frames: Frames, crit: Criteria) -> list[Check]:
     """The ``[criteria]`` limits at the design speed (docs/geometry.md, "Design limits")."""
     v = crit.design_speed_mps
     if v is None:
-        return [
-            Check(name, True, None, None, None, "no design_speed_mps in [criteria]", skipped=True)
-            for name in DESIGN_CHECKS
-        ]
+        return _skipped(DESIGN_CHECKS)
     g = crit.gravity_mps2
     s = frames.s_m
     q_ref = tilt_setpoint(frames, v, g)
