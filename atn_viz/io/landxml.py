@@ -43,6 +43,9 @@ SPIRAL_TYPES = {
     "biquadratic": "helmert",
 }
 SPI_TYPE_OF_KIND = {v: k for k, v in SPIRAL_TYPES.items()}
+#: a CantStation's transitionType (a spiType) and the bank ramp shape it becomes
+CANT_SHAPES = {"clothoid": "linear", **{k: v for k, v in SPIRAL_TYPES.items() if k != "clothoid"}}
+TRANSITION_OF_SHAPE = {v: k for k, v in CANT_SHAPES.items()}
 #: the gauge written with cant: 1 m, so appliedCant is sin |φ|
 GAUGE_M = 1.0
 
@@ -385,8 +388,6 @@ def _read_cant(
     if not gauge > 0:
         raise InputError("gauge must be > 0", source, where)
     rows: list[tuple[float, float, str]] = []
-    shapes = {"clothoid": "linear", **{k: v for k, v in SPIRAL_TYPES.items() if k != "clothoid"}}
-    shapes["sinusoid"] = "sine"
     for i, e in enumerate(_children(cant, "CantStation")):
         w = f"{where}: CantStation {i + 1}"
         u = _number(e, "station", source, w) * scale - data.start_station_m
@@ -397,7 +398,7 @@ def _read_cant(
         if side is None:
             raise InputError("curvature must be cw or ccw", source, w)
         transition = e.get("transitionType", "clothoid")
-        shape = shapes.get(transition) if transition != "biquadratic" else "helmert"
+        shape = CANT_SHAPES.get(transition)
         if shape is None:
             raise InputError(f"transitionType {transition[:40]!r} is not supported", source, w)
         rows.append((u, side * math.asin(abs(applied) / gauge), shape))
@@ -529,11 +530,7 @@ def landxml_text(data: AlignmentData) -> str:
                     "station": _f(st + u),
                     "appliedCant": _f(GAUGE_M * abs(math.sin(phi))),
                     "curvature": "cw" if phi >= 0 else "ccw",
-                    "transitionType": {
-                        "linear": "clothoid",
-                        "sine": "sinusoid",
-                        "helmert": "biquadratic",
-                    }.get(shape, shape),
+                    "transitionType": TRANSITION_OF_SHAPE[shape],
                 },
             )
     feature = ET.SubElement(a, "Feature", {"name": "atn-viz"})
