@@ -242,7 +242,8 @@ class EditorApp:
             self.rrd_btn.on_click(lambda e: self._download_rrd(e.client))
         with tabs.add_tab("Files"):
             self.upload = gui.add_upload_button(
-                "Open TOML / CSV", mime_type=".toml,.csv,text/plain,text/csv"
+                "Open TOML / IFC / LandXML / CSV",
+                mime_type=".toml,.ifc,.xml,.csv,text/plain,text/csv,application/xml",
             )
             self.upload.on_upload(lambda e: self._on_upload(self.upload.value))
             self.save_btn = gui.add_button("Download guideway (.toml)")
@@ -251,6 +252,10 @@ class EditorApp:
                     e.client, self._file_stem() + ".toml", self.state.to_toml().encode()
                 )
             )
+            self.ifc_btn = gui.add_button("Download as IFC 4.3 (.ifc)")
+            self.ifc_btn.on_click(lambda e: self.download_alignment(e.client, ".ifc"))
+            self.xml_btn = gui.add_button("Download as LandXML 1.2 (.xml)")
+            self.xml_btn.on_click(lambda e: self.download_alignment(e.client, ".xml"))
             self.mesh_btn = gui.add_button("Download beam mesh (.glb)")
             self.mesh_btn.on_click(
                 lambda e: self._send(e.client, self._file_stem() + ".glb", self.mesh_bytes())
@@ -367,6 +372,7 @@ class EditorApp:
     def _offer_restore(self) -> None:
         pending = self.state.pending_restore()
         self.restore_btn.visible = pending is not None
+        self._show_notes()
         if pending is not None:
             self.files_md.content = (
                 f"An autosaved design `{self.state.autosave_path.name}` differs from the "
@@ -404,7 +410,32 @@ class EditorApp:
             self.state.load_bytes(safe, content)
         self.message = f"opened {safe}"
         self.selected = 0
+        self._show_notes()
         self.redraw()
+
+    def _show_notes(self, notes: list[str] | None = None, what: str = "Read") -> None:
+        """What the open (or just downloaded) IFC / LandXML design could not say exactly."""
+        notes = self.state.notes if notes is None else notes
+        self.files_md.content = (
+            f"**{what} inexactly:**\n\n" + "\n".join(f"- {n}" for n in notes) if notes else ""
+        )
+
+    def download_alignment(self, client: Any, suffix: str) -> bytes | None:
+        """Send the design as IFC 4.3 or LandXML 1.2; the notes say what was approximated."""
+        try:
+            with self.lock:
+                content, notes = self.state.export_bytes(suffix)
+        except InputError as exc:
+            self.message = f"⚠ cannot download {suffix}: {exc.one_line()}"
+            self._show_status()
+            return None
+        self._send(client, self._file_stem() + suffix, content)
+        self._show_notes(notes, "Written")
+        self.message = f"downloaded {self._file_stem()}{suffix}" + (
+            f" ({len(notes)} inexact, see Files)" if notes else " (exact)"
+        )
+        self._show_status()
+        return content
 
     # -- simulation -------------------------------------------------------------------------
     def scenario(self) -> Scenario:
@@ -799,12 +830,15 @@ def _is_wildcard(host: str) -> bool:
         return False
 
 
-def run_editor(path: Path | None, host: str = "127.0.0.1", port: int = 8080) -> None:
-    """``atn-viz editor``: open ``path`` (default: the demo loop) and serve until Ctrl-C."""
+def run_editor(
+    path: Path | None, host: str = "127.0.0.1", port: int = 8080, alignment: str | None = None
+) -> None:
+    """``atn-viz editor``: open ``path`` (default: the demo loop; ``alignment`` of an IFC or
+    LandXML file) and serve until Ctrl-C."""
     from atn_viz.resources import default_guideway
 
     target = path or default_guideway()
-    state = EditorState.open(target, workdir=Path.cwd())
+    state = EditorState.open(target, alignment, workdir=Path.cwd())
     if path is None:  # the shipped file stays untouched: autosave into the working directory
         state.path = None
     app = EditorApp(state, host=host, port=port)

@@ -98,7 +98,13 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
     )
 
     ed = sub.add_parser("editor", help="the viser web editor: lay out, check and ride a guideway")
-    ed.add_argument("guideway", type=Path, nargs="?", help="guideway file (default: the demo loop)")
+    ed.add_argument(
+        "guideway",
+        type=Path,
+        nargs="?",
+        help="guideway: .toml, .ifc, .xml (default: the demo loop)",
+    )
+    _alignment_option(ed)
     ed.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     ed.add_argument(
         "--port", type=int, default=8080, help="port (default 8080; 0 picks a free one)"
@@ -633,7 +639,7 @@ def _editor(args: argparse.Namespace) -> int:
         raise InputError("file not found", str(args.guideway))
     if not 0 <= args.port <= 65535:
         raise InputError(f"must be 0..65535, got {args.port}", key="--port")
-    editor_app().run_editor(args.guideway, host=args.host, port=args.port)
+    editor_app().run_editor(args.guideway, host=args.host, port=args.port, alignment=args.alignment)
     return EXIT_OK
 
 

@@ -363,3 +363,75 @@ def test_an_upload_with_a_huge_integer_is_one_clear_refusal(app):
         app.load_upload("big.toml", ("name = " + "9" * 5000 + "\n").encode())
     assert "big.toml: not valid TOML (an integer with thousands of digits)" in err.value.one_line()
     assert app.state.doc == before
+
+
+# -- IFC 4.3 and LandXML 1.2 in the editor -------------------------------------------------
+
+
+def test_an_ifc_file_opens_read_only_with_its_segments(tmp_path):
+    from atn_viz.io.alignment import centreline_gap_m
+
+    source = ROOT / "tests/data/bsi/horizontal/BlossCurve_100.0_1000_300_1_Meter.ifc"
+    shutil.copy(source, tmp_path / source.name)
+    st = EditorState.open(tmp_path / source.name)
+    assert not st.editable and st.guideway.kind == "segments"
+    assert centreline_gap_m(st.guideway, load_guideway(source)) == 0.0
+    assert st.autosave_path.suffix == ".toml" and st.autosave_path.parent == tmp_path
+
+
+@pytest.mark.parametrize("suffix", [".ifc", ".xml"])
+def test_download_then_upload_gives_back_the_design(app, suffix):
+    from atn_viz.io.alignment import centreline_gap_m
+
+    before = app.state.guideway
+    content = app.download_alignment(None, suffix)
+    assert content is not None
+    said = [
+        float(n.split("up to ")[1].split()[0])
+        for n in app.files_md.content.splitlines()
+        if "vertical curve" in n
+    ]
+    assert said and "Written inexactly" in app.files_md.content  # the demo loop's smooth curves
+    app.load_upload("back" + suffix, content)
+    after = app.state.guideway
+    assert not app.state.editable and after.name == before.name
+    assert after.criteria == before.criteria  # carried in atn-viz's own property set / feature
+    gap = centreline_gap_m(before, after, samples_per_m=8.0)
+    assert gap == pytest.approx(max(said), rel=5e-3)  # the download said how far it moves
+    assert app.state.undo() and app.state.editable  # one undo step back to the PI layout
+
+
+def test_a_landxml_upload_with_several_alignments_opens_the_first_and_says_so(app, tmp_path):
+    from atn_viz.io.interchange import convert
+
+    for name in ("s_curve", "euler_spiral"):
+        convert(GUIDEWAYS / f"{name}.toml", tmp_path / f"{name}.xml")
+    first = (tmp_path / "s_curve.xml").read_text()
+    second = (tmp_path / "euler_spiral.xml").read_text()
+    body = second.split("<Alignments>")[1].split("</Alignments>")[0]
+    both = first.replace("</Alignments>", body + "</Alignments>")
+    app.load_upload("two.xml", both.encode())
+    assert app.state.guideway.name == "S-curve demo"
+    assert "2 alignments" in app.files_md.content and "Euler" in app.files_md.content
+
+
+@pytest.mark.parametrize(
+    ("name", "content", "expect"),
+    [
+        ("bad.ifc", b"ISO-10303-21;\nnonsense", "bad.ifc: not an IFC"),
+        ("bad.xml", b"<LandXML>", "bad.xml: not well-formed XML"),
+        ("gap.xml", (ROOT / "tests/bad_inputs/interchange/gap.xml").read_bytes(), "gap.xml:"),
+    ],
+)
+def test_a_bad_interchange_upload_is_one_line_and_changes_nothing(app, name, content, expect):
+    before = app.state.guideway
+    app._on_upload(type("Upload", (), {"name": name, "content": content})())
+    assert app.message.startswith("⚠ rejected: " + expect), app.message
+    assert "atn-viz-upload" not in app.message  # names the upload, not the scratch copy
+    assert app.state.guideway is before and app.state.editable
+
+
+def test_no_interchange_download_of_an_impossible_layout(app):
+    assert not app.state.set_point(2, radius_m=5000.0)
+    assert app.download_alignment(None, ".ifc") is None
+    assert "fix it first" in app.message

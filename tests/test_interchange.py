@@ -106,6 +106,9 @@ def _exact_guideways(tmp_path: Path) -> list[Path]:
         """
 name = "mixed"
 start_station_m = 1200.0
+[criteria]
+design_speed_mps = 11.5
+max_roll_rate_degps = 6.0
 [start]
 position_m = [5000.0, 6000.0, 20.0]
 heading_deg = 130.0
@@ -171,6 +174,7 @@ def test_round_trips_are_exact_where_the_format_is(suffix, tmp_path):
         assert centreline_gap_m(g, back) <= ROUND_TRIP_M, path.name
         assert back.start_station_m == pytest.approx(g.start_station_m, abs=1e-9)
         assert back.closed == g.closed and back.frame == g.frame
+        assert back.criteria == g.criteria  # atn-viz's own property set / feature
         assert not [n for n in notes if "vertical curve" in n], notes
         toml = tmp_path / (path.stem + suffix + ".toml")
         convert(out, toml)

@@ -28,6 +28,10 @@ JOIN_GAP_M = 1e-3
 JOIN_KINK_RAD = 1e-3
 
 
+#: the prefix of a design limit's property in the IFC property set and LandXML feature
+CRITERIA_PREFIX = "criteria."
+
+
 @dataclass
 class AlignmentData:
     """One alignment as the interchange formats see it (lengths in m, angles in rad).
@@ -44,7 +48,8 @@ class AlignmentData:
     vertices: list[Vertex] = field(default_factory=list)
     bank: list[tuple[float, float, str]] = field(default_factory=list)
     start_station_m: float = 0.0
-    #: atn-viz's own keys (closed, frame, criteria), kept where the format allows
+    #: atn-viz's own keys (closed, frame, criteria), kept in its own IFC property set and
+    #: LandXML feature (criteria as one property per limit, named ``criteria.KEY``)
     extras: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -157,9 +162,16 @@ def alignment_of(guideway: Guideway, cant_as_sine: bool = True) -> tuple[Alignme
         vertices,
         rows,
         guideway.start_station_m,
-        {"closed": guideway.closed, "frame": guideway.frame},
+        {"closed": guideway.closed, "frame": guideway.frame, "criteria": _criteria_of(guideway)},
     )
     return data, notes
+
+
+def _criteria_of(guideway: Guideway) -> dict[str, float]:
+    """The design limits the guideway's file sets (written in atn-viz's own property set or
+    feature, so that they survive a round trip)."""
+    c = guideway.criteria
+    return {} if c is None else {k: float(v) for k, v in vars(c).items() if v is not None}
 
 
 def _profile_gap(a: VerticalProfile, b: VerticalProfile, v: Vertex) -> float:

@@ -23,7 +23,13 @@ from atn_viz.errors import InputError
 from atn_viz.geometry.guideway import AnalyticLayout, Guideway
 from atn_viz.geometry.horizontal import HorizontalAlignment, Segment
 from atn_viz.geometry.vertical import Vertex, VerticalProfile, curve_reach_m
-from atn_viz.io.alignment import JOIN_GAP_M, AlignmentData, alignment_of, check_joins
+from atn_viz.io.alignment import (
+    CRITERIA_PREFIX,
+    JOIN_GAP_M,
+    AlignmentData,
+    alignment_of,
+    check_joins,
+)
 from atn_viz.io.fields import read_input_text
 from atn_viz.io.output import write_atomically
 
@@ -328,6 +334,13 @@ def _read_pset(a: Any) -> dict[str, Any]:
         out["closed"] = props["Closed"]
     if props.get("Frame") in ("vertical", "frenet"):
         out["frame"] = props["Frame"]
+    criteria = {
+        k[len(CRITERIA_PREFIX) :]: v
+        for k, v in props.items()
+        if k.startswith(CRITERIA_PREFIX) and isinstance(v, (int, float)) and not isinstance(v, bool)
+    }
+    if criteria:
+        out["criteria"] = criteria
     return out
 
 
@@ -413,6 +426,7 @@ def _build_file(data: AlignmentData) -> Any:
         properties={
             "Closed": bool(data.extras.get("closed", False)),
             "Frame": str(data.extras.get("frame", "vertical")),
+            **{CRITERIA_PREFIX + k: float(v) for k, v in data.extras.get("criteria", {}).items()},
         },
     )
     return f

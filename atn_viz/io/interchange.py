@@ -51,13 +51,32 @@ def pick(
     raise InputError(f"no alignment named {name[:80]!r}; the file has {shown}", source, "alignment")
 
 
+def alignment_document(
+    path: Path, alignment: str | None = None, first: bool = False
+) -> tuple[dict[str, Any], list[str]]:
+    """One alignment of an interchange file as a guideway document, with its reading notes.
+
+    ``first`` opens the first alignment of a file with several (the editor's upload, which
+    has no ``--alignment`` to ask with) and says so in a note.
+    """
+    found = read_alignments(path)
+    notes: list[str] = []
+    if first and alignment is None and len(found) > 1:
+        others = ", ".join(repr(d.name) for d, _ in found[1:6]) + (" …" if len(found) > 6 else "")
+        notes.append(
+            f"the file has {len(found)} alignments; opened {found[0][0].name!r} (also {others})"
+        )
+        alignment = found[0][0].name
+    data, reading = pick(found, alignment, str(path))
+    return document_of(data), [*notes, *reading]
+
+
 def load_alignment(path: Path, alignment: str | None = None) -> Guideway:
     """One alignment of an interchange file as a guideway (its reading notes in ``notes``)."""
     from atn_viz.io.guideway_file import guideway_from_dict
 
-    source = str(path)
-    data, notes = pick(read_alignments(path), alignment, source)
-    guideway = guideway_from_dict(document_of(data), source=source, base_dir=path.parent)
+    document, notes = alignment_document(path, alignment)
+    guideway = guideway_from_dict(document, source=str(path), base_dir=path.parent)
     guideway.notes = tuple(notes)
     return guideway
 
@@ -100,6 +119,17 @@ def write_guideway(
             }
     write_text_atomically(out, dumps(document), key="out")
     return notes
+
+
+def guideway_bytes(guideway: Guideway, suffix: str) -> tuple[bytes, list[str]]:
+    """``guideway`` as the bytes of an ``.ifc`` or ``.xml`` file, with the writing notes
+    (for downloads: written to a scratch folder of its own, then read back)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="atn-viz-") as tmp:
+        out = Path(tmp) / f"guideway{suffix}"
+        notes = write_guideway(guideway, out)
+        return out.read_bytes(), notes
 
 
 def convert(source: Path, out: Path, alignment: str | None = None) -> list[str]:

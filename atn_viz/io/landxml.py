@@ -20,7 +20,13 @@ from atn_viz.errors import InputError
 from atn_viz.geometry.guideway import Guideway
 from atn_viz.geometry.horizontal import HorizontalAlignment, Segment
 from atn_viz.geometry.vertical import Vertex, VerticalProfile, circular_radius_m
-from atn_viz.io.alignment import JOIN_GAP_M, AlignmentData, alignment_of, check_joins
+from atn_viz.io.alignment import (
+    CRITERIA_PREFIX,
+    JOIN_GAP_M,
+    AlignmentData,
+    alignment_of,
+    check_joins,
+)
 from atn_viz.io.fields import read_input_text
 from atn_viz.io.output import write_text_atomically
 
@@ -254,7 +260,7 @@ def _read_alignment(
     cant = _child(a, "Cant")
     if cant is not None:
         data.bank = _read_cant(cant, data, scale, source, here)
-    data.extras = _read_feature(a)
+    data.extras = _read_feature(a, source)
     return data, notes
 
 
@@ -405,7 +411,7 @@ def _read_cant(
     return rows
 
 
-def _read_feature(a: ET.Element) -> dict[str, Any]:
+def _read_feature(a: ET.Element, source: str) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for feature in _children(a, "Feature"):
         if feature.get("name") != "atn-viz":
@@ -416,6 +422,11 @@ def _read_feature(a: ET.Element) -> dict[str, Any]:
                 out["closed"] = value == "true"
             if label == "frame" and value in ("vertical", "frenet"):
                 out["frame"] = value
+            if label and label.startswith(CRITERIA_PREFIX) and value is not None:
+                key = label[len(CRITERIA_PREFIX) :]
+                out.setdefault("criteria", {})[key] = _number(
+                    p, "value", source, f"Feature.{label}"
+                )
     return out
 
 
@@ -542,6 +553,8 @@ def landxml_text(data: AlignmentData) -> str:
     ET.SubElement(
         feature, "Property", {"label": "frame", "value": str(data.extras.get("frame", "vertical"))}
     )
+    for key, value in data.extras.get("criteria", {}).items():
+        ET.SubElement(feature, "Property", {"label": CRITERIA_PREFIX + key, "value": _f(value)})
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 

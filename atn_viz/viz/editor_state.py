@@ -21,6 +21,7 @@ from atn_viz.geometry.guideway import Guideway
 from atn_viz.geometry.validation import Report, validate
 from atn_viz.io.fields import parse_toml, read_toml
 from atn_viz.io.guideway_file import guideway_from_dict
+from atn_viz.io.interchange import INTERCHANGE_SUFFIXES, alignment_document, guideway_bytes
 from atn_viz.io.toml_writer import dumps
 
 #: while a point is dragged the validator samples this coarsely (joints always, both sides);
@@ -75,12 +76,21 @@ class EditorState:
     validate_step_m: float | None = None
     #: an uploaded document may name only these files (``None``: the operator's own file)
     allowed_files: frozenset[Path] | None = None
+    #: what reading an IFC or LandXML design could not say exactly (empty for TOML)
+    notes: list[str] = field(default_factory=list)
 
     # -- construction -------------------------------------------------------------------
     @classmethod
-    def open(cls, path: Path, **kwargs: Any) -> EditorState:
-        """Open a guideway file (raises :class:`InputError` when it is not a valid one)."""
-        state = cls(read_toml(path), Path(path), **kwargs)
+    def open(cls, path: Path, alignment: str | None = None, **kwargs: Any) -> EditorState:
+        """Open a guideway file: ``.toml``, or one alignment of an ``.ifc`` / ``.xml`` file
+        (read-only segments). Raises :class:`InputError` when it is not a valid one."""
+        path = Path(path)
+        notes: list[str] = []
+        if path.suffix.lower() in INTERCHANGE_SUFFIXES:
+            doc, notes = alignment_document(path, alignment)
+        else:
+            doc = read_toml(path)
+        state = cls(doc, path, notes=notes, **kwargs)
         state._rebuild()
         if state.guideway is None:
             assert state.problem is not None
@@ -298,30 +308,52 @@ class EditorState:
 
     def load_bytes(self, name: str, content: bytes, files: frozenset[Path] = frozenset()) -> None:
         """Replace the design with an uploaded TOML file, which may name only ``files``
-        (the files uploaded with it; none for a plain upload).
+        (the files uploaded with it; none for a plain upload), or with the first alignment of
+        an uploaded ``.ifc`` / ``.xml`` file (its reading notes go to :attr:`notes`).
 
         Raises
         ------
         InputError
-            Too large, not TOML, not UTF-8, or not a valid guideway; the design is unchanged.
+            Too large, not a guideway format, not UTF-8, or not a valid guideway; the
+            design is unchanged.
         """
         if len(content) > MAX_UPLOAD_BYTES:
             raise InputError(f"upload of {len(content) / 1e6:.1f} MB refused (limit 5 MB)", name)
-        if not name.lower().endswith(".toml"):
-            raise InputError("only .toml guideway files (and .csv point tables) are accepted", name)
-        try:
-            text = content.decode("utf-8-sig")
-        except UnicodeDecodeError:
-            raise InputError("not UTF-8 text", name) from None
-        doc = parse_toml(text, name)
+        suffix = Path(name).suffix.lower()
+        notes: list[str] = []
+        if suffix in INTERCHANGE_SUFFIXES:
+            doc, notes = _uploaded_alignment(name, content)
+        elif suffix == ".toml":
+            try:
+                text = content.decode("utf-8-sig")
+            except UnicodeDecodeError:
+                raise InputError("not UTF-8 text", name) from None
+            doc = parse_toml(text, name)
+        else:
+            raise InputError(
+                "only .toml, .ifc and .xml guideway files (and .csv point tables) are accepted",
+                name,
+            )
         files = frozenset(f.resolve() for f in files)
         guideway_from_dict(copy.deepcopy(doc), name, self.base_dir, files)  # check, then replace
         self.allowed_files = files
+        self.notes = notes
         self.undo_stack.append(copy.deepcopy(self.doc))
         self.redo_stack.clear()
         self.doc = doc
         self._rebuild()
         self.autosave()
+
+    def export_bytes(self, suffix: str) -> tuple[bytes, list[str]]:
+        """The design as an ``.ifc`` or ``.xml`` file's bytes, with what that format could
+        not say exactly; refused while the layout is impossible (the TOML download keeps
+        the edited document)."""
+        if self.problem is not None or self.guideway is None:
+            raise InputError(
+                "the layout is impossible; fix it first (the .toml download keeps your edits)",
+                self.source,
+            )
+        return guideway_bytes(self.guideway, suffix)
 
     def save(self, path: Path) -> Path:
         """Write the document as TOML (temporary file, then rename)."""
@@ -356,6 +388,21 @@ class EditorState:
         self.doc = doc
         self._rebuild()
         return True
+
+
+def _uploaded_alignment(name: str, content: bytes) -> tuple[dict[str, Any], list[str]]:
+    """The first alignment of an uploaded IFC or LandXML file (read from a scratch copy;
+    errors name the uploaded file, not the copy)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="atn-viz-upload-") as tmp:
+        copy_path = Path(tmp) / ("upload" + Path(name).suffix.lower())
+        copy_path.write_bytes(content)
+        try:
+            return alignment_document(copy_path, first=True)
+        except InputError as exc:
+            message = exc.message.replace(str(copy_path), name)
+            raise InputError(message, name, exc.key) from None
 
 
 def _point_index(exc: InputError) -> int | None:
