@@ -263,6 +263,124 @@ def compiled_start(repeats: int) -> Result:
     )
 
 
+def long_alignment_toml(n_curves: int = 125, seed: int = 7) -> str:
+    """A ~25 km open line of ``4 n_curves`` horizontal elements (straight, clothoid, arc,
+    clothoid per curve; radii 150–600 m), PVIs every 500 m with parabolic curves, and bank
+    ramped along every spiral: the size of a real alignment export."""
+    import math
+
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    lines = [
+        'name = "Long line"',
+        "start_station_m = 10000.0",
+        "[start]",
+        "position_m = [500000.0, 4000000.0, 50.0]",
+        "heading_deg = 30.0",
+    ]
+    bank, u = [], 0.0
+
+    def segment(kind: str, length: float, **keys: object) -> float:
+        lines.extend(["[[segments]]", f'kind = "{kind}"', f"length_m = {length:.3f}"])
+        lines.extend(
+            f'{k} = "{v}"' if isinstance(v, str) else f"{k} = {v!r}" for k, v in keys.items()
+        )
+        return round(length, 3)
+
+    for _ in range(n_curves):
+        radius = float(rng.uniform(150.0, 600.0))
+        side = 1.0 if rng.random() < 0.5 else -1.0
+        k = side / radius
+        spiral = float(rng.uniform(30.0, 60.0))
+        phi = side * min(20.0, math.degrees(math.atan(12.0**2 / (9.81 * radius))))
+        u += segment("straight", float(rng.uniform(20.0, 100.0)))
+        bank.append((u, 0.0))
+        u += segment("spiral", spiral, end_curvature_1pm=k)
+        bank.append((u, phi))
+        u += segment(
+            "arc",
+            float(rng.uniform(20.0, 80.0)),
+            radius_m=radius,
+            turn="left" if side > 0 else "right",
+        )
+        bank.append((u, phi))
+        u += segment("spiral", spiral, start_curvature_1pm=k)
+        bank.append((u, 0.0))
+    z = 50.0
+    for s in np.arange(500.0, u - 400.0, 500.0):
+        z += float(rng.uniform(-0.03, 0.03)) * 500.0
+        lines += ["[[pvi]]", f"station_m = {10000.0 + float(s)!r}", f"elevation_m = {z:.3f}"]
+        lines += ["curve_m = 150.0", 'kind = "parabolic"']
+    for s, phi in bank:
+        lines += ["[[bank]]", f"station_m = {10000.0 + s:.3f}", f"bank_deg = {phi:.4f}"]
+    return "\n".join(lines) + "\n"
+
+
+def _long_files(tmp: Path) -> tuple[Path, Path]:
+    """The long line as TOML and as LandXML (written by ``atn-viz convert``)."""
+    toml, xml = tmp / "long_line.toml", tmp / "long_line.xml"
+    toml.write_text(long_alignment_toml())
+    subprocess.run(
+        [sys.executable, "-m", "atn_viz.cli", "convert", str(toml), str(xml)],
+        check=True,
+        capture_output=True,
+    )
+    return toml, xml
+
+
+def _cli(*args: str, check: bool = True) -> Callable[[], None]:
+    """A run of ``atn-viz ARGS`` in a fresh interpreter (``check``: exit 0 expected)."""
+    cmd = [sys.executable, "-m", "atn_viz.cli", *args]
+
+    def run() -> None:
+        subprocess.run(cmd, check=check, capture_output=True)
+
+    return run
+
+
+@benchmark("convert_landxml_25km")
+def convert_landxml_25km(repeats: int) -> Result:
+    """``atn-viz convert`` of a 500-element, 25 km LandXML alignment to IFC, whole process."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        _, xml = _long_files(Path(tmp))
+        out = str(Path(tmp) / "long_line.ifc")
+        value = median_time(_cli("convert", str(xml), out), repeats)
+        # baseline: the same, with IfcOpenShell's create_representation adding the
+        # representation segment by segment (what atn_viz.io.ifc._represent does in one pass)
+        code = (
+            "import sys, ifcopenshell.api.alignment as al, atn_viz.io.ifc as ifc; "
+            "ifc._represent = lambda f, a, _: al.create_representation(f, a); "
+            "from atn_viz.cli import main; sys.exit(main(sys.argv[1:]))"
+        )
+        cmd = [sys.executable, "-c", code, "convert", str(xml), out]
+        base = median_time(lambda: subprocess.run(cmd, check=True, capture_output=True), repeats)
+    return result(
+        value,
+        "s",
+        base,
+        "target ≤ 3 s; baseline: IfcOpenShell's create_representation, segment by segment",
+    )
+
+
+@benchmark("validate_landxml_25km")
+def validate_landxml_25km(repeats: int) -> Result:
+    """``atn-viz validate`` of the same LandXML alignment, whole process."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        toml, xml = _long_files(Path(tmp))
+
+        # exit 1: the parabolic vertical curves' curvature jumps are reported as FAIL rows
+        value = median_time(_cli("validate", str(xml), check=False), repeats)
+        base = median_time(_cli("validate", str(toml), check=False), repeats)
+    return result(
+        value, "s", base, "target ≤ 2 s; baseline: `atn-viz validate` of the same line as TOML"
+    )
+
+
 _RECORDING: dict[str, float] = {}
 
 

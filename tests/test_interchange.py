@@ -206,6 +206,79 @@ def test_ifcopenshell_evaluates_exported_files_as_we_do(tmp_path):
         assert gap is not None and gap[0] <= WITNESS_M, (path.name, gap)
 
 
+def _curve_segments(path: Path) -> list[tuple[str, str, np.ndarray, str, tuple]]:
+    import ifcopenshell
+
+    out = []
+    f = ifcopenshell.open(str(path))
+    for kind in ("IfcCompositeCurve", "IfcGradientCurve"):
+        for curve in f.by_type(kind, include_subtypes=False):
+            for s in curve.Segments:
+                place = s.Placement
+                at = [*place.Location.Coordinates, *(place.RefDirection.DirectionRatios or ())]
+                parent = s.ParentCurve
+                params = tuple(
+                    round(v, 9) if isinstance(v, float) else v
+                    for v in parent
+                    if isinstance(v, (float, int, str))
+                )
+                length = float(s.SegmentLength.wrappedValue)
+                out.append((kind, s.Transition, np.array([*at, length]), parent.is_a(), params))
+    return out
+
+
+CONTINUITY = ("DISCONTINUOUS", "CONTINUOUS", "CONTSAMEGRADIENT", "CONTSAMEGRADIENTSAMECURVATURE")
+
+
+def test_the_one_pass_representation_is_ifcopenshells_own(tmp_path, monkeypatch):
+    """The representation written in one pass equals what IfcOpenShell's
+    ``create_representation`` makes segment by segment: the same curve segments, parent
+    curves, placements and transition codes."""
+    import ifcopenshell.api.alignment as al
+
+    import atn_viz.io.ifc as ifc
+
+    paths = [
+        *_exact_guideways(tmp_path),
+        *(GUIDEWAYS / f"{n}.toml" for n in ("demo_loop", "banked_hills", "s_curve")),
+    ]
+    for path in paths:
+        g = load_guideway(path)
+        ours, theirs = tmp_path / "ours.ifc", tmp_path / "theirs.ifc"
+        write_ifc(g, ours)
+        with monkeypatch.context() as m:
+            m.setattr(ifc, "_represent", lambda f, a, _: al.create_representation(f, a))
+            write_ifc(g, theirs)
+        a, b = _curve_segments(ours), _curve_segments(theirs)
+        assert len(a) == len(b) > 2, path.name
+        for x, y in zip(a, b, strict=True):
+            assert (x[0], x[3], x[4]) == (y[0], y[3], y[4]), (path.name, x, y)
+            assert np.allclose(x[2], y[2], rtol=0, atol=1e-9), (path.name, x, y)
+        # transition codes: ours say what the exact geometry written does at each joint
+        written = load_guideway(ours).layout  # smooth vertical curves are parabolic there
+        h, profile = written.horizontal, written.profile
+        for kind, curvature in (
+            ("IfcCompositeCurve", lambda u, side: h.evaluate(np.array([u]), side).curvature_1pm[0]),
+            ("IfcGradientCurve", lambda u, side: profile.evaluate(np.array([u]), side, 2)[2][0]),
+        ):
+            rows = [(x, y) for x, y in zip(a, b, strict=True) if x[0] == kind]
+            u = 0.0
+            for i, (x, y) in enumerate(rows):
+                if i == len(rows) - 1:
+                    assert x[1] == y[1] == "DISCONTINUOUS"
+                    continue
+                # the joint: along the plan (a gradient segment starts at its distance along)
+                u = u + abs(x[2][-1]) if kind == "IfcCompositeCurve" else rows[i + 1][0][2][0]
+                # the closing zero-length segment is straight (and level)
+                right = 0.0 if i == len(rows) - 2 else curvature(u + 1e-6, "right")
+                same = np.isclose(right, curvature(u - 1e-6, "left"))
+                assert x[1] == ("CONTSAMEGRADIENTSAMECURVATURE" if same else "CONTSAMEGRADIENT")
+                # IfcOpenShell's own codes are never more continuous than ours; they are less
+                # where its engine misreports a curvature (a clockwise circle's sign, a
+                # polynomial spiral's end) or misplaces a Helmert curve's second half
+                assert CONTINUITY.index(y[1]) <= CONTINUITY.index(x[1]), (path.name, x, y)
+
+
 def test_ifcopenshell_is_the_one_off_on_the_thesis_euler_spiral(tmp_path):
     """Six turns of clothoid: IfcOpenShell's series drifts ~u³ (1.6 mm at 1 km) while our
     point agrees with an independent 4000-panel Gauss–Legendre integral."""

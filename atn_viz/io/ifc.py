@@ -8,11 +8,9 @@ draw (docs/interchange.md, "IFC 4.3").
 
 from __future__ import annotations
 
-import contextlib
 import itertools
 import math
 import re
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -406,10 +404,12 @@ def _build_file(data: AlignmentData) -> Any:
             ifcopenshell.api.unit.add_si_unit(f, unit_type="PLANEANGLEUNIT"),
         ],
     )
-    a = al.create(f, data.name, include_vertical=True, include_cant=False)
-    with _closing_segments_written_here():
-        _write_horizontal(f, a, data)
-    _write_vertical(f, a, data)
+    a = al.create(f, data.name, include_vertical=True, include_cant=False, include_geometry=False)
+    h = HorizontalAlignment(data.start_xy_m, data.heading_rad, data.segments)
+    _represent(
+        f, a, {"horizontal": _write_horizontal(f, a, h), "vertical": _write_vertical(f, a, data)}
+    )
+    _place_helmert_halves(_axis_curve(a, "IfcCompositeCurve"), h)
     if data.bank:
         cant = f.createIfcAlignmentCant(
             GlobalId=ifcopenshell.guid.new(), RailHeadDistance=RAIL_HEAD_DISTANCE_M
@@ -432,38 +432,75 @@ def _build_file(data: AlignmentData) -> Any:
     return f
 
 
-@contextlib.contextmanager
-def _closing_segments_written_here() -> Iterator[None]:
-    """IfcOpenShell 0.9 moves a layout's closing zero-length segment after each segment and
-    takes its heading as ``atan(dy/dx)``: it divides by zero heading due north (and is a
-    half-turn off past ±90°). Those failures are skipped; :func:`_write_horizontal` writes
-    the closing segment itself."""
-    import ifcopenshell.api.alignment._add_segment_to_layout as adder
-
-    original = adder._update_zero_length_segment_placement
-
-    def tolerant(*args: Any) -> None:
-        with contextlib.suppress(ZeroDivisionError):
-            original(*args)
-
-    adder._update_zero_length_segment_placement = tolerant  # type: ignore[assignment]
-    try:
-        yield
-    finally:
-        adder._update_zero_length_segment_placement = original
-
-
 def _radius(k: float) -> float:
     return 0.0 if k == 0.0 else 1.0 / k
 
 
-def _write_horizontal(f: Any, a: Any, data: AlignmentData) -> None:
+def _nest_layout(f: Any, layout: Any, parameters: list[Any]) -> Any:
+    """Put the layout's segments before its closing zero-length one (which
+    ``create`` made); returns that closing segment's design parameters."""
+    import ifcopenshell.api.alignment as al
+    import ifcopenshell.guid
+
+    nest = al.get_alignment_segment_nest(layout)
+    closing = nest.RelatedObjects[-1]
+    made = [
+        f.createIfcAlignmentSegment(GlobalId=ifcopenshell.guid.new(), DesignParameters=p)
+        for p in parameters
+    ]
+    nest.RelatedObjects = (*made, closing)
+    return closing.DesignParameters
+
+
+def _represent(f: Any, a: Any, curvatures: dict[str, list[tuple[float, float]]]) -> None:
+    """The geometric representation of the horizontal and vertical layouts.
+
+    What ``ifcopenshell.api.alignment.create_representation`` does, in one pass: IfcOpenShell
+    maps each layout segment to its ``IfcCurveSegment`` (one, or two for a Helmert curve), and
+    each curve gets its segments at once. The API adds them one at a time, evaluating each
+    end point twice with its geometry engine to set the transition codes and rewriting the
+    curve each time: 2.0 s for 500 segments, against 0.4 s here. The transition codes here
+    come from the exact geometry: positions and headings join by construction, curvature
+    is compared as IfcOpenShell compares it (``numpy.isclose``); the closing zero-length
+    segment is ``DISCONTINUOUS`` as IfcOpenShell makes it. A test checks both ways make the
+    same segments, and that the codes differ only where IfcOpenShell 0.9's engine misreports
+    a curvature (a clockwise circle's sign, a polynomial spiral's end) or misplaces a
+    Helmert curve's second half, and so marks a jump that is not there.
+    """
+    import ifcopenshell.api.alignment as al
+    from ifcopenshell.api.alignment._create_geometric_representation import (
+        _create_geometric_representation,
+    )
+    from ifcopenshell.api.alignment._map_alignment_segment import _map_alignment_segment
+
+    _create_geometric_representation(f, a)
+    for layout, kind in (
+        (al.get_horizontal_layout(a), "horizontal"),
+        (al.get_vertical_layout(a), "vertical"),
+    ):
+        ends = [*curvatures[kind], (0.0, 0.0)]  # the closing segment is straight
+        segments = al.get_alignment_segment_nest(layout).RelatedObjects
+        assert len(segments) == len(ends)
+        out = []
+        for i, segment in enumerate(segments):
+            mapped = [m for m in _map_alignment_segment(f, layout, segment) if m]
+            for j, m in enumerate(mapped):
+                if i == len(segments) - 1:
+                    m.Transition = "DISCONTINUOUS"
+                elif j < len(mapped) - 1 or np.isclose(ends[i + 1][0], ends[i][1]):
+                    m.Transition = "CONTSAMEGRADIENTSAMECURVATURE"
+                else:
+                    m.Transition = "CONTSAMEGRADIENT"
+                out.append(m)
+        al.get_layout_curve(layout).Segments = out
+
+
+def _write_horizontal(f: Any, a: Any, h: HorizontalAlignment) -> list[tuple[float, float]]:
+    """The horizontal layout's segments; returns each one's start and end curvature."""
     import ifcopenshell.api.alignment as al
 
-    h = HorizontalAlignment(data.start_xy_m, data.heading_rad, data.segments)
-    layout = al.get_horizontal_layout(a)
-    for i, seg in enumerate(data.segments):
-        p = f.createIfcAlignmentHorizontalSegment(
+    parameters = [
+        f.createIfcAlignmentHorizontalSegment(
             StartPoint=f.createIfcCartesianPoint((float(h.x0[i]), float(h.y0[i]))),
             StartDirection=float(h.theta0[i]),
             StartRadiusOfCurvature=_radius(seg.start_curvature_1pm),
@@ -471,17 +508,13 @@ def _write_horizontal(f: Any, a: Any, data: AlignmentData) -> None:
             SegmentLength=float(seg.length_m),
             PredefinedType=IFC_TYPE_OF_KIND[seg.kind],
         )
-        al.create_layout_segment(f, layout, p)
-    curve = _axis_curve(a, "IfcCompositeCurve")
-    _place_helmert_halves(curve, h)
-    # the closing zero-length segment: IfcOpenShell takes its heading by atan (not atan2)
+        for i, seg in enumerate(h.segments)
+    ]
+    last = _nest_layout(f, al.get_horizontal_layout(a), parameters)
     x, y, th, _ = h.end_state()
-    last = al.get_layout_segments(layout)[-1].DesignParameters
     last.StartPoint.Coordinates = (x, y)
     last.StartDirection = th
-    end = curve.Segments[-1].Placement
-    end.Location.Coordinates = (x, y)
-    end.RefDirection.DirectionRatios = (math.cos(th), math.sin(th))
+    return [(s.start_curvature_1pm, s.end_curvature_1pm) for s in h.segments]
 
 
 def _axis_curve(a: Any, kind: str) -> Any:
@@ -511,38 +544,42 @@ def _place_helmert_halves(curve: Any, h: HorizontalAlignment) -> None:
         k += 2
 
 
-def _write_vertical(f: Any, a: Any, data: AlignmentData) -> None:
+def _write_vertical(f: Any, a: Any, data: AlignmentData) -> list[tuple[float, float]]:
+    """The vertical layout's segments; returns each one's start and end z''."""
     import ifcopenshell.api.alignment as al
 
-    layout = al.get_vertical_layout(a)
     profile = VerticalProfile(data.vertices, "parabolic")
     edges = profile.edges
+    parameters, curvatures = [], []
     for i in range(len(edges) - 1):
         ua, ub = float(edges[i]), float(edges[i + 1])
         if ub - ua <= 0:
             continue
-        za, g1 = (float(v[0]) for v in profile.evaluate(np.array([ua]), "right", 1))
-        g2 = float(profile.evaluate(np.array([ub]), "left", 1)[1][0])
+        za, g1, c1 = (float(v[0]) for v in profile.evaluate(np.array([ua]), "right", 2))
+        _, g2, c2 = (float(v[0]) for v in profile.evaluate(np.array([ub]), "left", 2))
+        curvatures.append((c1, c2))
         if i in profile.circles:
             kind, radius = "CIRCULARARC", profile.circles[i][2] * profile.circles[i][3]
         elif profile.coef[i, 2] != 0.0:
             kind, radius = "PARABOLICARC", (ub - ua) / (g2 - g1)
         else:
             kind, radius, g2 = "CONSTANTGRADIENT", 0.0, g1
-        p = f.createIfcAlignmentVerticalSegment(
-            StartDistAlong=ua,
-            HorizontalLength=ub - ua,
-            StartHeight=za,
-            StartGradient=g1,
-            EndGradient=g2,
-            RadiusOfCurvature=radius if kind != "CONSTANTGRADIENT" else None,
-            PredefinedType=kind,
+        parameters.append(
+            f.createIfcAlignmentVerticalSegment(
+                StartDistAlong=ua,
+                HorizontalLength=ub - ua,
+                StartHeight=za,
+                StartGradient=g1,
+                EndGradient=g2,
+                RadiusOfCurvature=radius if kind != "CONSTANTGRADIENT" else None,
+                PredefinedType=kind,
+            )
         )
-        al.create_layout_segment(f, layout, p)
+    last = _nest_layout(f, al.get_vertical_layout(a), parameters)
     L = float(edges[-1])
     z, g = (float(v[0]) for v in profile.evaluate(np.array([L]), "left", 1))
-    last = al.get_layout_segments(layout)[-1].DesignParameters
     last.StartDistAlong, last.StartHeight, last.StartGradient, last.EndGradient = L, z, g, g
+    return curvatures
 
 
 def _write_cant(f: Any, layout: Any, data: AlignmentData) -> None:
