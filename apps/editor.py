@@ -253,9 +253,9 @@ class EditorApp:
                 )
             )
             self.ifc_btn = gui.add_button("Download as IFC 4.3 (.ifc)")
-            self.ifc_btn.on_click(lambda e: self.download_alignment(e.client, ".ifc"))
+            self.ifc_btn.on_click(lambda e: self._download_clicked(e.client, ".ifc"))
             self.xml_btn = gui.add_button("Download as LandXML 1.2 (.xml)")
-            self.xml_btn.on_click(lambda e: self.download_alignment(e.client, ".xml"))
+            self.xml_btn.on_click(lambda e: self._download_clicked(e.client, ".xml"))
             self.mesh_btn = gui.add_button("Download beam mesh (.glb)")
             self.mesh_btn.on_click(
                 lambda e: self._send(e.client, self._file_stem() + ".glb", self.mesh_bytes())
@@ -419,6 +419,9 @@ class EditorApp:
         self.files_md.content = (
             f"**{what} inexactly:**\n\n" + "\n".join(f"- {n}" for n in notes) if notes else ""
         )
+
+    def _download_clicked(self, client: Any, suffix: str) -> None:
+        self.download_alignment(client, suffix)
 
     def download_alignment(self, client: Any, suffix: str) -> bytes | None:
         """Send the design as IFC 4.3 or LandXML 1.2; the notes say what was approximated."""

@@ -257,9 +257,16 @@ def test_the_one_pass_representation_is_ifcopenshells_own(tmp_path, monkeypatch)
         # transition codes: ours say what the exact geometry written does at each joint
         written = load_guideway(ours).layout  # smooth vertical curves are parabolic there
         h, profile = written.horizontal, written.profile
+
+        def plan_curvature(u: float, side: str, h=h) -> float:
+            return h.evaluate(np.array([u]), side).curvature_1pm[0]
+
+        def z_curvature(u: float, side: str, profile=profile) -> float:
+            return profile.evaluate(np.array([u]), side, 2)[2][0]
+
         for kind, curvature in (
-            ("IfcCompositeCurve", lambda u, side: h.evaluate(np.array([u]), side).curvature_1pm[0]),
-            ("IfcGradientCurve", lambda u, side: profile.evaluate(np.array([u]), side, 2)[2][0]),
+            ("IfcCompositeCurve", plan_curvature),
+            ("IfcGradientCurve", z_curvature),
         ):
             rows = [(x, y) for x, y in zip(a, b, strict=True) if x[0] == kind]
             u = 0.0
