@@ -110,6 +110,27 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
         "--port", type=int, default=8080, help="port (default 8080; 0 picks a free one)"
     )
 
+    pl = sub.add_parser(
+        "plan", help="the fastest comfortable speed profile along a guideway (docs/planning.md)"
+    )
+    pl.add_argument("guideway", type=Path, help="a guideway: .toml, .ifc, .xml")
+    _alignment_option(pl)
+    pl.add_argument("--from", dest="from_s", type=float, metavar="S", help="start station, m")
+    pl.add_argument("--to", dest="to_s", type=float, metavar="S", help="end station, m")
+    pl.add_argument(
+        "--stop", type=float, nargs="+", default=[], metavar="S", help="intermediate stops, m"
+    )
+    pl.add_argument("--dwell-s", type=float, metavar="T", help="dwell at each stop (default 20 s)")
+    pl.add_argument("--step-m", type=float, metavar="H", help="grid step (default 1 m)")
+    pl.add_argument("--json", action="store_true", help="print one JSON object")
+    pl.add_argument("--csv", type=Path, help="write the profile: s_m, t_s, v_mps, a_mps2, …")
+    pl.add_argument("--plot", type=Path, metavar="F.png", help="speed against station, limits")
+    pl.add_argument(
+        "--simulate", action="store_true", help="ride the plan (controlled general model)"
+    )
+    pl.add_argument("--rrd", type=Path, help="with --simulate: write the ride's recording")
+    _engine_option(pl)
+
     e = sub.add_parser("export", help="beam mesh (.glb/.stl/.obj) or station table (.csv)")
     e.add_argument("guideway", type=Path)
     _alignment_option(e)
@@ -149,6 +170,7 @@ def main(argv: list[str] | None = None) -> int:
         "sweep": _sweep,
         "compare": _compare,
         "convert": _convert,
+        "plan": _plan,
     }[args.command]
     try:
         # floating-point warnings would print beside the one-line error: the code checks
@@ -641,6 +663,82 @@ def _editor(args: argparse.Namespace) -> int:
         raise InputError(f"must be 0..65535, got {args.port}", key="--port")
     editor_app().run_editor(args.guideway, host=args.host, port=args.port, alignment=args.alignment)
     return EXIT_OK
+
+
+def _plan(args: argparse.Namespace) -> int:
+    from atn_viz.io.output import output_target
+    from atn_viz.planning.output import format_plan, plot_plan, write_plan_csv
+    from atn_viz.planning.speed import plan_trip, trip_of
+
+    if args.rrd is not None and not args.simulate:
+        raise InputError("a recording needs --simulate", key="--rrd")
+    if args.step_m is not None and not (math.isfinite(args.step_m) and 0.05 <= args.step_m <= 50):
+        raise InputError(f"must be between 0.05 and 50 m, got {args.step_m:g}", key="--step-m")
+    if args.plot is not None and args.plot.suffix.lower() != ".png":
+        raise InputError("the figure is a PNG: give F.png", str(args.plot), "--plot")
+    guideway = _load(args.guideway, args.alignment)
+    inputs = _inputs(args.guideway, guideway)
+    for target, key in ((args.csv, "--csv"), (args.plot, "--plot"), (args.rrd, "--rrd")):
+        if target is not None:
+            output_target(target, inputs, key)
+    trip = trip_of(guideway, args.from_s, args.to_s, tuple(args.stop), args.dwell_s)
+    t0 = time.perf_counter()
+    plan = plan_trip(guideway, trip, step_m=args.step_m)
+    wall = time.perf_counter() - t0
+    if args.csv is not None:
+        rows = _write(args.csv, lambda p: write_plan_csv(plan, p), inputs, "--csv")
+        print(f"wrote {args.csv} ({rows} stations)", file=sys.stderr)
+    if args.plot is not None:
+        _write(args.plot, lambda p: plot_plan(plan, p), inputs, "--plot")
+        print(f"wrote {args.plot}", file=sys.stderr)
+    ride = None
+    if args.simulate:
+        ride = _ride_plan(plan, args, inputs)
+    if args.json:
+        out = {**plan.as_dict(), "wall_s": wall}
+        if ride is not None:
+            out["ride"] = ride
+        print(_json(out))
+    else:
+        print(format_plan(plan))
+        if ride is not None:
+            print(f"ride: {ride['summary']}")
+    if ride is not None and ride["failed"]:
+        return EXIT_RUN_FAILED
+    return EXIT_OK
+
+
+def _ride_plan(plan: Any, args: argparse.Namespace, inputs: list[Path]) -> dict[str, Any]:
+    """``plan --simulate``: ride the plan (docs/planning.md, "Ride it"); the ride's metrics
+    and how close it kept to each planned limit."""
+    from atn_viz.planning.ride import ride_ratios, ride_scenario
+    from atn_viz.sim.runner import Simulation
+
+    scenario = ride_scenario(plan)
+    sim = Simulation(scenario, engine=args.engine)
+    _say_if_compiling(sim.engine)
+    result = sim.run(_progress_printer())
+    if args.rrd is not None:
+        from atn_viz.viz.recording import write_recording
+
+        _write(args.rrd, lambda p: write_recording(result, scenario, p), inputs, "--rrd")
+        print(f"wrote {args.rrd}", file=sys.stderr)
+    ratios = ride_ratios(result, plan) if not result.failed else {}
+    worst = max(ratios, key=lambda k: ratios[k]) if ratios else None
+    summary = (
+        f"{result.t_s[-1]:.2f} s simulated ({result.end_reason}); largest ride value / planned "
+        f"limit {ratios[worst]:.3f} ({worst})"
+        if worst
+        else f"failed: {printable(result.end_reason)}"
+    )
+    return {
+        "summary": summary,
+        "failed": result.failed,
+        "end_reason": result.end_reason,
+        "duration_s": float(result.t_s[-1]),
+        "limit_ratio": ratios,
+        "metrics": result.metrics,
+    }
 
 
 def _export(args: argparse.Namespace) -> int:

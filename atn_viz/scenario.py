@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass, field
 
 from atn_viz import limits
-from atn_viz.control.settings import Controller, OpenLoop, Profile
+from atn_viz.control.settings import Controller, OpenLoop, PlannedProfile, Profile
 from atn_viz.dynamics.forces import WindGust
 from atn_viz.dynamics.vehicle import Vehicle
 from atn_viz.errors import InputError
@@ -53,7 +53,7 @@ class Scenario:
     initial: Initial = field(default_factory=Initial)
     open_loop: OpenLoop | None = field(default_factory=OpenLoop)
     controller: Controller | None = None
-    profile: Profile | None = None
+    profile: Profile | PlannedProfile | None = None
     winds: tuple[WindGust, ...] = ()
     solver: Solver = field(default_factory=Solver)
     name: str = "scenario"

@@ -12,7 +12,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from atn_viz.control.profile import reference
-from atn_viz.control.settings import Controller, OpenLoop, Profile
+from atn_viz.control.settings import Controller, OpenLoop, PlannedProfile, Profile
 from atn_viz.dynamics.general import MassForcing
 from atn_viz.dynamics.plant import Plant
 from atn_viz.geometry.comfort import apparent_gravity
@@ -73,7 +73,7 @@ class FeedbackLinearization:
     Parameters
     ----------
     settings : Controller
-    profile : Profile
+    profile : Profile or PlannedProfile
     model : Plant
         The controller's model of the vehicle (no wind, no friction).
     s_start_m : float
@@ -83,7 +83,7 @@ class FeedbackLinearization:
     def __init__(
         self,
         settings: Controller,
-        profile: Profile,
+        profile: Profile | PlannedProfile,
         model: Plant,
         s_start_m: float,
         lookup: Callable[[Any], tuple[Rows, Vec, Vec]] | None = None,

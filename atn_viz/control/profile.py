@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from atn_viz.control.settings import Profile
+from atn_viz.control.settings import PlannedProfile, Profile
 
 
 def _ramp(v0: float, T: float, tau: float) -> tuple[float, float, float]:
@@ -19,8 +19,11 @@ def _ramp(v0: float, T: float, tau: float) -> tuple[float, float, float]:
     return k * (0.5 * tau * tau + (c - 1.0) / (w * w)), k * (tau - s / w), k * (1.0 - c)
 
 
-def profile_numbers(profile: Profile) -> tuple[float, float, float, float]:
-    """``v0, T, D, t0``: the numbers :func:`profile_reference` takes."""
+def profile_numbers(profile: Profile | PlannedProfile) -> tuple[float, float, float, float]:
+    """``v0, T, D, t0``: the numbers :func:`profile_reference` takes (unused numbers for a
+    planned profile, whose table :func:`table_reference` reads)."""
+    if isinstance(profile, PlannedProfile):
+        return 1.0, 1.0, 1.0, 0.0
     return profile.cruise_speed_mps, profile.ramp_s, profile.distance_m, profile.dwell_s
 
 
@@ -45,8 +48,40 @@ def profile_reference(
     return D, 0.0, 0.0
 
 
-def reference(profile: Profile, t: Any) -> tuple[Any, Any, Any]:
-    """:func:`profile_reference` of a profile for a number or an array of times."""
+def table_reference(table: Any, t: float) -> tuple[float, float, float]:
+    """``s_ref, ṡ_ref, s̈_ref`` at time ``t`` from a planned profile's table (rows
+    ``t, s, ṡ, s̈`` by time, each row's ``s`` and ``ṡ`` the integrals of the acceleration
+    before it): between rows the acceleration runs linearly (constant jerk), speed and
+    position are its integrals; at rest before the first row and after the last."""
+    n = table.shape[0]
+    if t <= table[0, 0]:
+        return table[0, 1], 0.0, 0.0
+    if t >= table[n - 1, 0]:
+        return table[n - 1, 1], 0.0, 0.0
+    lo, hi = 0, n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if table[mid, 0] <= t:
+            lo = mid
+        else:
+            hi = mid
+    dt = table[hi, 0] - table[lo, 0]
+    tau = t - table[lo, 0]
+    a0 = table[lo, 3]
+    jerk = (table[hi, 3] - a0) / dt if dt > 0.0 else 0.0
+    v0 = table[lo, 2]
+    s = table[lo, 1] + tau * (v0 + tau * (0.5 * a0 + tau * jerk / 6.0))
+    return s, v0 + tau * (a0 + 0.5 * jerk * tau), a0 + jerk * tau
+
+
+def reference(profile: Profile | PlannedProfile, t: Any) -> tuple[Any, Any, Any]:
+    """``s_ref, ṡ_ref, s̈_ref`` of a profile for a number or an array of times."""
+    if isinstance(profile, PlannedProfile):
+        if np.ndim(t) == 0:
+            return table_reference(profile.table, float(t))
+        rows = np.array([table_reference(profile.table, x) for x in np.ravel(t).tolist()])
+        rows = rows.reshape(*np.shape(t), 3)
+        return rows[..., 0], rows[..., 1], rows[..., 2]
     numbers = profile_numbers(profile)
     if np.ndim(t) == 0:
         return profile_reference(*numbers, float(t))

@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
 
 from atn_viz import limits
 from atn_viz.dynamics.vehicle import Vehicle
@@ -11,6 +15,8 @@ from atn_viz.errors import InputError
 
 CONTROLLER_KINDS = ("feedback_linearization", "open_loop")
 CONTROLLER_MODELS = ("planar", "general")
+#: ``[profile] kind``: the thesis's ramp–cruise–ramp, or the speed planner's plan
+PROFILE_KINDS = ("ramp", "planned")
 
 
 #: the fastest pole: gains λ² = 1e6 already ask for a force far beyond any motor
@@ -84,6 +90,27 @@ class Profile:
     def ramp_s(self) -> float:
         """``T = 2 v0 / a_max``."""
         return 2.0 * self.cruise_speed_mps / self.max_accel_mps2
+
+
+@dataclass(frozen=True, eq=False)
+class PlannedProfile:
+    """A planned speed profile (``[profile] kind = "planned"``, docs/planning.md): the
+    reference is the plan's table ``t, s, ṡ, s̈`` (rows by time; ``s`` from the start)."""
+
+    table: NDArray[np.float64]  # (n, 4): t_s, s_m, v_mps, a_mps2
+    dwell_s: float = 0.0
+    #: what it was planned from (a :class:`~atn_viz.planning.speed.Trip` and the
+    #: :class:`~atn_viz.geometry.criteria.Criteria`), so that a sweep can plan it again
+    trip: Any = None
+    criteria: Any = None
+
+    @property
+    def distance_m(self) -> float:
+        return float(self.table[-1, 1])
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.table[-1, 0])
 
 
 @dataclass(frozen=True)

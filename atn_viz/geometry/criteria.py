@@ -1,4 +1,5 @@
-"""Design limits for passenger comfort, checked by the validator at a design speed."""
+"""Design limits for passenger comfort: checked by the validator at a design speed, and kept
+at every station by the speed planner (docs/planning.md)."""
 
 from __future__ import annotations
 
@@ -21,6 +22,11 @@ class Criteria:
     max_grade: float = 0.10
     max_vertical_accel_mps2: float = 0.5
     gravity_mps2: float = 9.8
+    # the speed planner's longitudinal limits (docs/planning.md)
+    max_accel_mps2: float = 1.0
+    max_decel_mps2: float = 1.25
+    max_jerk_mps3: float = 1.0
+    line_speed_mps: float = 15.0
 
     def __post_init__(self) -> None:
         for name in self.__dataclass_fields__:

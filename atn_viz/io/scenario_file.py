@@ -8,8 +8,10 @@ from typing import Any
 from atn_viz.control.settings import (
     CONTROLLER_KINDS,
     CONTROLLER_MODELS,
+    PROFILE_KINDS,
     Controller,
     OpenLoop,
+    PlannedProfile,
     Profile,
 )
 from atn_viz.dynamics.forces import WindGust
@@ -55,6 +57,41 @@ def _guideway(f: Fields, key: str, base: Path) -> Guideway:
         raise f.error(key, f"guideway file not found: {gpath}")
     alignment = f.take_str("alignment") if f.has("alignment") else None
     return load_guideway(gpath, alignment)
+
+
+def _planned(pf: Fields, guideway: Guideway, start_s: float, source: str) -> PlannedProfile:
+    """``[profile] kind = "planned"``: the minimum-time plan from ``initial.s_m`` to
+    ``to_s_m`` (docs/planning.md) within the guideway's ``[criteria]``, any of whose keys
+    the table may set for this ride."""
+    from dataclasses import fields, replace
+
+    from atn_viz.geometry.criteria import Criteria
+    from atn_viz.planning.speed import SCENARIO_KEYS, plan_trip, profile_of, trip_of
+
+    to_s = pf.take_float("to_s_m", None)
+    stops: tuple[float, ...] = ()
+    if pf.has("stops_s_m"):
+        raw = pf.data.get("stops_s_m")
+        stops = pf.take_vector("stops_s_m", len(raw) if isinstance(raw, list) else -1)
+    dwell = pf.take_float("dwell_s", None, nonnegative=True)
+    criteria = guideway.criteria if isinstance(guideway.criteria, Criteria) else Criteria()
+    changes = {}
+    for f in fields(Criteria):
+        if f.name != "design_speed_mps" and pf.has(f.name):
+            changes[f.name] = pf.take_float(f.name, positive=True)
+    try:
+        criteria = replace(criteria, **changes)
+        trip = trip_of(guideway, start_s, to_s, stops, dwell, SCENARIO_KEYS)
+        return profile_of(plan_trip(guideway, trip, criteria))
+    except InputError as exc:
+        key = (
+            exc.key
+            if exc.key and "." in exc.key
+            else f"profile.{exc.key}"
+            if exc.key
+            else "profile"
+        )
+        raise InputError(exc.message, source, key) from None
 
 
 def _vehicle(f: Fields | None, base: Vehicle | None = None, allow_model: bool = True) -> Vehicle:
@@ -144,8 +181,15 @@ def scenario_from_dict(
     elif ol is not None:
         raise top.error("open_loop", 'only with [controller] kind = "open_loop"')
     pf = top.take_table("profile")
-    profile = None
-    if pf is not None:
+    profile: Profile | PlannedProfile | None = None
+    if pf is not None and pf.take_str("kind", "ramp", PROFILE_KINDS) == "planned":
+        profile = _planned(pf, guideway, initial.s_m, source)
+        pf.done()
+        if kind == "open_loop":
+            raise top.error(
+                "profile", 'a [profile] needs [controller] kind = "feedback_linearization"'
+            )
+    elif pf is not None:
         try:
             profile = Profile(
                 pf.take_float("max_accel_mps2", positive=True),

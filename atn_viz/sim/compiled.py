@@ -133,6 +133,7 @@ for _f in (
     feedback.feedback_law,
     profile._ramp,
     profile.profile_reference,
+    profile.table_reference,
 ):
     _compile(_f)
 
@@ -144,6 +145,7 @@ solve_2x2 = _compiled["solve_2x2"]
 tilt_setpoint = _compiled["tilt_setpoint"]
 feedback_law = _compiled["feedback_law"]
 profile_reference = _compiled["profile_reference"]
+table_reference = _compiled["table_reference"]
 gust_magnitude = _compiled["gust_magnitude"]
 
 #: no arm friction: Makkar's μ with every γ zero is exactly zero
@@ -180,6 +182,8 @@ class Model(NamedTuple):
     gains: tuple[float, float]
     preview_s: float
     profile: tuple[float, float, float, float]
+    #: a planned profile's table (t, s, ṡ, s̈ rows); no rows: the ramp profile above
+    plan: Array
     s0_m: float
     model: tuple[float, ...]
     open_loop: tuple[float, float]
@@ -235,8 +239,11 @@ def evaluate(
     rows, k, dk = _station(M.edges, M.coef, lo, hi, local, v)
     cq, sq = math.cos(q), math.sin(q)
     if M.controlled:
-        v0, T, D, t0 = M.profile
-        s_ref, v_ref, a_ref = profile_reference(v0, T, D, t0, t)
+        if M.plan.shape[0] > 0:
+            s_ref, v_ref, a_ref = table_reference(M.plan, t)
+        else:
+            v0, T, D, t0 = M.profile
+            s_ref, v_ref, a_ref = profile_reference(v0, T, D, t0, t)
         s_ref = s_ref + M.s0_m
         g_model = M.model[3]
         last = M.m_coef.shape[0] - 1
@@ -623,6 +630,7 @@ def model_of(sim: Any) -> Model:
     """The :class:`Model` of a prepared :class:`~atn_viz.sim.runner.Simulation`."""
     from atn_viz.control.feedback import FeedbackLinearization, OpenLoopInputs
     from atn_viz.control.profile import profile_numbers
+    from atn_viz.control.settings import PlannedProfile
 
     plant_track, model_track = sim.track, sim.model_track or sim.track
     plant = sim.plant
@@ -663,6 +671,12 @@ def model_of(sim: Any) -> Model:
         gains=(float(gains[0]), float(gains[1])),
         preview_s=float(preview_s),
         profile=tuple(float(x) for x in numbers),  # type: ignore[arg-type]
+        plan=np.ascontiguousarray(
+            inputs.profile.table
+            if controlled and isinstance(inputs.profile, PlannedProfile)
+            else np.zeros((0, 4)),
+            dtype=float,
+        ),
         s0_m=float(s0),
         model=tuple(float(x) for x in model),
         open_loop=open_loop,

@@ -445,6 +445,13 @@ class Simulation:
             "vertical_reaction_mps2": centripetal * aq + g * np.cos(q),
         }
         series["tracking_error_m"] = series["s_ref_m"] - s
+        # the reference speed (the plan, on a planned profile) beside what the vehicle did
+        if scn.profile is not None:
+            from atn_viz.control.profile import reference
+
+            series["s_dot_ref_mps"] = np.asarray(reference(scn.profile, t)[1], dtype=float)
+        else:
+            series["s_dot_ref_mps"] = np.full(t.shape, np.nan)
         series["tilt_error_rad"] = series["q_ref_rad"] - q
         return series
 

@@ -6,12 +6,14 @@ the thesis's own figures are printed beside ours for comparison.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from atn_viz.control.settings import Profile
 from atn_viz.geometry.guideway import Guideway
 from atn_viz.geometry.validation import frame_errors
 from atn_viz.io.guideway_file import guideway_from_dict, load_guideway
@@ -351,7 +353,7 @@ def feedforward() -> Study:
         {**thesis.metrics, "bogie_poles": [-4.0, -4.0], "form": "thesis"},
         {**ff.metrics, "bogie_poles": [-4.0, -4.0], "form": "feedforward"},
     ]
-    a_max = ff_scn.profile.max_accel_mps2 if ff_scn.profile else float("nan")
+    a_max = ff_scn.profile.max_accel_mps2 if isinstance(ff_scn.profile, Profile) else math.nan
     ratio = thesis.metrics["max_tracking_error_m"] / ff.metrics["max_tracking_error_m"]
     over = ff.metrics["max_bogie_accel_mps2"] / a_max - 1.0
     table = _metrics_table(

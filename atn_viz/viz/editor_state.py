@@ -40,6 +40,10 @@ CRITERIA_KEYS = (
     "max_roll_accel_degps2",
     "max_grade",
     "max_vertical_accel_mps2",
+    "max_accel_mps2",
+    "max_decel_mps2",
+    "max_jerk_mps3",
+    "line_speed_mps",
 )
 
 

@@ -37,6 +37,7 @@ SERIES: tuple[tuple[str, str, float, str, tuple[int, int, int]], ...] = (
     ("plots/bogie/s_ref", "s_ref_m", 1.0, "s_ref [m]", (160, 160, 160)),
     ("plots/bogie/tracking_error", "tracking_error_m", 1.0, "s_ref − s [m]", (214, 39, 40)),
     ("plots/bogie/s_dot", "s_dot_mps", 1.0, "ṡ [m/s]", (44, 160, 44)),
+    ("plots/bogie/s_dot_ref", "s_dot_ref_mps", 1.0, "ṡ_ref (plan) [m/s]", (160, 160, 160)),
     ("plots/bogie/s_ddot", "s_ddot_mps2", 1.0, "s̈ [m/s²]", (255, 127, 14)),
     ("plots/bogie/jerk", "jerk_mps3", 1.0, "jerk [m/s³]", (148, 103, 189)),
     ("plots/cabin/q", "q_rad", 180.0 / np.pi, "q [deg]", (31, 119, 180)),
@@ -83,7 +84,7 @@ def blueprint(eye: tuple[Array, Array] | None = None, duration_s: float | None =
             series("position s, s_ref", "plots/bogie", "s", "s_ref"),
             series("tracking error", "plots/bogie", "tracking_error"),
         ),
-        series("speed, acceleration, jerk", "plots/bogie", "s_dot", "s_ddot", "jerk"),
+        series("speed, acceleration, jerk", "plots/bogie", "s_dot", "s_dot_ref", "s_ddot", "jerk"),
         rrb.Tabs(
             series("tilt q, q_ref [deg]", "plots/cabin", "q", "q_ref"),
             series("tilt rate", "plots/cabin", "q_dot"),

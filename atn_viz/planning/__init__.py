@@ -1,0 +1,1 @@
+"""The speed planner and the design advice built on it (docs/planning.md)."""

@@ -1,0 +1,213 @@
+"""The speed planner (docs/planning.md): limits kept, optimality against independent optima,
+the ride, the command and its bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from atn_viz.cli import main
+from atn_viz.errors import InputError
+from atn_viz.geometry.comfort import specific_force_components, tilt_setpoint
+from atn_viz.geometry.criteria import Criteria
+from atn_viz.io.guideway_file import guideway_from_dict, load_guideway
+from atn_viz.planning.speed import plan_trip, trip_of
+
+ROOT = Path(__file__).resolve().parent.parent
+GUIDEWAYS = ROOT / "guideways"
+
+
+def _straight(length: float = 600.0) -> object:
+    return guideway_from_dict(
+        {
+            "name": "straight",
+            "start": {"position_m": [0.0, 0.0, 0.0], "heading_deg": 0.0},
+            "segments": [{"kind": "straight", "length_m": length}],
+        }
+    )
+
+
+@pytest.fixture(scope="module")
+def plans():
+    out = {}
+    for name in ("demo_loop", "s_curve", "banked_hills"):
+        g = load_guideway(GUIDEWAYS / f"{name}.toml")
+        out[name] = plan_trip(g, trip_of(g))
+    return out
+
+
+@pytest.mark.parametrize("name", ["demo_loop", "s_curve", "banked_hills"])
+def test_every_limit_holds_at_the_local_speed(plans, name):
+    """validate's own formulas at the planned speed, and lateral jerk and roll rate by
+    differentiating the planned motion in time (not the planner's expressions)."""
+    p = plans[name]
+    c = p.criteria
+    g = p.guideway
+    fr = g.evaluate(p.s_m)
+    v = p.v_mps
+    q_ref = tilt_setpoint(fr, v, c.gravity_mps2)
+    assert np.max(np.abs(np.degrees(q_ref))) <= c.max_tilt_deg * (1 + 1e-9)
+    f_y, f_z = specific_force_components(fr, v, c.gravity_mps2)
+    q = np.clip(q_ref, -math.radians(c.max_tilt_deg), math.radians(c.max_tilt_deg))
+    assert np.max(np.abs(f_y * np.cos(q) + f_z * np.sin(q))) <= c.max_lateral_accel_mps2 + 1e-9
+    assert np.max(v * v * np.abs(fr.k_1pm[:, 1])) <= c.max_vertical_accel_mps2 * (1 + 1e-9)
+    assert np.max(v) <= c.line_speed_mps * (1 + 1e-9)
+    # in time: the same stations, their times; central differences inside each leg
+    inner = (np.diff(p.t_s[:-1]) > 0) & (np.diff(p.t_s[1:]) > 0)
+    idx = np.arange(1, len(v) - 1)[inner]
+    dt = p.t_s[idx + 1] - p.t_s[idx - 1]
+    lateral = v * v * fr.k_1pm[:, 2]
+    lat_jerk = (lateral[idx + 1] - lateral[idx - 1]) / dt
+    roll = (q_ref[idx + 1] - q_ref[idx - 1]) / dt
+    accel = (v[idx + 1] - v[idx - 1]) / dt
+    # the grid is 1 m: differences across a station carry O(h) error at curvature joints
+    assert np.max(np.abs(lat_jerk)) <= c.max_lateral_jerk_mps3 * 1.05
+    assert np.max(np.abs(np.degrees(roll))) <= c.max_roll_rate_degps * 1.05
+    assert np.max(accel) <= c.max_accel_mps2 * 1.02
+    assert np.min(accel) >= -c.max_decel_mps2 * 1.02
+    assert np.max(np.abs(p.jerk_mps3)) <= c.max_jerk_mps3 * (1 + 1e-6)
+    assert max(p.worst().values()) <= 1 + 1e-6
+
+
+def test_jerk_free_bound_is_the_trapezoid_on_a_straight():
+    """Without curves the minimum time is accelerate, cruise, brake: known in closed form."""
+    g = _straight()
+    c = Criteria()
+    p = plan_trip(g, trip_of(g), step_m=0.25)
+    v, A, D = c.line_speed_mps, c.max_accel_mps2, c.max_decel_mps2
+    exact = 600.0 / v + v / (2 * A) + v / (2 * D)
+    assert p.bound_time_s == pytest.approx(exact, rel=2e-3)
+    assert p.trip_time_s >= p.bound_time_s
+
+
+def test_jerk_limited_plan_is_near_ruckigs_optimum_on_a_straight():
+    """Ruckig's time-optimal jerk-limited rest-to-rest motion is the true optimum here: the
+    plan cannot beat it and comes within 1 %."""
+    from ruckig import InputParameter, Ruckig, Trajectory
+
+    g = _straight()
+    c = Criteria()
+    p = plan_trip(g, trip_of(g))
+    inp = InputParameter(1)
+    inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [0.0], [0.0]
+    inp.target_position, inp.target_velocity, inp.target_acceleration = [600.0], [0.0], [0.0]
+    inp.max_velocity, inp.max_jerk = [c.line_speed_mps], [c.max_jerk_mps3]
+    inp.max_acceleration, inp.min_acceleration = [c.max_accel_mps2], [-c.max_decel_mps2]
+    traj = Trajectory(1)
+    Ruckig(1).calculate(inp, traj)
+    assert traj.duration * (1 - 1e-3) <= p.trip_time_s <= traj.duration * 1.01
+
+
+def test_the_jerk_limit_costs_a_few_percent_on_a_trip_with_curves(plans):
+    for name in ("demo_loop", "s_curve"):
+        p = plans[name]
+        assert p.bound_time_s <= p.trip_time_s <= p.bound_time_s * 1.05, name
+    # and the single-speed ride for the same limits is slower
+    assert plans["s_curve"].single_speed()["trip_time_s"] > plans["s_curve"].trip_time_s
+
+
+def test_binding_stretches_name_the_limit_that_holds(plans):
+    p = plans["s_curve"]
+    names = {b["limit"] for b in p.binding_stretches()}
+    assert "lateral_jerk" in names and "max_accel" in names and "max_decel" in names
+    for b in p.binding_stretches():
+        assert b["from_trip_m"] <= b["to_trip_m"]
+        assert b["speed_mps"] < p.criteria.line_speed_mps
+
+
+def test_stops_dwell_and_legs():
+    g = load_guideway(GUIDEWAYS / "demo_loop.toml")
+    p = plan_trip(g, trip_of(g, 100.0, None, (700.0, 1400.0), 30.0))
+    rest = np.flatnonzero(p.v_mps == 0.0)
+    stops = p.d_m[rest]
+    assert np.any(np.isclose(stops, 600.0)) and np.any(np.isclose(stops, 1300.0))
+    dwell = np.diff(p.t_s)
+    assert np.count_nonzero(np.isclose(dwell, 30.0)) == 2
+    assert p.s_m[0] == pytest.approx(100.0) and p.d_m[-1] == pytest.approx(g.length_m)
+
+
+@pytest.mark.parametrize("name", ["demo_loop", "s_curve"])
+def test_the_ride_keeps_every_planned_limit_within_5_percent(plans, name):
+    from atn_viz.planning.ride import ride, ride_ratios
+
+    result, scenario = ride(plans[name])
+    assert not result.failed, result.end_reason
+    assert scenario.winds and scenario.vehicle.arm_friction is not None  # gust and friction
+    ratios = ride_ratios(result, plans[name])
+    assert set(ratios) == set(plans[name].worst())
+    assert max(ratios.values()) <= 1.05, ratios
+    # the recording's reference speed is the plan's
+    assert np.nanmax(result["s_dot_ref_mps"]) == pytest.approx(plans[name].v_mps.max(), rel=1e-3)
+
+
+def test_plan_command_json_csv_plot(tmp_path, capsys):
+    csv, png = tmp_path / "p.csv", tmp_path / "p.png"
+    args = [
+        "plan",
+        str(GUIDEWAYS / "s_curve.toml"),
+        "--json",
+        "--csv",
+        str(csv),
+        "--plot",
+        str(png),
+    ]
+    assert main(args) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("trip_time_s", "binding", "losses", "jerk_free_time_s", "single_speed", "wall_s"):
+        assert key in out
+    assert {"from_s_m", "to_s_m", "limit", "speed_mps"} <= set(out["binding"][0])
+    header = csv.read_text().splitlines()[0]
+    assert header == "s_m,t_s,v_mps,a_mps2,jerk_mps3,binding"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    rows = np.genfromtxt(csv, delimiter=",", skip_header=1, usecols=(1, 2))
+    assert rows[-1, 0] == pytest.approx(out["trip_time_s"])
+
+
+def test_a_planned_scenario_rides(tmp_path):
+    from atn_viz.control.settings import PlannedProfile
+    from atn_viz.io.scenario_file import load_scenario
+
+    scn, _ = load_scenario(ROOT / "scenarios" / "planned_demo.toml")
+    assert isinstance(scn.profile, PlannedProfile)
+    text = (ROOT / "scenarios" / "planned_demo.toml").read_text()
+    text = text.replace("../guideways/", str(GUIDEWAYS) + "/")
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace('kind = "planned"', 'kind = "planned"\nmax_jerk_mps3 = -1.0'))
+    with pytest.raises(InputError, match=r"profile\.max_jerk_mps3"):
+        load_scenario(bad)
+
+
+@pytest.mark.parametrize(
+    ("args", "expect"),
+    [
+        (["--from", "300", "--to", "100"], "--to: the trip must run forward"),
+        (["--stop", "5000"], "--stop: station 5000 m is outside"),
+        (["--dwell-s", "10"], "--dwell-s: a dwell needs a stop"),
+        (["--from", "nan"], "--from"),
+        (["--rrd", "x.rrd"], "--rrd: a recording needs --simulate"),
+        (["--plot", "x.svg"], "--plot: the figure is a PNG"),
+        (["--step-m", "0"], "--step-m"),
+    ],
+)
+def test_bad_plan_options_are_one_line(args, expect, capsys):
+    assert main(["plan", str(GUIDEWAYS / "s_curve.toml"), *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and expect in err, err
+
+
+@pytest.mark.parametrize("value", ["0.0", "-1.0", "nan"])
+def test_limits_at_or_below_zero_or_nan_are_refused(tmp_path, value, capsys):
+    text = (GUIDEWAYS / "s_curve.toml").read_text()
+    path = tmp_path / "g.toml"
+    path.write_text(
+        text + f"\n[criteria]\nmax_decel_mps2 = {value}\n"
+        if "[criteria]" not in text
+        else text.replace("[criteria]", f"[criteria]\nmax_decel_mps2 = {value}")
+    )
+    assert main(["plan", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "max_decel_mps2" in err and len(err.strip().splitlines()) == 1
