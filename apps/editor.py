@@ -29,7 +29,7 @@ from atn_viz.geometry.criteria import Criteria
 from atn_viz.geometry.stations import wrap_station
 from atn_viz.io.mesh import BeamSection, beam_mesh
 from atn_viz.scenario import Initial, Scenario, Solver
-from atn_viz.sim.result import SimulationResult, metric_label
+from atn_viz.sim.result import SimulationResult, flat_metrics, metric_label
 from atn_viz.sim.runner import Simulation, warm_up_compiled
 from atn_viz.viz import scene as scene_math
 from atn_viz.viz.editor_state import (
@@ -537,8 +537,8 @@ class EditorApp:
         self.play_time = 0.0
         self.time_slider.value = 0.0
         rows = ["| metric | value |", "|---|---|"]
-        for k, v in r.metrics.items():
-            shown = f"{v:.4g}" if isinstance(v, float) else str(v)
+        for k, v in flat_metrics(r.metrics).items():
+            shown = f"{v:.4g}" if isinstance(v, float) else "-" if v is None else str(v)
             rows.append(f"| {metric_label(k)} | {shown} |")
         self.metrics_md.content = "\n".join(rows)
         import viser.uplot as up

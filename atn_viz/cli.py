@@ -311,8 +311,10 @@ def _progress_printer() -> Any:
 
 
 def format_metrics(metrics: dict[str, Any]) -> str:
+    from atn_viz.sim.result import flat_metrics
+
     lines = []
-    for key, value in metrics.items():
+    for key, value in flat_metrics(metrics).items():
         shown = (
             f"{value:.6g}" if isinstance(value, float) else ("-" if value is None else str(value))
         )

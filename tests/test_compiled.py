@@ -13,6 +13,7 @@ from atn_viz.dynamics.forces import WindGust
 from atn_viz.errors import InputError
 from atn_viz.io.scenario_file import load_scenario
 from atn_viz.sim import compiled
+from atn_viz.sim.result import flat_metrics
 from atn_viz.sim.runner import Simulation
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -152,9 +153,10 @@ def test_runs_equal_the_reference_within_the_tolerance(name):
     n = len(slow.t_s) - (1 if slow.failed else 0)  # a failed run's last sample is its own time
     assert np.max(np.abs(fast["s_m"][:n] - slow["s_m"][:n])) <= RUN_AGREEMENT_M
     assert np.max(np.abs(fast["q_rad"][:n] - slow["q_rad"][:n])) <= RUN_AGREEMENT_M
-    for key in fast.metrics:
+    fast_metrics, slow_metrics = flat_metrics(fast.metrics), flat_metrics(slow.metrics)
+    for key in fast_metrics:
         if key not in ("wall_s", "end_reason"):
-            a, b = fast.metrics[key], slow.metrics[key]
+            a, b = fast_metrics[key], slow_metrics[key]
             if b is None or isinstance(b, str):
                 assert a == b, key
             else:

@@ -211,3 +211,30 @@ def test_limits_at_or_below_zero_or_nan_are_refused(tmp_path, value, capsys):
     assert main(["plan", str(path)]) == 2
     err = capsys.readouterr().err
     assert "max_decel_mps2" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_sweep_varies_the_planned_limits(tmp_path):
+    import csv
+
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(
+        f'base = "{ROOT / "scenarios" / "planned_demo.toml"}"\n'
+        "[vary]\nmax_jerk_mps3 = [0.5, 1.0]\nline_speed_mps = [12.0]\n"
+    )
+    out = tmp_path / "s.csv"
+    assert main(["sweep", str(sweep), "--out", str(out)]) == 0
+    rows = list(csv.DictReader(out.open()))
+    assert [r["max_jerk_mps3"] for r in rows] == ["0.5", "1.0"]
+    # a gentler jerk limit rides gentler: lower bogie jerk, and the comfort columns are there
+    jerks = [float(r["max_bogie_jerk_mps3"]) for r in rows]
+    assert jerks[0] < jerks[1] <= 1.05
+    assert all(float(r["msdv_z_mps1_5"]) > 0 for r in rows)
+
+
+def test_a_sweep_of_plan_limits_needs_a_planned_base(tmp_path, capsys):
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(
+        f'base = "{ROOT / "scenarios" / "demo_controlled.toml"}"\n[vary]\nmax_jerk_mps3 = [0.5]\n'
+    )
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "s.csv")]) == 2
+    assert "vary.max_jerk_mps3" in capsys.readouterr().err

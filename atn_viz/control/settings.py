@@ -103,6 +103,8 @@ class PlannedProfile:
     #: :class:`~atn_viz.geometry.criteria.Criteria`), so that a sweep can plan it again
     trip: Any = None
     criteria: Any = None
+    #: seconds simulated after the plan ends, where a scenario's duration is the plan's
+    settle_s: float = 3.0
 
     @property
     def distance_m(self) -> float:

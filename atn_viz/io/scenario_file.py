@@ -122,7 +122,7 @@ def scenario_from_dict(
     top = Fields(data, source)
     guideway = _guideway(top, "guideway", base)
     name = top.take_str("name", Path(source).stem)
-    duration = top.take_float("duration_s", positive=True)
+    duration = top.take_float("duration_s", None, positive=True)  # planned: the plan's own
     rate = top.take_float("output_rate_hz", 100.0, positive=True)
     vehicle = _vehicle(top.take_table("vehicle"))
     ini = top.take_table("initial")
@@ -232,6 +232,10 @@ def scenario_from_dict(
             raise exc.located(source, "solver") from None
         sv.done()
     top.done()
+    if duration is None:
+        if not isinstance(profile, PlannedProfile):
+            raise InputError("duration_s is missing", source, "duration_s")
+        duration = profile.duration_s + profile.settle_s
     scenario = Scenario(
         guideway=guideway,
         duration_s=duration,

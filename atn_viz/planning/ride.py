@@ -13,8 +13,6 @@ from atn_viz.planning.speed import Plan, profile_of
 
 #: the shipped scenario whose vehicle, controller and gust ride a plan
 RIDE_TEMPLATE = "planned_demo.toml"
-#: seconds simulated after the plan ends (the vehicle settles at rest)
-SETTLE_S = 3.0
 
 
 def ride_scenario(plan: Plan) -> Any:
@@ -31,7 +29,7 @@ def ride_scenario(plan: Plan) -> Any:
         guideway=plan.guideway,
         initial=Initial(s_m=plan.trip.from_s_m),
         profile=profile,
-        duration_s=profile.duration_s + SETTLE_S,
+        duration_s=profile.duration_s + profile.settle_s,
         source="",
         text="",
     )

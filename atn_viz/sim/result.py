@@ -55,8 +55,44 @@ METRIC_KEYS = (
     "wall_s",
 )
 
+#: the comfort indices of ``simulate --json``'s ``comfort`` object (docs/planning.md),
+#: by standard; sweep rows and the editor carry them flat, under these names
+COMFORT_KEYS = {
+    "iso2631": (
+        "awd_x_mps2",
+        "awd_y_mps2",
+        "awk_z_mps2",
+        "mtvv_y_mps2",
+        "vdv_z_mps1_75",
+        "msdv_z_mps1_5",
+    ),
+    "en12299": ("n_mv", "p_ct_standing_pct", "p_ct_seated_pct"),
+}
+#: sweep row metrics: the maxima, the comfort indices, then how the run ended
+ROW_METRIC_KEYS = (
+    *METRIC_KEYS[:-2],
+    *(k for keys in COMFORT_KEYS.values() for k in keys),
+    *METRIC_KEYS[-2:],
+)
+
+
+def flat_metrics(metrics: dict[str, Any]) -> dict[str, Any]:
+    """The metrics with the ``comfort`` object's indices as top-level keys (in
+    :data:`ROW_METRIC_KEYS` order; ``None`` where an index is missing)."""
+    comfort = metrics.get("comfort") or {}
+    flat = {k: v for k, v in metrics.items() if k != "comfort"}
+    for standard, keys in COMFORT_KEYS.items():
+        values = comfort.get(standard) or {}
+        for k in keys:
+            flat[k] = values.get(k)
+    return {k: flat.get(k) for k in ROW_METRIC_KEYS}
+
+
 #: name suffixes and the units they stand for, for labels people read
 _UNIT_SUFFIXES = (
+    ("_mps1_75", "m/s^1.75"),
+    ("_mps1_5", "m/s^1.5"),
+    ("_pct", "%"),
     ("_mps3", "m/s³"),
     ("_mps2", "m/s²"),
     ("_mps", "m/s"),

@@ -367,6 +367,14 @@ class Simulation:
             states = np.array([[y0.s_m], [y0.q_rad], [y0.s_dot_mps], [y0.q_dot_radps]])
         series = self.derived_series(times, states)
         metrics = compute_metrics(series, end_reason)
+        from atn_viz.sim.ride_comfort import WEIGHTED_SERIES, comfort
+
+        if window is None:  # the comfort indices weigh the whole run
+            metrics["comfort"], weighted = comfort(series, scn.guideway)
+        else:  # a streamed chunk: the run's indices come with its end
+            metrics["comfort"] = None
+            weighted = {k: np.full(times.shape, np.nan) for k in WEIGHTED_SERIES}
+        series.update(weighted)
         return SimulationResult(
             name=scn.name,
             series=series,

@@ -20,9 +20,10 @@ from pathlib import Path
 from typing import Any
 
 from atn_viz import limits
+from atn_viz.control.settings import PlannedProfile
 from atn_viz.errors import InputError
 from atn_viz.io.fields import Fields, read_toml
-from atn_viz.sim.result import METRIC_KEYS
+from atn_viz.sim.result import ROW_METRIC_KEYS, flat_metrics
 
 #: the parameters a sweep may vary, and what each value must be
 PARAMETERS = {
@@ -34,7 +35,13 @@ PARAMETERS = {
     "gust_peak_N": "peak of the scenario's first gust (or of a new one, 20 s to 40 s); 0: none",
     "gust_direction": "direction [x, y, z] of that gust",
     "guideway": "guideway file, relative to the sweep file",
+    "max_accel_mps2": "a planned profile's acceleration limit > 0 (re-planned per run)",
+    "max_decel_mps2": "a planned profile's braking limit > 0 (re-planned per run)",
+    "max_jerk_mps3": "a planned profile's jerk limit > 0 (re-planned per run)",
+    "line_speed_mps": "a planned profile's line speed > 0 (re-planned per run)",
 }
+#: the parameters that change a planned profile's limits
+PLAN_LIMITS = ("max_accel_mps2", "max_decel_mps2", "max_jerk_mps3", "line_speed_mps")
 
 
 @dataclass(frozen=True)
@@ -57,7 +64,7 @@ class Sweep:
 
     @property
     def columns(self) -> list[str]:
-        return ["run_id", *self.values, *METRIC_KEYS]
+        return ["run_id", *self.values, *ROW_METRIC_KEYS]
 
 
 def load_sweep(path: Path) -> Sweep:
@@ -195,6 +202,12 @@ def scenario_for(base_path: str, params: dict[str, Any]) -> tuple[Any, Any]:
         raise InputError(
             "the base scenario is open loop: it has no poles to vary", base_path, "vary"
         )
+    if "cruise_speed_mps" in params and isinstance(scn.profile, PlannedProfile):
+        raise InputError(
+            "the base scenario's profile is planned: vary its line_speed_mps instead",
+            base_path,
+            "vary.cruise_speed_mps",
+        )
     if "cruise_speed_mps" in params:
         if scn.profile is None:
             raise InputError(
@@ -209,7 +222,45 @@ def scenario_for(base_path: str, params: dict[str, Any]) -> tuple[Any, Any]:
     if "guideway" in params:
         changes["guideway"] = _guideway(params["guideway"])
         cg = None
+    limits = {k: params[k] for k in PLAN_LIMITS if k in params}
+    if limits or ("guideway" in params and isinstance(scn.profile, PlannedProfile)):
+        old = scn.profile
+        new = _replanned(scn, changes.get("guideway", scn.guideway), limits, base_path)
+        changes["profile"] = new
+        if isinstance(old, PlannedProfile) and scn.duration_s == old.duration_s + old.settle_s:
+            changes["duration_s"] = new.duration_s + new.settle_s  # the base rides it whole
     return replace(scn, **changes), cg
+
+
+def _replanned(scn: Any, guideway: Any, limits: dict[str, float], base_path: str) -> Any:
+    """The base scenario's planned profile planned again with ``limits`` on ``guideway``."""
+    from atn_viz.planning.speed import SCENARIO_KEYS, plan_trip, profile_of, trip_of
+
+    profile = scn.profile
+    if not isinstance(profile, PlannedProfile):
+        key = next(iter(limits), "guideway")
+        raise InputError(
+            'the base scenario has no [profile] kind = "planned" to plan again',
+            base_path,
+            f"vary.{key}",
+        )
+    trip = profile.trip
+    criteria = replace(profile.criteria, **limits)
+    to_s = (
+        (trip.from_s_m + trip.distance_m) % guideway.length_m
+        if guideway.closed
+        else trip.from_s_m + trip.distance_m
+    )
+    stops = tuple(trip.from_s_m + d for d in trip.stops_m)
+    new_trip = trip_of(
+        guideway,
+        trip.from_s_m,
+        None if guideway.closed and trip.distance_m >= guideway.length_m - 1e-9 else to_s,
+        stops,
+        trip.dwell_s if stops else None,
+        SCENARIO_KEYS,
+    )
+    return profile_of(plan_trip(guideway, new_trip, criteria))
 
 
 def run_one(
@@ -227,8 +278,9 @@ def run_one(
         metrics = {"end_reason": f"failed: {exc.one_line()}"}
     except Exception as exc:  # one broken run must not end the sweep
         metrics = {"end_reason": f"failed: {type(exc).__name__}: {exc}"}
-    for key in METRIC_KEYS:
-        row[key] = metrics.get(key)
+    flat = flat_metrics(metrics)
+    for key in ROW_METRIC_KEYS:
+        row[key] = flat.get(key)
     row["wall_s"] = time.perf_counter() - t0
     return row
 
@@ -450,7 +502,7 @@ def _to_parquet(journal: Path, out: Path) -> None:
 
 
 #: the metrics sweep rows can be ranked by (numbers describing the run)
-RANK_METRICS = tuple(k for k in METRIC_KEYS if k not in ("end_reason", "wall_s"))
+RANK_METRICS = tuple(k for k in ROW_METRIC_KEYS if k not in ("end_reason", "wall_s"))
 
 
 def check_rank_metric(metric: str) -> None:

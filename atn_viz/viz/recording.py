@@ -21,7 +21,7 @@ from atn_viz.geometry.stations import wrap_station, wrap_stations
 from atn_viz.io.mesh import BeamSection, beam_mesh
 from atn_viz.io.stations import station_grid
 from atn_viz.scenario import Scenario
-from atn_viz.sim.result import SimulationResult
+from atn_viz.sim.result import SimulationResult, flat_metrics
 
 if TYPE_CHECKING:
     pass
@@ -50,6 +50,10 @@ SERIES: tuple[tuple[str, str, float, str, tuple[int, int, int]], ...] = (
     ("plots/comfort/lateral", "lateral_mps2", 1.0, "lateral [m/s²]", (214, 39, 40)),
     ("plots/comfort/vertical", "vertical_mps2", 1.0, "vertical [m/s²]", (31, 119, 180)),
     ("plots/comfort/longitudinal", "longitudinal_mps2", 1.0, "longitudinal [m/s²]", (44, 160, 44)),
+    ("plots/comfort/iso2631/x_Wd", "weighted_x_Wd_mps2", 1.0, "x Wd [m/s²]", (44, 160, 44)),
+    ("plots/comfort/iso2631/y_Wd", "weighted_y_Wd_mps2", 1.0, "y Wd [m/s²]", (214, 39, 40)),
+    ("plots/comfort/iso2631/z_Wk", "weighted_z_Wk_mps2", 1.0, "z Wk [m/s²]", (31, 119, 180)),
+    ("plots/comfort/iso2631/z_Wf", "weighted_z_Wf_mps2", 1.0, "z Wf [m/s²]", (148, 103, 189)),
     ("plots/energy/energy", "energy_J", 1e-3, "energy [kJ]", (127, 127, 127)),
 )
 
@@ -92,6 +96,7 @@ def blueprint(eye: tuple[Array, Array] | None = None, duration_s: float | None =
         rrb.Tabs(
             series("passenger specific force", "plots/comfort", "lateral", "longitudinal"),
             series("vertical", "plots/comfort", "vertical"),
+            series("ISO 2631 weighted", "plots/comfort/iso2631", "x_Wd", "y_Wd", "z_Wk", "z_Wf"),
         ),
         rrb.Tabs(
             series("propulsion force", "plots/forces", "F_P"),
@@ -304,7 +309,7 @@ def log_text(rec: Any, result: SimulationResult, scenario: Scenario) -> None:
         "| metric | value |",
         "|---|---|",
     ]
-    for key, value in result.metrics.items():
+    for key, value in flat_metrics(result.metrics).items():
         shown = (
             f"{value:.6g}" if isinstance(value, float) else ("–" if value is None else str(value))
         )

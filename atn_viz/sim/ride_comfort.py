@@ -1,0 +1,284 @@
+"""Ride comfort the way the standards score it: ISO 2631-1 and EN 12299 (docs/planning.md,
+"Comfort indices").
+
+Inputs are a run's passenger specific force in the cabin frame (``longitudinal_mps2``,
+``lateral_mps2``, ``vertical_mps2``: along ``Ax``, ``Ay``, ``Az`` of docs/model.md) and the
+cabin's roll rate. Each signal is measured from its value at the start of the run (the
+vehicle at rest: gravity's static part), so that the weightings' high-pass stages start
+settled.
+
+The frequency weightings are the analogue filters of ISO 2631-1 Annex A (ISO 8041): a
+band limit (second-order high-pass at ``f1`` and low-pass at ``f2``, ``Q = 1/√2``), an
+acceleration–velocity transition ``(1 + s/ω3) / (1 + s/(Q4 ω4) + s²/ω4²)`` and an upward
+step ``(s² + s ω5/Q5 + ω5²) / (s² + s ω6/Q6 + ω6²)`` (gain ω5²/ω6² below, 1 above), times
+``K``. They are applied
+in continuous time (first-order hold: exact for a signal linear between samples), so
+``f2 = 100 Hz`` above a 100 Hz run's Nyquist frequency is no problem.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+INF = math.inf
+
+
+@dataclass(frozen=True)
+class Weighting:
+    """One frequency weighting's parameters (Hz; ``inf`` leaves a stage out)."""
+
+    name: str
+    f1: float
+    f2: float
+    f3: float
+    f4: float
+    Q4: float
+    f5: float = INF
+    Q5: float = 1.0
+    f6: float = INF
+    Q6: float = 1.0
+    K: float = 1.0
+
+
+#: ISO 2631-1:1997 Table A.1 (and ISO 8041); Wb: EN 12299 (ISO 2631-4) for N_MV's vertical
+WEIGHTINGS = {
+    "Wk": Weighting("Wk", 0.4, 100.0, 12.5, 12.5, 0.63, 2.37, 0.91, 3.35, 0.91),
+    "Wd": Weighting("Wd", 0.4, 100.0, 2.0, 2.0, 0.63),
+    "Wf": Weighting("Wf", 0.08, 0.63, INF, 0.25, 0.86, 0.0625, 0.80, 0.1, 0.80),
+    "Wb": Weighting("Wb", 0.4, 100.0, 16.0, 16.0, 0.55, 2.5, 0.90, 4.0, 0.95, 1.024),
+}
+BAND_Q = 1.0 / math.sqrt(2.0)
+
+
+def _poly(*coefficients: float) -> Array:
+    return np.array(coefficients, dtype=float)
+
+
+def sections(w: Weighting) -> list[tuple[Array, Array]]:
+    """``W(s)`` as second-order stages ``(numerator, denominator)`` in descending powers of
+    ``s``: band limit (high-pass, low-pass), transition, upward step; ``K`` in the first."""
+    w1, w2, w4 = (2 * math.pi * f for f in (w.f1, w.f2, w.f4))
+    out = [(w.K * _poly(1.0, 0.0, 0.0), _poly(1.0, w1 / BAND_Q, w1 * w1))]
+    if math.isfinite(w.f2):
+        out.append((_poly(w2 * w2), _poly(1.0, w2 / BAND_Q, w2 * w2)))
+    transition = _poly(1.0 / (2 * math.pi * w.f3), 1.0) if math.isfinite(w.f3) else _poly(1.0)
+    out.append((transition, _poly(1.0 / (w4 * w4), 1.0 / (w.Q4 * w4), 1.0)))
+    if math.isfinite(w.f5):
+        w5, w6 = 2 * math.pi * w.f5, 2 * math.pi * w.f6
+        out.append((_poly(1.0, w5 / w.Q5, w5 * w5), _poly(1.0, w6 / w.Q6, w6 * w6)))
+    return out
+
+
+def gain(w: Weighting, f_hz: Any) -> Any:
+    """``|W(j 2π f)|`` from the definition (the standard's tables list these)."""
+    s = 2j * math.pi * np.asarray(f_hz, dtype=float)
+    out = np.ones_like(s)
+    for num, den in sections(w):
+        out = out * np.polyval(num, s) / np.polyval(den, s)
+    return np.abs(out)
+
+
+def _filter(stages: list[tuple[Array, Array]], t: Array, a: Array) -> Array:
+    """The analogue stages applied in turn to ``a`` sampled at ``t``, from rest: each
+    stage's first-order-hold discretisation (exact for a signal linear between samples,
+    as ``scipy.signal.lsim`` computes it, at ``lfilter``'s speed, and well conditioned
+    stage by stage); uneven samples are first interpolated to an even grid."""
+    from scipy.signal import lfilter
+
+    dt = float(np.median(np.diff(t)))
+    even = np.allclose(np.diff(t), dt, rtol=1e-6, atol=1e-12)
+    grid = t if even else np.arange(t[0], t[-1] + 0.5 * dt, dt)
+    y = a if even else np.interp(grid, t, a)
+    for num, den in stages:
+        numd, dend = _discrete(tuple(num), tuple(den), dt)
+        y = lfilter(numd, dend, y)
+    return np.asarray(y if even else np.interp(t, grid, y), dtype=float)
+
+
+@functools.lru_cache(maxsize=64)
+def _discrete(num: tuple[float, ...], den: tuple[float, ...], dt: float) -> tuple[Array, Array]:
+    """A stage's first-order-hold discretisation at step ``dt`` (the same few every run)."""
+    from scipy.signal import cont2discrete
+
+    numd, dend, _ = cont2discrete((np.array(num), np.array(den)), dt, method="foh")
+    return np.ravel(numd), np.asarray(dend, dtype=float)
+
+
+def weighted(w: Weighting, t: Array, a: Array) -> Array:
+    """``a`` weighted by ``w`` in continuous time, from rest (``a`` measured from ``a[0]``)."""
+    return _filter(sections(w), t, a - a[0])
+
+
+def rms(t: Array, a: Array) -> float:
+    """``sqrt(1/T ∫ a² dt)`` (trapezoid)."""
+    T = float(t[-1] - t[0])
+    return math.sqrt(float(np.trapezoid(a * a, t)) / T) if T > 0 else 0.0
+
+
+def running_rms(t: Array, a: Array, tau_s: float = 1.0) -> Array:
+    """ISO 2631-1's running r.m.s. over the last ``tau_s`` (linear integration)."""
+    energy = np.concatenate([[0.0], np.cumsum(0.5 * (a[1:] ** 2 + a[:-1] ** 2) * np.diff(t))])
+    back = np.interp(t - tau_s, t, energy, left=0.0)
+    span = np.minimum(t - t[0], tau_s)
+    out = np.zeros_like(a)
+    ok = span > 0
+    out[ok] = np.sqrt(np.maximum(energy[ok] - back[ok], 0.0) / tau_s)
+    return out
+
+
+def iso2631(t: Array, ax: Array, ay: Array, az: Array) -> tuple[dict[str, float], dict[str, Array]]:
+    """ISO 2631-1: weighted r.m.s. (Wd on x and y, Wk on z), the largest 1 s running
+    r.m.s. (MTVV) lateral, the vibration dose value VDV_z and the motion sickness dose
+    value MSDV_z (Wf on z); and the weighted signals."""
+    wx = weighted(WEIGHTINGS["Wd"], t, ax)
+    wy = weighted(WEIGHTINGS["Wd"], t, ay)
+    wz = weighted(WEIGHTINGS["Wk"], t, az)
+    wf = weighted(WEIGHTINGS["Wf"], t, az)
+    indices = {
+        "awd_x_mps2": rms(t, wx),
+        "awd_y_mps2": rms(t, wy),
+        "awk_z_mps2": rms(t, wz),
+        "mtvv_y_mps2": float(np.max(running_rms(t, wy))),
+        "vdv_z_mps1_75": float(np.trapezoid(wz**4, t)) ** 0.25,
+        "msdv_z_mps1_5": math.sqrt(float(np.trapezoid(wf * wf, t))),
+    }
+    signals = {
+        "weighted_x_Wd_mps2": wx,
+        "weighted_y_Wd_mps2": wy,
+        "weighted_z_Wk_mps2": wz,
+        "weighted_z_Wf_mps2": wf,
+    }
+    return indices, signals
+
+
+#: EN 12299 P_CT constants (A, B, C, D, E) for standing and seated passengers
+P_CT_CONSTANTS = {
+    "standing": (28.54, 20.69, 11.1, 0.185, 2.283),
+    "seated": (8.97, 9.68, 5.9, 0.120, 1.626),
+}
+#: the low-pass of lateral acceleration and roll velocity for P_CT, Hz; the jerk's span, s
+P_CT_LOWPASS_HZ, P_CT_JERK_SPAN_S, P_CT_MARGIN_S = 0.3, 1.0, 1.6
+
+
+def _lowpass(t: Array, a: Array, f_hz: float) -> Array:
+    """Second-order Butterworth low-pass at ``f_hz``, started settled at ``a[0]``."""
+    w = 2 * math.pi * f_hz
+    return _filter([(_poly(w * w), _poly(1.0, w / BAND_Q, w * w))], t, a - a[0]) + a[0]
+
+
+def p_ct(
+    t: Array, ay: Array, roll_rate_radps: Array, transitions: list[tuple[float, float]]
+) -> list[dict[str, float]]:
+    """EN 12299's percentage of passengers dissatisfied in each curve transition:
+    ``P_CT = max(0, A ÿ + B y⃛ − C) + D φ̇^E`` with ÿ the largest lateral acceleration
+    (0.3 Hz low-pass, m/s²), y⃛ the largest lateral jerk (its change over 1 s, m/s³) and φ̇
+    the largest roll velocity (°/s, 0.3 Hz low-pass), each over the transition widened by
+    1.6 s on both sides."""
+    y = _lowpass(t, ay, P_CT_LOWPASS_HZ)
+    back = np.interp(t - P_CT_JERK_SPAN_S, t, y, left=y[0])
+    jerk = (y - back) / P_CT_JERK_SPAN_S
+    roll = np.degrees(_lowpass(t, roll_rate_radps, P_CT_LOWPASS_HZ))
+    out = []
+    for t0, t1 in transitions:
+        sel = (t >= t0 - P_CT_MARGIN_S) & (t <= t1 + P_CT_MARGIN_S)
+        if not np.any(sel):
+            continue
+        acc, jer, rol = (float(np.max(np.abs(x[sel]))) for x in (y, jerk, roll))
+        row = {"from_t_s": t0, "to_t_s": t1, "accel_mps2": acc, "jerk_mps3": jer, "roll_degps": rol}
+        for who, (A, B, C, D, E) in P_CT_CONSTANTS.items():
+            row[f"p_ct_{who}_pct"] = max(0.0, A * acc + B * jer - C) + D * rol**E
+        out.append(row)
+    return out
+
+
+def n_mv(t: Array, ax: Array, ay: Array, az: Array, block_s: float = 5.0) -> float | None:
+    """EN 12299's mean comfort, standard method: ``6 √(a_XP95² + a_YP95² + a_ZP95²)`` with
+    the 95th percentiles of 5 s r.m.s. values, Wd on x and y, Wb on z (``None`` for a run
+    shorter than one block)."""
+    blocks = int((t[-1] - t[0]) // block_s)
+    if blocks < 1:
+        return None
+    total = 0.0
+    for w, a in ((WEIGHTINGS["Wd"], ax), (WEIGHTINGS["Wd"], ay), (WEIGHTINGS["Wb"], az)):
+        y = weighted(w, t, a)
+        values = []
+        for k in range(blocks):
+            sel = (t >= t[0] + k * block_s) & (t <= t[0] + (k + 1) * block_s)
+            values.append(rms(t[sel], y[sel]))
+        total += float(np.percentile(values, 95)) ** 2
+    return 6.0 * math.sqrt(total)
+
+
+def transitions_of(guideway: Any, t: Array, s: Array) -> list[tuple[float, float]]:
+    """The times the vehicle rode each curve transition (a stretch where the curvature
+    changes: ``dk_z/ds ≠ 0``), from the ride's stations."""
+    step = 0.5
+    L = guideway.length_m
+    grid = np.arange(0.0, L, step)
+    changing = np.abs(guideway.evaluate(grid).dk_ds_1pm2[:, 2]) > 1e-9
+    edges = np.flatnonzero(np.diff(changing.astype(int)))
+    starts = list(grid[edges[changing[edges + 1]] + 1]) if edges.size else []
+    if changing[0]:
+        starts.insert(0, 0.0)
+    stretches = []
+    for a in starts:
+        i = int(a / step)
+        j = i
+        while j < len(changing) and changing[j]:
+            j += 1
+        stretches.append((float(a), float(min(j * step, L))))
+    local = np.mod(s, L) if guideway.closed else np.clip(s, 0.0, L)
+    out = []
+    for a, b in stretches:
+        inside = (local >= a) & (local <= b)
+        if not np.any(inside):
+            continue
+        idx = np.flatnonzero(inside)
+        # each pass over the stretch (laps): runs of consecutive samples
+        breaks = np.flatnonzero(np.diff(idx) > 1)
+        for run in np.split(idx, breaks + 1):
+            out.append((float(t[run[0]]), float(t[run[-1]])))
+    return sorted(out)
+
+
+#: the weighted signals a run's series gain (NaN where a run has too few samples)
+WEIGHTED_SERIES = (
+    "weighted_x_Wd_mps2",
+    "weighted_y_Wd_mps2",
+    "weighted_z_Wk_mps2",
+    "weighted_z_Wf_mps2",
+)
+
+
+def comfort(series: dict[str, Array], guideway: Any) -> tuple[dict[str, Any], dict[str, Array]]:
+    """The ``comfort`` object of ``simulate --json`` (docs/formats.md) from a run's series,
+    and the weighted signals for its recording."""
+    t = series["t_s"]
+    ax, ay, az = series["longitudinal_mps2"], series["lateral_mps2"], series["vertical_mps2"]
+    if len(t) < 8 or not all(np.all(np.isfinite(a)) for a in (ax, ay, az)):
+        empty = {k: np.full(t.shape, np.nan) for k in WEIGHTED_SERIES}
+        return {"iso2631": None, "en12299": None}, empty
+    L = guideway.length_m
+    s = series["s_m"]
+    fr = guideway.evaluate(np.mod(s, L) if guideway.closed else np.clip(s, 0.0, L))
+    # the cabin's roll velocity in the world: its tilt rate and the guideway's twist
+    roll = series["q_dot_radps"] + series["s_dot_mps"] * fr.k_1pm[:, 0]
+    rows = p_ct(t, ay, roll, transitions_of(guideway, t, s))
+    worst = {who: max((r[f"p_ct_{who}_pct"] for r in rows), default=None) for who in P_CT_CONSTANTS}
+    indices, signals = iso2631(t, ax, ay, az)
+    return {
+        "iso2631": indices,
+        "en12299": {
+            "n_mv": n_mv(t, ax, ay, az),
+            "p_ct_standing_pct": worst["standing"],
+            "p_ct_seated_pct": worst["seated"],
+            "transitions": len(rows),
+        },
+    }, signals

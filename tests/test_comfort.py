@@ -1,0 +1,96 @@
+"""Ride comfort indices (docs/planning.md, "Comfort indices"): the filters against values that
+follow from their definitions and the standard's tables, not from this implementation."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from atn_viz.cli import main
+from atn_viz.sim.ride_comfort import WEIGHTINGS, gain, iso2631, p_ct, rms, running_rms, weighted
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: ISO 2631-1:1997 Tables 3 and 4 (weighting factors × 1000), at one-third-octave frequencies
+TABLES = {
+    "Wk": {0.1: 31.2, 0.5: 418, 1.0: 482, 2.0: 531, 4.0: 967, 6.3: 1054, 12.5: 902, 25.0: 513},
+    "Wd": {0.1: 62.4, 0.25: 365, 0.5: 853, 1.0: 1011, 2.0: 890, 4.0: 512, 8.0: 253},
+    "Wf": {0.02: 24.2, 0.05: 157, 0.1: 695, 0.16: 1006, 0.25: 854, 0.4: 384, 0.63: 116},
+}
+
+
+@pytest.mark.parametrize("name", sorted(TABLES))
+def test_gains_at_the_tabulated_frequencies(name):
+    for f, factor in TABLES[name].items():
+        assert float(gain(WEIGHTINGS[name], f)) == pytest.approx(factor / 1000, rel=3e-3), f
+
+
+def _sine(f: float, amplitude: float = 0.7, T: float = 240.0, dt: float = 1e-3):
+    t = np.arange(0.0, T, dt)
+    return t, amplitude * np.sin(2 * math.pi * f * t)
+
+
+@pytest.mark.parametrize(
+    ("name", "f"), [("Wk", 0.5), ("Wk", 5.0), ("Wd", 1.0), ("Wd", 3.0), ("Wf", 0.16), ("Wf", 0.4)]
+)
+def test_a_weighted_sinusoid_has_rms_gain_times_amplitude_over_root_two(name, f):
+    t, a = _sine(f)
+    y = weighted(WEIGHTINGS[name], t, a)
+    periods = math.floor((t[-1] - 120.0) * f)  # whole periods after the start has died away
+    steady = t >= t[-1] - periods / f
+    expected = float(gain(WEIGHTINGS[name], f)) * 0.7 / math.sqrt(2)
+    assert rms(t[steady], y[steady]) == pytest.approx(expected, rel=1e-3)
+    # MTVV of a steady sinusoid: its 1 s running r.m.s. (over whole periods) is the r.m.s.
+    if f >= 1.0:
+        assert np.max(running_rms(t, y)[steady]) == pytest.approx(expected, rel=1e-2)
+
+
+def test_dose_values_of_a_sinusoid():
+    """VDV = G (3T/8)^¼ and MSDV = G √(T/2) for a weighted sinusoid of amplitude G."""
+    f = 0.2
+    t, a = _sine(f, T=600.0, dt=2e-3)
+    out, _ = iso2631(t, 0 * t, 0 * t, a)
+    gk, gf = (float(gain(WEIGHTINGS[w], f)) * 0.7 for w in ("Wk", "Wf"))
+    T = t[-1]
+    assert out["vdv_z_mps1_75"] == pytest.approx(gk * (3 * T / 8) ** 0.25, rel=1e-2)
+    assert out["msdv_z_mps1_5"] == pytest.approx(gf * math.sqrt(T / 2), rel=1e-2)
+    assert out["awd_x_mps2"] == out["awd_y_mps2"] == 0.0
+
+
+def test_p_ct_is_its_formula_at_the_signals_maxima():
+    """A lateral step of 0.4 m/s² and a roll of 4°/s held long enough to settle: the 0.3 Hz
+    low-pass passes them whole, the jerk is the step over the 1 s span."""
+    t = np.arange(0.0, 60.0, 0.01)
+    ay = np.where(t > 10.0, 0.4, 0.0)
+    roll = np.radians(np.where(t > 10.0, 4.0, 0.0))
+    (row,) = p_ct(t, ay, roll, [(9.0, 40.0)])
+    overshoot = 1.0 + math.exp(-math.pi)  # a Butterworth pair's step response: 4.3 %
+    assert row["accel_mps2"] == pytest.approx(0.4 * overshoot, rel=1e-3)
+    assert row["roll_degps"] == pytest.approx(4.0 * overshoot, rel=1e-3)
+    A, B, C, D, E = 28.54, 20.69, 11.1, 0.185, 2.283  # EN 12299, standing
+    expected = (
+        max(0.0, A * row["accel_mps2"] + B * row["jerk_mps3"] - C) + D * row["roll_degps"] ** E
+    )
+    assert row["p_ct_standing_pct"] == pytest.approx(expected)
+    quiet = p_ct(t, 0 * t, 0 * t, [(9.0, 40.0)])[0]
+    assert quiet["p_ct_standing_pct"] == 0.0 and quiet["p_ct_seated_pct"] == 0.0
+
+
+def test_simulate_json_carries_the_comfort_object(capsys):
+    assert main(["simulate", str(ROOT / "scenarios" / "planned_demo.toml"), "--json"]) == 0
+    comfort = json.loads(capsys.readouterr().out)["comfort"]
+    assert set(comfort["iso2631"]) == {
+        "awd_x_mps2",
+        "awd_y_mps2",
+        "awk_z_mps2",
+        "mtvv_y_mps2",
+        "vdv_z_mps1_75",
+        "msdv_z_mps1_5",
+    }
+    assert {"n_mv", "p_ct_standing_pct", "p_ct_seated_pct"} <= set(comfort["en12299"])
+    assert comfort["en12299"]["transitions"] > 0
+    assert all(v > 0 for v in comfort["iso2631"].values())
