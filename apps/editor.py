@@ -174,7 +174,9 @@ class EditorApp:
         tabs = gui.add_tab_group()
         with tabs.add_tab("Design"):
             self.colour_by = gui.add_dropdown(
-                "Colour by", scene_math.QUANTITIES, initial_value=self.quantity
+                "Colour by",
+                (*scene_math.QUANTITIES, *scene_math.PLAN_QUANTITIES),
+                initial_value=self.quantity,
             )
             self.colour_by.on_update(lambda _: self._set_quantity(self.colour_by.value))
             self.point_pick = gui.add_dropdown("Point", self._point_names() or ("–",))
@@ -240,6 +242,21 @@ class EditorApp:
             self.metrics_md = gui.add_markdown("")
             self.rrd_btn = gui.add_button("Download recording (.rrd)", visible=False)
             self.rrd_btn.on_click(lambda e: self._download_rrd(e.client))
+        with tabs.add_tab("Plan"):
+            self.plan_btn = gui.add_button("Plan the fastest comfortable ride")
+            self.plan_btn.on_click(lambda _: self._clicked(self.replan))
+            self.plan_md = gui.add_markdown(
+                "The minimum-time ride within every limit of the design criteria "
+                "(docs/planning.md). Colour the centreline by planned speed or binding limit "
+                "in the Design tab."
+            )
+            self.ride_btn = gui.add_button("Ride the plan")
+            self.ride_btn.on_click(lambda _: self.ride_plan())
+            self.plan_plot: Any = None
+            with gui.add_folder("Advice per curve"):
+                self.advice_md = gui.add_markdown("")
+                self.advice_folder = gui.add_folder("Apply a suggestion (one undo step)")
+            self._advice_buttons: list[Any] = []
         with tabs.add_tab("Files"):
             self.upload = gui.add_upload_button(
                 "Open TOML / IFC / LandXML / CSV",
@@ -253,9 +270,13 @@ class EditorApp:
                 )
             )
             self.ifc_btn = gui.add_button("Download as IFC 4.3 (.ifc)")
-            self.ifc_btn.on_click(lambda e: self._download_clicked(e.client, ".ifc"))
+            self.ifc_btn.on_click(
+                lambda e: self._clicked(self.download_alignment, e.client, ".ifc")
+            )
             self.xml_btn = gui.add_button("Download as LandXML 1.2 (.xml)")
-            self.xml_btn.on_click(lambda e: self._download_clicked(e.client, ".xml"))
+            self.xml_btn.on_click(
+                lambda e: self._clicked(self.download_alignment, e.client, ".xml")
+            )
             self.mesh_btn = gui.add_button("Download beam mesh (.glb)")
             self.mesh_btn.on_click(
                 lambda e: self._send(e.client, self._file_stem() + ".glb", self.mesh_bytes())
@@ -420,8 +441,10 @@ class EditorApp:
             f"**{what} inexactly:**\n\n" + "\n".join(f"- {n}" for n in notes) if notes else ""
         )
 
-    def _download_clicked(self, client: Any, suffix: str) -> None:
-        self.download_alignment(client, suffix)
+    @staticmethod
+    def _clicked(action: Any, *args: Any) -> None:
+        """A button's callback: the action, its answer (for tests) dropped."""
+        action(*args)
 
     def download_alignment(self, client: Any, suffix: str) -> bytes | None:
         """Send the design as IFC 4.3 or LandXML 1.2; the notes say what was approximated."""
@@ -480,12 +503,13 @@ class EditorApp:
         lines = ["# the editor's Simulate tab"] + [f"# {k} = {x:g}" for k, x in v.items()]
         return "\n".join(lines)
 
-    def simulate(self, wait: bool = False) -> None:
-        """Run the controlled simulation in the background; ``wait`` blocks (tests)."""
+    def simulate(self, wait: bool = False, scenario: Scenario | None = None) -> None:
+        """Run the controlled simulation (the Simulate tab's, or ``scenario``) in the
+        background; ``wait`` blocks (tests)."""
         if self._sim_thread is not None and self._sim_thread.is_alive():
             return
         try:
-            scn = self.scenario()
+            scn = scenario or self.scenario()
         except InputError as exc:
             self.message = f"⚠ cannot simulate: {exc.one_line()}"
             self._show_status()
@@ -529,6 +553,121 @@ class EditorApp:
         self._sim_thread.start()
         if wait:
             self._sim_thread.join()
+
+    # -- planning -----------------------------------------------------------------------
+    plan: Any = None
+    advice: Any = None
+    _plan_version = -1
+
+    def replan(self) -> bool:
+        """Plan the guideway on screen and advise on its curves (the Plan tab)."""
+        from atn_viz.planning.advice import advise
+        from atn_viz.planning.speed import plan_trip, trip_of
+
+        with self.lock:
+            g = self.state.guideway
+            if g is None:
+                return False
+            try:
+                plan = plan_trip(g, trip_of(g))
+                advice = advise(g, self.state.doc if self.state.editable else None)
+            except InputError as exc:
+                self.message = f"⚠ cannot plan: {exc.one_line()}"
+                self._show_status()
+                return False
+            self.plan, self.advice, self._plan_version = plan, advice, self.state.version
+            self._show_plan()
+            if self.quantity in scene_math.PLAN_QUANTITIES:
+                self._drawn_version = -1
+                self.redraw()
+        return True
+
+    def _show_plan(self) -> None:
+        import viser.uplot as up
+
+        p, d = self.plan, self.plan.as_dict()
+        single = d["single_speed"]
+        held = sorted({b["limit"] for b in d["binding"]})
+        self.plan_md.content = "\n".join(
+            [
+                f"**Trip time {d['trip_time_s']:.1f} s** over {p.trip.distance_m:.0f} m, "
+                f"top speed {d['max_speed_mps']:.1f} m/s "
+                f"(jerk-free bound {d['jerk_free_time_s']:.1f} s).",
+                "",
+                f"One cruise speed for the same limits: {single['speed_mps']:.2f} m/s, "
+                f"{single['trip_time_s']:.1f} s ({d['speedup_pct']:.1f} % slower).",
+                "",
+                f"Held below line speed by: {', '.join(held) or 'nothing'}.",
+            ]
+        )
+        if self.plan_plot is not None:
+            self.plan_plot.remove()
+        line = np.full_like(p.d_m, p.criteria.line_speed_mps)
+        self.plan_plot = self.server.gui.add_uplot(
+            (p.d_m, p.v_mps, line),
+            (
+                up.Series(label="distance [m]"),
+                up.Series(label="planned speed [m/s]", stroke="black", width=2),
+                up.Series(label="line speed [m/s]", stroke="gray", width=1),
+            ),
+            title="planned speed",
+            aspect=1.6,
+            scales={"x": up.Scale(time=False)},
+            order=self.ride_btn.order + 0.5,
+        )
+        rows = [
+            "| curve | R [m] | Ls [m] | R min | Ls min | costs [s] | binding |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for c in self.advice["curves"]:
+            name = f"pi[{c['pi']}]" if c["pi"] is not None else f"seg[{c['segment']}]"
+            rows.append(
+                f"| {name} | {c['radius_m']:.1f} | {c['spiral_m']:.1f} | {c['min_radius_m']:.1f} "
+                f"| {c['min_spiral_m']:.1f} | {c['time_cost_s']:.2f} | {c['binding']} |"
+            )
+        self.advice_md.content = (
+            f"At {self.advice['speed_mps']:.1f} m/s (line speed):\n\n" + "\n".join(rows)
+        )
+        for b in self._advice_buttons:
+            b.remove()
+        self._advice_buttons = []
+        with self.advice_folder:
+            for c in self.advice["curves"]:
+                s = c["suggestion"]
+                if s is None or not s["fits"]:
+                    continue
+                b = self.server.gui.add_button(
+                    f"pi[{s['pi']}]: R {s['radius_m']:g} m, Ls {s['spiral_m']:g} m "
+                    f"(saves {s['saves_s']:.2f} s)"
+                )
+                b.on_click(lambda _, s=s: self._clicked(self.apply_advice, s))
+                self._advice_buttons.append(b)
+
+    def apply_advice(self, suggestion: dict[str, Any]) -> bool:
+        """Make one suggested change (one undo step) and plan again."""
+        with self.lock:
+            ok = self.state.set_point(
+                int(suggestion["pi"]),
+                radius_m=float(suggestion["radius_m"]),
+                spiral_m=float(suggestion["spiral_m"]),
+            )
+            self.redraw()
+            if ok:
+                self.message = (
+                    f"applied pi[{suggestion['pi']}]: radius {suggestion['radius_m']:g} m, "
+                    f"spiral {suggestion['spiral_m']:g} m"
+                )
+                self.replan()
+            self._show_status()
+            return ok
+
+    def ride_plan(self, wait: bool = False) -> None:
+        """Simulate the plan (docs/planning.md, "Ride it") and play it back."""
+        from atn_viz.planning.ride import ride_scenario
+
+        if (self.plan is None or self._plan_version != self.state.version) and not self.replan():
+            return
+        self.simulate(wait, ride_scenario(self.plan))
 
     def _show_run(self) -> None:
         r = self.result
@@ -667,11 +806,19 @@ class EditorApp:
             color=BEAM_COLOUR,
         )
         p = sampled.frames.position_m + 1.2 * sampled.frames.R[:, 2]
-        values = sampled.values[self.quantity]
-        if self.quantity == "comfort margin":  # red where the margin runs out
-            c = scene_math.colours(-values, -1.0, 0.2)
+        if self.quantity in scene_math.PLAN_QUANTITIES:
+            if self.plan is None or self._plan_version != self.state.version:
+                if self.dragging or not self.replan():
+                    self.plan = None
+            c = (
+                scene_math.plan_colours(self.plan, sampled.s_m, self.quantity)
+                if self.plan is not None
+                else np.full((len(sampled.s_m), 3), scene_math.FREE_COLOUR, dtype=np.uint8)
+            )
+        elif self.quantity == "comfort margin":  # red where the margin runs out
+            c = scene_math.colours(-sampled.values[self.quantity], -1.0, 0.2)
         else:
-            c = scene_math.colours(values)
+            c = scene_math.colours(sampled.values[self.quantity])
         segs = np.stack([p[:-1], p[1:]], axis=1)
         cols = np.stack([c[:-1], c[1:]], axis=1)
         sc.add_line_segments("/guideway/centreline", segs.astype(np.float32), cols, thickness=0.5)
@@ -792,7 +939,7 @@ class EditorApp:
 
         data: tuple[Any, ...] = (sampled.s_m, sampled.values["curvature"])
         series = [up.Series(label="s [m]"), up.Series(label="curvature [1/km]", stroke="#1f77b4")]
-        if self.quantity != "curvature":  # each series once in the legend
+        if self.quantity in sampled.values and self.quantity != "curvature":  # once each
             data = (*data, sampled.values[self.quantity])
             label = f"{self.quantity} [{scene_math.UNITS[self.quantity]}]"
             series.append(up.Series(label=label, stroke="#d62728"))

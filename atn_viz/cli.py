@@ -131,6 +131,14 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
     pl.add_argument("--rrd", type=Path, help="with --simulate: write the ride's recording")
     _engine_option(pl)
 
+    ad = sub.add_parser(
+        "advise", help="per curve: the radius and spiral for a speed, the time it costs, a fix"
+    )
+    ad.add_argument("guideway", type=Path, help="a guideway: .toml, .ifc, .xml")
+    _alignment_option(ad)
+    ad.add_argument("--speed", type=float, metavar="V", help="m/s (default: line speed)")
+    ad.add_argument("--json", action="store_true", help="print one JSON object")
+
     e = sub.add_parser("export", help="beam mesh (.glb/.stl/.obj) or station table (.csv)")
     e.add_argument("guideway", type=Path)
     _alignment_option(e)
@@ -171,6 +179,7 @@ def main(argv: list[str] | None = None) -> int:
         "compare": _compare,
         "convert": _convert,
         "plan": _plan,
+        "advise": _advise,
     }[args.command]
     try:
         # floating-point warnings would print beside the one-line error: the code checks
@@ -707,6 +716,21 @@ def _plan(args: argparse.Namespace) -> int:
             print(f"ride: {ride['summary']}")
     if ride is not None and ride["failed"]:
         return EXIT_RUN_FAILED
+    return EXIT_OK
+
+
+def _advise(args: argparse.Namespace) -> int:
+    from atn_viz.io.fields import read_toml
+    from atn_viz.planning.advice import advise, format_advice
+
+    if args.speed is not None and not (math.isfinite(args.speed) and 0 < args.speed <= 1000):
+        raise InputError(f"must be a speed in m/s > 0, got {args.speed:g}", key="--speed")
+    guideway = _load(args.guideway, args.alignment)
+    document = read_toml(args.guideway) if args.guideway.suffix.lower() == ".toml" else None
+    t0 = time.perf_counter()
+    out = advise(guideway, document, args.speed)
+    out["wall_s"] = time.perf_counter() - t0
+    print(_json(out) if args.json else format_advice(out))
     return EXIT_OK
 
 

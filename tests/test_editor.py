@@ -435,3 +435,31 @@ def test_no_interchange_download_of_an_impossible_layout(app):
     assert not app.state.set_point(2, radius_m=5000.0)
     assert app.download_alignment(None, ".ifc") is None
     assert "fix it first" in app.message
+
+
+# -- the Plan tab ---------------------------------------------------------------------------
+
+
+def test_plan_tab_plans_colours_and_applies_advice(app):
+    assert app.replan()
+    assert app.plan is not None and "Trip time" in app.plan_md.content
+    before = app.plan.trip_time_s
+    assert app.plan_plot is not None and app._advice_buttons  # the demo loop's curves cost time
+    app.colour_by.value = "binding limit"  # fires the callback: the centreline by binding limit
+    assert app.quantity == "binding limit"
+    app.colour_by.value = "planned speed"
+    suggestion = next(c["suggestion"] for c in app.advice["curves"] if c["suggestion"]["fits"])
+    undo_depth = len(app.state.undo_stack)
+    assert app.apply_advice(suggestion)
+    pt = app.state.points[suggestion["pi"]]
+    assert (pt["radius_m"], pt["spiral_m"]) == (suggestion["radius_m"], suggestion["spiral_m"])
+    assert len(app.state.undo_stack) == undo_depth + 1  # one undo step
+    assert app.plan.trip_time_s < before  # re-planned: the change saves time
+    assert app.state.undo() and app.state.points[suggestion["pi"]] != pt
+
+
+def test_ride_the_plan_from_the_editor(app):
+    app.ride_plan(wait=True)
+    assert app.result is not None and not app.result.failed, app.message
+    assert app.run_scenario.profile.table[-1, 1] == pytest.approx(app.state.guideway.length_m)
+    assert "comfort" in app.result.metrics

@@ -238,3 +238,32 @@ def test_a_sweep_of_plan_limits_needs_a_planned_base(tmp_path, capsys):
     )
     assert main(["sweep", str(sweep), "--out", str(tmp_path / "s.csv")]) == 2
     assert "vary.max_jerk_mps3" in capsys.readouterr().err
+
+
+def test_advice_per_curve(capsys):
+    from atn_viz.io.fields import read_toml
+    from atn_viz.planning.advice import advise, min_radius_m, min_spiral_m
+
+    c = Criteria()
+    V = 15.0
+    # the formulas: tilt radius, lateral-jerk spiral v³/(R j), clothoid roll spiral v³/(gRφ̇)
+    assert min_radius_m(V, c) == pytest.approx(V**2 / (c.gravity_mps2 * math.tan(math.radians(25))))
+    jerk_len = V**3 / (80.0 * c.max_lateral_jerk_mps3)
+    roll_len = V**3 / (c.gravity_mps2 * 80.0 * math.radians(c.max_roll_rate_degps))
+    assert min_spiral_m(V, 80.0, "linear", c)[0] == pytest.approx(max(jerk_len, roll_len), rel=1e-9)
+    # a Bloss spiral peaks at 1.5× a clothoid's curvature rate
+    assert min_spiral_m(V, 80.0, "bloss", c)[0] == pytest.approx(1.5 * jerk_len, rel=1e-6)
+    path = GUIDEWAYS / "s_curve.toml"
+    out = advise(load_guideway(path), read_toml(path))
+    assert out["speed_mps"] == c.line_speed_mps
+    for curve in out["curves"]:
+        assert curve["binding"] == "lateral_jerk" and curve["time_cost_s"] > 0
+        s = curve["suggestion"]
+        assert s["fits"] and s["saves_s"] > 0
+        # the suggested curve passes at line speed: its own minimum spiral is what it has
+        assert min_spiral_m(V, s["radius_m"], curve["shape"], c)[0] <= s["spiral_m"]
+    assert main(["advise", str(path), "--speed", "10", "--json"]) == 0
+    slow = json.loads(capsys.readouterr().out)
+    assert all(c["binding"] == "none" for c in slow["curves"])  # designed for 12 m/s
+    assert main(["advise", str(path), "--speed", "-3"]) == 2
+    assert "--speed" in capsys.readouterr().err

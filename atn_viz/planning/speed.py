@@ -382,9 +382,10 @@ def plan_trip(
     return Plan(guideway, trip, c, legs)
 
 
-def _plan_leg(
-    guideway: Guideway, start_s: float, d0: float, d1: float, L: Array, step_m: float | None
-) -> Leg:
+def leg_stations(
+    guideway: Guideway, start_s: float, d0: float, d1: float, step_m: float | None = None
+) -> tuple[Array, Array, Array]:
+    """A leg's grid: distances along the trip, guideway stations, and ``C`` there."""
     length = d1 - d0
     step = step_m or max(STEP_M, length / MAX_STATIONS)
     n = max(math.ceil(length / step), 8)
@@ -394,7 +395,13 @@ def _plan_leg(
         s = np.mod(s, guideway.length_m)
     else:
         s = np.clip(s, 0.0, guideway.length_m)
-    C = kernel.station_rows(guideway.evaluate(s))
+    return d, s, kernel.station_rows(guideway.evaluate(s))
+
+
+def _plan_leg(
+    guideway: Guideway, start_s: float, d0: float, d1: float, L: Array, step_m: float | None
+) -> Leg:
+    d, s, C = leg_stations(guideway, start_s, d0, d1, step_m)
     h = float(d[1] - d[0])
     x_max = kernel.ceiling(C, L, -1, CEILING_SCAN, CEILING_ITERATIONS)
     x_max[0] = x_max[-1] = 0.0

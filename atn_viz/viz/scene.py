@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -64,6 +65,32 @@ def sample(guideway: Guideway, criteria: Criteria, step_m: float = 2.0) -> Sampl
         "comfort margin": 1.0 - ratios.max(axis=0),
     }
     return Sampled(s, fr, values)
+
+
+#: what the centreline can be coloured by from the speed planner's plan (the Plan tab)
+PLAN_QUANTITIES = ("planned speed", "binding limit")
+#: a grey for stations no limit holds
+FREE_COLOUR = (150, 150, 150)
+
+
+def plan_colours(plan: Any, s_m: Array, quantity: str) -> NDArray[np.uint8]:
+    """Colours at guideway stations ``s_m`` from a plan: its speed on the blue–red ramp
+    (0 to line speed), or the colour of the limit that holds each station (the colours of
+    the ``plan --plot`` figure; grey where none does)."""
+    from matplotlib.colors import to_rgb
+
+    from atn_viz.planning.output import COLOURS
+
+    g = plan.guideway
+    d = s_m - plan.trip.from_s_m
+    d = np.mod(d, g.length_m) if g.closed else d
+    if quantity == "planned speed":
+        v = np.interp(d, plan.d_m, plan.v_mps)
+        return colours(v, 0.0, plan.criteria.line_speed_mps)
+    names = plan.binding
+    idx = np.clip(np.searchsorted(plan.d_m, d), 0, len(names) - 1)
+    palette = {k: tuple(int(255 * c) for c in to_rgb(v)) for k, v in COLOURS.items()}
+    return np.array([palette.get(names[i], FREE_COLOUR) for i in idx], dtype=np.uint8)
 
 
 def colours(values: Array, lo: float | None = None, hi: float | None = None) -> NDArray[np.uint8]:
