@@ -314,3 +314,16 @@ def frenet_roll(theta: Jet, beta: Jet) -> Jet:
     with np.errstate(divide="ignore", invalid="ignore"):
         roll = atan2(y, x)
     return Jet([roll.d[0], *(np.where(np.isfinite(d), d, 0.0) for d in roll.d[1:])])
+
+
+def analytic_layout(guideway: Guideway, what: str) -> AnalyticLayout:
+    """The guideway's segments; a point-table guideway has none, and ``what`` needs them
+    (one line naming the file and ``points``)."""
+    if not isinstance(guideway.layout, AnalyticLayout):
+        raise InputError(
+            f"a point-table guideway has no segments: {what} (lay it out with [[pi]] or "
+            "[[segments]])",
+            guideway.source or None,
+            "points",
+        )
+    return guideway.layout

@@ -17,7 +17,7 @@ import numpy as np
 
 from atn_viz.errors import InputError
 from atn_viz.geometry.bank import BankProfile
-from atn_viz.geometry.guideway import AnalyticLayout, Guideway
+from atn_viz.geometry.guideway import AnalyticLayout, Guideway, analytic_layout
 from atn_viz.geometry.horizontal import Segment
 from atn_viz.geometry.vertical import Vertex, VerticalProfile
 
@@ -112,14 +112,7 @@ def alignment_of(guideway: Guideway, cant_as_sine: bool = True) -> tuple[Alignme
     smooth kind); bank becomes cant, ``d sin φ``, whose ramp follows the shape in cant
     rather than in angle (``cant_as_sine``). Each note gives the largest deviation caused.
     """
-    layout = guideway.layout
-    if not isinstance(layout, AnalyticLayout):
-        raise InputError(
-            "a point-table guideway has no segments to write: IFC and LandXML carry straights, "
-            "arcs and transitions (lay it out with [[pi]] or [[segments]])",
-            guideway.source or None,
-            "points",
-        )
+    layout = analytic_layout(guideway, "IFC and LandXML carry straights, arcs and transitions")
     h, profile, bank = layout.horizontal, layout.profile, layout.bank
     notes: list[str] = []
     vertices = [

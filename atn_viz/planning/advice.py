@@ -30,7 +30,7 @@ import numpy as np
 
 from atn_viz.errors import InputError
 from atn_viz.geometry.criteria import Criteria
-from atn_viz.geometry.guideway import AnalyticLayout, Guideway
+from atn_viz.geometry.guideway import Guideway, analytic_layout
 from atn_viz.geometry.horizontal import TRANSITION_SHAPES
 from atn_viz.geometry.transitions import shape_jet
 from atn_viz.planning import kernel
@@ -74,14 +74,7 @@ class Curve:
 
 def curves_of(guideway: Guideway) -> list[Curve]:
     """Every curve, from the PI solution or from the segments."""
-    layout = guideway.layout
-    if not isinstance(layout, AnalyticLayout):
-        raise InputError(
-            "a point-table guideway has no curves to advise on (lay it out with [[pi]] or "
-            "[[segments]])",
-            guideway.source or None,
-            "points",
-        )
+    layout = analytic_layout(guideway, "advice is per curve of a layout")
     h = layout.horizontal
 
     def s_at(u: float) -> float:
