@@ -263,10 +263,10 @@ def compiled_start(repeats: int) -> Result:
     )
 
 
-def long_alignment_toml(n_curves: int = 125, seed: int = 7) -> str:
+def long_alignment_toml(n_curves: int = 125, seed: int = 7, scale: float = 1.0) -> str:
     """A ~25 km open line of ``4 n_curves`` horizontal elements (straight, clothoid, arc,
-    clothoid per curve; radii 150–600 m), PVIs every 500 m with parabolic curves, and bank
-    ramped along every spiral: the size of a real alignment export."""
+    clothoid per curve; radii 150–600 m; element lengths times ``scale``), PVIs every 500 m
+    with parabolic curves, and bank ramped along every spiral: a real alignment's size."""
     import math
 
     import numpy as np
@@ -292,15 +292,15 @@ def long_alignment_toml(n_curves: int = 125, seed: int = 7) -> str:
         radius = float(rng.uniform(150.0, 600.0))
         side = 1.0 if rng.random() < 0.5 else -1.0
         k = side / radius
-        spiral = float(rng.uniform(30.0, 60.0))
+        spiral = scale * float(rng.uniform(30.0, 60.0))
         phi = side * min(20.0, math.degrees(math.atan(12.0**2 / (9.81 * radius))))
-        u += segment("straight", float(rng.uniform(20.0, 100.0)))
+        u += segment("straight", scale * float(rng.uniform(20.0, 100.0)))
         bank.append((u, 0.0))
         u += segment("spiral", spiral, end_curvature_1pm=k)
         bank.append((u, phi))
         u += segment(
             "arc",
-            float(rng.uniform(20.0, 80.0)),
+            scale * float(rng.uniform(20.0, 80.0)),
             radius_m=radius,
             turn="left" if side > 0 else "right",
         )
@@ -379,6 +379,61 @@ def validate_landxml_25km(repeats: int) -> Result:
     return result(
         value, "s", base, "target ≤ 2 s; baseline: `atn-viz validate` of the same line as TOML"
     )
+
+
+def _plan_benchmark(guideway: Any, repeats: int, target: str) -> Result:
+    """A plan's wall time in process, against the jerk-free bound alone (the ceiling and
+    the forward–backward pass: what the jerk-limited programmes add is the ratio)."""
+    from atn_viz.geometry.criteria import Criteria
+    from atn_viz.planning import kernel
+    from atn_viz.planning.speed import (
+        CEILING_ITERATIONS,
+        CEILING_SCAN,
+        leg_stations,
+        limit_values,
+        plan_trip,
+        trip_of,
+    )
+
+    trip = trip_of(guideway)
+    plan_trip(guideway, trip)  # compile the kernels (or load them from the disk cache)
+    value = median_time(lambda: plan_trip(guideway, trip), repeats)
+    L = limit_values(guideway.criteria or Criteria())
+
+    def bound() -> None:
+        d, _, C = leg_stations(guideway, trip.from_s_m, 0.0, trip.distance_m)
+        x_max = kernel.ceiling(C, L, -1, CEILING_SCAN, CEILING_ITERATIONS)
+        x_max[0] = x_max[-1] = 0.0
+        kernel.forward_backward(C, L, x_max, float(d[1] - d[0]))
+
+    base = median_time(bound, repeats)
+    plan = plan_trip(guideway, trip)
+    return result(
+        value,
+        "s",
+        base,
+        f"{target}; {len(plan.d_m)} stations, trip {plan.trip_time_s:.1f} s; baseline: the "
+        "jerk-free bound alone",
+    )
+
+
+@benchmark("plan_demo")
+def plan_demo(repeats: int) -> Result:
+    """``plan`` of one lap of the 2 km demo loop, in process (target ≤ 0.2 s)."""
+    from atn_viz.io.guideway_file import load_guideway
+
+    return _plan_benchmark(load_guideway(GUIDEWAYS / "demo_loop.toml"), repeats, "target ≤ 0.2 s")
+
+
+@benchmark("plan_25km")
+def plan_25km(repeats: int) -> Result:
+    """``plan`` of a 25 km line with 300 curves, in process (target ≤ 2 s)."""
+    from atn_viz.io.fields import parse_toml
+    from atn_viz.io.guideway_file import guideway_from_dict
+
+    text = long_alignment_toml(n_curves=300, scale=0.4)
+    g = guideway_from_dict(parse_toml(text, "long line"), "long line")
+    return _plan_benchmark(g, repeats, f"target ≤ 2 s; {g.length_m / 1000:.1f} km")
 
 
 _RECORDING: dict[str, float] = {}

@@ -486,6 +486,8 @@ def test_hostile_guideways_and_point_tables(doc, csv_text, repeat):
         _run(["validate", str(path), "--json"], path, [], refs)
         out = folder / "stations.csv"
         _run(["export", str(path), "--csv", str(out)], path, [out], refs)
+        _run(["plan", str(path), "--json", "--csv", str(out)], path, [out], refs)
+        _run(["advise", str(path), "--json"], path, [], refs)
 
 
 @SETTINGS

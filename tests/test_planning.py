@@ -267,3 +267,14 @@ def test_advice_per_curve(capsys):
     assert all(c["binding"] == "none" for c in slow["curves"])  # designed for 12 m/s
     assert main(["advise", str(path), "--speed", "-3"]) == 2
     assert "--speed" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("args", [["--to", "100.5"], ["--to", "103"], ["--stop", "2"]])
+def test_short_legs_start_and_stop_jerk_limited(args, capsys):
+    """Legs too short for the plan's own start and stop ride one jerk-limited motion."""
+    full = ["plan", str(GUIDEWAYS / "s_curve.toml"), "--from", "100", *args, "--json"]
+    if args[0] == "--stop":
+        full = ["plan", str(GUIDEWAYS / "s_curve.toml"), *args, "--json"]
+    assert main(full) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert max(out["worst_ratio"].values()) <= 1 + 1e-6

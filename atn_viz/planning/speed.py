@@ -575,37 +575,50 @@ def _leg_reference(leg: Leg, c: Criteria) -> tuple[Array, Array, Array, Array, A
     d = leg.d_m
     reach = min(SPLICE_M, 0.25 * float(d[-1] - d[0]))
     k = int(np.searchsorted(d, d[0] + reach))
-    m = int(np.searchsorted(d, d[-1] - reach, side="right")) - 1
-    if m <= k:
-        k = m = len(d) // 2
+    last = int(np.searchsorted(d, d[-1] - reach, side="right")) - 1
     start = None
-    while start is None:  # at the edge of the reachable set Ruckig may refuse: reach further
+    while start is None and k < last:  # at the edge of the reachable set Ruckig may refuse
         start = _jerk_limited((d[0], 0.0, 0.0), (d[k], v[k], a[k]), c)
         k += start is None
-        if k >= m:
-            raise AssertionError("no jerk-limited start to the plan's state")
-    shift = float(start[-1, 0]) - t[k]
-    mid_t = 0.5 * (t[k:m] + t[k + 1 : m + 1]) + shift
-    mid_a = np.diff(leg.x[k : m + 1]) / (2.0 * leg.h)
-    times = np.concatenate([[start[-1, 0]], mid_t, [t[m] + shift]])
-    accel = np.concatenate([[a[k]], mid_a, [a[m]]])
-    s, vel = integrate_jerk_linear(times, accel, float(start[-1, 1]), float(start[-1, 2]))
-    middle = np.column_stack([times, s, vel, accel])
-    end = _jerk_limited((s[-1], vel[-1], accel[-1]), (d[-1], 0.0, 0.0), c)
-    if end is None:
-        raise AssertionError("no jerk-limited stop from the plan's state")
-    end[:, 0] += float(times[-1])
-    table = np.concatenate([start[:-1], middle, end[1:]])
-    t, v, a, j = t + shift, v.copy(), a.copy(), j.copy()
-    for rows, sel in ((start, slice(0, k)), (end, slice(m + 1, len(d)))):
-        ds = d[sel]
-        jerk = np.gradient(rows[:, 3], rows[:, 0]) if len(rows) > 2 else np.zeros(len(rows))
-        t[sel] = np.interp(ds, rows[:, 1], rows[:, 0])
-        v[sel] = np.interp(ds, rows[:, 1], rows[:, 2])
-        a[sel] = np.interp(ds, rows[:, 1], rows[:, 3])
-        j[sel] = np.interp(ds, rows[:, 1], jerk)
+    for m in range(last, k, -1) if start is not None else ():
+        assert start is not None
+        shift = float(start[-1, 0]) - t[k]
+        mid_t = 0.5 * (t[k:m] + t[k + 1 : m + 1]) + shift
+        mid_a = np.diff(leg.x[k : m + 1]) / (2.0 * leg.h)
+        times = np.concatenate([[start[-1, 0]], mid_t, [t[m] + shift]])
+        accel = np.concatenate([[a[k]], mid_a, [a[m]]])
+        s, vel = integrate_jerk_linear(times, accel, float(start[-1, 1]), float(start[-1, 2]))
+        end = _jerk_limited((s[-1], vel[-1], accel[-1]), (d[-1], 0.0, 0.0), c)
+        if end is None:
+            continue
+        end[:, 0] += float(times[-1])
+        table = np.concatenate([start[:-1], np.column_stack([times, s, vel, accel]), end[1:]])
+        t, v, a, j = t + shift, v.copy(), a.copy(), j.copy()
+        for rows, sel in ((start, slice(0, k)), (end, slice(m + 1, len(d)))):
+            _from_rows(rows, d[sel], t, v, a, j, sel)
+        v[0] = v[-1] = 0.0
+        return table, t, v, a, j
+    # a leg too short to leave and reach rest on the plan: one jerk-limited motion
+    whole = _jerk_limited((d[0], 0.0, 0.0), (d[-1], 0.0, 0.0), c)
+    if whole is None:
+        raise InputError(
+            f"no jerk-limited motion over the {d[-1] - d[0]:.3g} m leg from {d[0]:.6g} m",
+            key="max_jerk_mps3",
+        )
+    t, v, a, j = (np.empty(len(d)) for _ in range(4))
+    _from_rows(whole, d, t, v, a, j, slice(None))
     v[0] = v[-1] = 0.0
-    return table, t, v, a, j
+    return whole, t, v, a, j
+
+
+def _from_rows(rows: Array, ds: Array, t: Array, v: Array, a: Array, j: Array, sel: slice) -> None:
+    """Time, speed, acceleration and jerk at distances ``ds`` (stations ``sel``) from a
+    motion's rows ``t, s, ṡ, s̈``."""
+    jerk = np.gradient(rows[:, 3], rows[:, 0]) if len(rows) > 2 else np.zeros(len(rows))
+    t[sel] = np.interp(ds, rows[:, 1], rows[:, 0])
+    v[sel] = np.interp(ds, rows[:, 1], rows[:, 2])
+    a[sel] = np.interp(ds, rows[:, 1], rows[:, 3])
+    j[sel] = np.interp(ds, rows[:, 1], jerk)
 
 
 def integrate_jerk_linear(t: Array, a: Array, s0: float, v0: float) -> tuple[Array, Array]:
