@@ -212,6 +212,8 @@ def _load(path: Path, alignment: str | None = None) -> Guideway:
 
 
 def _validate(args: argparse.Namespace) -> int:
+    if _is_network(args.guideway):
+        return _validate_network(args)
     from atn_viz.geometry.validation import validate
 
     guideway = _load(args.guideway, args.alignment)
@@ -674,6 +676,27 @@ def _editor(args: argparse.Namespace) -> int:
         raise InputError(f"must be 0..65535, got {args.port}", key="--port")
     editor_app().run_editor(args.guideway, host=args.host, port=args.port, alignment=args.alignment)
     return EXIT_OK
+
+
+def _is_network(path: Path) -> bool:
+    """A ``.toml`` file with ``[[link]]`` rows is a network (docs/network.md)."""
+    if path.suffix.lower() != ".toml" or not path.is_file():
+        return False
+    from atn_viz.io.fields import read_toml
+    from atn_viz.network.file import is_network_document
+
+    return is_network_document(read_toml(path))
+
+
+def _validate_network(args: argparse.Namespace) -> int:
+    from atn_viz.network.file import load_network
+    from atn_viz.network.validate import format_network_report, validate_network
+
+    if args.alignment is not None:
+        raise InputError("a network names its links' alignments itself", key="--alignment")
+    report = validate_network(load_network(args.guideway))
+    print(_json(report.as_dict()) if args.json else format_network_report(report))
+    return EXIT_OK if report.passed else EXIT_CHECK_FAILED
 
 
 def _plan(args: argparse.Namespace) -> int:
