@@ -139,6 +139,19 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
     ad.add_argument("--speed", type=float, metavar="V", help="m/s (default: line speed)")
     ad.add_argument("--json", action="store_true", help="print one JSON object")
 
+    op = sub.add_parser("operate", help="run a fleet on a network (docs/network.md)")
+    op.add_argument("network", type=Path, help="a network file ([[link]] rows)")
+    op.add_argument("--vehicles", type=int, default=10, help="fleet size (default 10)")
+    src = op.add_mutually_exclusive_group()
+    src.add_argument("--demand", type=Path, metavar="TRIPS.csv", help="origin,destination,time_s")
+    src.add_argument(
+        "--trips-per-hour", type=float, metavar="R", help="random trips (default 120/h)"
+    )
+    op.add_argument("--duration-s", type=float, default=3600.0, help="default 3600 s")
+    op.add_argument("--seed", type=int, default=1, help="random trips' seed (default 1)")
+    op.add_argument("--json", action="store_true", help="print one JSON object")
+    op.add_argument("--csv", type=Path, help="write one row per trip")
+
     e = sub.add_parser("export", help="beam mesh (.glb/.stl/.obj) or station table (.csv)")
     e.add_argument("guideway", type=Path)
     _alignment_option(e)
@@ -180,6 +193,7 @@ def main(argv: list[str] | None = None) -> int:
         "convert": _convert,
         "plan": _plan,
         "advise": _advise,
+        "operate": _operate,
     }[args.command]
     try:
         # floating-point warnings would print beside the one-line error: the code checks
@@ -755,6 +769,62 @@ def _advise(args: argparse.Namespace) -> int:
     out["wall_s"] = time.perf_counter() - t0
     print(_json(out) if args.json else format_advice(out))
     return EXIT_OK
+
+
+def _operate(args: argparse.Namespace) -> int:
+    from atn_viz.io.output import output_target
+    from atn_viz.network.file import load_network
+    from atn_viz.network.operate import Operation, operate, random_trips, read_demand
+
+    if not 1 <= args.vehicles <= 2000:
+        raise InputError(f"must be 1..2000, got {args.vehicles}", key="--vehicles")
+    if not (math.isfinite(args.duration_s) and 0 < args.duration_s <= 86400):
+        raise InputError(f"must be 0 to 86400 s, got {args.duration_s:g}", key="--duration-s")
+    rate = 120.0 if args.trips_per_hour is None else args.trips_per_hour
+    if not (math.isfinite(rate) and 0 <= rate <= 1e5):
+        raise InputError(f"must be 0 to 100000, got {rate:g}", key="--trips-per-hour")
+    if not _is_network(args.network):
+        raise InputError("not a network file (it has no [[link]] rows)", str(args.network))
+    net = load_network(args.network)
+    inputs = [args.network, *((args.demand,) if args.demand else ())]
+    if args.csv is not None:
+        output_target(args.csv, inputs, "--csv")
+    if args.demand is not None:
+        trips = read_demand(args.demand, net)
+    else:
+        trips = random_trips(net, rate, args.duration_s, args.seed)
+    crit = net.criteria
+    op = Operation(
+        vehicles=args.vehicles,
+        duration_s=args.duration_s,
+        emergency_decel_mps2=crit["emergency_decel_mps2"],
+        headway_margin_m=crit["headway_margin_m"],
+        vehicle_length_m=crit["vehicle_length_m"],
+        seed=args.seed,
+    )
+    log: list[Any] = []
+    out = operate(net, op, trips, _progress_printer(), trip_log=log)
+    if args.csv is not None:
+        from atn_viz.network.operate import write_trips_csv
+
+        _write(args.csv, lambda p: write_trips_csv(log, p), inputs, "--csv")
+        print(f"wrote {args.csv} ({len(log)} trips)", file=sys.stderr)
+    if args.json:
+        print(_json(out))
+    else:
+        print(
+            f"{out['network']}: {out['vehicles']} vehicles, {out['duration_s']:g} s: "
+            f"{out['trips_completed']} of {out['trips_requested']} trips; wait "
+            f"{_num(out['wait_time_mean_s'])} s mean, {_num(out['wait_time_p95_s'])} s p95; "
+            f"trip time ×{_num(out['trip_time_ratio_mean'])} of unobstructed; smallest gap "
+            f"{_num(out['min_gap_ratio'])} × the safe one; merge delay "
+            f"{_num(out['merge_delay_mean_s'])} s mean ({out['wall_s']:.1f} s)"
+        )
+    return EXIT_OK
+
+
+def _num(x: Any) -> str:
+    return "-" if x is None else f"{x:.3g}"
 
 
 def _ride_plan(plan: Any, args: argparse.Namespace, inputs: list[Path]) -> dict[str, Any]:

@@ -436,6 +436,32 @@ def plan_25km(repeats: int) -> Result:
     return _plan_benchmark(g, repeats, f"target ≤ 2 s; {g.length_m / 1000:.1f} km")
 
 
+@benchmark("operate_40")
+def operate_40(repeats: int) -> Result:
+    """One hour of 40 vehicles on the demo network (4 stations), 400 random trips an hour
+    (target ≤ 20 s)."""
+    from atn_viz.network.file import load_network
+    from atn_viz.network.operate import Operation, operate, random_trips
+
+    net = load_network(GUIDEWAYS / "network_demo.toml")
+    trips = random_trips(net, 400.0, 3600.0, 1)
+    out: dict[str, Any] = {}
+
+    def run() -> None:
+        out.update(operate(net, Operation(vehicles=40, duration_s=3600.0), trips))
+
+    value = median_time(run, max(1, repeats // 2))
+    one = Operation(vehicles=1, duration_s=3600.0)
+    base = median_time(lambda: operate(net, one, trips), max(1, repeats // 2))
+    return result(
+        value,
+        "s",
+        base,
+        f"target ≤ 20 s; {out['trips_completed']} of {out['trips_requested']} trips, smallest "
+        f"gap {out['min_gap_ratio']:.3f} × the safe one; baseline: one vehicle, the same hour",
+    )
+
+
 _RECORDING: dict[str, float] = {}
 
 

@@ -25,7 +25,13 @@ JOIN_GAP_M = 1e-3
 JOIN_KINK_RAD = 1e-3
 JOIN_CURVATURE_1PM = 1e-3
 #: ``[criteria]`` keys of a network file and their defaults
-NETWORK_CRITERIA = {"beam_clearance_m": 2.5}
+NETWORK_CRITERIA = {
+    "beam_clearance_m": 2.5,
+    # the fleet (atn-viz operate): brick-wall headway at emergency braking, plus a margin
+    "emergency_decel_mps2": 4.0,
+    "headway_margin_m": 2.0,
+    "vehicle_length_m": 3.0,
+}
 MAX_LINKS = 1000
 
 

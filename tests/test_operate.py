@@ -1,0 +1,121 @@
+"""A fleet on the demo network (docs/network.md, "Operate"): safety under adversarial demand,
+checked from the vehicles' positions, not from the controller's own bookkeeping."""
+
+from __future__ import annotations
+
+import itertools
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from atn_viz.cli import main
+from atn_viz.network.file import load_network
+from atn_viz.network.operate import Operation, operate
+
+ROOT = Path(__file__).resolve().parent.parent
+DEMO = ROOT / "guideways" / "network_demo.toml"
+
+
+@pytest.fixture(scope="module")
+def net():
+    return load_network(DEMO)
+
+
+def _adversarial(names: list[str]) -> list[tuple[str, str, float]]:
+    """A burst between two stations, then everyone to one station, then random."""
+    rng = np.random.default_rng(5)
+    trips = [(names[0], names[1], float(t)) for t in np.arange(0.0, 300.0, 1.5)]
+    trips += [(names[k % 3], names[3], 300.0 + 0.5 * k) for k in range(150)]
+    trips += [
+        (names[a], names[b], float(rng.uniform(0, 900)))
+        for a, b in rng.integers(0, 4, (200, 2))
+        if a != b
+    ]
+    return trips
+
+
+@pytest.mark.parametrize("vehicles", [6, 16, 40])
+def test_no_gap_is_ever_below_the_brick_wall_gap(net, vehicles):
+    """Every step, every vehicle that follows another on the same link keeps at least the
+    distance to stop at emergency deceleration plus the margin (the leader stopped dead)."""
+    op = Operation(vehicles=vehicles, duration_s=900.0)
+    worst = [np.inf]
+
+    def check(t, vs):
+        by_link: dict[int, list] = {}
+        for v in vs:
+            by_link.setdefault(v.route[0], []).append(v)
+        for group in by_link.values():
+            group.sort(key=lambda v: v.x)
+            for follower, leader in itertools.pairwise(group):
+                gap = leader.x - follower.x - op.vehicle_length_m
+                need = follower.v**2 / (2 * op.emergency_decel_mps2) + op.headway_margin_m
+                worst[0] = min(worst[0], gap / need)
+
+    out = operate(net, op, _adversarial(list(net.stations)), on_step=check)
+    assert worst[0] >= 1.0 - 1e-9
+    assert out["min_gap_ratio"] >= 1.0
+    # overloaded on purpose (500 trips in 15 min); the fleet still keeps moving them
+    assert out["trips_completed"] >= 15, out["trips_completed"]
+
+
+def test_a_lone_trip_takes_the_unobstructed_time(net):
+    names = list(net.stations)
+    out = operate(net, Operation(vehicles=4, duration_s=400.0), [(names[0], names[2], 1.0)])
+    assert out["trips_completed"] == 1
+    # the only delay a lone vehicle meets: waiting at merges for its own slot
+    assert 1.0 <= out["trip_time_ratio_mean"] <= 1.1
+
+
+def test_operate_json_and_csv(tmp_path, capsys):
+    csv = tmp_path / "trips.csv"
+    argv = ["operate", str(DEMO), "--vehicles", "12", "--trips-per-hour", "300"]
+    assert main([*argv, "--duration-s", "900", "--json", "--csv", str(csv)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in (
+        "trips_requested",
+        "trips_completed",
+        "wait_time_mean_s",
+        "wait_time_p95_s",
+        "trip_time_ratio_mean",
+        "min_gap_ratio",
+        "merge_delay_mean_s",
+        "links",
+        "wall_s",
+    ):
+        assert key in out, key
+    assert out["min_gap_ratio"] >= 1.0
+    assert set(out["links"]) == set(load_network(DEMO).links)
+    assert all("vehicles_per_hour" in v for v in out["links"].values())
+    rows = csv.read_text().splitlines()
+    assert rows[0].startswith("origin,destination,request_s,pickup_s,dropoff_s")
+    assert len(rows) - 1 == out["trips_requested"]
+
+
+@pytest.mark.parametrize(
+    ("text", "args", "expect"),
+    [
+        ("origin,destination,time_s\nNorth Gate,Nowhere,5\n", [], "row 2: no station named"),
+        ("from,to,when\n", [], "row 1: the first line must be"),
+        ("origin,destination,time_s\nLibrary,Library,5\n", [], "row 2: origin and destination"),
+        ("origin,destination,time_s\nLibrary,Stadium,soon\n", [], "row 2: time_s is not a number"),
+        (None, ["--vehicles", "500"], "--vehicles: a fleet of 500 is more than"),
+        (None, ["--duration-s", "-5"], "--duration-s"),
+    ],
+)
+def test_bad_operate_input_is_one_line(tmp_path, text, args, expect, capsys):
+    argv = ["operate", str(DEMO), *args]
+    if text is not None:
+        demand = tmp_path / "d.csv"
+        demand.write_text(text)
+        argv += ["--demand", str(demand)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and expect in err, err
+
+
+def test_operate_needs_a_network(capsys):
+    assert main(["operate", str(ROOT / "guideways" / "s_curve.toml")]) == 2
+    assert "not a network file" in capsys.readouterr().err
