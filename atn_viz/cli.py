@@ -151,6 +151,7 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
     op.add_argument("--seed", type=int, default=1, help="random trips' seed (default 1)")
     op.add_argument("--json", action="store_true", help="print one JSON object")
     op.add_argument("--csv", type=Path, help="write one row per trip")
+    op.add_argument("--rrd", type=Path, help="write the run's rerun recording")
 
     e = sub.add_parser("export", help="beam mesh (.glb/.stl/.obj) or station table (.csv)")
     e.add_argument("guideway", type=Path)
@@ -787,8 +788,9 @@ def _operate(args: argparse.Namespace) -> int:
         raise InputError("not a network file (it has no [[link]] rows)", str(args.network))
     net = load_network(args.network)
     inputs = [args.network, *((args.demand,) if args.demand else ())]
-    if args.csv is not None:
-        output_target(args.csv, inputs, "--csv")
+    for target, key in ((args.csv, "--csv"), (args.rrd, "--rrd")):
+        if target is not None:
+            output_target(target, inputs, key)
     if args.demand is not None:
         trips = read_demand(args.demand, net)
     else:
@@ -803,7 +805,17 @@ def _operate(args: argparse.Namespace) -> int:
         seed=args.seed,
     )
     log: list[Any] = []
-    out = operate(net, op, trips, _progress_printer(), trip_log=log)
+    recorder = None
+    if args.rrd is not None:
+        from atn_viz.network.recording import Recorder
+
+        recorder = Recorder(net, list(net.links))
+    out = operate(net, op, trips, _progress_printer(), on_step=recorder, trip_log=log)
+    if recorder is not None:
+        from atn_viz.network.recording import write_operate_recording
+
+        _write(args.rrd, lambda p: write_operate_recording(recorder, out, p), inputs, "--rrd")
+        print(f"wrote {args.rrd}", file=sys.stderr)
     if args.csv is not None:
         from atn_viz.network.operate import write_trips_csv
 

@@ -43,7 +43,7 @@ def test_no_gap_is_ever_below_the_brick_wall_gap(net, vehicles):
     op = Operation(vehicles=vehicles, duration_s=900.0)
     worst = [np.inf]
 
-    def check(t, vs):
+    def check(t, vs, waiting):
         by_link: dict[int, list] = {}
         for v in vs:
             by_link.setdefault(v.route[0], []).append(v)
@@ -119,3 +119,25 @@ def test_bad_operate_input_is_one_line(tmp_path, text, args, expect, capsys):
 def test_operate_needs_a_network(capsys):
     assert main(["operate", str(ROOT / "guideways" / "s_curve.toml")]) == 2
     assert "not a network file" in capsys.readouterr().err
+
+
+def test_the_recording_shows_the_network_vehicles_queues_and_flows(tmp_path, capsys):
+    import shutil
+    import subprocess
+
+    import rerun.chunk as rc
+
+    path = tmp_path / "op.rrd"
+    assert (
+        main(["operate", str(DEMO), "--vehicles", "12", "--duration-s", "600", "--rrd", str(path)])
+        == 0
+    )
+    entities = {str(c.entity_path) for c in rc.RrdReader(path).store().stream().to_chunks()}
+    assert "/world/vehicles" in entities and "/world/stations" in entities
+    assert {f"/world/network/{n}" for n in load_network(DEMO).links} <= entities
+    assert "/plots/stations/North_Gate/waiting" in entities
+    assert "/plots/links/main_1/vehicles_per_hour" in entities
+    rerun = shutil.which("rerun")
+    assert rerun is not None
+    proc = subprocess.run([rerun, "rrd", "verify", str(path)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr

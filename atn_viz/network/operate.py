@@ -344,7 +344,7 @@ def operate(
                 me.v = 0.0
             _arrive(fleet, vs, i, demand, waiting, t + dt)
         if on_step is not None:
-            on_step(t + dt, vs)
+            on_step(t + dt, vs, waiting)
         if progress is not None and step % 400 == 0:
             progress(step / steps)
     completed = [d for d in demand if d.dropoff_s is not None]
