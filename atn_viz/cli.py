@@ -89,6 +89,9 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
     sw.add_argument(
         "--by", default="max_tracking_error_m", help="the metric that ranks them (lower is better)"
     )
+    sw.add_argument(
+        "--plot", type=Path, metavar="F.png", help="a network sweep: draw the capacity curve"
+    )
     _engine_option(sw)
 
     cp = sub.add_parser("compare", help="recordings of runs side by side in one recording")
@@ -604,6 +607,60 @@ def _study_outputs(study: Any, plots: Path | None, rrd_dir: Path | None) -> None
             _write(rrd, lambda p, r=result, s=scn: write_recording(r, s, p), [], "--rrd-dir")
 
 
+def _network_sweep_base(path: Path) -> Path | None:
+    """The network a sweep file's ``base`` names, if it names a network."""
+    from atn_viz.io.fields import read_toml
+
+    data = read_toml(path)
+    base = data.get("base") if isinstance(data, dict) else None
+    if isinstance(base, str) and _is_network(path.parent / base):
+        return path.parent / base
+    return None
+
+
+def _capacity_sweep(args: argparse.Namespace, base: Path) -> int:
+    from atn_viz.io.fields import Fields, read_toml
+    from atn_viz.io.output import output_target
+    from atn_viz.network.capacity import (
+        check_network_sweep_options,
+        knee,
+        load_capacity_sweep,
+        plot_capacity,
+        run_capacity_sweep,
+    )
+    from atn_viz.network.file import load_network
+
+    check_network_sweep_options(args.scheduler, args.resume)
+    if args.rrd is not None:
+        raise InputError("a network sweep has no recording; run operate --rrd", key="--rrd")
+    top = Fields(read_toml(args.sweep), str(args.sweep))
+    top.take_str("base")
+    sweep = load_capacity_sweep(top, base)
+    net = load_network(base)  # a broken network is one line now, not a row per run
+    inputs = [args.sweep, base]
+    output_target(args.out, inputs, "--out")
+    if args.plot is not None:
+        if args.plot.suffix.lower() != ".png":
+            raise InputError("the figure is a PNG: give F.png", str(args.plot), "--plot")
+        output_target(args.plot, inputs, "--plot")
+    t0 = time.perf_counter()
+
+    def progress(done: int, total: int) -> None:
+        print(f"  sweep: {done}/{total} runs", file=sys.stderr, flush=True)
+
+    rows = run_capacity_sweep(sweep, args.out, args.workers, progress)
+    print(f"{len(rows)} runs in {time.perf_counter() - t0:.1f} s; rows in {args.out}")
+    for n in sweep.vehicles:
+        k = knee(rows, n)
+        print(f"  {n} vehicles: " + (f"saturates at {k:g} trips/h" if k else "no knee in range"))
+    if args.plot is not None:
+        _write(
+            args.plot, lambda p: plot_capacity(rows, p, f"{net.name}: capacity"), inputs, "--plot"
+        )
+        print(f"wrote {args.plot}", file=sys.stderr)
+    return EXIT_OK
+
+
 def _sweep(args: argparse.Namespace) -> int:
     from atn_viz.sim.sweep import check_rank_metric, load_sweep, run_sweep
     from atn_viz.viz.viewers import destinations
@@ -612,6 +669,13 @@ def _sweep(args: argparse.Namespace) -> int:
         raise InputError(f"must be ≥ 1, got {args.workers}", key="--workers")
     if args.keep < 1:
         raise InputError(f"must be ≥ 1, got {args.keep}", key="--keep")
+    if not args.sweep.is_file():
+        raise InputError("file not found", str(args.sweep))
+    base = _network_sweep_base(args.sweep)
+    if base is not None:
+        return _capacity_sweep(args, base)
+    if args.plot is not None:
+        raise InputError("only a network sweep draws a capacity curve", key="--plot")
     check_rank_metric(args.by)
     where = destinations(args, args.rrd)
     if where.file is not None:

@@ -141,3 +141,42 @@ def test_the_recording_shows_the_network_vehicles_queues_and_flows(tmp_path, cap
     assert rerun is not None
     proc = subprocess.run([rerun, "rrd", "verify", str(path)], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_a_capacity_sweep_draws_the_curve(tmp_path, capsys):
+    import csv as csvlib
+    import shutil
+
+    for name in ("network_demo.toml", "network_demo_loop.toml"):
+        shutil.copy(ROOT / "guideways" / name, tmp_path)
+    sweep = tmp_path / "cap.toml"
+    sweep.write_text(
+        'base = "network_demo.toml"\nduration_s = 900.0\n'
+        "[vary]\nvehicles = [6, 16]\ntrips_per_hour = [60.0, 600.0]\n"
+    )
+    out, png = tmp_path / "rows.csv", tmp_path / "cap.png"
+    assert main(["sweep", str(sweep), "--out", str(out), "--plot", str(png)]) == 0
+    rows = list(csvlib.DictReader(out.open()))
+    assert len(rows) == 4 and all(float(r["min_gap_ratio"]) >= 1.0 for r in rows)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    printed = capsys.readouterr().out
+    assert "6 vehicles: saturates at 600 trips/h" in printed
+    # more demand than a small fleet can serve: it serves a smaller share
+    by = {(r["vehicles"], r["trips_per_hour"]): r for r in rows}
+    share = {
+        k: int(r["trips_completed"]) / max(int(r["trips_requested"]), 1) for k, r in by.items()
+    }
+    assert share[("6", "600.0")] < share[("6", "60.0")]
+
+
+def test_a_network_sweep_refuses_what_it_cannot_do(tmp_path, capsys):
+    sweep = tmp_path / "cap.toml"
+    sweep.write_text(f'base = "{DEMO}"\n[vary]\nvehicles = [2.5]\n')
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "r.csv")]) == 2
+    assert "vary.vehicles[0]" in capsys.readouterr().err
+    sweep.write_text(f'base = "{DEMO}"\n[vary]\nvehicles = [4]\n')
+    assert (
+        main(["sweep", str(sweep), "--scheduler", "tcp://x:1", "--out", str(tmp_path / "r.csv")])
+        == 2
+    )
+    assert "--scheduler" in capsys.readouterr().err

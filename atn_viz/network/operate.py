@@ -45,6 +45,10 @@ ENVELOPE_STEP_M = 1.0
 LOOKAHEAD_M = 200.0
 #: a vehicle asks for its merge slot from this far before the merge zone, m
 RESERVE_AHEAD_M = 40.0
+#: a vehicle decides whether to enter its station's siding this far before the diverge, m
+WAVE_OFF_DECIDE_M = 120.0
+#: vehicles a siding takes beyond its berths (queued behind the platform)
+SIDING_QUEUE = 1
 
 
 @dataclass(frozen=True)
@@ -86,6 +90,7 @@ class Vehicle:
     reserved: dict[int, int] = field(default_factory=dict)  # merge node → order number
     busy_s: float = 0.0
     index: int = -1  # its number in the fleet
+    committed: int | None = None  # the station siding it has decided to enter
 
 
 class Fleet:
@@ -216,10 +221,11 @@ def _gap_ahead(
 
 
 def _distance_to(vs: Vehicle, fleet: Fleet, link: int, x: float) -> float:
-    """Along the vehicle's route to ``(link, x)`` (``inf`` if not on it)."""
+    """Along the vehicle's route to ``(link, x)`` (``inf`` if not on it): on its own link
+    only if still ahead, else where the route comes back to that link."""
     d = -vs.x
-    for lk in vs.route:
-        if lk == link:
+    for k, lk in enumerate(vs.route):
+        if lk == link and (k > 0 or x >= vs.x - 1e-9):
             return d + x
         d += fleet.length[lk]
     return math.inf
@@ -285,6 +291,7 @@ def operate(
                     accels[i] = -math.inf
                     continue
                 _send(fleet, me, _emptiest(fleet, vs))
+            _wave_off(fleet, vs, me)
             # the envelope, and the stop it is bound for
             v_cap = fleet.v_env(link, me.x)
             if me.target is not None:
@@ -316,19 +323,14 @@ def operate(
             a = accels[i]
             if a == -math.inf:
                 continue
-            v1 = max(me.v + a * dt, 0.0)
-            dx = 0.5 * (me.v + v1) * dt
-            if me.target is not None and me.target[0] == me.route[0]:
-                to_stop = me.target[1] - me.x
-                if 0.0 <= to_stop <= dx + 1e-9:  # the last of the stop: stand at the berth
-                    dx, v1 = to_stop, 0.0
-            me.v = v1
-            me.x += dx
+            _move(me, a, dt)
             if not me.idle:
                 me.busy_s += dt
             while me.x >= fleet.length[me.route[0]] - 1e-12 and len(me.route) > 1:
                 old = me.route.pop(0)
                 me.x -= fleet.length[old]
+                if me.committed == me.route[0]:
+                    me.committed = None
                 on_link[old].remove(i)
                 on_link[me.route[0]].append(i)
                 entries[me.route[0]] += 1
@@ -436,7 +438,9 @@ def lone_ride_time(fleet: Fleet, origin: str, destination: str) -> float:
     destination's, under the same envelope and stop control."""
     a, b = fleet.stations[origin], fleet.stations[destination]
     la, lb = fleet.index[a.link], fleet.index[b.link]
-    me = Vehicle(list(_route_via(fleet, la, lb)), a.position_m, idle=False)
+    me = Vehicle(
+        list(_route_via(fleet, la, lb)), a.position_m, idle=False, target=(lb, b.position_m)
+    )
     op, dt, t = fleet.op, DT_S, 0.0
     while t < 36000.0:
         d_stop = _distance_to(me, fleet, lb, b.position_m)
@@ -444,13 +448,24 @@ def lone_ride_time(fleet: Fleet, origin: str, destination: str) -> float:
             return t
         cap = min(fleet.v_env(me.route[0], me.x), math.sqrt(2 * op.decel_mps2 * max(d_stop, 0.0)))
         acc = max(min(op.accel_mps2, (cap - me.v) / dt), -op.emergency_decel_mps2)
-        v1 = max(me.v + acc * dt, 0.0)
-        me.x += 0.5 * (me.v + v1) * dt
-        me.v = v1
+        _move(me, acc, dt)
         while me.x >= fleet.length[me.route[0]] and len(me.route) > 1:
             me.x -= fleet.length[me.route.pop(0)]
         t += dt
     raise AssertionError("a lone vehicle did not arrive")
+
+
+def _move(me: Vehicle, a: float, dt: float) -> None:
+    """One step at acceleration ``a`` (never backwards); a vehicle reaching its berth
+    within the step stands at it."""
+    v1 = max(me.v + a * dt, 0.0)
+    dx = 0.5 * (me.v + v1) * dt
+    if me.target is not None and me.target[0] == me.route[0]:
+        to_stop = me.target[1] - me.x
+        if 0.0 <= to_stop <= dx + 1e-9:
+            dx, v1 = to_stop, 0.0
+    me.v = v1
+    me.x += dx
 
 
 def _route_via(fleet: Fleet, frm: int, to: int) -> list[int]:
@@ -598,6 +613,33 @@ def _send(fleet: Fleet, me: Vehicle, st: str) -> None:
     me.target = (link, station.position_m)
     me.station = st
     for m in list(me.reserved):
+        ins = {fleet.index[n] for n in fleet.merges[m].ins}
+        if not ins & set(me.route):
+            fleet.order[m].remove(me.index)
+            del me.reserved[m]
+
+
+def _wave_off(fleet: Fleet, vs: list[Vehicle], me: Vehicle) -> None:
+    """Before the diverge into its station's siding, a vehicle checks there is room (its
+    berths and :data:`SIDING_QUEUE` more, counting those already committed); if not, it
+    stays on the main line and comes round again (a wave-off), so that a full station
+    never backs vehicles up onto the main line."""
+    if me.target is None or len(me.route) < 2 or me.route[1] != me.target[0]:
+        return
+    siding = me.route[1]
+    if me.committed == siding or fleet.length[me.route[0]] - me.x > WAVE_OFF_DECIDE_M:
+        return
+    name = next(s for s in fleet.stations.values() if fleet.index[s.link] == siding)
+    room = name.berths + SIDING_QUEUE
+    taken = sum(1 for v in vs if v is not me and (v.route[0] == siding or v.committed == siding))
+    if taken < room:
+        me.committed = siding
+        return
+    other = next((o for o in fleet.succ[me.route[0]] if o != siding), None)
+    if other is None:
+        return
+    me.route = [me.route[0], *fleet.route(other, siding)]
+    for m in list(me.reserved):  # its merge slots on the old way are given up
         ins = {fleet.index[n] for n in fleet.merges[m].ins}
         if not ins & set(me.route):
             fleet.order[m].remove(me.index)

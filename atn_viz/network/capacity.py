@@ -1,0 +1,218 @@
+"""What a network can carry: ``atn-viz sweep`` over demand levels and fleet sizes on a network
+(docs/network.md, "Capacity"). One ``operate`` run per combination, on local processes; each
+finished run is one row of the output; ``--plot`` draws the capacity curve."""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import math
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from atn_viz.errors import InputError
+from atn_viz.io.fields import Fields
+
+#: the columns of a capacity sweep's rows
+CAPACITY_COLUMNS = (
+    "run_id",
+    "vehicles",
+    "trips_per_hour",
+    "trips_requested",
+    "trips_completed",
+    "completed_per_hour",
+    "wait_time_mean_s",
+    "wait_time_p95_s",
+    "trip_time_ratio_mean",
+    "min_gap_ratio",
+    "merge_delay_mean_s",
+    "busiest_link_vehicles_per_hour",
+    "vehicle_utilisation",
+    "wall_s",
+)
+MAX_RUNS = 400
+#: below this share of requested trips served, the network is saturated
+SERVED = 0.85
+
+
+@dataclass(frozen=True)
+class CapacitySweep:
+    network: Path
+    vehicles: list[int]
+    rates: list[float]
+    duration_s: float
+    seed: int
+
+    @property
+    def runs(self) -> list[tuple[int, int, float]]:
+        return [(i, n, r) for i, (n, r) in enumerate(itertools.product(self.vehicles, self.rates))]
+
+
+def load_capacity_sweep(top: Fields, base: Path) -> CapacitySweep:
+    """A sweep file whose ``base`` is a network: ``[vary] vehicles``, ``trips_per_hour``."""
+    duration = top.take_float("duration_s", 3600.0, positive=True, maximum=86400.0)
+    seed = top.take_float("seed", 1.0, nonnegative=True)
+    vary = top.take_table("vary", required=True)
+    assert vary is not None
+    vehicles = _list(vary, "vehicles", [10.0], whole=True)
+    rates = _list(vary, "trips_per_hour", [120.0], whole=False)
+    vary.done()
+    top.done()
+    sweep = CapacitySweep(base, [int(v) for v in vehicles], rates, duration, int(seed))
+    if len(sweep.runs) > MAX_RUNS:
+        raise top.error("vary", f"{len(sweep.runs)} runs; at most {MAX_RUNS}")
+    return sweep
+
+
+def _list(vary: Fields, key: str, default: list[float], whole: bool) -> list[float]:
+    raw = vary.data.get(key, default)
+    vary._used.add(key)
+    if isinstance(raw, dict):  # a range {from, to, steps}
+        r = Fields(raw, vary.source, vary.path(key))
+        lo, hi = r.take_float("from"), r.take_float("to")
+        steps = int(r.take_float("steps", minimum=1.0, maximum=100.0))
+        r.done()
+        raw = [lo + (hi - lo) * k / max(steps - 1, 1) for k in range(steps)]
+        if whole:
+            raw = [round(x) for x in raw]
+    if not isinstance(raw, list) or not raw:
+        raise vary.error(key, "expected a non-empty list or a range {from, to, steps}")
+    out = []
+    for k, v in enumerate(raw):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise vary.error(f"{key}[{k}]", f"expected a number, got {v!r}")
+        if whole and (v != int(v) or not 1 <= v <= 2000):
+            raise vary.error(f"{key}[{k}]", f"expected a whole number 1..2000, got {v!r}")
+        if not whole and not 0 <= v <= 1e5:
+            raise vary.error(f"{key}[{k}]", f"expected 0 to 100000 trips an hour, got {v!r}")
+        out.append(float(v))
+    return out
+
+
+def run_one(
+    network: str, run_id: int, vehicles: int, rate: float, duration: float, seed: int
+) -> dict[str, Any]:
+    """One combination (in a worker process)."""
+    from atn_viz.network.file import load_network
+    from atn_viz.network.operate import Operation, operate, random_trips
+
+    net = load_network(Path(network))
+    c = net.criteria
+    op = Operation(
+        vehicles=vehicles,
+        duration_s=duration,
+        emergency_decel_mps2=c["emergency_decel_mps2"],
+        headway_margin_m=c["headway_margin_m"],
+        vehicle_length_m=c["vehicle_length_m"],
+        seed=seed,
+    )
+    out = operate(net, op, random_trips(net, rate, duration, seed))
+    busiest = max((v["vehicles_per_hour"] for v in out["links"].values()), default=0.0)
+    return {
+        "run_id": run_id,
+        "vehicles": vehicles,
+        "trips_per_hour": rate,
+        "trips_requested": out["trips_requested"],
+        "trips_completed": out["trips_completed"],
+        "completed_per_hour": out["trips_completed"] * 3600.0 / duration,
+        "wait_time_mean_s": out["wait_time_mean_s"],
+        "wait_time_p95_s": out["wait_time_p95_s"],
+        "trip_time_ratio_mean": out["trip_time_ratio_mean"],
+        "min_gap_ratio": out["min_gap_ratio"],
+        "merge_delay_mean_s": out["merge_delay_mean_s"],
+        "busiest_link_vehicles_per_hour": busiest,
+        "vehicle_utilisation": out["vehicle_utilisation"],
+        "wall_s": out["wall_s"],
+    }
+
+
+def run_capacity_sweep(
+    sweep: CapacitySweep, out: Path, workers: int, progress: Any = None
+) -> list[dict[str, Any]]:
+    """Every combination, rows written to ``out`` (CSV) as they finish, sorted at the end."""
+    rows: list[dict[str, Any]] = []
+    with Path(out).open("w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, CAPACITY_COLUMNS)
+        w.writeheader()
+        args = [
+            (str(sweep.network), i, n, r, sweep.duration_s, sweep.seed) for i, n, r in sweep.runs
+        ]
+        if workers <= 1:
+            results = (run_one(*a) for a in args)
+            for row in results:
+                rows.append(row)
+                w.writerow(row)
+                f.flush()
+                if progress:
+                    progress(len(rows), len(args))
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                futures = [pool.submit(run_one, *a) for a in args]
+                for fut in as_completed(futures):
+                    row = fut.result()
+                    rows.append(row)
+                    w.writerow(row)
+                    f.flush()
+                    if progress:
+                        progress(len(rows), len(args))
+    rows.sort(key=lambda r: r["run_id"])
+    return rows
+
+
+def knee(rows: list[dict[str, Any]], vehicles: int) -> float | None:
+    """The demand where the network saturates for a fleet: the first rate at which fewer
+    than :data:`SERVED` of the requested trips are completed (``None`` if none; trips
+    requested in a run's last minutes cannot all finish, hence not 100 %)."""
+    for r in sorted(
+        (r for r in rows if r["vehicles"] == vehicles), key=lambda r: r["trips_per_hour"]
+    ):
+        if r["trips_requested"] and r["trips_completed"] < SERVED * r["trips_requested"]:
+            return float(r["trips_per_hour"])
+    return None
+
+
+def plot_capacity(rows: list[dict[str, Any]], path: Path, title: str) -> None:
+    """Wait time and the busiest link's flow against demand, a curve per fleet size, with
+    each fleet's knee marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2), dpi=130)
+    for n in sorted({r["vehicles"] for r in rows}):
+        mine = sorted((r for r in rows if r["vehicles"] == n), key=lambda r: r["trips_per_hour"])
+        x = [r["trips_per_hour"] for r in mine]
+        wait = [
+            r["wait_time_mean_s"] if r["wait_time_mean_s"] is not None else math.nan for r in mine
+        ]
+        flow = [r["busiest_link_vehicles_per_hour"] for r in mine]
+        (line,) = ax1.plot(x, wait, marker="o", label=f"{n} vehicles")
+        ax2.plot(x, flow, marker="o", color=line.get_color(), label=f"{n} vehicles")
+        k = knee(rows, n)
+        if k is not None:
+            ax1.axvline(k, color=line.get_color(), ls=":", lw=1)
+    ax1.set_xlabel("demand [trips/h]")
+    ax1.set_ylabel("mean wait [s]")
+    ax1.set_title(f"wait (dotted: the knee, < {SERVED:.0%} of trips served)")
+    ax2.set_xlabel("demand [trips/h]")
+    ax2.set_ylabel("busiest link [vehicles/h]")
+    ax2.set_title("link flow")
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(Path(path), format="png")
+    plt.close(fig)
+
+
+def check_network_sweep_options(scheduler: str | None, resume: bool) -> None:
+    if scheduler is not None:
+        raise InputError(
+            "a network's capacity sweep runs on local processes only", key="--scheduler"
+        )
+    if resume:
+        raise InputError("a network's capacity sweep cannot resume (it reruns)", key="--resume")
