@@ -155,6 +155,12 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
     op.add_argument("--json", action="store_true", help="print one JSON object")
     op.add_argument("--csv", type=Path, help="write one row per trip")
     op.add_argument("--rrd", type=Path, help="write the run's rerun recording")
+    op.add_argument(
+        "--ride",
+        type=int,
+        metavar="K",
+        help="ride trip K (the K-th row of --csv) with full dynamics; with --rrd, F_ride.rrd",
+    )
 
     e = sub.add_parser("export", help="beam mesh (.glb/.stl/.obj) or station table (.csv)")
     e.add_argument("guideway", type=Path)
@@ -874,7 +880,22 @@ def _operate(args: argparse.Namespace) -> int:
         from atn_viz.network.recording import Recorder
 
         recorder = Recorder(net, list(net.links))
-    out = operate(net, op, trips, _progress_printer(), on_step=recorder, trip_log=log)
+    tracks = None
+    if args.ride is not None:
+        if args.ride < 1:
+            raise InputError(f"trips are numbered from 1, got {args.ride}", key="--ride")
+        from atn_viz.network.ride import Tracks
+
+        tracks = Tracks(list(net.links))
+
+    def on_step(t: float, vs: Any, waiting: Any) -> None:
+        for listener in (recorder, tracks):
+            if listener is not None:
+                listener(t, vs, waiting)
+
+    out = operate(net, op, trips, _progress_printer(), on_step=on_step, trip_log=log)
+    if tracks is not None:
+        out["ride"] = _ride_trip(net, tracks, log, args, inputs)
     if recorder is not None:
         from atn_viz.network.recording import write_operate_recording
 
@@ -897,6 +918,25 @@ def _operate(args: argparse.Namespace) -> int:
             f"{_num(out['merge_delay_mean_s'])} s mean ({out['wall_s']:.1f} s)"
         )
     return EXIT_OK
+
+
+def _ride_trip(
+    net: Any, tracks: Any, log: list[Any], args: argparse.Namespace, inputs: list[Path]
+) -> dict[str, Any]:
+    """``operate --ride K``: trip K with full dynamics (docs/network.md)."""
+    from atn_viz.network.ride import ride_trip
+
+    if args.ride > len(log):
+        raise InputError(f"the run had {len(log)} trips, not {args.ride}", key="--ride")
+    trip = log[args.ride - 1]
+    result, scenario = ride_trip(net, tracks, trip, net.stations[trip["origin"]].dwell_s)
+    if args.rrd is not None:
+        from atn_viz.viz.recording import write_recording
+
+        path = args.rrd.with_name(args.rrd.stem + "_ride.rrd")
+        _write(path, lambda p: write_recording(result, scenario, p), inputs, "--rrd")
+        print(f"wrote {path}", file=sys.stderr)
+    return {"trip": args.ride, **{k: trip[k] for k in ("origin", "destination")}, **result.metrics}
 
 
 def _num(x: Any) -> str:

@@ -180,3 +180,17 @@ def test_a_network_sweep_refuses_what_it_cannot_do(tmp_path, capsys):
         == 2
     )
     assert "--scheduler" in capsys.readouterr().err
+
+
+def test_one_trip_ridden_with_full_dynamics(tmp_path, capsys):
+    rrd = tmp_path / "op.rrd"
+    argv = ["operate", str(DEMO), "--vehicles", "16", "--trips-per-hour", "200"]
+    assert main([*argv, "--duration-s", "900", "--ride", "3", "--json", "--rrd", str(rrd)]) == 0
+    ride = json.loads(capsys.readouterr().out)["ride"]
+    assert ride["trip"] == 3 and ride["end_reason"] == "duration"
+    # the controlled vehicle follows the fleet vehicle's own motion along the route it rode
+    assert ride["max_tracking_error_m"] < 0.1
+    assert ride["comfort"]["iso2631"]["msdv_z_mps1_5"] > 0
+    assert (tmp_path / "op_ride.rrd").is_file()
+    assert main([*argv, "--duration-s", "60", "--ride", "999"]) == 2
+    assert "--ride" in capsys.readouterr().err

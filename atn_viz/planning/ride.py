@@ -17,17 +17,24 @@ RIDE_TEMPLATE = "planned_demo.toml"
 
 def ride_scenario(plan: Plan) -> Any:
     """:data:`RIDE_TEMPLATE` on the plan's guideway, riding the plan from its start."""
+    return ride_scenario_for(
+        plan.guideway, profile_of(plan), f"{plan.guideway.name}, planned ride", plan.trip.from_s_m
+    )
+
+
+def ride_scenario_for(guideway: Any, profile: Any, name: str, from_s_m: float = 0.0) -> Any:
+    """:data:`RIDE_TEMPLATE`'s vehicle, controller and gust on ``guideway``, riding
+    ``profile`` (a :class:`~atn_viz.control.settings.PlannedProfile`) from ``from_s_m``."""
     from atn_viz.io.scenario_file import load_scenario
     from atn_viz.resources import scenarios_dir
     from atn_viz.scenario import Initial
 
     template, _ = load_scenario(scenarios_dir() / RIDE_TEMPLATE)
-    profile = profile_of(plan)
     return replace(
         template,
-        name=f"{plan.guideway.name}, planned ride",
-        guideway=plan.guideway,
-        initial=Initial(s_m=plan.trip.from_s_m),
+        name=name,
+        guideway=guideway,
+        initial=Initial(s_m=from_s_m),
         profile=profile,
         duration_s=profile.duration_s + profile.settle_s,
         source="",
