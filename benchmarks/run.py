@@ -462,6 +462,35 @@ def operate_40(repeats: int) -> Result:
     )
 
 
+@benchmark("operate_300")
+def operate_300(repeats: int) -> Result:
+    """One hour of 300 vehicles on a 20-station, 12 km network, 1,500 random trips an hour
+    (target ≤ 120 s); one measurement."""
+    import tempfile
+
+    from atn_viz.network.demo import TWENTY_STATIONS, write
+    from atn_viz.network.file import load_network
+    from atn_viz.network.operate import Operation, operate, random_trips
+
+    with tempfile.TemporaryDirectory() as tmp:
+        net = load_network(write(TWENTY_STATIONS, Path(tmp), "twenty_stations.toml"))
+    trips = random_trips(net, 1500.0, 3600.0, 1)
+    t0 = time.perf_counter()
+    out = operate(net, Operation(vehicles=300, duration_s=3600.0), trips)
+    value = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    operate(net, Operation(vehicles=40, duration_s=3600.0), trips)
+    base = time.perf_counter() - t0
+    return result(
+        value,
+        "s",
+        base,
+        f"target ≤ 120 s; {len(net.stations)} stations, {net.length_m / 1000:.1f} km; "
+        f"{out['trips_completed']} of {out['trips_requested']} trips, smallest gap "
+        f"{out['min_gap_ratio']:.3f} × the safe one; baseline: 40 vehicles, the same trips",
+    )
+
+
 _RECORDING: dict[str, float] = {}
 
 

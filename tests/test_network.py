@@ -19,7 +19,8 @@ DEMO = ROOT / "guideways" / "network_demo.toml"
 
 @pytest.fixture
 def demo_copy(tmp_path):
-    shutil.copy(ROOT / "guideways" / "network_demo_loop.toml", tmp_path)
+    for name in ("network_demo_loop.toml", "network_demo_spur.toml"):
+        shutil.copy(ROOT / "guideways" / name, tmp_path)
     text = DEMO.read_text()
 
     def write(new_text: str) -> Path:
@@ -39,11 +40,11 @@ def test_the_demo_network_validates(capsys):
     assert checks["node_position"].value < 1e-9
     assert checks["node_tangent"].value < 1e-9 and checks["node_curvature"].value < 1e-9
     # every diverge and merge is measured both ways, and the beams part within the siding
-    assert len(report.clearances) == 16
+    assert len(report.clearances) == 20
     assert all(0 < c.clear_m < 60 for c in report.clearances)
     assert main(["validate", str(DEMO), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["passed"] and out["stations"] == 4 and out["links"] == 12
+    assert out["passed"] and out["stations"] == 4 and out["links"] == 15
 
 
 def test_clearance_is_where_the_beams_are_that_far_apart():
@@ -54,7 +55,7 @@ def test_clearance_is_where_the_beams_are_that_far_apart():
     net = load_network(DEMO)
     report = validate_network(net)
     clear = next(c for c in report.clearances if c.node == "d1" and c.link == "siding_1")
-    siding, main_line = net.links["siding_1"], net.links["main_1"]
+    siding, main_line = net.links["siding_1"], net.links["loop_1"]
     x = np.linspace(0.0, 60.0, 24001)
     p = siding.evaluate(x).position_m
     q = main_line.evaluate(np.linspace(0.0, main_line.length_m, 40001)).position_m
@@ -68,7 +69,7 @@ BAD = [
     (
         "position_m = [60.0, 0.0, 8.0]",
         "position_m = [60.01, 0.0, 8.0]",
-        "node 'd1' joins link 'main_8' to 'siding_1' with a gap",
+        "node 'd1' joins link 'loop_6' to 'siding_1' with a gap",
     ),
     (
         "heading_deg = 0.0\n[[link.layout.segments]]",
@@ -76,23 +77,23 @@ BAD = [
         "with a kink",
     ),
     (
-        'out = ["main_1", "siding_1"]',
-        'out = ["main_1", "nowhere"]',
+        'out = ["loop_1", "siding_1"]',
+        'out = ["loop_1", "nowhere"]',
         "node[0].out: no link named 'nowhere'",
     ),
     (
-        'out = ["main_1", "siding_1"]',
-        'out = ["main_1"]',
+        'out = ["loop_1", "siding_1"]',
+        'out = ["loop_1"]',
         "node[0].out: a diverge has 2 link(s) here, got 1",
     ),
     ('kind = "diverge"', 'kind = "crossing"', "node[0].kind"),
     (
         'link = "siding_1"',
-        'link = "main_4"',
+        'link = "loop_5"',
         "station[0].offline: station 'North Gate' is on a main line",
     ),
     ("berths = 4", "berths = 2.5", "station[0].berths: expected a whole number"),
-    ('name = "main_2"', 'name = "main_1"', "two links are named 'main_1'"),
+    ('name = "loop_2"', 'name = "loop_1"', "two links are named 'loop_1'"),
     ("beam_clearance_m = 2.5", "beam_clearance_m = -1.0", "criteria.beam_clearance_m"),
     (
         'guideway = "network_demo_loop.toml"',
@@ -134,7 +135,7 @@ def test_a_curvature_jump_at_a_node_is_refused(demo_copy, capsys):
 )
 def test_validation_failures_exit_1(demo_copy, old, new, failing, capsys):
     text, write = demo_copy
-    if failing is None:  # drop the merge m1: siding_1 and main_1 end nowhere, main_2 starts nowhere
+    if failing is None:  # drop the merge m1: siding_1 and loop_1 end nowhere, loop_2 starts nowhere
         block = re.search(r'\[\[node\]\]\nname = "m1"\n.*?\n\n', text, re.S)
         assert block is not None
         # a station then has no way on either: its link is no longer off-line
@@ -151,3 +152,14 @@ def test_validation_failures_exit_1(demo_copy, old, new, failing, capsys):
     assert failing in failed, failed
     if failing == "dead_ends":
         assert "stations_reachable" in failed
+
+
+def test_the_shipped_demo_is_what_its_generator_makes(tmp_path):
+    from atn_viz.network.demo import TWENTY_STATIONS, LoopNetwork, write
+
+    write(LoopNetwork(), tmp_path)
+    for name in ("network_demo.toml", "network_demo_loop.toml", "network_demo_spur.toml"):
+        assert (tmp_path / name).read_text() == (ROOT / "guideways" / name).read_text(), name
+    twenty = load_network(write(TWENTY_STATIONS, tmp_path, "twenty.toml"))
+    report = validate_network(twenty)
+    assert len(twenty.stations) == 20 and report.passed

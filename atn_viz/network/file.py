@@ -98,7 +98,7 @@ def network_from_dict(data: dict[str, Any], source: str, base: Path) -> Network:
             raise InputError(
                 f"station {st.name!r} is on a main line, not off-line: its link "
                 f"{st.link!r} must leave by a diverge and rejoin by a merge that the other "
-                "branch also reaches (or say offline = false)",
+                "branch reaches by a run no longer (or say offline = false)",
                 source,
                 f"station[{i}].offline",
             )
@@ -187,14 +187,16 @@ def _station(f: Fields, links: dict[str, Link]) -> Station:
 
 
 def offline_ok(net: Network, st: Station) -> bool:
-    """Whether vehicles can pass the station's link by: it leaves a diverge and rejoins at
-    a merge, and the diverge's other branch reaches that merge without it."""
+    """Whether the station's link is a siding: it leaves a diverge and rejoins at a merge,
+    and the diverge's other branch reaches that merge without it, by a run no longer than
+    the siding (so through vehicles take the other way and pass the station by)."""
     start, end = net.start_node(st.link), net.end_node(st.link)
     if start is None or end is None or start.kind != "diverge" or end.kind != "merge":
         return False
     other = next(o for o in start.outs if o != st.link)
     other_in = next(i for i in end.ins if i != st.link)
-    return other == other_in or other_in in net.reachable(other, avoid=st.link)
+    bypass = net.path_length_m(other, other_in, avoid=st.link)
+    return bypass <= net.links[st.link].length_m + 1e-6
 
 
 def join_errors(net: Network, node: Node) -> list[tuple[str, str, float, float, float]]:

@@ -102,6 +102,28 @@ class Network:
             todo.extend(self.successors(link))
         return seen
 
+    def path_length_m(self, start: str, end: str, avoid: str | None = None) -> float:
+        """The shortest run from the start of link ``start`` to the end of link ``end``
+        (not through ``avoid``), m; ``inf`` if there is none."""
+        import heapq
+
+        best = {start: self.links[start].length_m}
+        heap = [(best[start], start)]
+        while heap:
+            d, link = heapq.heappop(heap)
+            if link == end:
+                return d
+            if d > best.get(link, math.inf):
+                continue
+            for nxt in self.successors(link):
+                if nxt == avoid:
+                    continue
+                dn = d + self.links[nxt].length_m
+                if dn < best.get(nxt, math.inf):
+                    best[nxt] = dn
+                    heapq.heappush(heap, (dn, nxt))
+        return math.inf
+
     @property
     def length_m(self) -> float:
         return float(sum(link.length_m for link in self.links.values()))

@@ -44,7 +44,7 @@ ENVELOPE_STEP_M = 1.0
 #: how far ahead a vehicle looks for leaders and stops, m
 LOOKAHEAD_M = 200.0
 #: a vehicle asks for its merge slot from this far before the merge zone, m
-RESERVE_AHEAD_M = 40.0
+RESERVE_AHEAD_M = 100.0
 #: a vehicle decides whether to enter its station's siding this far before the diverge, m
 WAVE_OFF_DECIDE_M = 120.0
 #: vehicles a siding takes beyond its berths (queued behind the platform)
@@ -110,6 +110,8 @@ class Fleet:
         #: each merge's order: the vehicles that hold a slot, first to pass first
         self.order: dict[int, list[int]] = {m: [] for m in self.merges}
         self.count = {m: 0 for m in self.merges}
+        #: each merge's vehicles asking for a slot, and since when
+        self.requests: dict[int, dict[int, float]] = {m: {} for m in self.merges}
 
     # -- speed envelopes ----------------------------------------------------------------
     def _envelopes(self) -> list[Array]:
@@ -505,7 +507,10 @@ def _merge_gap(
         if m not in me.reserved:
             if d > zone + LOOKAHEAD_M:
                 return math.inf, "none"
+            if d <= zone + RESERVE_AHEAD_M:
+                fleet.requests[m].setdefault(i, t)  # when it first asked
             if d <= zone + RESERVE_AHEAD_M and _may_reserve(fleet, vs, i, m, order, on_link, d):
+                fleet.requests[m].pop(i, None)
                 me.reserved[m] = count[m]
                 count[m] += 1
                 order[m].append(i)
@@ -544,16 +549,39 @@ def _may_reserve(
 ) -> bool:
     op = fleet.op
     me = vs[i]
-    _, leader = _gap_ahead(fleet, vs, i, on_link)
-    if leader is not None and m not in vs[leader].reserved:
-        lead_d = _distance_to_end(vs[leader], fleet, m)
-        if lead_d > 0:  # its own leader, still before the merge, reserves first
-            return False
+    if not _front(fleet, vs, i, m, on_link):
+        return False  # its own leader, still before the merge, reserves first
+    # first come, first served between the branches: the other branch's front vehicle
+    # that asked earlier goes first (so neither branch starves the other)
+    mine = fleet.requests[m].get(i, math.inf)
+    side = _in_link_towards(fleet, me, m)
+    for k, since in list(fleet.requests[m].items()):
+        other_side = _in_link_towards(fleet, vs[k], m)
+        if other_side is None:  # it no longer comes this way
+            del fleet.requests[m][k]
+            continue
+        if since < mine and k != i and other_side != side:
+            if m not in vs[k].reserved and _front(fleet, vs, k, m, on_link):
+                return False
     if not order[m]:
         return True
     j = order[m][-1]
     g = d - _distance_to_end(vs[j], fleet, m) - op.vehicle_length_m
     return g >= me.v * me.v / (2 * op.emergency_decel_mps2) + op.headway_margin_m + 2.0
+
+
+def _front(fleet: Fleet, vs: list[Vehicle], i: int, m: int, on_link: list[list[int]]) -> bool:
+    """Whether no vehicle without a slot at merge ``m`` is between vehicle ``i`` and it."""
+    _, leader = _gap_ahead(fleet, vs, i, on_link)
+    if leader is None or m in vs[leader].reserved:
+        return True
+    return _distance_to_end(vs[leader], fleet, m) <= 0  # its leader has passed the merge
+
+
+def _in_link_towards(fleet: Fleet, v: Vehicle, m: int) -> int | None:
+    """The in-link of merge ``m`` on the vehicle's way (``None``: not on it)."""
+    ins = {fleet.index[n] for n in fleet.merges[m].ins}
+    return next((lk for lk in v.route if lk in ins), None)
 
 
 def _dispatch(
