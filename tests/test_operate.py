@@ -194,3 +194,22 @@ def test_one_trip_ridden_with_full_dynamics(tmp_path, capsys):
     assert (tmp_path / "op_ride.rrd").is_file()
     assert main([*argv, "--duration-s", "60", "--ride", "999"]) == 2
     assert "--ride" in capsys.readouterr().err
+
+
+def test_operate_refuses_a_network_whose_stations_do_not_all_connect(tmp_path, capsys):
+    import re
+    import shutil
+
+    for name in ("network_demo_loop.toml", "network_demo_spur.toml"):
+        shutil.copy(ROOT / "guideways" / name, tmp_path)
+    text = DEMO.read_text()
+    # siding_1 ends nowhere: drop its merge, and let its station be on-line
+    block = re.search(r'\[\[node\]\]\nname = "m1"\n.*?\n\n', text, re.S)
+    text = text.replace(block.group(0), "").replace(
+        'link = "siding_1"\nposition_m', 'link = "siding_1"\noffline = false\nposition_m'
+    )
+    path = tmp_path / "net.toml"
+    path.write_text(text)
+    assert main(["operate", str(path), "--duration-s", "60"]) == 2
+    err = capsys.readouterr().err
+    assert "cannot be reached from" in err and len(err.strip().splitlines()) == 1

@@ -260,6 +260,15 @@ def operate(
     stations = list(net.stations.values())
     if not stations:
         raise InputError("a network with no stations has nobody to carry", net.source, "station")
+    for origin in stations:  # a passenger must be able to get from anywhere to anywhere
+        reach = net.reachable(origin.link)
+        for dest in stations:
+            if dest is not origin and dest.link != origin.link and dest.link not in reach:
+                raise InputError(
+                    f"station {dest.name!r} cannot be reached from {origin.name!r}",
+                    net.source,
+                    "station",
+                )
     vs = _place(fleet, op)
     demand = [Trip(o, d, t) for o, d, t in sorted(trips, key=lambda r: r[2])]
     waiting: dict[str, list[int]] = {s.name: [] for s in stations}
