@@ -89,6 +89,10 @@ def test_operate_json_and_csv(tmp_path, capsys):
     assert out["min_gap_ratio"] >= 1.0
     assert set(out["links"]) == set(load_network(DEMO).links)
     assert all("vehicles_per_hour" in v for v in out["links"].values())
+    assert set(out["merges"]) == {
+        n.name for n in load_network(DEMO).nodes.values() if n.kind == "merge"
+    }
+    assert all(v["vehicles_per_hour"] > 0 for v in out["merges"].values())
     rows = csv.read_text().splitlines()
     assert rows[0].startswith("origin,destination,request_s,pickup_s,dropoff_s")
     assert len(rows) - 1 == out["trips_requested"]

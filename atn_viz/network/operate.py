@@ -282,6 +282,7 @@ def operate(
     min_ratio = math.inf
     emergencies = 0
     merge_delays: list[float] = []
+    per_merge: dict[int, list[float]] = {m: [] for m in fleet.merges}
     reserve_info: dict[tuple[int, int], tuple[float, float]] = {}
     de, dt, margin = op.emergency_decel_mps2, DT_S, op.headway_margin_m
     steps = round(op.duration_s / dt)
@@ -350,7 +351,9 @@ def operate(
                     merge_order[m].remove(i)
                     info = reserve_info.pop((m, i), None)
                     if info is not None:
-                        merge_delays.append(max(0.0, t + dt - info[0] - info[1]))
+                        delay = max(0.0, t + dt - info[0] - info[1])
+                        merge_delays.append(delay)
+                        per_merge[m].append(delay)
                     del me.reserved[m]
             if me.x > fleet.length[me.route[0]]:
                 me.x = fleet.length[me.route[0]]
@@ -404,6 +407,13 @@ def operate(
         "trip_time_ratio_mean": float(np.mean(ratios)) if ratios else None,
         "min_gap_ratio": None if math.isinf(min_ratio) else float(min_ratio),
         "merge_delay_mean_s": float(np.mean(merge_delays)) if merge_delays else 0.0,
+        "merges": {
+            fleet.merges[m].name: {
+                "vehicles_per_hour": len(d) / hours,
+                "delay_mean_s": float(np.mean(d)) if d else 0.0,
+            }
+            for m, d in per_merge.items()
+        },
         "emergency_brakings": emergencies,
         "vehicle_utilisation": float(np.mean([v.busy_s for v in vs]) / op.duration_s),
         "links": {
