@@ -636,7 +636,7 @@ def _capacity_sweep(args: argparse.Namespace, base: Path) -> int:
     )
     from atn_viz.network.file import load_network
 
-    check_network_sweep_options(args.scheduler, args.resume)
+    check_network_sweep_options(args.resume)
     if args.rrd is not None:
         raise InputError("a network sweep has no recording; run operate --rrd", key="--rrd")
     top = Fields(read_toml(args.sweep), str(args.sweep))
@@ -654,7 +654,7 @@ def _capacity_sweep(args: argparse.Namespace, base: Path) -> int:
     def progress(done: int, total: int) -> None:
         print(f"  sweep: {done}/{total} runs", file=sys.stderr, flush=True)
 
-    rows = run_capacity_sweep(sweep, args.out, args.workers, progress)
+    rows = run_capacity_sweep(sweep, args.out, args.workers, progress, args.scheduler)
     print(f"{len(rows)} runs in {time.perf_counter() - t0:.1f} s; rows in {args.out}")
     for n in sweep.vehicles:
         k = knee(rows, n)

@@ -173,17 +173,38 @@ def test_a_capacity_sweep_draws_the_curve(tmp_path, capsys):
     assert share[("6", "600.0")] < share[("6", "60.0")]
 
 
-def test_a_network_sweep_refuses_what_it_cannot_do(tmp_path, capsys):
+def test_a_network_sweep_refuses_bad_values(tmp_path, capsys):
     sweep = tmp_path / "cap.toml"
     sweep.write_text(f'base = "{DEMO}"\n[vary]\nvehicles = [2.5]\n')
     assert main(["sweep", str(sweep), "--out", str(tmp_path / "r.csv")]) == 2
     assert "vary.vehicles[0]" in capsys.readouterr().err
     sweep.write_text(f'base = "{DEMO}"\n[vary]\nvehicles = [4]\n')
-    assert (
-        main(["sweep", str(sweep), "--scheduler", "tcp://x:1", "--out", str(tmp_path / "r.csv")])
-        == 2
+    assert main(["sweep", str(sweep), "--resume", "--out", str(tmp_path / "r.csv")]) == 2
+    assert "--resume" in capsys.readouterr().err
+
+
+def test_a_network_sweep_on_dask_gives_the_local_rows(tmp_path):
+    import csv as csvlib
+
+    distributed = pytest.importorskip("dask.distributed")
+    sweep = tmp_path / "cap.toml"
+    sweep.write_text(
+        f'base = "{DEMO}"\nduration_s = 300.0\n'
+        "[vary]\nvehicles = [4, 8]\ntrips_per_hour = [120.0]\n"
     )
-    assert "--scheduler" in capsys.readouterr().err
+    local, dask = tmp_path / "local.csv", tmp_path / "dask.csv"
+    assert main(["sweep", str(sweep), "--out", str(local)]) == 0
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        argv = ["sweep", str(sweep), "--scheduler", cluster.scheduler_address, "--out", str(dask)]
+        assert main(argv) == 0
+
+    def rows(path):
+        out = sorted(csvlib.DictReader(path.open()), key=lambda r: int(r["run_id"]))
+        return [{k: v for k, v in r.items() if k != "wall_s"} for r in out]
+
+    assert rows(dask) == rows(local)
 
 
 def test_one_trip_ridden_with_full_dynamics(tmp_path, capsys):

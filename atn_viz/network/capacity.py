@@ -129,9 +129,14 @@ def run_one(
 
 
 def run_capacity_sweep(
-    sweep: CapacitySweep, out: Path, workers: int, progress: Any = None
+    sweep: CapacitySweep,
+    out: Path,
+    workers: int,
+    progress: Any = None,
+    scheduler: str | None = None,
 ) -> list[dict[str, Any]]:
-    """Every combination, rows written to ``out`` (CSV) as they finish, sorted at the end."""
+    """Every combination, rows written to ``out`` (CSV) as they finish, sorted at the end;
+    on local processes, or on the Dask scheduler at ``scheduler``."""
     rows: list[dict[str, Any]] = []
     with Path(out).open("w", newline="", encoding="utf-8") as f:
         w = csv.DictWriter(f, CAPACITY_COLUMNS)
@@ -139,7 +144,24 @@ def run_capacity_sweep(
         args = [
             (str(sweep.network), i, n, r, sweep.duration_s, sweep.seed) for i, n, r in sweep.runs
         ]
-        if workers <= 1:
+        if scheduler is not None:
+            from dask.distributed import as_completed as dask_completed
+
+            from atn_viz.sim.sweep import dask_client
+
+            client = dask_client(scheduler)
+            try:
+                futures = [client.submit(run_one, *a, pure=False) for a in args]
+                for fut in dask_completed(futures):
+                    row = fut.result()
+                    rows.append(row)
+                    w.writerow(row)
+                    f.flush()
+                    if progress:
+                        progress(len(rows), len(args))
+            finally:
+                client.close()
+        elif workers <= 1:
             results = (run_one(*a) for a in args)
             for row in results:
                 rows.append(row)
@@ -209,10 +231,6 @@ def plot_capacity(rows: list[dict[str, Any]], path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def check_network_sweep_options(scheduler: str | None, resume: bool) -> None:
-    if scheduler is not None:
-        raise InputError(
-            "a network's capacity sweep runs on local processes only", key="--scheduler"
-        )
+def check_network_sweep_options(resume: bool) -> None:
     if resume:
         raise InputError("a network's capacity sweep cannot resume (it reruns)", key="--resume")

@@ -368,7 +368,7 @@ def run_sweep(
     inputs = [Path(sweep.source), sweep.base]
     out = output_target(out, inputs, "--out")
     journal = output_target(_journal(out), inputs, "--out")
-    client = _dask_client(scheduler) if scheduler is not None else None
+    client = dask_client(scheduler) if scheduler is not None else None
     try:
         if resume and not journal.exists() and out.suffix.lower() == ".parquet" and out.exists():
             _parquet_to_journal(out, journal)
@@ -460,7 +460,7 @@ def _run_pool(
                     pending.add(pool.submit(run_one, base, nxt[0], nxt[1], engine))
 
 
-def _dask_client(address: str) -> Any:
+def dask_client(address: str) -> Any:
     """A client of the Dask scheduler at ``address``, or one line saying why not."""
     try:
         from dask.distributed import Client
