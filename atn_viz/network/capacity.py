@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import itertools
 import math
+from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -137,50 +138,44 @@ def run_capacity_sweep(
 ) -> list[dict[str, Any]]:
     """Every combination, rows written to ``out`` (CSV) as they finish, sorted at the end;
     on local processes, or on the Dask scheduler at ``scheduler``."""
+    args = [(str(sweep.network), i, n, r, sweep.duration_s, sweep.seed) for i, n, r in sweep.runs]
     rows: list[dict[str, Any]] = []
     with Path(out).open("w", newline="", encoding="utf-8") as f:
         w = csv.DictWriter(f, CAPACITY_COLUMNS)
         w.writeheader()
-        args = [
-            (str(sweep.network), i, n, r, sweep.duration_s, sweep.seed) for i, n, r in sweep.runs
-        ]
-        if scheduler is not None:
-            from dask.distributed import as_completed as dask_completed
-
-            from atn_viz.sim.sweep import dask_client
-
-            client = dask_client(scheduler)
-            try:
-                futures = [client.submit(run_one, *a, pure=False) for a in args]
-                for fut in dask_completed(futures):
-                    row = fut.result()
-                    rows.append(row)
-                    w.writerow(row)
-                    f.flush()
-                    if progress:
-                        progress(len(rows), len(args))
-            finally:
-                client.close()
-        elif workers <= 1:
-            results = (run_one(*a) for a in args)
-            for row in results:
-                rows.append(row)
-                w.writerow(row)
-                f.flush()
-                if progress:
-                    progress(len(rows), len(args))
-        else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = [pool.submit(run_one, *a) for a in args]
-                for fut in as_completed(futures):
-                    row = fut.result()
-                    rows.append(row)
-                    w.writerow(row)
-                    f.flush()
-                    if progress:
-                        progress(len(rows), len(args))
+        for row in _finished(args, workers, scheduler):
+            rows.append(row)
+            w.writerow(row)
+            f.flush()
+            if progress:
+                progress(len(rows), len(args))
     rows.sort(key=lambda r: r["run_id"])
     return rows
+
+
+def _finished(
+    args: list[tuple[Any, ...]], workers: int, scheduler: str | None
+) -> Iterator[dict[str, Any]]:
+    """Each run's row as it finishes: here, on local processes, or on Dask."""
+    if scheduler is not None:
+        from dask.distributed import as_completed as dask_completed
+
+        from atn_viz.sim.sweep import dask_client
+
+        client = dask_client(scheduler)
+        try:
+            futures = [client.submit(run_one, *a, pure=False) for a in args]
+            for fut in dask_completed(futures):
+                yield fut.result()
+        finally:
+            client.close()
+    elif workers <= 1:
+        for a in args:
+            yield run_one(*a)
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for fut in as_completed([pool.submit(run_one, *a) for a in args]):
+                yield fut.result()
 
 
 def knee(rows: list[dict[str, Any]], vehicles: int) -> float | None:
