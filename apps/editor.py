@@ -207,11 +207,13 @@ class EditorApp:
                     h.on_update(lambda _, k=key, hh=h: self._set_criterion(k, hh.value))
                     self.criteria_inputs[key] = h
                 self._sync_criteria()
-        with tabs.add_tab("Check"):
+        self.check_tab = tabs.add_tab("Check")
+        with self.check_tab:
             self.checks_md = gui.add_markdown("")
             self.checks_folder = gui.add_folder("Failing checks: click to show")
             self.profile_plot: Any = None
-        with tabs.add_tab("Simulate"):
+        self.simulate_tab = tabs.add_tab("Simulate")
+        with self.simulate_tab:
             self.sim_inputs = {
                 "bogie_pole": gui.add_number("Bogie pole λ [1/s]", 4.0, min=0.05),
                 "tilt_pole": gui.add_number("Tilt pole λ [1/s]", 6.0, min=0.05),
@@ -242,7 +244,8 @@ class EditorApp:
             self.metrics_md = gui.add_markdown("")
             self.rrd_btn = gui.add_button("Download recording (.rrd)", visible=False)
             self.rrd_btn.on_click(lambda e: self._download_rrd(e.client))
-        with tabs.add_tab("Plan"):
+        self.plan_tab = tabs.add_tab("Plan")
+        with self.plan_tab:
             self.plan_btn = gui.add_button("Plan the fastest comfortable ride")
             self.plan_btn.on_click(lambda _: self._clicked(self.replan))
             self.plan_md = gui.add_markdown(
@@ -603,18 +606,19 @@ class EditorApp:
         if self.plan_plot is not None:
             self.plan_plot.remove()
         line = np.full_like(p.d_m, p.criteria.line_speed_mps)
-        self.plan_plot = self.server.gui.add_uplot(
-            (p.d_m, p.v_mps, line),
-            (
-                up.Series(label="distance [m]"),
-                up.Series(label="planned speed [m/s]", stroke="black", width=2),
-                up.Series(label="line speed [m/s]", stroke="gray", width=1),
-            ),
-            title="planned speed",
-            aspect=1.6,
-            scales={"x": up.Scale(time=False)},
-            order=self.ride_btn.order + 0.5,
-        )
+        with self.plan_tab:  # the plot belongs in its tab, below the Ride button
+            self.plan_plot = self.server.gui.add_uplot(
+                (p.d_m, p.v_mps, line),
+                (
+                    up.Series(label="distance [m]"),
+                    up.Series(label="planned speed [m/s]", stroke="black", width=2),
+                    up.Series(label="line speed [m/s]", stroke="gray", width=1),
+                ),
+                title="planned speed",
+                aspect=1.6,
+                scales={"x": up.Scale(time=False)},
+                order=self.ride_btn.order + 0.5,
+            )
         rows = [
             "| curve | R [m] | Ls [m] | R min | Ls min | costs [s] | binding |",
             "|---|---|---|---|---|---|---|",
@@ -691,14 +695,15 @@ class EditorApp:
         )
         if self.run_plot is not None:
             self.run_plot.remove()
-        self.run_plot = self.server.gui.add_uplot(
-            data,
-            series,
-            title="run",
-            aspect=1.6,
-            scales={"x": up.Scale(time=False)},
-            order=self.metrics_md.order - 0.5,
-        )
+        with self.simulate_tab:
+            self.run_plot = self.server.gui.add_uplot(
+                data,
+                series,
+                title="run",
+                aspect=1.6,
+                scales={"x": up.Scale(time=False)},
+                order=self.metrics_md.order - 0.5,
+            )
         self.rrd_btn.visible = True
         self.vehicle_frame.visible = True
         self._pose(0.0)
@@ -945,14 +950,15 @@ class EditorApp:
             series.append(up.Series(label=label, stroke="#d62728"))
         if self.profile_plot is not None:
             self.profile_plot.remove()
-        self.profile_plot = self.server.gui.add_uplot(
-            data,
-            tuple(series),
-            title="along the guideway",
-            aspect=1.6,
-            scales={"x": up.Scale(time=False)},
-            order=self.checks_md.order + 0.5,
-        )
+        with self.check_tab:
+            self.profile_plot = self.server.gui.add_uplot(
+                data,
+                tuple(series),
+                title="along the guideway",
+                aspect=1.6,
+                scales={"x": up.Scale(time=False)},
+                order=self.checks_md.order + 0.5,
+            )
 
     def _show_status(self) -> None:
         st = self.state

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import shutil
 import sys
 import time
@@ -70,5 +71,36 @@ def test_edit_simulate_and_play_in_the_browser(tmp_path):
         rrds = list(tmp_path.glob("loop_run*.rrd"))
         assert len(rrds) == 1 and rrds[0].stat().st_size > 100_000
         assert not_blank(shot) > 0.05
+    finally:
+        app.stop()
+
+
+def test_plan_tab_in_the_browser(tmp_path):
+    """Plan, see the trip time and the speed plot in the Plan tab, apply a suggestion."""
+    chromium = chromium_path()
+    sync_api = pytest.importorskip("playwright.sync_api")
+    from apps.editor import EditorApp
+    from atn_viz.viz.editor_state import EditorState
+
+    shutil.copy(ROOT / "guideways" / "demo_loop.toml", tmp_path / "loop.toml")
+    state = EditorState.open(tmp_path / "loop.toml")
+    app = EditorApp(state, port=0, out_dir=tmp_path)
+    try:
+        with sync_api.sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS)
+            page = browser.new_page(viewport={"width": 1500, "height": 900})
+            page.goto(f"http://127.0.0.1:{app.port}/")
+            _wait_text(page, "all checks pass", 30)
+            page.get_by_role("tab", name="Plan").click()
+            page.get_by_role("button", name="Plan the fastest comfortable ride").click()
+            body = _wait_text(page, "Trip time", 30)
+            assert "planned speed" in body and "One cruise speed" in body
+            radius = state.doc["pi"][2]["radius_m"]
+            page.get_by_role("button", name=re.compile(r"^pi\[2\]: R")).click()
+            deadline = time.monotonic() + 20
+            while time.monotonic() < deadline and state.doc["pi"][2]["radius_m"] == radius:
+                time.sleep(0.2)
+            assert state.doc["pi"][2]["radius_m"] != radius
+            browser.close()
     finally:
         app.stop()
