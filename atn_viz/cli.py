@@ -865,15 +865,7 @@ def _operate(args: argparse.Namespace) -> int:
         trips = read_demand(args.demand, net)
     else:
         trips = random_trips(net, rate, args.duration_s, args.seed)
-    crit = net.criteria
-    op = Operation(
-        vehicles=args.vehicles,
-        duration_s=args.duration_s,
-        emergency_decel_mps2=crit["emergency_decel_mps2"],
-        headway_margin_m=crit["headway_margin_m"],
-        vehicle_length_m=crit["vehicle_length_m"],
-        seed=args.seed,
-    )
+    op = Operation.of(net, args.vehicles, args.duration_s)
     log: list[Any] = []
     recorder = None
     if args.rrd is not None:

@@ -385,10 +385,8 @@ def _plan_benchmark(guideway: Any, repeats: int, target: str) -> Result:
     """A plan's wall time in process, against the jerk-free bound alone (the ceiling and
     the forward–backward pass: what the jerk-limited programmes add is the ratio)."""
     from atn_viz.geometry.criteria import Criteria
-    from atn_viz.planning import kernel
     from atn_viz.planning.speed import (
-        CEILING_ITERATIONS,
-        CEILING_SCAN,
+        jerk_free_bound,
         leg_stations,
         limit_values,
         plan_trip,
@@ -402,9 +400,7 @@ def _plan_benchmark(guideway: Any, repeats: int, target: str) -> Result:
 
     def bound() -> None:
         d, _, C = leg_stations(guideway, trip.from_s_m, 0.0, trip.distance_m)
-        x_max = kernel.ceiling(C, L, -1, CEILING_SCAN, CEILING_ITERATIONS)
-        x_max[0] = x_max[-1] = 0.0
-        kernel.forward_backward(C, L, x_max, float(d[1] - d[0]))
+        jerk_free_bound(C, L, float(d[1] - d[0]))
 
     base = median_time(bound, repeats)
     plan = plan_trip(guideway, trip)

@@ -100,16 +100,9 @@ def run_one(
     from atn_viz.network.operate import Operation, operate, random_trips
 
     net = load_network(Path(network))
-    c = net.criteria
-    op = Operation(
-        vehicles=vehicles,
-        duration_s=duration,
-        emergency_decel_mps2=c["emergency_decel_mps2"],
-        headway_margin_m=c["headway_margin_m"],
-        vehicle_length_m=c["vehicle_length_m"],
-        seed=seed,
+    out = operate(
+        net, Operation.of(net, vehicles, duration), random_trips(net, rate, duration, seed)
     )
-    out = operate(net, op, random_trips(net, rate, duration, seed))
     busiest = max((v["vehicles_per_hour"] for v in out["links"].values()), default=0.0)
     return {
         "run_id": run_id,

@@ -63,7 +63,18 @@ class Operation:
     headway_margin_m: float = 2.0
     vehicle_length_m: float = 3.0
     line_speed_mps: float = 15.0
-    seed: int = 1
+
+    @classmethod
+    def of(cls, net: Network, vehicles: int, duration_s: float) -> Operation:
+        """The fleet with the network's ``[criteria]`` headway keys."""
+        c = net.criteria
+        return cls(
+            vehicles=vehicles,
+            duration_s=duration_s,
+            emergency_decel_mps2=c["emergency_decel_mps2"],
+            headway_margin_m=c["headway_margin_m"],
+            vehicle_length_m=c["vehicle_length_m"],
+        )
 
 
 @dataclass
@@ -659,11 +670,7 @@ def _send(fleet: Fleet, me: Vehicle, st: str) -> None:
         me.route = _route_via(fleet, here, link)
     me.target = (link, station.position_m)
     me.station = st
-    for m in list(me.reserved):
-        ins = {fleet.index[n] for n in fleet.merges[m].ins}
-        if not ins & set(me.route):
-            fleet.order[m].remove(me.index)
-            del me.reserved[m]
+    _give_up_slots(fleet, me)
 
 
 def _wave_off(fleet: Fleet, vs: list[Vehicle], me: Vehicle) -> None:
@@ -686,7 +693,12 @@ def _wave_off(fleet: Fleet, vs: list[Vehicle], me: Vehicle) -> None:
     if other is None:
         return
     me.route = [me.route[0], *fleet.route(other, siding)]
-    for m in list(me.reserved):  # its merge slots on the old way are given up
+    _give_up_slots(fleet, me)
+
+
+def _give_up_slots(fleet: Fleet, me: Vehicle) -> None:
+    """After a change of route: the merge slots no longer on the vehicle's way go."""
+    for m in list(me.reserved):
         ins = {fleet.index[n] for n in fleet.merges[m].ins}
         if not ins & set(me.route):
             fleet.order[m].remove(me.index)

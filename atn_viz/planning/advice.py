@@ -33,10 +33,8 @@ from atn_viz.geometry.criteria import Criteria
 from atn_viz.geometry.guideway import Guideway, analytic_layout
 from atn_viz.geometry.horizontal import TRANSITION_SHAPES
 from atn_viz.geometry.transitions import shape_jet
-from atn_viz.planning import kernel
 from atn_viz.planning.speed import (
-    CEILING_ITERATIONS,
-    CEILING_SCAN,
+    jerk_free_bound,
     kinematics,
     leg_stations,
     limit_values,
@@ -152,10 +150,8 @@ def _bound_time(
         inside = (s >= a) & (s <= b)
         C = C.copy()
         C[inside, 0:4] = 0.0
-    x_max = kernel.ceiling(C, L, -1, CEILING_SCAN, CEILING_ITERATIONS)
-    x_max[0] = x_max[-1] = 0.0
-    x = kernel.forward_backward(C, L, x_max, float(d[1] - d[0]))
-    return float(kinematics(x, float(d[1] - d[0]))[0][-1])
+    h = float(d[1] - d[0])
+    return float(kinematics(jerk_free_bound(C, L, h)[1], h)[0][-1])
 
 
 def _round_up(x: float) -> float:

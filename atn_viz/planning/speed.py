@@ -398,14 +398,18 @@ def leg_stations(
     return d, s, kernel.station_rows(guideway.evaluate(s))
 
 
+def jerk_free_bound(C: Array, L: Array, h: float) -> tuple[Array, Array]:
+    """A leg's ceiling (at rest at both ends) and its jerk-free minimum-time ``x = v²``."""
+    x_max = kernel.ceiling(C, L, -1, CEILING_SCAN, CEILING_ITERATIONS)
+    x_max[0] = x_max[-1] = 0.0
+    return x_max, kernel.forward_backward(C, L, x_max, h)
+
+
 def _plan_leg(
     guideway: Guideway, start_s: float, d0: float, d1: float, L: Array, step_m: float | None
 ) -> Leg:
     d, s, C = leg_stations(guideway, start_s, d0, d1, step_m)
-    h = float(d[1] - d[0])
-    x_max = kernel.ceiling(C, L, -1, CEILING_SCAN, CEILING_ITERATIONS)
-    x_max[0] = x_max[-1] = 0.0
-    bound = kernel.forward_backward(C, L, x_max, h)
+    x_max, bound = jerk_free_bound(C, L, float(d[1] - d[0]))
     leg = Leg(d, s, C, x_max, bound, bound.copy())
     _limit_jerk(leg, L)
     return leg
