@@ -907,7 +907,8 @@ def _operate(args: argparse.Namespace) -> int:
             f"{_num(out['wait_time_mean_s'])} s mean, {_num(out['wait_time_p95_s'])} s p95; "
             f"trip time ×{_num(out['trip_time_ratio_mean'])} of unobstructed; smallest gap "
             f"{_num(out['min_gap_ratio'])} × the safe one; merge delay "
-            f"{_num(out['merge_delay_mean_s'])} s mean ({out['wall_s']:.1f} s)"
+            f"{_num(out['merge_delay_mean_s'])} s mean; {_comfort_words(out['comfort'])} "
+            f"({out['wall_s']:.1f} s)"
         )
     return EXIT_OK
 
@@ -929,6 +930,17 @@ def _ride_trip(
         _write(path, lambda p: write_recording(result, scenario, p), inputs, "--rrd")
         print(f"wrote {path}", file=sys.stderr)
     return {"trip": args.ride, **{k: trip[k] for k in ("origin", "destination")}, **result.metrics}
+
+
+def _comfort_words(c: dict[str, Any]) -> str:
+    """``operate``'s comfort in a phrase: EN 12299 N_MV and P_CT over the trips scored."""
+    n_mv, p_ct = c["n_mv"], c["p_ct_standing_pct"]
+    if n_mv is None or p_ct is None:
+        return "no trip long enough to score"
+    return (
+        f"N_MV {n_mv['mean']:.2f} mean ({n_mv['p95']:.2f} p95), P_CT standing "
+        f"{p_ct['max']:.1f} % worst over {c['trips_scored']} trips"
+    )
 
 
 def _num(x: Any) -> str:

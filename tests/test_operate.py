@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from atn_viz.cli import main
+from atn_viz.network.comfort import TRIP_INDICES
 from atn_viz.network.file import load_network
-from atn_viz.network.operate import Operation, operate
+from atn_viz.network.operate import DT_S, Operation, operate
 
 ROOT = Path(__file__).resolve().parent.parent
 DEMO = ROOT / "guideways" / "network_demo.toml"
@@ -61,12 +62,70 @@ def test_no_gap_is_ever_below_the_brick_wall_gap(net, vehicles):
     assert out["trips_completed"] >= 10, out["trips_completed"]
 
 
-def test_a_lone_trip_takes_the_unobstructed_time(net):
+def test_a_lone_vehicle_runs_its_planned_profile(net):
+    """Unobstructed, a carrying vehicle's speed is the plan's where it is, its acceleration
+    and jerk keep the planner's limits (to the step's discretisation), and it arrives when
+    the plan does (the unobstructed time)."""
     names = list(net.stations)
-    out = operate(net, Operation(vehicles=4, duration_s=400.0), [(names[0], names[2], 1.0)])
+    op = Operation.of(net, 4, 400.0)
+    seen: list[tuple[float, float, float]] = []
+
+    def watch(t, vs, waiting):
+        for v in vs:
+            if v.carrying and v.plan is not None and v.dwell_until <= t:
+                p = v.plan
+                d = min(max(v.ran_m - v.behind_m, 0.0), p.distance_m)
+                seen.append((v.v, p.speed_at_time(p.time_at(d)), v.a))
+
+    log: list[dict] = []
+    out = operate(net, op, [(names[0], names[2], 1.0)], on_step=watch, trip_log=log)
     assert out["trips_completed"] == 1
-    # the only delay a lone vehicle meets: waiting at merges for its own slot
-    assert 1.0 <= out["trip_time_ratio_mean"] <= 1.1
+    v, planned, a = np.array(seen).T
+    assert len(v) > 100
+    assert np.max(np.abs(v - planned)) < 0.05
+    assert np.max(a) <= op.accel_mps2 * 1.05 and np.min(a) >= -op.decel_mps2 * 1.05
+    assert np.max(np.abs(np.diff(a))) / DT_S <= op.jerk_mps3 * 1.15
+    assert abs(log[0]["ride_s"] - log[0]["unobstructed_s"]) <= DT_S + 1e-9
+
+
+def test_a_route_is_planned_as_the_planner_plans_its_guideway(net):
+    """The loop's links are stretches of one guideway: the plan along them, link after
+    link, is the planner's own on that guideway (docs/planning.md)."""
+    from atn_viz.network.plans import plan_route, strictest
+    from atn_viz.planning.speed import Trip, plan_trip
+
+    links = [net.links[n] for n in ("loop_2", "loop_3", "loop_4")]
+    assert len({id(link.guideway) for link in links}) == 1
+    x0, x1 = 20.0, links[-1].length_m - 15.0
+    crit = strictest(links, 15.0)
+    mine = plan_route(links, x0, x1, crit, step_m=2.0)
+    g = links[0].guideway
+    distance = sum(link.length_m for link in links[:-1]) - x0 + x1
+    theirs = plan_trip(g, Trip(links[0].from_s_m + x0, distance), crit, step_m=2.0)
+    assert mine.distance_m == pytest.approx(distance)
+    assert mine.trip_time_s == pytest.approx(theirs.trip_time_s, rel=1e-9)
+
+
+def test_every_trip_is_scored_for_comfort_and_agrees_with_its_full_dynamics_ride(tmp_path):
+    """Each completed trip's ISO 2631 / EN 12299 indices (the cabin on its tilt setpoint)
+    against the same trip ridden by the full model: the fore-and-aft and vertical ones,
+    which the template's lateral gust leaves alone, agree within 10 %."""
+    from atn_viz.network.ride import Tracks, ride_trip
+
+    net = load_network(DEMO)
+    names = list(net.stations)
+    tracks = Tracks(list(net.links))
+    log: list[dict] = []
+    trips = [(names[0], names[2], 1.0), (names[3], names[1], 5.0)]
+    out = operate(net, Operation.of(net, 4, 500.0), trips, on_step=tracks, trip_log=log)
+    assert out["trips_completed"] == 2 and out["comfort"]["trips_scored"] == 2
+    for row in log:
+        assert all(row[k] is not None and row[k] >= 0.0 for k in TRIP_INDICES)
+    assert out["comfort"]["n_mv"]["max"] == max(r["n_mv"] for r in log)
+    ride, _ = ride_trip(net, tracks, log[0], net.stations[log[0]["origin"]].dwell_s)
+    iso = ride.metrics["comfort"]["iso2631"]
+    for key in ("awd_x_mps2", "awk_z_mps2", "msdv_z_mps1_5"):
+        assert log[0][key] == pytest.approx(iso[key], rel=0.1), key
 
 
 def test_operate_json_and_csv(tmp_path, capsys):
@@ -95,7 +154,9 @@ def test_operate_json_and_csv(tmp_path, capsys):
     assert all(v["vehicles_per_hour"] > 0 for v in out["merges"].values())
     rows = csv.read_text().splitlines()
     assert rows[0].startswith("origin,destination,request_s,pickup_s,dropoff_s")
+    assert rows[0].endswith(",".join(TRIP_INDICES))
     assert len(rows) - 1 == out["trips_requested"]
+    assert out["comfort"]["trips_scored"] == out["trips_completed"] > 0
 
 
 @pytest.mark.parametrize(

@@ -31,6 +31,7 @@ CAPACITY_COLUMNS = (
     "merge_delay_mean_s",
     "busiest_link_vehicles_per_hour",
     "vehicle_utilisation",
+    "n_mv_mean",
     "wall_s",
 )
 MAX_RUNS = 400
@@ -118,6 +119,7 @@ def run_one(
         "merge_delay_mean_s": out["merge_delay_mean_s"],
         "busiest_link_vehicles_per_hour": busiest,
         "vehicle_utilisation": out["vehicle_utilisation"],
+        "n_mv_mean": (out["comfort"]["n_mv"] or {}).get("mean"),
         "wall_s": out["wall_s"],
     }
 

@@ -78,6 +78,8 @@ class Network:
     stations: dict[str, Station]
     criteria: dict[str, float] = field(default_factory=dict)
     source: str = ""
+    #: the planned profiles fleet runs have made on it, by route, ends and limits
+    plans: dict[Any, Any] = field(default_factory=dict, repr=False, compare=False)
 
     # -- the graph ------------------------------------------------------------------------
     def start_node(self, link: str) -> Node | None:

@@ -23,6 +23,7 @@ every pair keeps the brick-wall gap: the smallest gap ever seen over the safe ga
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import math
 import time
@@ -34,11 +35,15 @@ from numpy.typing import NDArray
 
 from atn_viz.errors import InputError
 from atn_viz.geometry.criteria import Criteria
+from atn_viz.network.comfort import TRIP_INDICES, TripSamples, summary, trip_comfort
 from atn_viz.network.model import Network
+from atn_viz.network.plans import RoutePlan, plan_route, strictest
 
 Array = NDArray[np.float64]
 
 DT_S = 0.25
+#: the grid step of the routes' planned profiles, m (trip times within 0.1 % of 1 m's)
+PLAN_STEP_M = 2.0
 #: the envelope's and the lookahead's sampling step, m
 ENVELOPE_STEP_M = 1.0
 #: how far ahead a vehicle looks for leaders and stops, m
@@ -59,6 +64,7 @@ class Operation:
     duration_s: float = 3600.0
     accel_mps2: float = 1.0
     decel_mps2: float = 1.25
+    jerk_mps3: float = 1.0
     emergency_decel_mps2: float = 4.0
     headway_margin_m: float = 2.0
     vehicle_length_m: float = 3.0
@@ -66,11 +72,17 @@ class Operation:
 
     @classmethod
     def of(cls, net: Network, vehicles: int, duration_s: float) -> Operation:
-        """The fleet with the network's ``[criteria]`` headway keys."""
+        """The fleet with the network's ``[criteria]`` headway keys, and the comfort
+        limits of its links' own ``[criteria]`` (the strictest of each)."""
         c = net.criteria
+        own = strictest(list(net.links.values()), math.inf)
         return cls(
             vehicles=vehicles,
             duration_s=duration_s,
+            accel_mps2=own.max_accel_mps2,
+            decel_mps2=own.max_decel_mps2,
+            jerk_mps3=own.max_jerk_mps3,
+            line_speed_mps=own.line_speed_mps,
             emergency_decel_mps2=c["emergency_decel_mps2"],
             headway_margin_m=c["headway_margin_m"],
             vehicle_length_m=c["vehicle_length_m"],
@@ -102,6 +114,11 @@ class Vehicle:
     busy_s: float = 0.0
     index: int = -1  # its number in the fleet
     committed: int | None = None  # the station siding it has decided to enter
+    plan: RoutePlan | None = None  # the planned profile it runs (None: the envelope)
+    ran_m: float = 0.0  # how far it has run on that plan
+    behind_m: float = 0.0  # how far behind the plan's start it started (in the platform)
+    a: float = 0.0  # the acceleration of its last step
+    to_go_m: float = math.inf  # along its route to its target
 
 
 class Fleet:
@@ -114,6 +131,12 @@ class Fleet:
         self.length = np.array([net.links[n].length_m for n in self.names])
         self.succ = [[self.index[s] for s in net.successors(n)] for n in self.names]
         self.envelope = self._envelopes()
+        self.criteria = dataclasses.replace(
+            strictest([net.links[n] for n in self.names], op.line_speed_mps),
+            max_accel_mps2=op.accel_mps2,
+            max_decel_mps2=op.decel_mps2,
+            max_jerk_mps3=op.jerk_mps3,
+        )
         self.merges = {i: node for i, node in enumerate(net.nodes.values()) if node.kind == "merge"}
         self.merge_of_link = {self.index[n]: m for m, node in self.merges.items() for n in node.ins}
         self.stations = {s.name: s for s in net.stations.values()}
@@ -171,6 +194,17 @@ class Fleet:
         e = self.envelope[link]
         k = min(int(x / ENVELOPE_STEP_M), len(e) - 1)
         return float(e[k])
+
+    # -- planned profiles ---------------------------------------------------------------
+    def plan(self, route: list[int], x0: float, x1: float) -> RoutePlan:
+        """The planned profile from rest at ``x0`` on the route's first link to rest at
+        ``x1`` on its last (kept with the network: every run on it reuses it)."""
+        key = (tuple(route), round(x0, 6), round(x1, 6), self.criteria)
+        cache = self.net.plans
+        if key not in cache:
+            links = [self.net.links[self.names[i]] for i in route]
+            cache[key] = plan_route(links, x0, x1, self.criteria, PLAN_STEP_M)
+        return cache[key]
 
     # -- routes -------------------------------------------------------------------------
     def route(self, frm: int, to: int) -> list[int]:
@@ -297,6 +331,7 @@ def operate(
     reserve_info: dict[tuple[int, int], tuple[float, float]] = {}
     de, dt, margin = op.emergency_decel_mps2, DT_S, op.headway_margin_m
     steps = round(op.duration_s / dt)
+    samples = TripSamples()
     for step in range(steps):
         t = step * dt
         while next_trip < len(demand) and demand[next_trip].request_s <= t:
@@ -308,19 +343,13 @@ def operate(
             if me.dwell_until > t:
                 accels[i] = -math.inf  # standing
                 continue
-            link = me.route[0]
             if me.target is None:  # parked: stands where it is
                 if _in_platform(fleet, me):
                     accels[i] = -math.inf
                     continue
                 _send(fleet, me, _emptiest(fleet, vs))
             _wave_off(fleet, vs, me)
-            # the envelope, and the stop it is bound for
-            v_cap = fleet.v_env(link, me.x)
-            if me.target is not None:
-                d_stop = _distance_to(me, fleet, *me.target)
-                v_cap = min(v_cap, math.sqrt(max(2 * op.decel_mps2 * max(d_stop, 0.0), 0.0)))
-            a = min(op.accel_mps2, (v_cap - me.v) / dt)
+            a = _desired_accel(fleet, me, dt)
             # leaders: along the route, and at a merge the one before it in the order
             gap, _ = _gap_ahead(fleet, vs, i, on_link)
             virtual_kind = _merge_gap(
@@ -345,8 +374,12 @@ def operate(
         for i, me in enumerate(vs):
             a = accels[i]
             if a == -math.inf:
+                me.a = 0.0
                 continue
+            if me.carrying and me.trip is not None and me.trip not in samples.rows:
+                samples.add(me.trip, t, me.route[0], me.x, me.v)  # at rest, leaving
             _move(me, a, dt)
+            me.a = a
             if not me.idle:
                 me.busy_s += dt
             while me.x >= fleet.length[me.route[0]] - 1e-12 and len(me.route) > 1:
@@ -369,12 +402,17 @@ def operate(
             if me.x > fleet.length[me.route[0]]:
                 me.x = fleet.length[me.route[0]]
                 me.v = 0.0
+            if me.carrying and me.trip is not None:
+                samples.add(me.trip, t + dt, me.route[0], me.x, me.v)
             _arrive(fleet, vs, i, demand, waiting, t + dt)
         if on_step is not None:
             on_step(t + dt, vs, waiting)
         if progress is not None and step % 400 == 0:
             progress(step / steps)
     completed = [d for d in demand if d.dropoff_s is not None]
+    for k in [k for k in samples.rows if demand[k].dropoff_s is None]:
+        del samples.rows[k]  # still riding at the end: not a whole trip
+    scores = trip_comfort(net, fleet.names, samples)
     waits = [d.pickup_s - d.request_s for d in demand if d.pickup_s is not None]
     unobstructed = {}
     ratios = []
@@ -386,7 +424,7 @@ def operate(
         dwell = fleet.stations[d.origin].dwell_s  # boarding: the lone ride starts after it
         ratios.append((d.dropoff_s - d.pickup_s - dwell) / unobstructed[key])
     if trip_log is not None:
-        for d in demand[:next_trip]:
+        for n, d in enumerate(demand[:next_trip]):
             key = (d.origin, d.destination)
             ride = None
             if d.dropoff_s is not None and d.pickup_s is not None:
@@ -402,6 +440,7 @@ def operate(
                     "wait_s": None if d.pickup_s is None else d.pickup_s - d.request_s,
                     "ride_s": ride,
                     "unobstructed_s": unobstructed.get(key),
+                    **{k: scores[n][k] if n in scores else None for k in TRIP_INDICES},
                 }
             )
     hours = op.duration_s / 3600.0
@@ -426,6 +465,7 @@ def operate(
             for m, d in per_merge.items()
         },
         "emergency_brakings": emergencies,
+        "comfort": summary(scores),
         "vehicle_utilisation": float(np.mean([v.busy_s for v in vs]) / op.duration_s),
         "links": {
             n: {"vehicles_per_hour": float(entries[i] / hours)} for i, n in enumerate(fleet.names)
@@ -466,25 +506,26 @@ def _place(fleet: Fleet, op: Operation) -> list[Vehicle]:
 
 
 def lone_ride_time(fleet: Fleet, origin: str, destination: str) -> float:
-    """The unobstructed ride: one vehicle alone from rest at the origin berth to rest at the
-    destination's, under the same envelope and stop control."""
+    """The unobstructed ride: the planned profile from rest at the origin's berth to rest
+    at the destination's, along the fleet's route."""
     a, b = fleet.stations[origin], fleet.stations[destination]
-    la, lb = fleet.index[a.link], fleet.index[b.link]
-    me = Vehicle(
-        list(_route_via(fleet, la, lb)), a.position_m, idle=False, target=(lb, b.position_m)
-    )
-    op, dt, t = fleet.op, DT_S, 0.0
-    while t < 36000.0:
-        d_stop = _distance_to(me, fleet, lb, b.position_m)
-        if d_stop <= 0.05 and me.v <= 1e-6:
-            return t
-        cap = min(fleet.v_env(me.route[0], me.x), math.sqrt(2 * op.decel_mps2 * max(d_stop, 0.0)))
-        acc = max(min(op.accel_mps2, (cap - me.v) / dt), -op.emergency_decel_mps2)
-        _move(me, acc, dt)
-        while me.x >= fleet.length[me.route[0]] and len(me.route) > 1:
-            me.x -= fleet.length[me.route.pop(0)]
-        t += dt
-    raise AssertionError("a lone vehicle did not arrive")
+    route = _route_via(fleet, fleet.index[a.link], fleet.index[b.link])
+    return fleet.plan(route, a.position_m, b.position_m).trip_time_s
+
+
+def _desired_accel(fleet: Fleet, me: Vehicle, dt: float) -> float:
+    """What the vehicle would do alone: run its planned profile (or, off any plan, its
+    link's envelope), stop where it is bound, and let its acceleration rise no faster than
+    the jerk limit (braking is never held back: the headway needs it at once)."""
+    op = fleet.op
+    d_stop = me.to_go_m
+    stop = math.sqrt(2 * op.decel_mps2 * max(d_stop, 0.0)) if math.isfinite(d_stop) else math.inf
+    if me.plan is not None:
+        a = me.plan.accel(me.ran_m, me.behind_m, me.v, dt)
+        a = min(a, (stop - me.v) / dt)
+    else:
+        a = (min(fleet.v_env(me.route[0], me.x), stop) - me.v) / dt
+    return min(a, op.accel_mps2, max(me.a, 0.0) + op.jerk_mps3 * dt)
 
 
 def _move(me: Vehicle, a: float, dt: float) -> None:
@@ -498,6 +539,8 @@ def _move(me: Vehicle, a: float, dt: float) -> None:
             dx, v1 = to_stop, 0.0
     me.v = v1
     me.x += dx
+    me.ran_m += dx
+    me.to_go_m -= dx
 
 
 def _route_via(fleet: Fleet, frm: int, to: int) -> list[int]:
@@ -664,11 +707,17 @@ def _send(fleet: Fleet, me: Vehicle, st: str) -> None:
     station = fleet.stations[st]
     link = fleet.index[station.link]
     here = me.route[0]
+    origin = fleet.stations[me.station] if me.station is not None else None
     if here == link and me.x <= station.position_m + 1e-9:
         me.route = [here]
     else:
         me.route = _route_via(fleet, here, link)
+    me.plan = None  # off any plan (moving, or not in a platform) it runs the envelope
+    if origin is not None and origin is not station and _in_platform(fleet, me):
+        me.plan = fleet.plan(me.route, origin.position_m, station.position_m)
+        me.ran_m, me.behind_m = 0.0, origin.position_m - me.x
     me.target = (link, station.position_m)
+    me.to_go_m = _distance_to(me, fleet, *me.target)
     me.station = st
     _give_up_slots(fleet, me)
 
@@ -693,6 +742,8 @@ def _wave_off(fleet: Fleet, vs: list[Vehicle], me: Vehicle) -> None:
     if other is None:
         return
     me.route = [me.route[0], *fleet.route(other, siding)]
+    me.plan = None
+    me.to_go_m = _distance_to(me, fleet, *me.target)
     _give_up_slots(fleet, me)
 
 
@@ -742,7 +793,7 @@ def _arrive(
         return
     st = fleet.stations[me.station]
     if me.trip is None:
-        me.target, me.idle = None, True
+        me.target, me.idle, me.to_go_m = None, True, math.inf
         return
     trip = demand[me.trip]
     if not me.carrying and trip.origin == me.station:
@@ -756,6 +807,7 @@ def _arrive(
         trip.dropoff_s = t
         me.dwell_until = t + st.dwell_s
         me.trip, me.carrying, me.idle, me.target = None, False, True, None
+        me.to_go_m = math.inf
 
 
 def random_trips(
@@ -821,6 +873,7 @@ TRIP_COLUMNS = (
     "wait_s",
     "ride_s",
     "unobstructed_s",
+    *TRIP_INDICES,
 )
 
 

@@ -22,6 +22,14 @@ def ride_scenario(plan: Plan) -> Any:
     )
 
 
+def ride_vehicle() -> Any:
+    """:data:`RIDE_TEMPLATE`'s vehicle (what a fleet's trips are scored for)."""
+    from atn_viz.io.scenario_file import load_scenario
+    from atn_viz.resources import scenarios_dir
+
+    return load_scenario(scenarios_dir() / RIDE_TEMPLATE)[0].vehicle
+
+
 def ride_scenario_for(guideway: Any, profile: Any, name: str, from_s_m: float = 0.0) -> Any:
     """:data:`RIDE_TEMPLATE`'s vehicle, controller and gust on ``guideway``, riding
     ``profile`` (a :class:`~atn_viz.control.settings.PlannedProfile`) from ``from_s_m``."""

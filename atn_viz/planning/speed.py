@@ -177,7 +177,7 @@ class Plan:
         for n, leg in enumerate(self.legs):
             if n:
                 t0 += self.trip.dwell_s
-            table, t, v, a, j = _leg_reference(leg, self.criteria)
+            table, t, v, a, j = leg_motion(leg, self.criteria)
             table[:, 0] += t0
             self.reference_rows.append(table)
             parts["d"].append(leg.d_m)
@@ -408,7 +408,13 @@ def jerk_free_bound(C: Array, L: Array, h: float) -> tuple[Array, Array]:
 def _plan_leg(
     guideway: Guideway, start_s: float, d0: float, d1: float, L: Array, step_m: float | None
 ) -> Leg:
-    d, s, C = leg_stations(guideway, start_s, d0, d1, step_m)
+    return plan_leg(*leg_stations(guideway, start_s, d0, d1, step_m), L)
+
+
+def plan_leg(d: Array, s: Array, C: Array, L: Array) -> Leg:
+    """The jerk-limited minimum-time leg from rest to rest over stations ``d`` (a uniform
+    grid of distances; ``s`` what they are called, ``C`` the track there: any run of
+    track, one guideway's or a route's across a network's links)."""
     x_max, bound = jerk_free_bound(C, L, float(d[1] - d[0]))
     leg = Leg(d, s, C, x_max, bound, bound.copy())
     _limit_jerk(leg, L)
@@ -565,7 +571,7 @@ SPLICE_M = 2.0
 SPLICE_DT_S = 0.01
 
 
-def _leg_reference(leg: Leg, c: Criteria) -> tuple[Array, Array, Array, Array, Array]:
+def leg_motion(leg: Leg, c: Criteria) -> tuple[Array, Array, Array, Array, Array]:
     """One leg's reference rows, and time, speed, acceleration and jerk at its stations.
 
     Rows: Ruckig from rest, the plan's accelerations between stations (each at its

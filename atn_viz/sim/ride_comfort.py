@@ -270,11 +270,25 @@ def comfort(series: dict[str, Array], guideway: Any) -> tuple[dict[str, Any], di
     fr = guideway.evaluate(np.mod(s, L) if guideway.closed else np.clip(s, 0.0, L))
     # the cabin's roll velocity in the world: its tilt rate and the guideway's twist
     roll = series["q_dot_radps"] + series["s_dot_mps"] * fr.k_1pm[:, 0]
-    rows = p_ct(t, ay, roll, transitions_of(guideway, t, s))
+    return indices(t, ax, ay, az, roll, transitions_of(guideway, t, s))
+
+
+def indices(
+    t: Array,
+    ax: Array,
+    ay: Array,
+    az: Array,
+    roll_radps: Array,
+    transitions: list[tuple[float, float]],
+) -> tuple[dict[str, Any], dict[str, Array]]:
+    """ISO 2631-1 and EN 12299 from the cabin's specific force, its roll velocity in the
+    world and the times of the curve transitions (``{"iso2631", "en12299"}``), and the
+    weighted signals."""
+    rows = p_ct(t, ay, roll_radps, transitions)
     worst = {who: max((r[f"p_ct_{who}_pct"] for r in rows), default=None) for who in P_CT_CONSTANTS}
-    indices, signals = iso2631(t, ax, ay, az)
+    iso, signals = iso2631(t, ax, ay, az)
     return {
-        "iso2631": indices,
+        "iso2631": iso,
         "en12299": {
             "n_mv": n_mv(t, ax, ay, az),
             "p_ct_standing_pct": worst["standing"],

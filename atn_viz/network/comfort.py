@@ -1,0 +1,126 @@
+"""Every fleet trip's comfort indices, ISO 2631-1 and EN 12299 (docs/network.md, "Metrics").
+
+A trip is scored from the vehicle's own motion, sampled every fleet step from the moment it
+leaves the origin's berth to the moment it stands at the destination's: its speed along the
+links it rode and the track there. The cabin is taken on its tilt setpoint ``q_ref`` of
+docs/model.md at every instant (what the feedback-linearised tilt controller holds without
+gusts or friction), and its specific force is the cabin's of docs/model.md "Kinematics"
+with that tilt, its rate and its acceleration. ``operate --ride K`` rides one trip with the
+full dynamics instead (gusts, friction, the real tilt), at the cost of a simulation.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from atn_viz.network.model import Network
+
+Array = NDArray[np.float64]
+
+#: the per-trip indices ``operate --csv`` and ``--json`` carry (ISO 2631-1, EN 12299)
+TRIP_INDICES = (
+    "awd_x_mps2",
+    "awd_y_mps2",
+    "awk_z_mps2",
+    "msdv_z_mps1_5",
+    "n_mv",
+    "p_ct_standing_pct",
+)
+#: a trip needs this many samples to be scored
+MIN_SAMPLES = 8
+
+
+class TripSamples:
+    """Each carrying trip's motion: time, link, position along it and speed, every step."""
+
+    def __init__(self) -> None:
+        self.rows: dict[int, list[tuple[float, int, float, float]]] = {}
+
+    def add(self, trip: int, t: float, link: int, x: float, v: float) -> None:
+        self.rows.setdefault(trip, []).append((t, link, x, v))
+
+
+def trip_comfort(net: Network, names: list[str], samples: TripSamples) -> dict[int, dict[str, Any]]:
+    """:data:`TRIP_INDICES` of every sampled trip (``None`` where a trip is too short)."""
+    from atn_viz.dynamics.general import cabin_kinematics
+    from atn_viz.geometry.comfort import apparent_gravity
+    from atn_viz.planning.ride import ride_vehicle
+    from atn_viz.sim.ride_comfort import indices
+
+    trips = [k for k, r in samples.rows.items() if len(r) >= MIN_SAMPLES]
+    if not trips:
+        return {}
+    vehicle = ride_vehicle()
+    l_c, g = vehicle.arm_length_m, vehicle.gravity_mps2
+    counts = [len(samples.rows[k]) for k in trips]
+    table = np.array([row for k in trips for row in samples.rows[k]], dtype=float)
+    link = table[:, 1].astype(int)
+    R = np.empty((len(table), 3, 3))
+    k = np.empty((len(table), 3))
+    dk = np.empty((len(table), 3))
+    for i in np.unique(link):  # one evaluation per link for every trip's samples on it
+        on = link == i
+        fr = net.links[names[i]].evaluate(table[on, 2])
+        R[on], k[on], dk[on] = fr.R, fr.k_1pm, fr.dk_ds_1pm2
+    out: dict[int, dict[str, Any]] = {}
+    start = 0
+    for trip, n in zip(trips, counts, strict=True):
+        sel = slice(start, start + n)
+        start += n
+        t, v = table[sel, 0], table[sel, 3]
+        Sx, Sy, Sz = ((R[sel, i, 0], R[sel, i, 1], R[sel, i, 2]) for i in range(3))
+        rows = (Sx, Sy, Sz)
+        kk = (k[sel, 0], k[sel, 1], k[sel, 2])
+        dkk = (dk[sel, 0], dk[sel, 1], dk[sel, 2])
+        a = np.gradient(v, t)
+        f_y, f_z = apparent_gravity(rows, kk, v, g)
+        q = np.arctan2(-f_y, f_z)  # the tilt setpoint (docs/model.md)
+        q_dot = np.gradient(q, t)
+        q_dd = np.gradient(q_dot, t)
+        kin = cabin_kinematics(rows, kk, dkk, v, np.cos(q), np.sin(q), q_dot, l_c)
+        a_C = [a * kin.P[i] + q_dd * l_c * kin.Ay[i] + kin.a_C0[i] for i in range(3)]
+        f = (a_C[0], a_C[1], a_C[2] + g)  # a_C − g_vec
+
+        def along(axis: Any, f: Any = f) -> Array:
+            return np.asarray(f[0] * axis[0] + f[1] * axis[1] + f[2] * axis[2], dtype=float)
+
+        roll = q_dot + v * kk[0]
+        scored, _ = indices(
+            t,
+            along(rows[0]),
+            along(kin.Ay),
+            along(kin.Az),
+            roll,
+            _transitions(t, np.abs(dkk[2]) > 1e-9),
+        )
+        iso, en = scored["iso2631"], scored["en12299"]
+        values = {**iso, **{key: en[key] for key in ("n_mv", "p_ct_standing_pct")}}
+        out[trip] = {key: values[key] for key in TRIP_INDICES}
+    return out
+
+
+def _transitions(t: Array, changing: NDArray[np.bool_]) -> list[tuple[float, float]]:
+    """The times of each run of samples on a stretch where the curvature changes."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], changing.astype(int), [0]])))
+    return [(float(t[a]), float(t[b - 1])) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def summary(scores: dict[int, dict[str, Any]]) -> dict[str, Any]:
+    """``operate --json``'s ``comfort``: mean, 95th percentile and worst of each index."""
+    out: dict[str, Any] = {"trips_scored": len(scores), "tilt": "setpoint"}
+    for key in TRIP_INDICES:
+        values = [s[key] for s in scores.values() if s[key] is not None and math.isfinite(s[key])]
+        out[key] = (
+            {
+                "mean": float(np.mean(values)),
+                "p95": float(np.percentile(values, 95)),
+                "max": float(np.max(values)),
+            }
+            if values
+            else None
+        )
+    return out
