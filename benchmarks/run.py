@@ -443,12 +443,12 @@ def operate_40(repeats: int) -> Result:
     trips = random_trips(net, 400.0, 3600.0, 1)
     out: dict[str, Any] = {}
 
-    def run() -> None:
-        out.update(operate(net, Operation(vehicles=40, duration_s=3600.0), trips))
+    def run(op: Operation) -> dict[str, Any]:
+        net.plans.clear()  # every run makes its own route plans
+        return operate(net, op, trips)
 
-    value = median_time(run, max(1, repeats // 2))
-    one = Operation(vehicles=1, duration_s=3600.0)
-    base = median_time(lambda: operate(net, one, trips), max(1, repeats // 2))
+    value = median_time(lambda: out.update(run(Operation(40, 3600.0))), max(1, repeats // 2))
+    base = median_time(lambda: run(Operation(1, 3600.0)), max(1, repeats // 2))
     return result(
         value,
         "s",
@@ -474,6 +474,7 @@ def operate_300(repeats: int) -> Result:
     t0 = time.perf_counter()
     out = operate(net, Operation(vehicles=300, duration_s=3600.0), trips)
     value = time.perf_counter() - t0
+    net.plans.clear()  # the baseline makes its own route plans too
     t0 = time.perf_counter()
     operate(net, Operation(vehicles=40, duration_s=3600.0), trips)
     base = time.perf_counter() - t0

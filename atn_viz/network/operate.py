@@ -144,6 +144,8 @@ class Fleet:
         #: each merge's order: the vehicles that hold a slot, first to pass first
         self.order: dict[int, list[int]] = {m: [] for m in self.merges}
         self.count = {m: 0 for m in self.merges}
+        #: completed trips ridden on their planned profile to the end (not waved off)
+        self.on_plan = 0
         #: each merge's vehicles asking for a slot, and since when
         self.requests: dict[int, dict[int, float]] = {m: {} for m in self.merges}
 
@@ -465,6 +467,7 @@ def operate(
             for m, d in per_merge.items()
         },
         "emergency_brakings": emergencies,
+        "trips_on_plan": fleet.on_plan,
         "comfort": summary(scores),
         "vehicle_utilisation": float(np.mean([v.busy_s for v in vs]) / op.duration_s),
         "links": {
@@ -805,6 +808,7 @@ def _arrive(
         return
     if me.carrying and trip.destination == me.station:
         trip.dropoff_s = t
+        fleet.on_plan += me.plan is not None
         me.dwell_until = t + st.dwell_s
         me.trip, me.carrying, me.idle, me.target = None, False, True, None
         me.to_go_m = math.inf
