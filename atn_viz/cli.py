@@ -161,6 +161,7 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
         metavar="K",
         help="ride trip K (the K-th row of --csv) with full dynamics; with --rrd, F_ride.rrd",
     )
+    _engine_option(op)
 
     e = sub.add_parser("export", help="beam mesh (.glb/.stl/.obj) or station table (.csv)")
     e.add_argument("guideway", type=Path)
@@ -885,7 +886,8 @@ def _operate(args: argparse.Namespace) -> int:
             if listener is not None:
                 listener(t, vs, waiting)
 
-    out = operate(net, op, trips, _progress_printer(), on_step=on_step, trip_log=log)
+    engine = "reference" if args.engine == "reference" else "compiled"
+    out = operate(net, op, trips, _progress_printer(), on_step=on_step, trip_log=log, engine=engine)
     if tracks is not None:
         out["ride"] = _ride_trip(net, tracks, log, args, inputs)
     if recorder is not None:

@@ -443,18 +443,20 @@ def operate_40(repeats: int) -> Result:
     trips = random_trips(net, 400.0, 3600.0, 1)
     out: dict[str, Any] = {}
 
-    def run(op: Operation) -> dict[str, Any]:
+    def run(engine: str) -> dict[str, Any]:
         net.plans.clear()  # every run makes its own route plans
-        return operate(net, op, trips)
+        return operate(net, Operation(40, 3600.0), trips, engine=engine)
 
-    value = median_time(lambda: out.update(run(Operation(40, 3600.0))), max(1, repeats // 2))
-    base = median_time(lambda: run(Operation(1, 3600.0)), max(1, repeats // 2))
+    run("compiled")  # loaded from numba's cache (or compiled) outside the timing
+    value = median_time(lambda: out.update(run("compiled")), max(1, repeats // 2))
+    base = median_time(lambda: run("reference"), max(1, repeats // 2))
     return result(
         value,
         "s",
         base,
         f"target ≤ 20 s; {out['trips_completed']} of {out['trips_requested']} trips, smallest "
-        f"gap {out['min_gap_ratio']:.3f} × the safe one; baseline: one vehicle, the same hour",
+        f"gap {out['min_gap_ratio']:.3f} × the safe one; baseline: the reference Python "
+        "motion loop, the same run",
     )
 
 

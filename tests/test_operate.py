@@ -62,6 +62,25 @@ def test_no_gap_is_ever_below_the_brick_wall_gap(net, vehicles):
     assert out["trips_completed"] >= 10, out["trips_completed"]
 
 
+def test_the_compiled_motion_loop_runs_the_reference_run(net):
+    """atn_viz/network/motion.py moves the fleet exactly as the reference Python path does:
+    the same metrics and the same trips, to the last bit, under adversarial demand."""
+    runs = {}
+    for engine in ("reference", "compiled"):
+        log: list[dict] = []
+        out = operate(
+            net,
+            Operation.of(net, 16, 600.0),
+            _adversarial(list(net.stations)),
+            trip_log=log,
+            engine=engine,
+        )
+        out.pop("wall_s")
+        runs[engine] = (out, log)
+    assert runs["compiled"][0]["trips_completed"] > 5
+    assert runs["compiled"] == runs["reference"]
+
+
 def test_a_lone_vehicle_runs_its_planned_profile(net):
     """Unobstructed, a carrying vehicle's speed is the plan's where it is, its acceleration
     and jerk keep the planner's limits (to the step's discretisation), and it arrives when

@@ -3,10 +3,10 @@
 Vehicles are points with a length moving along the links in steps of :data:`DT_S`. Each
 step a vehicle takes the largest acceleration that keeps, at once,
 
-- its link's speed envelope: the constant-speed ceiling of every comfort limit of
-  docs/planning.md at each metre, lowered backwards by service braking across every link
-  that can follow (so a vehicle can always slow for what comes);
-- its stop: the berth it is bound for, braking at service deceleration;
+- what it would do alone: run the planned profile of its route
+  (:mod:`atn_viz.network.plans`), or, re-routed on the move, its link's speed envelope (the
+  constant-speed ceiling of every comfort limit of docs/planning.md at each metre, lowered
+  backwards by service braking across every link that can follow) and its stop;
 - the brick-wall headway to each leader: after the step, the gap to the leader's rear must
   hold the distance to stop at emergency deceleration from the new speed plus a margin, as
   if the leader stopped dead where it is now. Braking at ``−emergency_decel`` always keeps
@@ -19,6 +19,11 @@ the merged line and its own leader has reserved; until then the start of the mer
 a stop line for it. So vehicles from both branches interleave in reservation order and
 every pair keeps the brick-wall gap: the smallest gap ever seen over the safe gap
 (``min_gap_ratio``) is ≥ 1 by construction, and the run asserts it.
+
+Each step the dispatcher here (stations, merges, wave-offs) works out every vehicle's stop
+line and merge gap in Python; the motion itself (leaders, accelerations, moves) runs
+compiled in :mod:`atn_viz.network.motion`, or here in :func:`_control` (``engine=
+"reference"``, the same run).
 """
 
 from __future__ import annotations
@@ -37,6 +42,7 @@ from atn_viz.errors import InputError
 from atn_viz.geometry.criteria import Criteria
 from atn_viz.network.comfort import TRIP_INDICES, TripSamples, summary, trip_comfort
 from atn_viz.network.model import Network
+from atn_viz.network.motion import safe_accel
 from atn_viz.network.plans import RoutePlan, plan_route, strictest
 
 Array = NDArray[np.float64]
@@ -280,18 +286,6 @@ def _distance_to(vs: Vehicle, fleet: Fleet, link: int, x: float) -> float:
     return math.inf
 
 
-def _safe_accel(v: float, gap: float, dt: float, de: float, margin: float) -> float:
-    """The largest ``a`` with ``gap − Δx ≥ v'²/(2 de) + margin`` after a step of ``dt``."""
-    # gap − (v dt + a dt²/2) − (v + a dt)²/(2 de) − margin ≥ 0, a quadratic in a
-    A = dt * dt / (2 * de)
-    B = dt * dt / 2 + v * dt / de
-    Cq = v * dt + v * v / (2 * de) + margin - gap
-    disc = B * B - 4 * A * Cq
-    if disc < 0:
-        return -de
-    return (-B + math.sqrt(disc)) / (2 * A)
-
-
 def operate(
     net: Network,
     op: Operation,
@@ -299,9 +293,12 @@ def operate(
     progress: Any = None,
     on_step: Any = None,
     trip_log: list[dict[str, Any]] | None = None,
+    engine: str = "compiled",
 ) -> dict[str, Any]:
     """Run the fleet for ``op.duration_s`` serving ``trips`` (origin, destination, time);
-    ``trip_log`` receives one row per requested trip (``operate --csv``)."""
+    ``trip_log`` receives one row per requested trip (``operate --csv``). ``engine``:
+    ``"compiled"`` moves the fleet in :mod:`atn_viz.network.motion`, ``"reference"`` here,
+    step by step in Python (the same run)."""
     wall0 = time.perf_counter()
     fleet = Fleet(net, op)
     stations = list(net.stations.values())
@@ -326,62 +323,55 @@ def operate(
         on_link[v.route[0]].append(i)
     merge_order, merge_count = fleet.order, fleet.count
     entries = np.zeros(len(fleet.names))
-    min_ratio = math.inf
-    emergencies = 0
+    #: the smallest gap ratio seen, and the steps that needed emergency braking
+    stats = np.array([math.inf, 0.0])
     merge_delays: list[float] = []
     per_merge: dict[int, list[float]] = {m: [] for m in fleet.merges}
     reserve_info: dict[tuple[int, int], tuple[float, float]] = {}
-    de, dt, margin = op.emergency_decel_mps2, DT_S, op.headway_margin_m
+    dt = DT_S
     steps = round(op.duration_s / dt)
     samples = TripSamples()
+    kernel = _Kernel(fleet, len(vs)) if engine == "compiled" else None
     for step in range(steps):
         t = step * dt
         while next_trip < len(demand) and demand[next_trip].request_s <= t:
             waiting[demand[next_trip].origin].append(next_trip)
             next_trip += 1
-        _dispatch(fleet, vs, demand, waiting, t)
-        accels = [0.0] * len(vs)
+        _dispatch(fleet, vs, demand, waiting, t, on_link)
+        moving = [False] * len(vs)
+        line = [math.inf] * len(vs)  # a merge zone's stop line ahead, m
+        virtual = [math.inf] * len(vs)  # the gap to the one before it in a merge's order
         for i, me in enumerate(vs):
             if me.dwell_until > t:
-                accels[i] = -math.inf  # standing
-                continue
+                continue  # standing
             if me.target is None:  # parked: stands where it is
                 if _in_platform(fleet, me):
-                    accels[i] = -math.inf
                     continue
                 _send(fleet, me, _emptiest(fleet, vs))
             _wave_off(fleet, vs, me)
-            a = _desired_accel(fleet, me, dt)
-            # leaders: along the route, and at a merge the one before it in the order
-            gap, _ = _gap_ahead(fleet, vs, i, on_link)
-            virtual_kind = _merge_gap(
-                fleet, vs, i, merge_order, merge_count, on_link, t, reserve_info
-            )
-            virtual, kind = virtual_kind
-            if kind == "line":  # a stop line: brake to stand at it (it is not a vehicle)
-                a = min(a, (math.sqrt(2 * op.decel_mps2 * max(virtual, 0.0)) - me.v) / dt)
-                virtual = math.inf
-            for g in (gap, virtual):
-                if math.isfinite(g):
-                    ratio = g / (me.v * me.v / (2 * de) + margin) if g > 0 else 0.0
-                    if me.v > 0 or g < margin:
-                        min_ratio = min(min_ratio, ratio)
-                    comfort = math.sqrt(max(2 * op.decel_mps2 * (g - margin - 2.0), 0.0))
-                    a = min(a, (comfort - me.v) / dt)
-                    safe = _safe_accel(me.v, g, dt, de, margin)
-                    if safe < -op.decel_mps2 - 1e-9:
-                        emergencies += 1
-                    a = min(a, safe)
-            accels[i] = max(a, -de)
-        for i, me in enumerate(vs):
-            a = accels[i]
-            if a == -math.inf:
-                me.a = 0.0
-                continue
+            g, kind = _merge_gap(fleet, vs, i, merge_order, merge_count, on_link, t, reserve_info)
+            if kind == "line":
+                line[i] = g
+            elif kind == "vehicle":
+                virtual[i] = g
+            moving[i] = True
             if me.carrying and me.trip is not None and me.trip not in samples.rows:
                 samples.add(me.trip, t, me.route[0], me.x, me.v)  # at rest, leaving
-            _move(me, a, dt)
-            me.a = a
+        if kernel is not None:
+            kernel.step(vs, moving, line, virtual, stats)
+        else:
+            accels = [
+                _control(fleet, vs, i, on_link, line[i], virtual[i], stats) if moving[i] else 0.0
+                for i in range(len(vs))
+            ]
+            for i, me in enumerate(vs):
+                if moving[i]:
+                    _move(me, accels[i], dt)
+                    me.a = accels[i]
+        for i, me in enumerate(vs):
+            if not moving[i]:
+                me.a = 0.0
+                continue
             if not me.idle:
                 me.busy_s += dt
             while me.x >= fleet.length[me.route[0]] - 1e-12 and len(me.route) > 1:
@@ -446,6 +436,7 @@ def operate(
                 }
             )
     hours = op.duration_s / 3600.0
+    min_ratio, emergencies = float(stats[0]), int(stats[1])
     if min_ratio < 1.0 - 1e-9:
         raise AssertionError(f"a gap fell below the safe gap (ratio {min_ratio:.6f})")
     return {
@@ -514,6 +505,119 @@ def lone_ride_time(fleet: Fleet, origin: str, destination: str) -> float:
     a, b = fleet.stations[origin], fleet.stations[destination]
     route = _route_via(fleet, fleet.index[a.link], fleet.index[b.link])
     return fleet.plan(route, a.position_m, b.position_m).trip_time_s
+
+
+def _control(
+    fleet: Fleet,
+    vs: list[Vehicle],
+    i: int,
+    on_link: list[list[int]],
+    line: float,
+    virtual: float,
+    stats: Array,
+) -> float:
+    """Vehicle ``i``'s acceleration this step (the reference path; the compiled one is
+    :func:`atn_viz.network.motion.step`): what it would do alone, capped by a merge's stop
+    line and by the brick-wall and comfortable gaps to its leaders."""
+    op, dt = fleet.op, DT_S
+    de, margin = op.emergency_decel_mps2, op.headway_margin_m
+    me = vs[i]
+    a = _desired_accel(fleet, me, dt)
+    gap, _ = _gap_ahead(fleet, vs, i, on_link)
+    if math.isfinite(line):  # a stop line: brake to stand at it (it is not a vehicle)
+        a = min(a, (math.sqrt(2 * op.decel_mps2 * max(line, 0.0)) - me.v) / dt)
+    for g in (gap, virtual):
+        if math.isfinite(g):
+            ratio = g / (me.v * me.v / (2 * de) + margin) if g > 0 else 0.0
+            if me.v > 0 or g < margin:
+                stats[0] = min(stats[0], ratio)
+            comfort = math.sqrt(max(2 * op.decel_mps2 * (g - margin - 2.0), 0.0))
+            a = min(a, (comfort - me.v) / dt)
+            safe = safe_accel(me.v, g, dt, de, margin)
+            if safe < -op.decel_mps2 - 1e-9:
+                stats[1] += 1
+            a = min(a, safe)
+    return max(a, -de)
+
+
+class _Kernel:
+    """The fleet's numbers packed for :func:`atn_viz.network.motion.step`, each step."""
+
+    def __init__(self, fleet: Fleet, n: int):
+        from atn_viz.network import motion
+
+        self.fleet, self.motion = fleet, motion
+        self.store = motion.PlanStore()
+        self.length = np.asarray(fleet.length, dtype=float)
+        self.env = np.concatenate(fleet.envelope)
+        self.env_n = np.array([len(e) for e in fleet.envelope], dtype=np.int64)
+        self.env_at = np.concatenate([[0], np.cumsum(self.env_n)[:-1]]).astype(np.int64)
+        self.params = motion.params_of(fleet.op, DT_S, LOOKAHEAD_M, ENVELOPE_STEP_M)
+        self.routes = np.zeros((n, 8), dtype=np.int64)
+        self.route_len = np.zeros(n, dtype=np.int64)
+        self.seen: list[tuple[int, int]] = [(0, -1)] * n  # (identity, length) of each route
+
+    def _pack_routes(self, vs: list[Vehicle]) -> None:
+        for i, me in enumerate(vs):
+            r = me.route
+            if self.seen[i] != (id(r), len(r)):
+                if len(r) > self.routes.shape[1]:
+                    wider = np.zeros((len(vs), 2 * len(r)), dtype=np.int64)
+                    wider[:, : self.routes.shape[1]] = self.routes
+                    self.routes = wider
+                self.routes[i, : len(r)] = r
+                self.route_len[i] = len(r)
+                self.seen[i] = (id(r), len(r))
+
+    def step(
+        self,
+        vs: list[Vehicle],
+        moving: list[bool],
+        line: list[float],
+        virtual: list[float],
+        stats: Array,
+    ) -> None:
+        self._pack_routes(vs)
+        store = self.store
+        plan = np.array([store.of(me.plan) for me in vs], dtype=np.int64)
+        x = np.array([me.x for me in vs])
+        v = np.array([me.v for me in vs])
+        a = np.array([me.a for me in vs])
+        ran = np.array([me.ran_m for me in vs])
+        behind = np.array([me.behind_m for me in vs])
+        to_go = np.array([me.to_go_m for me in vs])
+        target_x = np.array([me.target[1] if me.target is not None else 0.0 for me in vs])
+        here = np.array([me.target is not None and me.target[0] == me.route[0] for me in vs])
+        self.motion.step(
+            np.array(moving),
+            x,
+            v,
+            a,
+            ran,
+            behind,
+            to_go,
+            plan,
+            target_x,
+            here,
+            self.routes,
+            self.route_len,
+            np.array(line),
+            np.array(virtual),
+            self.length,
+            self.env,
+            self.env_at,
+            self.env_n,
+            store.meta,
+            store.t_at_d.data,
+            store.v_at_t.data,
+            store.ends.data,
+            self.params,
+            stats,
+        )
+        columns = zip(x.tolist(), v.tolist(), a.tolist(), ran.tolist(), to_go.tolist(), strict=True)
+        for me, go, (xi, vi, ai, ri, ti) in zip(vs, moving, columns, strict=True):
+            if go:
+                me.x, me.v, me.a, me.ran_m, me.to_go_m = xi, vi, ai, ri, ti
 
 
 def _desired_accel(fleet: Fleet, me: Vehicle, dt: float) -> float:
@@ -661,14 +765,19 @@ def _in_link_towards(fleet: Fleet, v: Vehicle, m: int) -> int | None:
 
 
 def _dispatch(
-    fleet: Fleet, vs: list[Vehicle], demand: list[Trip], waiting: dict[str, list[int]], t: float
+    fleet: Fleet,
+    vs: list[Vehicle],
+    demand: list[Trip],
+    waiting: dict[str, list[int]],
+    t: float,
+    on_link: list[list[int]],
 ) -> None:
     """Idle vehicles to waiting passengers: the one at the front of the station's platform
     boards; else the nearest idle vehicle is sent there empty. A parked vehicle with a
     working one behind it on its station's siding moves on to the emptiest other station
     (it would hold the berths)."""
     for link in {fleet.index[s.link] for s in fleet.stations.values()}:
-        here = sorted((v for v in vs if v.route[0] == link), key=lambda v: -v.x)
+        here = sorted((vs[i] for i in on_link[link]), key=lambda v: -v.x)
         for k, v in enumerate(here):
             parked = v.idle and v.target is None and v.trip is None
             if parked and any(not w.idle or w.target is not None for w in here[k + 1 :]):

@@ -206,12 +206,17 @@ def n_mv(t: Array, ax: Array, ay: Array, az: Array, block_s: float = 5.0) -> flo
     if blocks < 1:
         return None
     total = 0.0
+    edges = t[0] + block_s * np.arange(blocks + 1)
+    lo = np.searchsorted(t, edges[:-1], side="left")  # each block: edges[k] ≤ t ≤ edges[k+1]
+    hi = np.searchsorted(t, edges[1:], side="right")
+    last = np.maximum(hi - 1, lo)
+    span = t[last] - t[lo]
     for w, a in ((WEIGHTINGS["Wd"], ax), (WEIGHTINGS["Wd"], ay), (WEIGHTINGS["Wb"], az)):
         y = weighted(w, t, a)
-        values = []
-        for k in range(blocks):
-            sel = (t >= t[0] + k * block_s) & (t <= t[0] + (k + 1) * block_s)
-            values.append(rms(t[sel], y[sel]))
+        # each block's r.m.s. (trapezoid, as :func:`rms`) from the running integral of y²
+        energy = np.concatenate([[0.0], np.cumsum(0.5 * (y[1:] ** 2 + y[:-1] ** 2) * np.diff(t))])
+        inside = np.maximum(energy[last] - energy[lo], 0.0)
+        values = np.sqrt(np.divide(inside, span, out=np.zeros_like(span), where=span > 0))
         total += float(np.percentile(values, 95)) ** 2
     return 6.0 * math.sqrt(total)
 
