@@ -367,6 +367,11 @@ def _engine_option(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _fleet_engine(args: argparse.Namespace) -> str:
+    """A fleet's motion loop for ``--engine``: compiled unless the reference is asked for."""
+    return "reference" if args.engine == "reference" else "compiled"
+
+
 def _say_if_compiling(engine: str) -> None:
     """The first compiled run on a machine compiles for a while: say so before it starts."""
     if engine == "compiled":
@@ -655,7 +660,9 @@ def _capacity_sweep(args: argparse.Namespace, base: Path) -> int:
     def progress(done: int, total: int) -> None:
         print(f"  sweep: {done}/{total} runs", file=sys.stderr, flush=True)
 
-    rows = run_capacity_sweep(sweep, args.out, args.workers, progress, args.scheduler)
+    rows = run_capacity_sweep(
+        sweep, args.out, args.workers, progress, args.scheduler, _fleet_engine(args)
+    )
     print(f"{len(rows)} runs in {time.perf_counter() - t0:.1f} s; rows in {args.out}")
     for n in sweep.vehicles:
         k = knee(rows, n)
@@ -886,7 +893,7 @@ def _operate(args: argparse.Namespace) -> int:
             if listener is not None:
                 listener(t, vs, waiting)
 
-    engine = "reference" if args.engine == "reference" else "compiled"
+    engine = _fleet_engine(args)
     out = operate(net, op, trips, _progress_printer(), on_step=on_step, trip_log=log, engine=engine)
     if tracks is not None:
         out["ride"] = _ride_trip(net, tracks, log, args, inputs)
@@ -938,7 +945,7 @@ def _comfort_words(c: dict[str, Any]) -> str:
     """``operate``'s comfort in a phrase: EN 12299 N_MV and P_CT over the trips scored."""
     n_mv, p_ct = c["n_mv"], c["p_ct_standing_pct"]
     if n_mv is None or p_ct is None:
-        return "no trip long enough to score"
+        return "no completed trip to score for comfort"
     return (
         f"N_MV {n_mv['mean']:.2f} mean ({n_mv['p95']:.2f} p95), P_CT standing "
         f"{p_ct['max']:.1f} % worst over {c['trips_scored']} trips"

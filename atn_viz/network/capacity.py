@@ -94,7 +94,13 @@ def _list(vary: Fields, key: str, default: list[float], whole: bool) -> list[flo
 
 
 def run_one(
-    network: str, run_id: int, vehicles: int, rate: float, duration: float, seed: int
+    network: str,
+    run_id: int,
+    vehicles: int,
+    rate: float,
+    duration: float,
+    seed: int,
+    engine: str = "compiled",
 ) -> dict[str, Any]:
     """One combination (in a worker process)."""
     from atn_viz.network.file import load_network
@@ -102,7 +108,10 @@ def run_one(
 
     net = load_network(Path(network))
     out = operate(
-        net, Operation.of(net, vehicles, duration), random_trips(net, rate, duration, seed)
+        net,
+        Operation.of(net, vehicles, duration),
+        random_trips(net, rate, duration, seed),
+        engine=engine,
     )
     busiest = max((v["vehicles_per_hour"] for v in out["links"].values()), default=0.0)
     return {
@@ -130,10 +139,14 @@ def run_capacity_sweep(
     workers: int,
     progress: Any = None,
     scheduler: str | None = None,
+    engine: str = "compiled",
 ) -> list[dict[str, Any]]:
     """Every combination, rows written to ``out`` (CSV) as they finish, sorted at the end;
     on local processes, or on the Dask scheduler at ``scheduler``."""
-    args = [(str(sweep.network), i, n, r, sweep.duration_s, sweep.seed) for i, n, r in sweep.runs]
+    args = [
+        (str(sweep.network), i, n, r, sweep.duration_s, sweep.seed, engine)
+        for i, n, r in sweep.runs
+    ]
     rows: list[dict[str, Any]] = []
     with Path(out).open("w", newline="", encoding="utf-8") as f:
         w = csv.DictWriter(f, CAPACITY_COLUMNS)
