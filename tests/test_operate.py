@@ -85,6 +85,18 @@ def test_a_lone_vehicle_runs_its_planned_profile(net):
     """Unobstructed, a carrying vehicle's speed is the plan's where it is, its acceleration
     and jerk keep the planner's limits (to the step's discretisation), and it arrives when
     the plan does (the unobstructed time)."""
+    from atn_viz.network.plans import END_M, END_STEP_M, TABLE_DT_S
+
+    def planned_speed(p, d):  # the plan's speed where it has run d (its own tables)
+        if d < END_M:
+            t = np.interp(d, END_STEP_M * np.arange(len(p.t_leaving)), p.t_leaving)
+        elif d > p.distance_m - END_M:
+            d_end = d - (p.distance_m - END_M)
+            t = np.interp(d_end, END_STEP_M * np.arange(len(p.t_arriving)), p.t_arriving)
+        else:
+            t = np.interp(d, p.step_m * np.arange(len(p.t_at_d)), p.t_at_d)
+        return np.interp(t, TABLE_DT_S * np.arange(len(p.v_at_t)), p.v_at_t)
+
     names = list(net.stations)
     op = Operation.of(net, 4, 400.0)
     seen: list[tuple[float, float, float]] = []
@@ -92,9 +104,8 @@ def test_a_lone_vehicle_runs_its_planned_profile(net):
     def watch(t, vs, waiting):
         for v in vs:
             if v.carrying and v.plan is not None and v.dwell_until <= t:
-                p = v.plan
-                d = min(max(v.ran_m - v.behind_m, 0.0), p.distance_m)
-                seen.append((v.v, p.speed_at_time(p.time_at(d)), v.a))
+                d = min(max(v.ran_m - v.behind_m, 0.0), v.plan.distance_m)
+                seen.append((v.v, planned_speed(v.plan, d), v.a))
 
     log: list[dict] = []
     out = operate(net, op, [(names[0], names[2], 1.0)], on_step=watch, trip_log=log)

@@ -1,12 +1,13 @@
-"""The fleet's motion loop, compiled (numba, like the simulator): every vehicle's step at once
-(docs/network.md, "Control").
+"""The fleet's motion loop: every vehicle's step at once (docs/network.md, "The motion loop").
 
-One call takes the fleet's numbers for a step (positions, speeds, routes, plans, and the
-merge gaps and stop lines the dispatcher in atn_viz/network/operate.py worked out) and, for
-every vehicle that moves, finds its leader along its route, the acceleration its plan (or
-envelope) asks for, caps it by the brick-wall and comfortable gaps, and moves it. It does
-exactly what the reference path of operate.py does, in the same order of operations, so
-both give the same run (tests/test_operate.py compares them).
+One call of :func:`fleet_step` takes the fleet's numbers for a step (positions, speeds,
+routes, plans, and the merge gaps and stop lines the dispatcher in
+atn_viz/network/operate.py worked out) and, for every vehicle that moves, finds its leader
+along its route, the acceleration its plan (or envelope) asks for, caps it by the
+brick-wall and comfortable gaps, and moves it. The functions here are plain Python (the
+reference engine runs them so); :func:`compiled_step` is the same code compiled by numba
+the way the simulator's shared equations are (atn_viz/sim/compiled.py), and both give the
+same run to the last bit (tests/test_operate.py).
 """
 
 from __future__ import annotations
@@ -18,7 +19,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from atn_viz.network.plans import END_M, END_STEP_M, TABLE_DT_S, RoutePlan
-from atn_viz.sim.compiled import _jit
 
 Array = NDArray[np.float64]
 Ints = NDArray[np.int64]
@@ -74,15 +74,14 @@ class PlanStore:
         return k
 
 
-@_jit
-def _table(data: Array, at: int, n: int, u: float) -> float:
+def plan_table(data: Array, at: int, n: int, u: float) -> float:
+    """Linear interpolation in the ``n`` values from ``data[at]``, at fractional index ``u``."""
     k = max(min(int(u), n - 2), 0)
     f = u - k
     return data[at + k] * (1.0 - f) + data[at + k + 1] * f
 
 
-@_jit
-def _plan_accel(
+def plan_accel(
     meta: Array,
     t_at_d: Array,
     v_at_t: Array,
@@ -93,7 +92,11 @@ def _plan_accel(
     v: float,
     dt: float,
 ) -> float:
-    """:meth:`~atn_viz.network.plans.RoutePlan.accel` of plan ``p``."""
+    """The acceleration that brings speed ``v`` to plan ``p``'s one step after the plan
+    passes where the vehicle is, for a vehicle that has run ``ran`` from a start ``behind``
+    behind the plan's (a berth further back in the platform): the smaller of the plan at
+    ``ran`` and at ``ran − behind`` (where the track is), where inside the plan; ``inf``
+    if neither is. So a vehicle never runs faster than the plan where the track is."""
     distance, step = meta[p, 0], meta[p, 1]
     n_ends = N_ENDS
     best = math.inf
@@ -102,11 +105,11 @@ def _plan_accel(
         if d < 0.0 or d > distance:
             continue
         if d < END_M:
-            t = _table(ends, int(meta[p, 6]), n_ends, d / END_STEP_M)
+            t = plan_table(ends, int(meta[p, 6]), n_ends, d / END_STEP_M)
         elif d > distance - END_M:
-            t = _table(ends, int(meta[p, 7]), n_ends, (d - (distance - END_M)) / END_STEP_M)
+            t = plan_table(ends, int(meta[p, 7]), n_ends, (d - (distance - END_M)) / END_STEP_M)
         else:
-            t = _table(t_at_d, int(meta[p, 2]), int(meta[p, 3]), d / step)
+            t = plan_table(t_at_d, int(meta[p, 2]), int(meta[p, 3]), d / step)
         u = (t + dt) / TABLE_DT_S
         k = int(u)
         n = int(meta[p, 5])
@@ -120,7 +123,6 @@ def _plan_accel(
     return best
 
 
-@_jit
 def safe_accel(v: float, gap: float, dt: float, de: float, margin: float) -> float:
     """The largest ``a`` with ``gap − Δx ≥ v'²/(2 de) + margin`` after a step of ``dt``."""
     # gap − (v dt + a dt²/2) − (v + a dt)²/(2 de) − margin ≥ 0, a quadratic in a
@@ -133,8 +135,7 @@ def safe_accel(v: float, gap: float, dt: float, de: float, margin: float) -> flo
     return (-B + math.sqrt(disc)) / (2 * A)
 
 
-@_jit
-def step(
+def fleet_step(
     moving: NDArray[np.bool_],
     x: Array,
     v: Array,
@@ -186,7 +187,7 @@ def step(
         d_stop = to_go[i]
         stop = math.sqrt(2 * decel * max(d_stop, 0.0)) if math.isfinite(d_stop) else math.inf
         if plan[i] >= 0:
-            a = _plan_accel(meta, t_at_d, v_at_t, ends, plan[i], ran[i], behind[i], vi, dt)
+            a = plan_accel(meta, t_at_d, v_at_t, ends, plan[i], ran[i], behind[i], vi, dt)
             a = min(a, (stop - vi) / dt)
         else:
             lk = routes[i, 0]
@@ -250,6 +251,21 @@ def step(
         to_go[i] -= dx
         a_prev[i] = a
     return out
+
+
+_COMPILED: list[Any] = []
+
+
+def compiled_step() -> Any:
+    """:func:`fleet_step` and its helpers compiled (once a process; numba's cache keeps
+    them on disk)."""
+    if not _COMPILED:
+        from atn_viz.sim.compiled import compile_shared
+
+        for f in (plan_table, plan_accel, safe_accel):
+            compile_shared(f)
+        _COMPILED.append(compile_shared(fleet_step))
+    return _COMPILED[0]
 
 
 def params_of(op: Any, dt: float, lookahead_m: float, envelope_step_m: float) -> Array:

@@ -22,8 +22,8 @@ every pair keeps the brick-wall gap: the smallest gap ever seen over the safe ga
 
 Each step the dispatcher here (stations, merges, wave-offs) works out every vehicle's stop
 line and merge gap in Python; the motion itself (leaders, accelerations, moves) runs
-compiled in :mod:`atn_viz.network.motion`, or here in :func:`_control` (``engine=
-"reference"``, the same run).
+in :func:`atn_viz.network.motion.fleet_step`, compiled (or, ``engine="reference"``, the
+same code in plain Python).
 """
 
 from __future__ import annotations
@@ -42,7 +42,6 @@ from atn_viz.errors import InputError
 from atn_viz.geometry.criteria import Criteria
 from atn_viz.network.comfort import TRIP_INDICES, TripSamples, summary, trip_comfort
 from atn_viz.network.model import Network
-from atn_viz.network.motion import safe_accel
 from atn_viz.network.plans import RoutePlan, plan_route, strictest
 
 Array = NDArray[np.float64]
@@ -297,8 +296,8 @@ def operate(
 ) -> dict[str, Any]:
     """Run the fleet for ``op.duration_s`` serving ``trips`` (origin, destination, time);
     ``trip_log`` receives one row per requested trip (``operate --csv``). ``engine``:
-    ``"compiled"`` moves the fleet in :mod:`atn_viz.network.motion`, ``"reference"`` here,
-    step by step in Python (the same run)."""
+    ``"compiled"`` moves the fleet with :mod:`atn_viz.network.motion` compiled,
+    ``"reference"`` with the same code in plain Python (the same run)."""
     wall0 = time.perf_counter()
     fleet = Fleet(net, op)
     stations = list(net.stations.values())
@@ -331,7 +330,7 @@ def operate(
     dt = DT_S
     steps = round(op.duration_s / dt)
     samples = TripSamples()
-    kernel = _Kernel(fleet, len(vs)) if engine == "compiled" else None
+    kernel = _Kernel(fleet, len(vs), compiled=engine == "compiled")
     for step in range(steps):
         t = step * dt
         while next_trip < len(demand) and demand[next_trip].request_s <= t:
@@ -357,17 +356,7 @@ def operate(
             moving[i] = True
             if me.carrying and me.trip is not None and me.trip not in samples.rows:
                 samples.add(me.trip, t, me.route[0], me.x, me.v)  # at rest, leaving
-        if kernel is not None:
-            kernel.step(vs, moving, line, virtual, stats)
-        else:
-            accels = [
-                _control(fleet, vs, i, on_link, line[i], virtual[i], stats) if moving[i] else 0.0
-                for i in range(len(vs))
-            ]
-            for i, me in enumerate(vs):
-                if moving[i]:
-                    _move(me, accels[i], dt)
-                    me.a = accels[i]
+        kernel.step(vs, moving, line, virtual, stats)
         for i, me in enumerate(vs):
             if not moving[i]:
                 me.a = 0.0
@@ -507,46 +496,15 @@ def lone_ride_time(fleet: Fleet, origin: str, destination: str) -> float:
     return fleet.plan(route, a.position_m, b.position_m).trip_time_s
 
 
-def _control(
-    fleet: Fleet,
-    vs: list[Vehicle],
-    i: int,
-    on_link: list[list[int]],
-    line: float,
-    virtual: float,
-    stats: Array,
-) -> float:
-    """Vehicle ``i``'s acceleration this step (the reference path; the compiled one is
-    :func:`atn_viz.network.motion.step`): what it would do alone, capped by a merge's stop
-    line and by the brick-wall and comfortable gaps to its leaders."""
-    op, dt = fleet.op, DT_S
-    de, margin = op.emergency_decel_mps2, op.headway_margin_m
-    me = vs[i]
-    a = _desired_accel(fleet, me, dt)
-    gap, _ = _gap_ahead(fleet, vs, i, on_link)
-    if math.isfinite(line):  # a stop line: brake to stand at it (it is not a vehicle)
-        a = min(a, (math.sqrt(2 * op.decel_mps2 * max(line, 0.0)) - me.v) / dt)
-    for g in (gap, virtual):
-        if math.isfinite(g):
-            ratio = g / (me.v * me.v / (2 * de) + margin) if g > 0 else 0.0
-            if me.v > 0 or g < margin:
-                stats[0] = min(stats[0], ratio)
-            comfort = math.sqrt(max(2 * op.decel_mps2 * (g - margin - 2.0), 0.0))
-            a = min(a, (comfort - me.v) / dt)
-            safe = safe_accel(me.v, g, dt, de, margin)
-            if safe < -op.decel_mps2 - 1e-9:
-                stats[1] += 1
-            a = min(a, safe)
-    return max(a, -de)
-
-
 class _Kernel:
-    """The fleet's numbers packed for :func:`atn_viz.network.motion.step`, each step."""
+    """The fleet's numbers packed for :func:`atn_viz.network.motion.fleet_step`, each step
+    (compiled, or the plain Python of the reference engine)."""
 
-    def __init__(self, fleet: Fleet, n: int):
+    def __init__(self, fleet: Fleet, n: int, compiled: bool):
         from atn_viz.network import motion
 
-        self.fleet, self.motion = fleet, motion
+        self.fleet = fleet
+        self.fleet_step = motion.compiled_step() if compiled else motion.fleet_step
         self.store = motion.PlanStore()
         self.length = np.asarray(fleet.length, dtype=float)
         self.env = np.concatenate(fleet.envelope)
@@ -588,7 +546,7 @@ class _Kernel:
         to_go = np.array([me.to_go_m for me in vs])
         target_x = np.array([me.target[1] if me.target is not None else 0.0 for me in vs])
         here = np.array([me.target is not None and me.target[0] == me.route[0] for me in vs])
-        self.motion.step(
+        self.fleet_step(
             np.array(moving),
             x,
             v,
@@ -618,36 +576,6 @@ class _Kernel:
         for me, go, (xi, vi, ai, ri, ti) in zip(vs, moving, columns, strict=True):
             if go:
                 me.x, me.v, me.a, me.ran_m, me.to_go_m = xi, vi, ai, ri, ti
-
-
-def _desired_accel(fleet: Fleet, me: Vehicle, dt: float) -> float:
-    """What the vehicle would do alone: run its planned profile (or, off any plan, its
-    link's envelope), stop where it is bound, and let its acceleration rise no faster than
-    the jerk limit (braking is never held back: the headway needs it at once)."""
-    op = fleet.op
-    d_stop = me.to_go_m
-    stop = math.sqrt(2 * op.decel_mps2 * max(d_stop, 0.0)) if math.isfinite(d_stop) else math.inf
-    if me.plan is not None:
-        a = me.plan.accel(me.ran_m, me.behind_m, me.v, dt)
-        a = min(a, (stop - me.v) / dt)
-    else:
-        a = (min(fleet.v_env(me.route[0], me.x), stop) - me.v) / dt
-    return min(a, op.accel_mps2, max(me.a, 0.0) + op.jerk_mps3 * dt)
-
-
-def _move(me: Vehicle, a: float, dt: float) -> None:
-    """One step at acceleration ``a`` (never backwards); a vehicle reaching its berth
-    within the step stands at it."""
-    v1 = max(me.v + a * dt, 0.0)
-    dx = 0.5 * (me.v + v1) * dt
-    if me.target is not None and me.target[0] == me.route[0]:
-        to_stop = me.target[1] - me.x
-        if 0.0 <= to_stop <= dx + 1e-9:
-            dx, v1 = to_stop, 0.0
-    me.v = v1
-    me.x += dx
-    me.ran_m += dx
-    me.to_go_m -= dx
 
 
 def _route_via(fleet: Fleet, frm: int, to: int) -> list[int]:

@@ -1,6 +1,7 @@
 """The planned speed profile of a vehicle's route across a network's links (docs/network.md,
-"Control"): the planner of docs/planning.md run on the links' track one after another, and
-what a fleet vehicle asks of it each step."""
+"Planned profiles"): the planner of docs/planning.md run on the links' track one after
+another. What a fleet vehicle asks of a plan each step is
+:func:`atn_viz.network.motion.plan_accel`."""
 
 from __future__ import annotations
 
@@ -49,7 +50,8 @@ def strictest(links: list[Link], line_speed_mps: float) -> Criteria:
 @dataclass(frozen=True)
 class RoutePlan:
     """From rest at ``x0`` on a route's first link to rest at ``x1`` on its last: the plan's
-    time at each grid distance and its speed on a uniform time grid."""
+    time at each grid distance (every ``step_m``; finer near both rests, where speed is
+    low) and its speed every :data:`TABLE_DT_S`."""
 
     distance_m: float
     step_m: float
@@ -59,38 +61,6 @@ class RoutePlan:
     #: the time at every :data:`END_STEP_M` over the first and the last :data:`END_M`
     t_leaving: Array
     t_arriving: Array
-
-    def time_at(self, d: float) -> float:
-        """When the plan passes ``d`` (``0 ≤ d ≤ distance_m``)."""
-        table, step, d0 = self.t_at_d, self.step_m, 0.0
-        if d < END_M:
-            table, step = self.t_leaving, END_STEP_M
-        elif d > self.distance_m - END_M:
-            table, step, d0 = self.t_arriving, END_STEP_M, self.distance_m - END_M
-        u = (d - d0) / step
-        k = max(min(int(u), len(table) - 2), 0)
-        f = u - k
-        return float(table[k] * (1.0 - f) + table[k + 1] * f)
-
-    def speed_at_time(self, t: float) -> float:
-        u = t / TABLE_DT_S
-        k = int(u)
-        if k >= len(self.v_at_t) - 1:
-            return 0.0
-        f = u - k
-        return float(self.v_at_t[k] * (1.0 - f) + self.v_at_t[k + 1] * f)
-
-    def accel(self, ran_m: float, behind_m: float, v: float, dt: float) -> float:
-        """The acceleration that brings speed ``v`` to the plan's one step after it passes
-        where the vehicle is, for a vehicle that has run ``ran_m`` from a start
-        ``behind_m`` behind the plan's (a berth further back in the platform): the smaller
-        of the plan at ``ran_m`` and at ``ran_m − behind_m`` (where the track is), where
-        inside the plan; ``inf`` if neither is."""
-        best = math.inf
-        for d in (ran_m, ran_m - behind_m) if behind_m > 0.0 else (ran_m,):
-            if 0.0 <= d <= self.distance_m:
-                best = min(best, (self.speed_at_time(self.time_at(d) + dt) - v) / dt)
-        return best
 
 
 def plan_route(

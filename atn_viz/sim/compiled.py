@@ -108,6 +108,10 @@ def _compile(func: Callable[..., Any]) -> Any:
     return compiled
 
 
+#: for other modules' plain-Python kernels (atn_viz/network/motion.py): compiled the same way
+compile_shared = _compile
+
+
 for _f in (
     frames.dot,
     frames.cross,
