@@ -900,7 +900,7 @@ def _operate(args: argparse.Namespace) -> int:
     if recorder is not None:
         from atn_viz.network.recording import write_operate_recording
 
-        _write(args.rrd, lambda p: write_operate_recording(recorder, out, p), inputs, "--rrd")
+        _write(args.rrd, lambda p: write_operate_recording(recorder, out, p, log), inputs, "--rrd")
         print(f"wrote {args.rrd}", file=sys.stderr)
     if args.csv is not None:
         from atn_viz.network.operate import write_trips_csv

@@ -232,6 +232,7 @@ def test_the_recording_shows_the_network_vehicles_queues_and_flows(tmp_path, cap
     assert {f"/world/network/{n}" for n in load_network(DEMO).links} <= entities
     assert "/plots/stations/North_Gate/waiting" in entities
     assert "/plots/links/loop_1/vehicles_per_hour" in entities
+    assert "/plots/comfort/n_mv" in entities  # each completed trip's comfort
     rerun = shutil.which("rerun")
     assert rerun is not None
     proc = subprocess.run([rerun, "rrd", "verify", str(path)], capture_output=True, text=True)

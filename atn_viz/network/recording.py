@@ -40,9 +40,16 @@ class Recorder:
             self.waiting[s].append(sum(1 for _ in queue))
 
 
-def write_operate_recording(rec: Recorder, out: dict[str, Any], path: Path) -> None:
+#: the trips' comfort indices the recording plots, one point a trip when it is set down
+PLOTTED_COMFORT = ("n_mv", "awd_x_mps2", "p_ct_standing_pct")
+
+
+def write_operate_recording(
+    rec: Recorder, out: dict[str, Any], path: Path, trips: list[dict[str, Any]] | None = None
+) -> None:
     """Write the run's ``.rrd``: the links as lines, stations as labelled points, vehicles
-    (blue empty, orange carrying) on the ``sim_time`` timeline, queues and flows as plots."""
+    (blue empty, orange carrying) on the ``sim_time`` timeline, queues and flows as plots,
+    and each completed trip's comfort (``trips``: the trip log) when it is set down."""
     import rerun as rr
     import rerun.blueprint as rrb
 
@@ -100,12 +107,20 @@ def write_operate_recording(rec: Recorder, out: dict[str, Any], path: Path) -> N
                 [rr.TimeColumn(TIMELINE, duration=T)],
                 rr.Scalars.columns(scalars=(entered - back) * 3600.0 / span),
             )
+    done = sorted((r for r in trips or () if r.get("n_mv") is not None), key=_dropoff)
+    for key in PLOTTED_COMFORT if done else ():
+        path_ = f"plots/comfort/{key}"
+        stream.log(path_, rr.SeriesPoints(markers="circle", marker_sizes=3.0), static=True)
+        stream.send_columns(
+            path_,
+            [rr.TimeColumn(TIMELINE, duration=np.array([_dropoff(r) for r in done]))],
+            rr.Scalars.columns(scalars=np.array([r[key] for r in done], dtype=float)),
+        )
     lines = ["| metric | value |", "|---|---|"]
-    for key, value in out.items():
-        if key != "links":
-            lines.append(
-                f"| {key} | {value:.4g} |" if isinstance(value, float) else f"| {key} | {value} |"
-            )
+    for key, value in _flat(out):
+        lines.append(
+            f"| {key} | {value:.4g} |" if isinstance(value, float) else f"| {key} | {value} |"
+        )
     stream.log(
         "run/metrics",
         rr.TextDocument("\n".join(lines), media_type=rr.MediaType.MARKDOWN),
@@ -117,6 +132,7 @@ def write_operate_recording(rec: Recorder, out: dict[str, Any], path: Path) -> N
             rrb.Vertical(
                 rrb.TimeSeriesView(origin="plots/stations", name="waiting passengers"),
                 rrb.TimeSeriesView(origin="plots/links", name="link flows [veh/h]"),
+                rrb.TimeSeriesView(origin="plots/comfort", name="each trip's comfort"),
                 rrb.TextDocumentView(origin="run/metrics", name="metrics"),
             ),
             column_shares=[3, 2],
@@ -124,6 +140,29 @@ def write_operate_recording(rec: Recorder, out: dict[str, Any], path: Path) -> N
     )
     stream.save(str(path), default_blueprint=blueprint)
     stream.flush()
+
+
+def _dropoff(trip: dict[str, Any]) -> float:
+    return float(trip["dropoff_s"])
+
+
+def _flat(out: dict[str, Any]) -> list[tuple[str, Any]]:
+    """The run's metrics as ``key, value`` rows: the comfort summary's as ``comfort.KEY``
+    (its mean, 95th percentile and worst), the per-link and per-merge tables left out."""
+    rows: list[tuple[str, Any]] = []
+    for key, value in out.items():
+        if key in ("links", "merges"):
+            continue
+        if key == "comfort":
+            for k, v in value.items():
+                if isinstance(v, dict):
+                    spread = " / ".join(f"{v[s]:.3g}" for s in ("mean", "p95", "max"))
+                    rows.append((f"comfort.{k} (mean / p95 / max)", spread))
+                else:
+                    rows.append((f"comfort.{k}", "-" if v is None else v))
+            continue
+        rows.append((key, value))
+    return rows
 
 
 def _slug(name: str) -> str:
