@@ -118,6 +118,27 @@ def test_a_lone_vehicle_runs_its_planned_profile(net):
     assert abs(log[0]["ride_s"] - log[0]["unobstructed_s"]) <= DT_S + 1e-9
 
 
+def test_without_plans_the_fleet_rides_the_envelopes_and_keeps_its_gaps(monkeypatch):
+    """Where the planner finds no profile for a route, its vehicles ride the links' speed
+    envelopes instead (the path of a vehicle waved off): the run goes on, every trip is
+    still served within the brick-wall gap, and none counts as ridden on its plan."""
+    import atn_viz.network.operate as operate_module
+    from atn_viz.errors import InputError
+
+    def refuse(*args, **kwargs):
+        raise InputError("no jerk-limited profile", key="max_jerk_mps3")
+
+    monkeypatch.setattr(operate_module, "plan_route", refuse)
+    fresh = load_network(DEMO)  # no plans kept from other tests
+    names = list(fresh.stations)
+    trips = [(names[k % 4], names[(k + 1) % 4], 20.0 * k) for k in range(12)]
+    out = operate(fresh, Operation.of(fresh, 6, 900.0), trips)
+    assert out["trips_completed"] == 12
+    assert out["trips_on_plan"] == 0 and out["trip_time_ratio_mean"] is None
+    assert out["min_gap_ratio"] >= 1.0
+    assert out["comfort"]["trips_scored"] == 12
+
+
 def test_a_route_is_planned_as_the_planner_plans_its_guideway(net):
     """The loop's links are stretches of one guideway: the plan along them, link after
     link, is the planner's own on that guideway (docs/planning.md)."""

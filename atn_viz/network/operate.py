@@ -203,14 +203,19 @@ class Fleet:
         return float(e[k])
 
     # -- planned profiles ---------------------------------------------------------------
-    def plan(self, route: list[int], x0: float, x1: float) -> RoutePlan:
+    def plan(self, route: list[int], x0: float, x1: float) -> RoutePlan | None:
         """The planned profile from rest at ``x0`` on the route's first link to rest at
-        ``x1`` on its last (kept with the network: every run on it reuses it)."""
+        ``x1`` on its last (kept with the network: every run on it reuses it); ``None``
+        where the planner finds none (a run too short to start and stop within the jerk
+        limit): a vehicle rides the envelope there."""
         key = (tuple(route), round(x0, 6), round(x1, 6), self.criteria)
         cache = self.net.plans
         if key not in cache:
             links = [self.net.links[self.names[i]] for i in route]
-            cache[key] = plan_route(links, x0, x1, self.criteria, PLAN_STEP_M)
+            try:
+                cache[key] = plan_route(links, x0, x1, self.criteria, PLAN_STEP_M)
+            except InputError:
+                cache[key] = None
         return cache[key]
 
     # -- routes -------------------------------------------------------------------------
@@ -395,7 +400,7 @@ def operate(
         del samples.rows[k]  # still riding at the end: not a whole trip
     scores = trip_comfort(net, fleet.names, samples)
     waits = [d.pickup_s - d.request_s for d in demand if d.pickup_s is not None]
-    unobstructed = {}
+    unobstructed: dict[tuple[str, str], float | None] = {}
     ratios = []
     for d in completed:
         key = (d.origin, d.destination)
@@ -403,7 +408,9 @@ def operate(
             unobstructed[key] = lone_ride_time(fleet, *key)
         assert d.pickup_s is not None and d.dropoff_s is not None
         dwell = fleet.stations[d.origin].dwell_s  # boarding: the lone ride starts after it
-        ratios.append((d.dropoff_s - d.pickup_s - dwell) / unobstructed[key])
+        alone = unobstructed[key]
+        if alone is not None:
+            ratios.append((d.dropoff_s - d.pickup_s - dwell) / alone)
     if trip_log is not None:
         for n, d in enumerate(demand[:next_trip]):
             key = (d.origin, d.destination)
@@ -488,12 +495,13 @@ def _place(fleet: Fleet, op: Operation) -> list[Vehicle]:
     return vs
 
 
-def lone_ride_time(fleet: Fleet, origin: str, destination: str) -> float:
+def lone_ride_time(fleet: Fleet, origin: str, destination: str) -> float | None:
     """The unobstructed ride: the planned profile from rest at the origin's berth to rest
-    at the destination's, along the fleet's route."""
+    at the destination's, along the fleet's route (``None`` if it has none)."""
     a, b = fleet.stations[origin], fleet.stations[destination]
     route = _route_via(fleet, fleet.index[a.link], fleet.index[b.link])
-    return fleet.plan(route, a.position_m, b.position_m).trip_time_s
+    plan = fleet.plan(route, a.position_m, b.position_m)
+    return None if plan is None else plan.trip_time_s
 
 
 class _Kernel:
