@@ -48,6 +48,7 @@ def trip_comfort(net: Network, names: list[str], samples: TripSamples) -> dict[i
     """:data:`TRIP_INDICES` of every sampled trip (``None`` where a trip is too short)."""
     from atn_viz.dynamics.general import cabin_kinematics
     from atn_viz.geometry.comfort import apparent_gravity
+    from atn_viz.geometry.frames import dot
     from atn_viz.planning.ride import ride_vehicle
     from atn_viz.sim.ride_comfort import indices
 
@@ -84,16 +85,12 @@ def trip_comfort(net: Network, names: list[str], samples: TripSamples) -> dict[i
         kin = cabin_kinematics(rows, kk, dkk, v, np.cos(q), np.sin(q), q_dot, l_c)
         a_C = [a * kin.P[i] + q_dd * l_c * kin.Ay[i] + kin.a_C0[i] for i in range(3)]
         f = (a_C[0], a_C[1], a_C[2] + g)  # a_C − g_vec
-
-        def along(axis: Any, f: Any = f) -> Array:
-            return np.asarray(f[0] * axis[0] + f[1] * axis[1] + f[2] * axis[2], dtype=float)
-
         roll = q_dot + v * kk[0]
         scored, _ = indices(
             t,
-            along(rows[0]),
-            along(kin.Ay),
-            along(kin.Az),
+            dot(f, rows[0]),
+            dot(f, kin.Ay),
+            dot(f, kin.Az),
             roll,
             _transitions(t, np.abs(dkk[2]) > 1e-9),
         )
