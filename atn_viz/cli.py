@@ -894,6 +894,15 @@ def _operate(args: argparse.Namespace) -> int:
                 listener(t, vs, waiting)
 
     engine = _fleet_engine(args)
+    if engine == "compiled":
+        from atn_viz.network import motion
+
+        if not motion.is_cached():
+            print(
+                "compiling the fleet's motion loop for this machine (once, ~5 s; cached after)…",
+                file=sys.stderr,
+                flush=True,
+            )
     out = operate(net, op, trips, _progress_printer(), on_step=on_step, trip_log=log, engine=engine)
     if tracks is not None:
         out["ride"] = _ride_trip(net, tracks, log, args, inputs)

@@ -13,6 +13,7 @@ same run to the last bit (tests/test_operate.py).
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -266,6 +267,15 @@ def compiled_step() -> Any:
             compile_shared(f)
         _COMPILED.append(compile_shared(fleet_step))
     return _COMPILED[0]
+
+
+def is_cached() -> bool:
+    """Whether this machine has the compiled motion loop on disk already."""
+    try:
+        folder = Path(compiled_step()._cache._cache_path)
+    except AttributeError:  # a numba without this internal: assume so, say nothing
+        return True
+    return any(folder.glob("motion.fleet_step-*.nbi"))
 
 
 def params_of(op: Any, dt: float, lookahead_m: float, envelope_step_m: float) -> Array:
