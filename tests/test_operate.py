@@ -159,8 +159,10 @@ def test_a_route_is_planned_as_the_planner_plans_its_guideway(net):
 
 def test_every_trip_is_scored_for_comfort_and_agrees_with_its_full_dynamics_ride(tmp_path):
     """Each completed trip's ISO 2631 / EN 12299 indices (the cabin on its tilt setpoint)
-    against the same trip ridden by the full model: the fore-and-aft and vertical ones,
-    which the template's lateral gust leaves alone, agree within 10 %."""
+    against the same trip ridden by the full model on the route it rode: the fore-and-aft
+    and vertical ones agree within 10 % (the lateral ones, where the full model's gust and
+    tilt lag add sway, are not compared), and the full ride's tilt keeps near its setpoint
+    (a kink in the ridden route, as a link's first metres left out, throws it off)."""
     from atn_viz.network.ride import Tracks, ride_trip
 
     net = load_network(DEMO)
@@ -173,10 +175,12 @@ def test_every_trip_is_scored_for_comfort_and_agrees_with_its_full_dynamics_ride
     for row in log:
         assert all(row[k] is not None and row[k] >= 0.0 for k in TRIP_INDICES)
     assert out["comfort"]["n_mv"]["max"] == max(r["n_mv"] for r in log)
-    ride, _ = ride_trip(net, tracks, log[0], net.stations[log[0]["origin"]].dwell_s)
-    iso = ride.metrics["comfort"]["iso2631"]
-    for key in ("awd_x_mps2", "awk_z_mps2", "msdv_z_mps1_5"):
-        assert log[0][key] == pytest.approx(iso[key], rel=0.1), key
+    for row in log:
+        ride, _ = ride_trip(net, tracks, row, net.stations[row["origin"]].dwell_s)
+        assert np.max(np.abs(ride.series["tilt_error_rad"])) < 0.1
+        iso = ride.metrics["comfort"]["iso2631"]
+        for key in ("awd_x_mps2", "awk_z_mps2", "msdv_z_mps1_5"):
+            assert row[key] == pytest.approx(iso[key], rel=0.1), key
 
 
 def test_operate_json_and_csv(tmp_path, capsys):

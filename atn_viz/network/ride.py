@@ -58,10 +58,10 @@ def ride_trip(
         if pieces and pieces[-1][0] == name:
             pieces[-1] = (name, pieces[-1][1], x)
         else:
-            if pieces:  # the previous link was ridden to its end
+            if pieces:  # the previous link was ridden to its end, this one from its start
                 prev = pieces[-1]
                 pieces[-1] = (prev[0], prev[1], net.links[prev[0]].length_m)
-            pieces.append((name, x, x))
+            pieces.append((name, 0.0 if pieces else x, x))
     points: list[Array] = []
     dist: list[Array] = []
     offset = 0.0
