@@ -667,7 +667,7 @@ class EditorApp:
 
     def ride_plan(self, wait: bool = False) -> None:
         """Simulate the plan (docs/planning.md, "Ride it") and play it back."""
-        from atn_viz.planning.ride import ride_scenario
+        from atn_viz.sim.ride import ride_scenario
 
         if (self.plan is None or self._plan_version != self.state.version) and not self.replan():
             return

@@ -1,11 +1,9 @@
-"""Where the shipped files and the editor app live: inside the installed package, or in the
-checkout (a wheel carries ``guideways/``, ``scenarios/`` and ``apps/`` under ``atn_viz``)."""
+"""Where the shipped files live: inside the installed package, or in the checkout (a wheel
+carries ``guideways/`` and ``scenarios/`` under ``atn_viz``)."""
 
 from __future__ import annotations
 
-import importlib
 from pathlib import Path
-from types import ModuleType
 
 DEFAULT_GUIDEWAY = "demo_loop.toml"
 DEFAULT_SCENARIO = "demo_controlled.toml"
@@ -35,14 +33,3 @@ def default_guideway() -> Path:
 def default_scenario() -> Path:
     """The embedded default run: the controlled trip on the demo loop."""
     return scenarios_dir() / DEFAULT_SCENARIO
-
-
-def editor_app() -> ModuleType:
-    """The viser editor, ``apps/editor.py``: ``atn_viz._apps.editor`` in a wheel, else the
-    checkout's ``apps.editor``."""
-    try:
-        return importlib.import_module("atn_viz._apps.editor")
-    except ModuleNotFoundError as exc:
-        if exc.name not in ("atn_viz._apps", "atn_viz._apps.editor"):
-            raise
-    return importlib.import_module("apps.editor")

@@ -239,18 +239,44 @@ def test_without_numba_the_reference_runs(monkeypatch):
 def test_the_cache_folder_follows_the_sources(tmp_path, monkeypatch):
     """An edited equation gets a new cache folder, so stale machine code is never loaded."""
     monkeypatch.setenv("ATN_VIZ_CACHE_DIR", str(tmp_path))
-    first = compiled._cache_dir()
+    from atn_viz import jit
+
+    first = jit.cache_dir()
     assert first.parent == tmp_path / "numba"
     import atn_viz.dynamics.general as general
 
     edited = tmp_path / "general.py"
     edited.write_text(Path(general.__file__).read_text() + "\n# edited\n")
     monkeypatch.setattr(general, "__file__", str(edited))
-    assert compiled._cache_dir() != first
+    assert jit.cache_dir() != first
     for i in range(6):  # and old versions are cleared away
         edited.write_text(edited.read_text() + f"# {i}\n")
-        compiled._cache_dir()
-    assert len(list((tmp_path / "numba").iterdir())) == compiled._KEEP
+        jit.cache_dir()
+    assert len(list((tmp_path / "numba").iterdir())) == jit._KEEP
+
+
+def test_every_compiled_module_keys_the_cache():
+    """numba freezes a module's constants into the machine code it caches: every module
+    with a compiled function must be in the cache key, or an edit runs the old code."""
+    import inspect
+
+    from atn_viz import jit
+    from atn_viz.network import motion
+    from atn_viz.planning import kernel  # noqa: F401
+
+    motion.compiled_step()
+    modules = {inspect.getmodule(d.py_func).__name__ for d in jit.compiled.values()}
+    modules |= {d.py_func.__module__ for d in jit.compiled.values()}
+    assert len(jit.compiled) > 30
+    assert modules - set(jit.SOURCES) == set()
+    # and every module that compiles (imports the helpers) is listed too
+    package = Path(jit.__file__).parent
+    compiling = {
+        "atn_viz." + ".".join(f.relative_to(package).with_suffix("").parts)
+        for f in package.rglob("*.py")
+        if "from atn_viz.jit import" in f.read_text()
+    }
+    assert compiling - set(jit.SOURCES) == set()
 
 
 def test_cli_engine_option(capsys, tmp_path):

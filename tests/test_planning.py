@@ -132,7 +132,7 @@ def test_stops_dwell_and_legs():
 
 @pytest.mark.parametrize("name", ["demo_loop", "s_curve"])
 def test_the_ride_keeps_every_planned_limit_within_5_percent(plans, name):
-    from atn_viz.planning.ride import ride, ride_ratios
+    from atn_viz.sim.ride import ride, ride_ratios
 
     result, scenario = ride(plans[name])
     assert not result.failed, result.end_reason

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from atn_viz.errors import InputError
 from atn_viz.io.fields import Fields
 
 #: the columns of a capacity sweep's rows
@@ -232,8 +231,3 @@ def plot_capacity(rows: list[dict[str, Any]], path: Path, title: str) -> None:
     fig.tight_layout()
     fig.savefig(Path(path), format="png")
     plt.close(fig)
-
-
-def check_network_sweep_options(resume: bool) -> None:
-    if resume:
-        raise InputError("a network's capacity sweep cannot resume (it reruns)", key="--resume")

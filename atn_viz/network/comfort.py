@@ -49,7 +49,7 @@ def trip_comfort(net: Network, names: list[str], samples: TripSamples) -> dict[i
     from atn_viz.dynamics.general import cabin_kinematics
     from atn_viz.geometry.comfort import apparent_gravity
     from atn_viz.geometry.frames import dot
-    from atn_viz.planning.ride import ride_vehicle
+    from atn_viz.sim.ride import ride_vehicle
     from atn_viz.sim.ride_comfort import indices
 
     trips = [k for k, r in samples.rows.items() if len(r) >= MIN_SAMPLES]

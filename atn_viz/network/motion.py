@@ -6,7 +6,7 @@ atn_viz/network/operate.py worked out) and, for every vehicle that moves, finds 
 along its route, the acceleration its plan (or envelope) asks for, caps it by the
 brick-wall and comfortable gaps, and moves it. The functions here are plain Python (the
 reference engine runs them so); :func:`compiled_step` is the same code compiled by numba
-the way the simulator's shared equations are (atn_viz/sim/compiled.py), and both give the
+the way the simulator's shared equations are (atn_viz/jit.py), and both give the
 same run to the last bit (tests/test_operate.py).
 """
 
@@ -261,7 +261,7 @@ def compiled_step() -> Any:
     """:func:`fleet_step` and its helpers compiled (once a process; numba's cache keeps
     them on disk)."""
     if not _COMPILED:
-        from atn_viz.sim.compiled import compile_shared
+        from atn_viz.jit import compile_shared
 
         for f in (plan_table, plan_accel, safe_accel):
             compile_shared(f)

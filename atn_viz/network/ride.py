@@ -40,8 +40,8 @@ def ride_trip(
     from atn_viz.control.settings import PlannedProfile
     from atn_viz.geometry.guideway import Guideway, TableLayout
     from atn_viz.geometry.point_table import PointSpline
-    from atn_viz.planning.ride import ride_scenario_for
     from atn_viz.planning.speed import integrate_jerk_linear
+    from atn_viz.sim.ride import ride_scenario_for
 
     if trip.get("dropoff_s") is None:
         raise InputError("that trip was not completed within the run", key="--ride")

@@ -165,8 +165,6 @@ def advise(
     as a dictionary: with it, a PI layout's suggestions are laid out and timed."""
     c = guideway.criteria if isinstance(guideway.criteria, Criteria) else Criteria()
     V = float(speed if speed is not None else c.line_speed_mps)
-    if not (math.isfinite(V) and 0.0 < V <= 1000.0):
-        raise InputError(f"must be a speed > 0, got {V:g}", key="--speed")
     base = _bound_time(guideway, c)
     rows = []
     for curve in curves_of(guideway):

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from atn_viz.sim.compiled import _jit
+from atn_viz.jit import jit
 
 Array = NDArray[np.float64]
 
@@ -60,13 +60,13 @@ LIMITS = (
 CEILINGS = ("line_speed", "tilt", "lateral_accel", "vertical_accel", "lateral_jerk", "roll_rate")
 
 
-@_jit
+@jit
 def apparent(C: Array, i: int, x: float, g: float) -> tuple[float, float]:
     """``f_y, f_z`` at station ``i`` and ``x = v²``."""
     return x * C[i, 0] + g * C[i, 4], -x * C[i, 1] + g * C[i, 5]
 
 
-@_jit
+@jit
 def roll_terms(C: Array, i: int, x: float, g: float) -> tuple[float, float, float, float]:
     """``A(x), dA/dx, B, |f|²`` of the roll rate ``v (A + 2aB) / |f|²``."""
     kz, ky, dkz, dky = C[i, 0], C[i, 1], C[i, 2], C[i, 3]
@@ -78,7 +78,7 @@ def roll_terms(C: Array, i: int, x: float, g: float) -> tuple[float, float, floa
     return A, dA, -(kz * fz + ky * fy), fy * fy + fz * fz
 
 
-@_jit
+@jit
 def _narrow(c0: float, c1: float, r: float, lo: float, hi: float) -> tuple[float, float]:
     """``[lo, hi]`` narrowed to the ``a`` with ``|c0 + c1 a| ≤ r``."""
     if c1 == 0.0:
@@ -89,7 +89,7 @@ def _narrow(c0: float, c1: float, r: float, lo: float, hi: float) -> tuple[float
     return max(lo, min(a1, a2)), min(hi, max(a1, a2))
 
 
-@_jit
+@jit
 def accel_interval(C: Array, i: int, x: float, L: Array) -> tuple[float, float]:
     """The accelerations that keep lateral jerk and roll rate within limits at ``x``."""
     lo, hi = -L[7], L[6]
@@ -101,7 +101,7 @@ def accel_interval(C: Array, i: int, x: float, L: Array) -> tuple[float, float]:
     return _narrow(A, 2.0 * B, L[4] * f2 / v, lo, hi)
 
 
-@_jit
+@jit
 def speed_ratios(C: Array, i: int, x: float, L: Array, out: Array) -> None:
     """The limits that depend on speed alone, as value / limit: line speed, tilt, lateral
     specific force in the tilted cabin (tilt clamped), vertical acceleration."""
@@ -114,7 +114,7 @@ def speed_ratios(C: Array, i: int, x: float, L: Array, out: Array) -> None:
     out[3] = x * abs(C[i, 1]) / L[5]
 
 
-@_jit
+@jit
 def feasible(C: Array, i: int, x: float, L: Array, out: Array, coupled: bool) -> bool:
     """Whether some acceleration keeps every limit at ``x`` (``coupled``: lateral jerk and
     roll rate too, at their best acceleration; else at ``a = 0``, the constant-speed ceiling)."""
@@ -128,7 +128,7 @@ def feasible(C: Array, i: int, x: float, L: Array, out: Array, coupled: bool) ->
     return True
 
 
-@_jit
+@jit
 def ceiling(C: Array, L: Array, which: int, scan: int, iterations: int) -> Array:
     """The largest ``x`` at each station below which every ``x`` is feasible.
 
@@ -159,7 +159,7 @@ def ceiling(C: Array, L: Array, which: int, scan: int, iterations: int) -> Array
     return out
 
 
-@_jit
+@jit
 def _feasible_one(C: Array, i: int, x: float, L: Array, r: Array, which: int) -> bool:
     if which < 0:
         return feasible(C, i, x, L, r, True)
@@ -173,7 +173,7 @@ def _feasible_one(C: Array, i: int, x: float, L: Array, r: Array, which: int) ->
     return v * abs(A) <= L[4] * f2
 
 
-@_jit
+@jit
 def forward_backward(C: Array, L: Array, x_max: Array, h: float) -> Array:
     """The fastest ``x`` under ``x_max`` from rest to rest with the accelerations
     :func:`accel_interval` allows (no jerk limit): the forward pass accelerates as hard as
@@ -192,7 +192,7 @@ def forward_backward(C: Array, L: Array, x_max: Array, h: float) -> Array:
     return fwd
 
 
-@_jit
+@jit
 def ratios(C: Array, L: Array, x: Array, a: Array, j: Array) -> Array:
     """Every limit of :data:`LIMITS` as value / limit at each station, for ``x = v²``,
     acceleration ``a`` and jerk ``j`` there: a plan is within its limits where all are ≤ 1."""
@@ -214,7 +214,7 @@ def ratios(C: Array, L: Array, x: Array, a: Array, j: Array) -> Array:
     return out
 
 
-@_jit
+@jit
 def roll_linear(C: Array, L: Array, x: Array) -> tuple[Array, Array, Array, Array]:
     """``A, dA/dx, B, |f|²`` at every station (the planner's linear programme)."""
     n = C.shape[0]

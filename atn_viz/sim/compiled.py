@@ -12,105 +12,33 @@ error norm, dense output and event location, ported line by line (``scipy.integr
 compiled run takes ``solve_ivp``'s steps until rounding in the error estimate moves them
 (by parts in a million), and agrees with it to the tolerance.
 
-Compiled code is cached on disk (``ATN_VIZ_CACHE_DIR``, default ``~/.cache/atn-viz``) in a
-folder named by a hash of the sources it is compiled from, so an edited equation is never
-served stale. The first compilation on a machine takes tens of seconds; loading the cache
-well under one (see :func:`~atn_viz.sim.runner.warm_up_compiled`).
+Compiled code is cached on disk by :mod:`atn_viz.jit`, in a folder named by a hash of the
+sources it is compiled from, so an edited equation is never served stale. The first
+compilation on a machine takes tens of seconds; loading the cache well under one (see
+:func:`~atn_viz.sim.runner.warm_up_compiled`).
 """
 
 from __future__ import annotations
 
-import hashlib
 import math
-import os
-import shutil
-import sys
-import types
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-Array = NDArray[np.float64]
-
-#: the modules whose functions are compiled; their source names the cache folder
-_SOURCES = (
-    "atn_viz.geometry.frames",
-    "atn_viz.geometry.track",
-    "atn_viz.geometry.stations",
-    "atn_viz.dynamics.forces",
-    "atn_viz.dynamics.general",
-    "atn_viz.dynamics.planar",
-    "atn_viz.geometry.comfort",
-    "atn_viz.control.profile",
-    "atn_viz.control.feedback",
-    "atn_viz.sim.codes",
-    "atn_viz.sim.compiled",
-)
-
-
-#: compiled versions kept on disk
-_KEEP = 4
-
-
-def _cache_dir() -> Path:
-    import numba
-
-    digest = hashlib.sha256(numba.__version__.encode())
-    for name in _SOURCES:
-        module = sys.modules.get(name) or __import__(name, fromlist=["_"])
-        digest.update(Path(module.__file__ or "").read_bytes())
-    root = os.environ.get("ATN_VIZ_CACHE_DIR") or Path.home() / ".cache" / "atn-viz"
-    folder = Path(root) / "numba" / digest.hexdigest()[:16]
-    if not folder.exists():  # a new source version: keep the few most recent others (~2 MB each)
-        try:
-            folder.mkdir(parents=True)
-            others = [f for f in folder.parent.iterdir() if f != folder]
-            others.sort(key=lambda f: f.stat().st_mtime)
-            for old in others[: max(0, len(others) - (_KEEP - 1))]:
-                shutil.rmtree(old, ignore_errors=True)
-        except OSError:
-            pass  # numba falls back to compiling in memory
-    return folder
-
-
-def _configure_numba() -> Any:
-    import numba
-
-    if "NUMBA_CACHE_DIR" not in os.environ:
-        numba.config.CACHE_DIR = str(_cache_dir())  # type: ignore[attr-defined]
-    return numba
-
-
-numba = _configure_numba()
-_jit = numba.njit(cache=True, error_model="numpy")
-
 # -- the shared equations, compiled from their own code ---------------------------------
-from atn_viz.control import feedback, profile  # noqa: E402
-from atn_viz.dynamics import forces, general, planar  # noqa: E402
-from atn_viz.geometry import comfort, frames, stations, track  # noqa: E402
+from atn_viz.control import feedback, profile
+from atn_viz.dynamics import forces, general, planar
+from atn_viz.geometry import comfort, frames, stations, track
+from atn_viz.jit import compile_shared as _compile
+from atn_viz.jit import compiled as _compiled
+from atn_viz.jit import jit as _jit
 
 # what :func:`integrate` stopped on, and on which event: the runner's codes
-from atn_viz.sim.codes import DIVERGED, EVENT, FAILED, FINISHED, UPPER  # noqa: E402
+from atn_viz.sim.codes import DIVERGED, EVENT, FAILED, FINISHED, UPPER
 
-_compiled: dict[str, Any] = {}
-
-
-def _compile(func: Callable[..., Any]) -> Any:
-    """``func`` compiled, its calls to helpers already compiled resolved to those."""
-    namespace = dict(func.__globals__)
-    namespace.update(_compiled)
-    clone = types.FunctionType(func.__code__, namespace, func.__name__, func.__defaults__)
-    clone.__qualname__, clone.__module__ = func.__qualname__, func.__module__
-    _compiled[func.__name__] = compiled = _jit(clone)
-    return compiled
-
-
-#: for other modules' plain-Python kernels (atn_viz/network/motion.py): compiled the same way
-compile_shared = _compile
-
+Array = NDArray[np.float64]
 
 for _f in (
     frames.dot,

@@ -1,5 +1,5 @@
-"""Riding a plan: the controlled vehicle on the planned profile, and how close the ride
-keeps to the planned limits (docs/planning.md, "Ride it")."""
+"""Riding a plan: the controlled vehicle on the planned profile (a reference, as the control
+profile is), and how close the ride keeps to the planned limits (docs/planning.md, "Ride it")."""
 
 from __future__ import annotations
 

@@ -1,0 +1,107 @@
+"""numba, configured once for every layer that compiles (the simulator, the speed planner,
+the fleet's motion loop): the on-disk cache and the two ways code is compiled.
+
+Compiled code is cached on disk (``ATN_VIZ_CACHE_DIR``, default ``~/.cache/atn-viz``) in a
+folder named by a hash of the sources in :data:`SOURCES`, so an edited equation (numba
+freezes module constants too) is never served stale: every module that has a function
+compiled, directly (:data:`jit`) or from its plain-Python code (:func:`compile_shared`),
+is listed there, and a test checks it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import shutil
+import sys
+import types
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+#: the modules whose functions are compiled; their source names the cache folder
+SOURCES = (
+    "atn_viz.jit",
+    "atn_viz.geometry.frames",
+    "atn_viz.geometry.track",
+    "atn_viz.geometry.stations",
+    "atn_viz.geometry.comfort",
+    "atn_viz.dynamics.forces",
+    "atn_viz.dynamics.general",
+    "atn_viz.dynamics.planar",
+    "atn_viz.control.profile",
+    "atn_viz.control.feedback",
+    "atn_viz.planning.kernel",
+    "atn_viz.sim.codes",
+    "atn_viz.sim.compiled",
+    "atn_viz.network.motion",
+    "atn_viz.network.plans",
+)
+
+#: compiled versions kept on disk
+_KEEP = 4
+
+
+def source_digest() -> str:
+    """A hash of numba's version and of every module in :data:`SOURCES` (their files are
+    read, not imported: the modules import this one)."""
+    import numba
+
+    digest = hashlib.sha256(numba.__version__.encode())
+    for name in SOURCES:
+        module = sys.modules.get(name)
+        spec = None if module is not None else importlib.util.find_spec(name)
+        where = module.__file__ if module is not None else (spec.origin if spec else None)
+        digest.update(Path(where or "").read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def cache_dir() -> Path:
+    """This source version's cache folder; the few most recent others are kept (~2 MB each)."""
+    root = os.environ.get("ATN_VIZ_CACHE_DIR") or Path.home() / ".cache" / "atn-viz"
+    folder = Path(root) / "numba" / source_digest()
+    if not folder.exists():
+        try:
+            folder.mkdir(parents=True)
+            others = [f for f in folder.parent.iterdir() if f != folder]
+            others.sort(key=lambda f: f.stat().st_mtime)
+            for old in others[: max(0, len(others) - (_KEEP - 1))]:
+                shutil.rmtree(old, ignore_errors=True)
+        except OSError:
+            pass  # numba falls back to compiling in memory
+    return folder
+
+
+def _configure_numba() -> Any:
+    import numba
+
+    if "NUMBA_CACHE_DIR" not in os.environ:
+        numba.config.CACHE_DIR = str(cache_dir())  # type: ignore[attr-defined]
+    return numba
+
+
+numba = _configure_numba()
+_njit = numba.njit(cache=True, error_model="numpy")
+
+#: every function compiled in this process, by name (helpers resolve to these)
+compiled: dict[str, Any] = {}
+
+
+def jit(func: Callable[..., Any]) -> Any:
+    """``func`` compiled by numba (cached on disk), as a decorator."""
+    dispatcher = _njit(func)
+    compiled.setdefault(func.__name__, dispatcher)
+    return dispatcher
+
+
+def compile_shared(func: Callable[..., Any]) -> Any:
+    """``func`` compiled from its own code object, its calls to helpers already compiled
+    resolved to those: the plain-Python equations the reference paths run are compiled
+    this way, not written twice."""
+    namespace = dict(func.__globals__)
+    namespace.update(compiled)
+    clone = types.FunctionType(func.__code__, namespace, func.__name__, func.__defaults__)
+    clone.__qualname__, clone.__module__ = func.__qualname__, func.__module__
+    compiled[func.__name__] = dispatcher = _njit(clone)
+    return dispatcher

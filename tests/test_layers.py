@@ -1,0 +1,141 @@
+"""The package's imports run one way (docs/architecture.md): a layer imports only layers
+below it (or its own), the library never imports the app, and no two modules import each
+other. Every import counts, at the top of a module or inside a function."""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+import atn_viz
+
+PACKAGE = Path(atn_viz.__file__).parent
+
+#: the layers from the bottom up (docs/architecture.md); a module's layer is its sub-package,
+#: or, for a module directly in atn_viz/, the entry here
+RANKS = {
+    "base": 0,
+    "geometry": 1,
+    "dynamics": 2,
+    "control": 3,
+    "io": 4,
+    "planning": 4,
+    "scenario": 4,
+    "sim": 5,
+    "network": 6,
+    "viz": 7,
+    "cli": 8,
+    "front": 8,
+}
+TOP_LEVEL = {
+    "atn_viz": "front",  # the package's own door: load_guideway
+    "atn_viz.__main__": "front",
+    "atn_viz.errors": "base",
+    "atn_viz.limits": "base",
+    "atn_viz.tolerances": "base",
+    "atn_viz.jit": "base",
+    "atn_viz.resources": "base",
+    "atn_viz.scenario": "scenario",
+}
+APPS = re.compile(r"^(atn_viz\._)?apps(\.|$)")
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for f in PACKAGE.rglob("*.py"):
+        parts = ("atn_viz", *f.relative_to(PACKAGE).with_suffix("").parts)
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        out[name] = f
+    return out
+
+
+def _layer(module: str) -> str:
+    if module in TOP_LEVEL:
+        return TOP_LEVEL[module]
+    layer = module.split(".")[1]
+    assert layer in RANKS, f"{module}: a layer docs/architecture.md does not name"
+    return layer
+
+
+def _imports(path: Path, modules: dict[str, Path]) -> set[str]:
+    """The package's modules ``path`` imports, anywhere in it."""
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names = [node.module, *(f"{node.module}.{a.name}" for a in node.names)]
+        elif isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        else:
+            continue
+        found |= {n for n in names if n in modules}
+    return found
+
+
+def _graph() -> dict[str, set[str]]:
+    modules = _modules()
+    return {
+        m: {n for n in _imports(f, modules) if n != m and not m.startswith(n + ".")}
+        for m, f in modules.items()
+    }
+
+
+def test_every_layer_imports_only_the_layers_below_it():
+    wrong = [
+        f"{m} ({_layer(m)}) imports {n} ({_layer(n)})"
+        for m, names in _graph().items()
+        for n in names
+        if RANKS[_layer(n)] > RANKS[_layer(m)]
+    ]
+    assert wrong == []
+
+
+def test_the_library_never_imports_the_app():
+    """Only the command line may start the editor in apps/ (by import or by name)."""
+    wrong = []
+    for m, f in _modules().items():
+        if _layer(m) == "cli":
+            continue
+        for node in ast.walk(ast.parse(f.read_text())):
+            names: list[str] = []
+            if isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module]
+            elif isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.Constant) and isinstance(node.value, str):
+                names = [node.value]
+            wrong += [f"{m}: {n}" for n in names if APPS.match(n)]
+    assert wrong == []
+
+
+def test_no_two_modules_import_each_other():
+    graph = _graph()
+    cycles = []
+    for start in graph:  # a short cycle through ``start`` (depth-first, bounded)
+        stack = [(start, [start])]
+        while stack:
+            node, path = stack.pop()
+            for n in graph.get(node, ()):
+                if n == start:
+                    cycles.append(" → ".join([*path, n]))
+                elif n not in path and len(path) < 6 and n > start:
+                    stack.append((n, [*path, n]))
+    assert cycles == []
+
+
+def test_the_layer_check_finds_a_wrong_import(tmp_path, monkeypatch):
+    """The checks above can fail: a geometry module importing the simulator is found."""
+    fake = tmp_path / "atn_viz"
+    (fake / "geometry").mkdir(parents=True)
+    (fake / "sim").mkdir()
+    (fake / "geometry" / "bad.py").write_text("from atn_viz.sim import runner\n")
+    (fake / "sim" / "runner.py").write_text("import apps.editor\n")
+    monkeypatch.setattr(f"{__name__}.PACKAGE", fake)
+    graph = _graph()
+    assert graph["atn_viz.geometry.bad"] == {"atn_viz.sim.runner"}
+    try:
+        test_every_layer_imports_only_the_layers_below_it()
+    except AssertionError as exc:
+        assert "atn_viz.geometry.bad (geometry) imports atn_viz.sim.runner (sim)" in str(exc)
+    else:
+        raise AssertionError("the wrong import was not found")
