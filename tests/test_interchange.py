@@ -390,3 +390,30 @@ def test_convert_prints_each_inexact_thing(tmp_path, capsys):
     assert any("bank written as cant" in line for line in inexact)
     assert out[-1].startswith(f"wrote {tmp_path / 'b.ifc'} ({len(inexact)} inexact")
     assert main(["convert", str(GUIDEWAYS / "s_curve.toml"), str(tmp_path / "x.dwg")]) == 2
+
+
+def _io_imports(module: str) -> set[str]:
+    """The ``atn_viz.io`` modules a module imports anywhere in it (function bodies too)."""
+    import ast
+
+    import atn_viz.io
+
+    path = Path(atn_viz.io.__file__).parent / f"{module}.py"
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("atn_viz.io."):
+            found.add(node.module.rsplit(".", 1)[1])  # type: ignore[union-attr]
+        elif isinstance(node, ast.Import):
+            found |= {
+                a.name.rsplit(".", 1)[1] for a in node.names if a.name.startswith("atn_viz.io.")
+            }
+    return found
+
+
+def test_reading_and_writing_import_one_way():
+    """guideway_file reads every format; interchange writes and converts on top of it."""
+    assert "guideway_file" in _io_imports("interchange")
+    for module in ("guideway_file", "alignment", "ifc", "landxml"):
+        assert "interchange" not in _io_imports(module), module
+    for module in ("alignment", "ifc", "landxml"):
+        assert "guideway_file" not in _io_imports(module), module

@@ -1,4 +1,5 @@
-"""Reading guideway TOML files (docs/formats.md, "Guideway file") into :class:`Guideway`.
+"""Reading guideway files into :class:`Guideway`: TOML (docs/formats.md, "Guideway file"),
+and one alignment of an IFC 4.3 or LandXML 1.2 file (docs/interchange.md).
 
 Every key is checked; errors name the file and the key path and exit with status 2.
 """
@@ -8,6 +9,7 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -26,6 +28,7 @@ from atn_viz.geometry.pi_layout import SPIRAL_KINDS, ControlPoint, solve_points
 from atn_viz.geometry.point_table import SPLINE_DEGREES, PointSpline
 from atn_viz.geometry.transitions import SHAPES
 from atn_viz.geometry.vertical import CURVE_KINDS, Vertex, VerticalProfile
+from atn_viz.io.alignment import AlignmentData, document_of
 from atn_viz.io.fields import Fields, read_input_text, read_toml
 
 #: a closed segment layout must meet its start this closely to be accepted
@@ -34,6 +37,8 @@ CLOSURE_INPUT_RAD = 1e-6
 #: a [[pvi]] or [[bank]] row this close to an end of the alignment is on that end
 #: (design tools round their stations; a vertex 1 mm from the end would make a wild grade)
 END_SNAP_M = 1e-3
+#: suffixes of the interchange formats (``.toml`` is atn-viz's own)
+INTERCHANGE_SUFFIXES = (".ifc", ".xml")
 
 
 def load_guideway(path: str | Path, alignment: str | None = None) -> Guideway:
@@ -46,13 +51,67 @@ def load_guideway(path: str | Path, alignment: str | None = None) -> Guideway:
         One line naming the file and the key for anything malformed or impossible.
     """
     path = Path(path)
-    if path.suffix.lower() in (".ifc", ".xml"):
-        from atn_viz.io.interchange import load_alignment
-
-        return load_alignment(path, alignment)
+    if path.suffix.lower() in INTERCHANGE_SUFFIXES:
+        document, notes = alignment_document(path, alignment)
+        guideway = guideway_from_dict(document, source=str(path), base_dir=path.parent)
+        guideway.notes = tuple(notes)
+        return guideway
     if alignment is not None:
         raise InputError("alignment names one of an IFC or LandXML file's alignments", str(path))
     return guideway_from_dict(read_toml(path), source=str(path), base_dir=path.parent)
+
+
+def read_alignments(path: Path) -> list[tuple[AlignmentData, list[str]]]:
+    """Every alignment of an ``.ifc`` or ``.xml`` file, with its reading notes."""
+    if path.suffix.lower() == ".ifc":
+        from atn_viz.io.ifc import read_ifc
+
+        return read_ifc(path)
+    from atn_viz.io.landxml import read_landxml
+
+    return read_landxml(path)
+
+
+def alignment_document(
+    path: Path, alignment: str | None = None, first: bool = False
+) -> tuple[dict[str, Any], list[str]]:
+    """One alignment of an interchange file as a guideway document, with its reading notes.
+
+    ``alignment`` names it (the only one when None); ``first`` opens the first alignment of
+    a file with several (the editor's upload, which has no ``--alignment`` to ask with) and
+    says so in a note.
+    """
+    found = read_alignments(path)
+    notes: list[str] = []
+    if first and alignment is None and len(found) > 1:
+        others = ", ".join(repr(d.name) for d, _ in found[1:6]) + (" …" if len(found) > 6 else "")
+        notes.append(
+            f"the file has {len(found)} alignments; opened {found[0][0].name!r} (also {others})"
+        )
+        alignment = found[0][0].name
+    data, reading = _pick(found, alignment, str(path))
+    return document_of(data), [*notes, *reading]
+
+
+def _pick(
+    found: list[tuple[AlignmentData, list[str]]], name: str | None, source: str
+) -> tuple[AlignmentData, list[str]]:
+    """The alignment called ``name``; the only one when ``name`` is None."""
+    names = [d.name for d, _ in found]
+    shown = ", ".join(repr(n) for n in names[:20]) + (" …" if len(names) > 20 else "")
+    if name is None:
+        if len(found) == 1:
+            return found[0]
+        raise InputError(
+            f"the file has {len(found)} alignments; choose one with --alignment NAME "
+            f'(or alignment = "NAME" in a scenario): {shown}',
+            source,
+            "alignment",
+        )
+    for item in found:
+        if item[0].name == name:
+            return item
+    raise InputError(f"no alignment named {name[:80]!r}; the file has {shown}", source, "alignment")
 
 
 def guideway_from_dict(
