@@ -33,6 +33,7 @@ BAD_EXPECT = {
     "bad_rot.xml": "rot must be cw or ccw",
     "bad_unit.xml": "linearUnit 'furlong'",
     "billion_laughs.xml": "DTD or entities",
+    "cant_gap.ifc": "CantSegment 3 (#76): does not join the segment before it: gap 0.5 m along",
     "cant_too_much.xml": "more than 45°",
     "duplicate_name.xml": "two alignments are named 'A1'",
     "empty.ifc": "empty",

@@ -297,11 +297,16 @@ def _read_cant(
 
         a0 = _cant_angle(p, "Start", d, scale, source, where)
         a1 = a0 if kind == "CONSTANTCANT" else _cant_angle(p, "End", d, scale, source, where)
-        if rows and abs(rows[-1][0] - ua) <= JOIN_GAP_M:
-            if abs(rows[-1][1] - a0) > 1e-9:
-                raise InputError("the cant jumps where this segment starts", source, where)
-        else:
-            rows.append((ua, a0, "cosine"))
+        if not rows:
+            rows.append((ua, a0, "cosine"))  # the first row: the shape into it is unused
+        elif abs(ua - rows[-1][0]) > JOIN_GAP_M:
+            raise InputError(
+                f"does not join the segment before it: gap {abs(ua - rows[-1][0]):.4g} m along",
+                source,
+                where,
+            )
+        elif abs(rows[-1][1] - a0) > 1e-9:
+            raise InputError("the cant jumps where this segment starts", source, where)
         if length > 0:
             rows.append((ua + length, a1, CANT_SHAPES[kind]))
     notes = []
