@@ -15,7 +15,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import fresnel
 
 from atn_viz.errors import InputError
 from atn_viz.geometry.transitions import SPLIT_AT_HALF, shape_integral, shape_jet
@@ -241,28 +240,11 @@ class HorizontalAlignment:
 def _clothoid_offset(t: Array, th0: Array, k0: Array, c: Array) -> tuple[Array, Array]:
     """``∫_0^t exp(i θ(v)) dv`` for ``θ(v) = th0 + k0 v + c v²/2`` with ``c ≠ 0``.
 
-    Fresnel integrals (scipy's ``πτ²/2`` convention) after completing the square; where the
-    difference of Fresnel values would lose digits (tiny ``c`` far from the clothoid's
-    origin), composite Gauss–Legendre quadrature instead.
+    By quadrature (:func:`_clothoid_quadrature`): as exact as the Fresnel integrals to the
+    last digits, without their loss of digits far from the clothoid's origin, and without
+    ``scipy.special`` on every command's start-up path.
     """
-    a = np.sqrt(np.abs(c) / np.pi)
-    sgn = np.sign(c)
-    t0 = k0 / c
-    tau0, tau1 = a * t0, a * (t0 + t)
-    s0, c0 = fresnel(tau0)
-    s1, c1 = fresnel(tau1)
-    phase = th0 - 0.5 * c * t0 * t0
-    re = (c1 - c0) / a
-    im = sgn * (s1 - s0) / a
-    cp, sp = np.cos(phase), np.sin(phase)
-    dx = cp * re - sp * im
-    dy = sp * re + cp * im
-    # rounding error of the Fresnel route, in metres: ε (1 + |τ|) / a
-    risky = 1e-16 * (1.0 + np.maximum(np.abs(tau0), np.abs(tau1))) / a > 1e-11
-    if np.any(risky):
-        qx, qy = _clothoid_quadrature(t[risky], th0[risky], k0[risky], c[risky])
-        dx[risky], dy[risky] = qx, qy
-    return dx, dy
+    return _clothoid_quadrature(t, th0, k0, c)
 
 
 def _clothoid_quadrature(t: Array, th0: Array, k0: Array, c: Array) -> tuple[Array, Array]:

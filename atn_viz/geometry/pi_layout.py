@@ -11,7 +11,6 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.special import fresnel
 
 from atn_viz import limits
 from atn_viz.errors import InputError
@@ -103,9 +102,10 @@ def spiral_end(length_m: float, radius_m: float, kind: str = "clothoid") -> tupl
         seg = Segment(SPIRAL_KINDS[kind], length_m, 0.0, 1.0 / radius_m)
         x, y, _, _ = HorizontalAlignment((0.0, 0.0), 0.0, [seg]).end_state()
         return x, y
-    scale = math.sqrt(math.pi * radius_m * length_m)  # √π A with A² = R Ls
-    s, c = fresnel(length_m / scale)
-    return float(scale * c), float(scale * s)
+    x, y, _, _ = HorizontalAlignment(
+        (0.0, 0.0), 0.0, [Segment.spiral(length_m, 0.0, 1.0 / radius_m)]
+    ).end_state()
+    return x, y
 
 
 def _name(i: int) -> str:
