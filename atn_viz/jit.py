@@ -35,6 +35,7 @@ SOURCES = (
     "atn_viz.planning.kernel",
     "atn_viz.sim.codes",
     "atn_viz.sim.compiled",
+    "atn_viz.sim.ride_comfort",
     "atn_viz.network.motion",
     "atn_viz.network.plans",
 )

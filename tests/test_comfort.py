@@ -94,3 +94,38 @@ def test_simulate_json_carries_the_comfort_object(capsys):
     assert {"n_mv", "p_ct_standing_pct", "p_ct_seated_pct"} <= set(comfort["en12299"])
     assert comfort["en12299"]["transitions"] > 0
     assert all(v > 0 for v in comfort["iso2631"].values())
+
+
+def test_the_weighting_filters_are_scipys_to_rounding(monkeypatch):
+    """The stages' first-order-hold discretisation and recursion are written here (no
+    ``scipy.signal`` on the simulator's start-up path); scipy's ``cont2discrete`` and
+    ``lfilter`` are the reference, and a run's comfort indices agree with them to 1e-9."""
+    from scipy.signal import cont2discrete, lfilter
+
+    from atn_viz.io.scenario_file import load_scenario
+    from atn_viz.sim import ride_comfort as rc
+    from atn_viz.sim.runner import Simulation
+
+    def scipy_filter(stages, t, a):
+        dt = float(np.median(np.diff(t)))
+        y = a
+        for num, den in stages:
+            b, d, _ = cont2discrete((np.array(num), np.array(den)), dt, method="foh")
+            y = lfilter(np.ravel(b), np.asarray(d, dtype=float), y)
+        return np.asarray(y, dtype=float)
+
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=3000)
+    t = np.arange(x.size) * 0.01
+    for w in WEIGHTINGS.values():
+        ours, ref = rc._filter(rc.sections(w), t, x), scipy_filter(rc.sections(w), t, x)
+        assert np.max(np.abs(ours - ref)) <= 1e-10 * np.max(np.abs(ref)), w.name
+
+    scenario, cg = load_scenario(ROOT / "scenarios" / "demo_controlled.toml")
+    series = Simulation(scenario, cg).run().series
+    ours = rc.comfort(series, scenario.guideway)[0]
+    monkeypatch.setattr(rc, "_filter", scipy_filter)
+    ref = rc.comfort(series, scenario.guideway)[0]
+    for part in ("iso2631", "en12299"):
+        for key, value in ref[part].items():
+            assert ours[part][key] == pytest.approx(value, rel=1e-9, abs=1e-15), key

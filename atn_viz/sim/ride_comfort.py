@@ -11,8 +11,8 @@ The frequency weightings are the analogue filters of ISO 2631-1 Annex A (ISO 804
 band limit (second-order high-pass at ``f1`` and low-pass at ``f2``, ``Q = 1/√2``), an
 acceleration–velocity transition ``(1 + s/ω3) / (1 + s/(Q4 ω4) + s²/ω4²)`` and an upward
 step ``(s² + s ω5/Q5 + ω5²) / (s² + s ω6/Q6 + ω6²)`` (gain ω5²/ω6² below, 1 above), times
-``K``. They are applied
-in continuous time (first-order hold: exact for a signal linear between samples), so
+``K``. They are applied in continuous time (first-order hold: exact for a signal linear
+between samples), so
 ``f2 = 100 Hz`` above a 100 Hz run's Nyquist frequency is no problem.
 """
 
@@ -88,27 +88,94 @@ def gain(w: Weighting, f_hz: Any) -> Any:
 def _filter(stages: list[tuple[Array, Array]], t: Array, a: Array) -> Array:
     """The analogue stages applied in turn to ``a`` sampled at ``t``, from rest: each
     stage's first-order-hold discretisation (exact for a signal linear between samples,
-    as ``scipy.signal.lsim`` computes it, at ``lfilter``'s speed, and well conditioned
-    stage by stage); uneven samples are first interpolated to an even grid."""
-    from scipy.signal import lfilter
-
+    as ``scipy.signal.lsim`` computes it, and well conditioned stage by stage) run as a
+    compiled recursion; uneven samples are first interpolated to an even grid."""
     dt = float(np.median(np.diff(t)))
     even = np.allclose(np.diff(t), dt, rtol=1e-6, atol=1e-12)
     grid = t if even else np.arange(t[0], t[-1] + 0.5 * dt, dt)
-    y = a if even else np.interp(grid, t, a)
+    y = np.array(a if even else np.interp(grid, t, a), dtype=float)
+    run = _recursion()
     for num, den in stages:
         numd, dend = _discrete(tuple(num), tuple(den), dt)
-        y = lfilter(numd, dend, y)
+        out = np.empty_like(y)
+        run(numd, dend, y, out)
+        y = out
     return np.asarray(y if even else np.interp(t, grid, y), dtype=float)
+
+
+def iir(b: Array, a: Array, x: Array, out: Array) -> None:
+    """``out = lfilter(b, a, x)`` from rest (direct form II transposed; ``len(b) == len(a)``,
+    ``a[0] == 1``): the recursion every weighting stage runs, plain Python that numba
+    compiles (:func:`_recursion`)."""
+    n = a.size
+    z = np.zeros(n)
+    for k in range(x.size):
+        xk = x[k]
+        yk = b[0] * xk + z[0]
+        for i in range(n - 1):
+            z[i] = b[i + 1] * xk + z[i + 1] - a[i + 1] * yk
+        out[k] = yk
+
+
+@functools.cache
+def _recursion() -> Any:
+    """:func:`iir` compiled (the interpreter's where numba is missing)."""
+    try:
+        from atn_viz.jit import compile_shared
+    except ImportError:
+        return iir
+    return compile_shared(iir)
+
+
+def _expm(M: Array) -> Array:
+    """``exp(M)`` of a small matrix: scaling and squaring of the Taylor series (the terms
+    past 20 are below 1e-25 of the sum once ``‖M‖ ≤ 1/4``)."""
+    norm = float(np.max(np.sum(np.abs(M), axis=1)))
+    k = max(0, math.ceil(math.log2(norm / 0.25))) if norm > 0.25 else 0
+    X = M / 2.0**k
+    E = np.eye(M.shape[0])
+    term = np.eye(M.shape[0])
+    for j in range(1, 21):
+        term = term @ X / j
+        E = E + term
+    for _ in range(k):
+        E = E @ E
+    return E
 
 
 @functools.lru_cache(maxsize=64)
 def _discrete(num: tuple[float, ...], den: tuple[float, ...], dt: float) -> tuple[Array, Array]:
-    """A stage's first-order-hold discretisation at step ``dt`` (the same few every run)."""
-    from scipy.signal import cont2discrete
+    """A stage's first-order-hold discretisation at step ``dt`` (the same few every run),
+    as ``b, a`` of equal length with ``a[0] = 1``.
 
-    numd, dend, _ = cont2discrete((np.array(num), np.array(den)), dt, method="foh")
-    return np.ravel(numd), np.asarray(dend, dtype=float)
+    The stage ``num/den`` in controllable canonical form ``(A, B, C, D)``; with the input
+    linear between samples the state moves as ``x⁺ = Φ x + Γ₀ u + Γ₁ (u⁺ − u)``, where
+    ``exp([[A h, B h, 0], [0, 0, 1], [0, 0, 0]])`` holds ``Φ, Γ₀, Γ₁``; in the state
+    ``x − Γ₁ u`` that is ``(Φ, Γ₀ − Γ₁ + Φ Γ₁, C, D + C Γ₁)``, whose transfer function is
+    ``det(zI − Φ + B_d C) + (D_d − 1) det(zI − Φ)`` over ``det(zI − Φ)`` (as
+    ``scipy.signal.cont2discrete(method="foh")`` computes it).
+    """
+    d = np.array(den, dtype=float)
+    b = np.array(num, dtype=float) / d[0]
+    d = d / d[0]
+    n = d.size - 1
+    b = np.concatenate([np.zeros(n + 1 - b.size), b])
+    D = b[0]
+    C = b[1:] - D * d[1:]
+    A = np.zeros((n, n))
+    A[0, :] = -d[1:]
+    A[1:, :-1] = np.eye(n - 1)
+    M = np.zeros((n + 2, n + 2))
+    M[:n, :n] = A * dt
+    M[0, n] = dt  # B = e₀
+    M[n, n + 1] = 1.0
+    E = _expm(M)
+    Phi, G0, G1 = E[:n, :n], E[:n, n], E[:n, n + 1]
+    Bd = G0 - G1 + Phi @ G1
+    Dd = D + C @ G1
+    dend = np.real(np.poly(Phi))
+    numd = np.real(np.poly(Phi - np.outer(Bd, C))) + (Dd - 1.0) * dend
+    return numd, dend
 
 
 def weighted(w: Weighting, t: Array, a: Array) -> Array:
