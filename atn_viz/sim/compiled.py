@@ -254,8 +254,17 @@ def rhs_at(M: Model, t: float, y: Array, offset: float = 0.0, stretch: int = -1)
 
 # -- DOP853 (scipy.integrate._ivp.rk.DOP853, dense output and events) ---------------------
 def _tableau() -> tuple[Array, ...]:
-    from scipy.integrate._ivp import dop853_coefficients as c
+    """scipy's DOP853 coefficients, read from their own module file (it needs only numpy)
+    without importing ``scipy.integrate`` (~0.4 s) on the compiled path."""
+    import importlib.util
 
+    spec = importlib.util.find_spec("scipy")
+    assert spec is not None and spec.origin is not None
+    path = Path(spec.origin).parent / "integrate" / "_ivp" / "dop853_coefficients.py"
+    loaded = importlib.util.spec_from_file_location("_atn_viz_dop853_coefficients", path)
+    assert loaded is not None and loaded.loader is not None
+    c = importlib.util.module_from_spec(loaded)
+    loaded.loader.exec_module(c)
     n = c.N_STAGES
     return (
         np.ascontiguousarray(c.A[:n, :n]),

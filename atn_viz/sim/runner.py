@@ -17,7 +17,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import solve_ivp
 
 from atn_viz.control.feedback import FeedbackLinearization, Inputs, OpenLoopInputs
 from atn_viz.dynamics.forces import total_wind_N, wind_series
@@ -323,6 +322,8 @@ class Simulation:
         events: list[Callable[[float, Array], float]] = [_diverged]
         if stretch is not None:
             events += [_crossing(hi, +1), _crossing(lo, -1)]
+        from scipy.integrate import solve_ivp  # the reference path only: ~0.3 s to import
+
         sol = solve_ivp(
             self._rhs(stretch, offset),
             (t, T),
