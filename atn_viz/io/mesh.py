@@ -92,6 +92,15 @@ def beam_mesh(
     """Sweep ``section`` along the guideway; closed guideways give a closed tube."""
     import trimesh
 
+    vertices, faces = beam_arrays(guideway, section, step_m)
+    return trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
+
+
+def beam_arrays(
+    guideway: Guideway, section: BeamSection | None = None, step_m: float = 1.0
+) -> tuple[Array, NDArray[np.int64]]:
+    """:func:`beam_mesh`'s vertices ``(n, 3)`` and triangles ``(m, 3)``, as plain arrays
+    (what a recording needs, without importing trimesh)."""
     section = section or BeamSection()
     outline, caps = section.outline()
     s = station_grid(guideway, step_m)
@@ -116,8 +125,34 @@ def beam_mesh(
     if not guideway.closed:
         parts.append(caps[:, [0, 2, 1]])  # start cap faces backwards
         parts.append(caps + (n - 1) * m)
-    faces = np.concatenate(parts)
-    return trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
+    return vertices, np.concatenate(parts)
+
+
+def vertex_normals(vertices: Array, faces: NDArray[np.int64]) -> Array:
+    """Unit normals at the vertices: the faces' normals around each, weighted by area."""
+    tri = vertices[faces]
+    face_n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # |n| = 2 × area
+    out = np.zeros_like(vertices)
+    for k in range(3):
+        np.add.at(out, faces[:, k], face_n)
+    norm = np.linalg.norm(out, axis=1, keepdims=True)
+    return np.divide(out, norm, out=np.zeros_like(out), where=norm > 0)
+
+
+def box_arrays(
+    size: tuple[float, float, float], centre: tuple[float, float, float]
+) -> tuple[Array, NDArray[np.int64]]:
+    """An axis-aligned box's 8 corners and 12 outward triangles."""
+    corners = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
+    vertices = corners * np.asarray(size) + np.asarray(centre)
+    faces = np.array(
+        [
+            [0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5],  # x = −, +
+            [0, 4, 5], [0, 5, 1], [2, 3, 7], [2, 7, 6],  # y = −, +
+            [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3],  # z = −, +
+        ]
+    )  # fmt: skip
+    return vertices, faces
 
 
 def check_mesh_path(path: Path) -> None:

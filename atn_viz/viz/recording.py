@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from atn_viz.errors import InputError
 from atn_viz.geometry.stations import wrap_station, wrap_stations
-from atn_viz.io.mesh import BeamSection, beam_mesh
+from atn_viz.io.mesh import BeamSection, beam_arrays, box_arrays, vertex_normals
 from atn_viz.io.stations import station_grid
 from atn_viz.scenario import Scenario
 from atn_viz.sim.result import SimulationResult, flat_metrics
@@ -122,14 +122,6 @@ def blueprint(eye: tuple[Array, Array] | None = None, duration_s: float | None =
     )
 
 
-def _box(size: tuple[float, float, float], centre: tuple[float, float, float]) -> Any:
-    import trimesh
-
-    box = trimesh.creation.box(extents=size)
-    box.apply_translation(centre)
-    return box
-
-
 def log_result(rec: Any, result: SimulationResult, scenario: Scenario) -> None:
     """Log a run into ``rec`` (static guideway and vehicle shapes, then every sample)."""
     log_scene(rec, scenario)
@@ -152,13 +144,13 @@ def log_scene(rec: Any, scenario: Scenario) -> None:
         rr.LineStrips3D([fr.position_m], colors=[(90, 90, 90)]),
         static=True,
     )
-    beam = beam_mesh(g, BeamSection())
+    vertices, faces = beam_arrays(g, BeamSection())
     rec.log(
         "world/guideway/beam",
         rr.Mesh3D(
-            vertex_positions=beam.vertices,
-            triangle_indices=beam.faces,
-            vertex_normals=beam.vertex_normals,
+            vertex_positions=vertices,
+            triangle_indices=faces,
+            vertex_normals=vertex_normals(vertices, faces),
             albedo_factor=(170, 175, 185),
         ),
         static=True,
@@ -180,12 +172,10 @@ def log_scene(rec: Any, scenario: Scenario) -> None:
         ("world/vehicle/bogie", (1.6, 0.9, 0.6), (0.0, 0.0, 0.45), (230, 120, 30)),
         ("world/vehicle/cabin/body", (2.2, 1.4, 1.6), (0.0, 0.0, -l_c - 0.15), (40, 110, 200)),
     ):
-        box = _box(size, centre)
+        vertices, faces = box_arrays(size, centre)
         rec.log(
             path,
-            rr.Mesh3D(
-                vertex_positions=box.vertices, triangle_indices=box.faces, albedo_factor=colour
-            ),
+            rr.Mesh3D(vertex_positions=vertices, triangle_indices=faces, albedo_factor=colour),
             static=True,
         )
     rec.log(
