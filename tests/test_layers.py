@@ -139,3 +139,47 @@ def test_the_layer_check_finds_a_wrong_import(tmp_path, monkeypatch):
         assert "atn_viz.geometry.bad (geometry) imports atn_viz.sim.runner (sim)" in str(exc)
     else:
         raise AssertionError("the wrong import was not found")
+
+
+#: what a command that does not use them must not import (docs/architecture.md, "Start-up")
+HEAVY = (
+    "rerun",
+    "viser",
+    "ifcopenshell",
+    "numba",
+    "trimesh",
+    "matplotlib",
+    "sympy",
+    "scipy.signal",
+    "scipy.special",
+    "scipy.integrate",
+    "atn_viz.sim",
+    "atn_viz.jit",
+    "atn_viz.network.operate",
+)
+
+
+def _imported_by(*argv: str) -> set[str]:
+    """The modules an ``atn-viz`` command imports, run in a fresh interpreter."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\nfrom atn_viz.cli import main\ncode = main(sys.argv[1:])\n"
+        "print(' '.join(sorted(sys.modules)), file=sys.stderr)\nsys.exit(code)"
+    )
+    run = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True)
+    assert run.returncode in (0, 1), run.stderr
+    return set(run.stderr.splitlines()[-1].split())
+
+
+def test_validate_and_export_import_only_what_they_use(tmp_path):
+    guideways = Path(atn_viz.__file__).resolve().parent.parent / "guideways"
+    for argv in (
+        ("validate", str(guideways / "demo_loop.toml")),
+        ("validate", str(guideways / "s_curve.toml"), "--json"),
+        ("export", str(guideways / "demo_loop.toml"), "--csv", str(tmp_path / "st.csv")),
+    ):
+        modules = _imported_by(*argv)
+        heavy = sorted(m for m in modules if any(m == h or m.startswith(h + ".") for h in HEAVY))
+        assert heavy == [], argv
