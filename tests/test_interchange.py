@@ -1,18 +1,24 @@
 """IFC 4.3 and LandXML 1.2: buildingSMART's reference points, round trips, IfcOpenShell as a
-witness, stationing, alignment choice and bad files (docs/interchange.md)."""
+witness, the chains that write smooth vertical curves and bank ramps, stationing, alignment
+choice and bad files (docs/interchange.md)."""
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from atn_viz.cli import main
-from atn_viz.io.alignment import centreline_gap_m, document_of
+from atn_viz.geometry.guideway import Guideway
+from atn_viz.geometry.vertical import Vertex, VerticalProfile, smooth_as_parabolic
+from atn_viz.io.alignment import CHAIN_BANK_RAD, CHAIN_Z_M, centreline_gap_m, document_of
 from atn_viz.io.guideway_file import guideway_from_dict, load_guideway
-from atn_viz.io.ifc import read_ifc, representation_gap, write_ifc
+from atn_viz.io.ifc import read_ifc, representation_gap, representation_points, write_ifc
 from atn_viz.io.interchange import convert
 from atn_viz.io.landxml import write_landxml
 
@@ -189,8 +195,10 @@ def test_printed_deviation_is_the_measured_one(suffix, tmp_path):
         out = tmp_path / f"{name}{suffix}"
         notes = convert(GUIDEWAYS / f"{name}.toml", out)
         said = [float(n.split("up to ")[1].split()[0]) for n in notes if "vertical curve" in n]
-        measured = centreline_gap_m(g, load_guideway(out), samples_per_m=8.0)
+        # the chains' parabolas are ~1 m long: 64 samples a metre find the worst to < 0.1 %
+        measured = centreline_gap_m(g, load_guideway(out), samples_per_m=64.0)
         assert said and max(said) == pytest.approx(measured, rel=5e-3), notes  # 3 digits
+        assert max(said) <= CHAIN_Z_M
 
 
 def test_ifcopenshell_evaluates_exported_files_as_we_do(tmp_path):
@@ -204,6 +212,9 @@ def test_ifcopenshell_evaluates_exported_files_as_we_do(tmp_path):
         write_ifc(g, out)
         back = load_guideway(out)
         gap = representation_gap(out, back.name, back)
+        assert gap is not None and gap[0] <= WITNESS_M, (path.name, gap)
+        # and against the guideway written, its smooth vertical curves and all
+        gap = representation_gap(out, g.name, g)
         assert gap is not None and gap[0] <= WITNESS_M, (path.name, gap)
 
 
@@ -418,3 +429,226 @@ def test_reading_and_writing_import_one_way():
         assert "interchange" not in _io_imports(module), module
     for module in ("alignment", "ifc", "landxml"):
         assert "guideway_file" not in _io_imports(module), module
+
+
+# --- the chains: a smooth vertical curve as parabolic ones, a bank ramp as linear cant ramps
+
+#: the issue's example: a 40 m smooth curve into a 3 m rise (0 to 5 % grade), which one
+#: parabolic curve of the same length missed by 0.0625 m
+HILL = """
+name = "hill"
+[start]
+position_m = [0.0, 0.0, 0.0]
+[[segments]]
+kind = "straight"
+length_m = 120.0
+[[pvi]]
+station_m = 60.0
+elevation_m = 0.0
+curve_m = 40.0
+[[pvi]]
+station_m = 120.0
+elevation_m = 3.0
+"""
+
+
+def _said(notes: list[str], what: str) -> float:
+    [note] = [n for n in notes if what in n]
+    return float(note.split("up to ")[1].split()[0].rstrip("°"))
+
+
+def test_a_smooth_curve_is_parabolic_curves_within_1e5_m(tmp_path):
+    """Checked three ways: IfcOpenShell's own evaluation of the exported IfcGradientCurve,
+    the IFC vertical layout's own numbers, and the LandXML read back."""
+    import ifcopenshell
+    import ifcopenshell.api.alignment as al
+
+    source = tmp_path / "hill.toml"
+    source.write_text(HILL)
+    g = load_guideway(source)
+    u = np.linspace(0.0, 120.0, 48001)  # every 2.5 mm: the parabolas are 0.95 m long
+    z = g.layout.profile.evaluate(u, order=0)[0]
+    ifc, xml = tmp_path / "hill.ifc", tmp_path / "hill.xml"
+    said = _said(convert(source, ifc), "smooth vertical curve")
+    assert _said(convert(source, xml), "smooth vertical curve") == said
+    assert 1e-6 < said <= 0.5 * CHAIN_Z_M  # laid out to half the limit (CHAIN_SHARE)
+
+    points, three_d = representation_points(ifc, "hill", u)
+    assert three_d
+    witness = np.abs(points[:, 2] - z).max()
+    assert witness <= CHAIN_Z_M and witness == pytest.approx(said, rel=5e-3)
+    assert np.abs(points[:, :2] - np.stack([u, 0 * u], axis=1)).max() < 1e-12
+
+    # the layout: PARABOLICARCs between the grade lines, each starting at the elevation and
+    # grade the one before it ends with
+    f = ifcopenshell.open(str(ifc))
+    rows = [
+        s.DesignParameters
+        for s in al.get_layout_segments(al.get_vertical_layout(f.by_type("IfcAlignment")[0]))
+    ][:-1]  # the closing zero-length segment
+    kinds = [p.PredefinedType for p in rows]
+    assert kinds[0] == kinds[-1] == "CONSTANTGRADIENT" and set(kinds[1:-1]) == {"PARABOLICARC"}
+    assert len(kinds) - 2 == 42  # the bound asks for 21 pieces of two parabolas each
+    for p, q in itertools.pairwise(rows):
+        end = p.StartHeight + 0.5 * (p.StartGradient + p.EndGradient) * p.HorizontalLength
+        assert q.StartDistAlong == pytest.approx(p.StartDistAlong + p.HorizontalLength, abs=1e-12)
+        assert q.StartHeight == pytest.approx(end, abs=1e-12)
+        assert q.StartGradient == pytest.approx(p.EndGradient, abs=1e-14)
+    assert rows[-1].StartHeight + 0.05 * rows[-1].HorizontalLength == pytest.approx(3.0)
+
+    back = load_guideway(xml).layout.profile
+    assert np.abs(back.evaluate(u, order=0)[0] - z).max() == pytest.approx(said, rel=5e-3)
+    a, b = back.evaluate(back.joints_m, "left", 1), back.evaluate(back.joints_m, "right", 1)
+    assert np.abs(a[0] - b[0]).max() < 1e-12 and np.abs(a[1] - b[1]).max() < 1e-12
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    length=st.floats(1.0, 600.0),
+    grade_in=st.floats(-0.3, 0.3),
+    grade_out=st.floats(-0.3, 0.3),
+)
+def test_the_parabolic_chain_keeps_its_bound(length, grade_in, grade_out):
+    """Any smooth curve: elevation within the tolerance, elevation and grade continuous
+    at every joint, the same elevation and grade where the chain ends."""
+    tolerance = 1e-5
+    pvi = Vertex(1000.0, 50.0, length, "pvi")
+    ends = [
+        Vertex(0.0, 50.0 - 1000.0 * grade_in, name="start"),
+        Vertex(2000.0, 50.0 + 1000.0 * grade_out, name="end"),
+    ]
+    smooth = VerticalProfile([ends[0], pvi, ends[1]], "smooth")
+    chain = smooth_as_parabolic(pvi, grade_in, grade_out, tolerance)
+    written = VerticalProfile([ends[0], *chain, ends[1]], "parabolic")
+    u = np.linspace(1000.0 - 0.5 * length, 1000.0 + 0.5 * length, 64 * len(chain) + 1)
+    gap = np.abs(smooth.evaluate(u, order=0)[0] - written.evaluate(u, order=0)[0]).max()
+    assert gap <= tolerance
+    joints = written.joints_m
+    a, b = written.evaluate(joints, "left", 1), written.evaluate(joints, "right", 1)
+    assert np.abs(a[0] - b[0]).max() < 1e-9 and np.abs(a[1] - b[1]).max() < 1e-9
+    ua = np.array([1000.0 + 0.5 * length])
+    for k in (0, 1):
+        assert written.evaluate(ua, order=1)[k][0] == pytest.approx(
+            smooth.evaluate(ua, order=1)[k][0], abs=1e-9
+        )
+
+
+#: bank ramps of every shape, two abutting, one too small to need a chain
+BANKED = """
+name = "banked"
+[start]
+position_m = [100.0, 200.0, 10.0]
+heading_deg = 20.0
+[[segments]]
+kind = "straight"
+length_m = 320.0
+[[bank]]
+station_m = 20.0
+bank_deg = 0.0
+[[bank]]
+station_m = 80.0
+bank_deg = 6.0
+[[bank]]
+station_m = 150.0
+bank_deg = -3.0
+[[bank]]
+station_m = 170.0
+bank_deg = -3.0
+[[bank]]
+station_m = 200.0
+bank_deg = 4.0
+shape = "bloss"
+[[bank]]
+station_m = 240.0
+bank_deg = 0.0
+shape = "helmert"
+[[bank]]
+station_m = 260.0
+bank_deg = 0.5
+shape = "sine"
+[[bank]]
+station_m = 300.0
+bank_deg = 12.0
+shape = "linear"
+"""
+
+
+def _ifc_bank_rad(path: Path, u: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """Bank from the file's cant layout as IFC 4.3 defines it, written out here: each
+    segment's rail heights follow its type's formula, ``φ = asin((left − right) / d)``."""
+    import ifcopenshell
+    import ifcopenshell.api.alignment as al
+
+    formulas = {
+        "CONSTANTCANT": lambda x: 0.0 * x,
+        "LINEARTRANSITION": lambda x: x,
+        "BLOSSCURVE": lambda x: x * x * (3.0 - 2.0 * x),
+        "COSINECURVE": lambda x: 0.5 * (1.0 - np.cos(np.pi * x)),
+        "SINECURVE": lambda x: x - np.sin(2.0 * np.pi * x) / (2.0 * np.pi),
+        "HELMERTCURVE": lambda x: np.where(x < 0.5, 2.0 * x * x, 1.0 - 2.0 * (1.0 - x) ** 2),
+    }
+    f = ifcopenshell.open(str(path))
+    cant = al.get_cant_layout(f.by_type("IfcAlignment")[0])
+    d = cant.RailHeadDistance
+    out = np.full_like(u, np.nan)
+    kinds = []
+    for seg in al.get_layout_segments(cant):
+        p = seg.DesignParameters
+        if p.HorizontalLength == 0:
+            continue
+        kinds.append(p.PredefinedType)
+        x = (u - p.StartDistAlong) / p.HorizontalLength
+        on = (x >= 0) & (x <= 1)
+        start = p.StartCantLeft - p.StartCantRight
+        end = start if p.EndCantLeft is None else p.EndCantLeft - p.EndCantRight
+        out[on] = np.arcsin((start + (end - start) * formulas[p.PredefinedType](x[on])) / d)
+    assert not np.isnan(out).any()
+    return out, kinds
+
+
+def _bank_rad(g: Guideway, u: np.ndarray) -> np.ndarray:
+    return g.layout.bank.evaluate(u).d[0]  # type: ignore[union-attr]
+
+
+def test_bank_ramps_are_cant_within_1e4_degrees(tmp_path):
+    """IFC: the cant layout evaluated here by IFC 4.3's own formulas; LandXML: read back."""
+    source = tmp_path / "banked.toml"
+    source.write_text(BANKED)
+    g = load_guideway(source)
+    u = np.linspace(0.0, 320.0, 320001)  # every mm: the linear cant ramps are ~0.4 m long
+    phi = _bank_rad(g, u)
+    ifc, xml = tmp_path / "banked.ifc", tmp_path / "banked.xml"
+    said = math.radians(_said(convert(source, ifc), "bank written as cant"))
+    theirs, kinds = _ifc_bank_rad(ifc, u)
+    # the note gives the worse of the two readings of a linear cant ramp: linear in cant
+    # (IFC's and LandXML's definition) and linear in angle (how atn-viz reads it back)
+    in_cant = np.abs(theirs - phi).max()
+    note = [n for n in convert(source, xml) if "bank" in n]
+    in_angle = np.abs(_bank_rad(load_guideway(xml), u) - phi).max()
+    assert max(in_cant, in_angle) <= CHAIN_BANK_RAD
+    assert max(in_cant, in_angle) == pytest.approx(said, rel=5e-3)
+    assert said > 0.5 * CHAIN_BANK_RAD  # the chains are as long as they need be, no longer
+    # the half-degree sine ramp is one sine cant ramp; the rest are chains of linear ones
+    assert kinds.count("SINECURVE") == 1 and kinds.count("LINEARTRANSITION") > 300
+    assert not {"COSINECURVE", "BLOSSCURVE", "HELMERTCURVE"} & set(kinds)
+    assert "5 ramp(s) as" in note[0] and "1 ramp(s) as one cant ramp" in note[0], note
+
+
+@pytest.mark.parametrize("suffix", [".ifc", ".xml"])
+def test_a_round_trip_keeps_the_geometry(suffix, tmp_path):
+    """.toml → .ifc/.xml → .toml: centreline within 1e-5 m at every 6 cm, bank within
+    1e-4°, whatever was written as chains."""
+    (tmp_path / "hill.toml").write_text(HILL)
+    (tmp_path / "banked.toml").write_text(BANKED)
+    paths = [tmp_path / "hill.toml", tmp_path / "banked.toml"]
+    paths += [GUIDEWAYS / f"{n}.toml" for n in ("demo_loop", "banked_hills", "s_curve")]
+    for path in paths:
+        g = load_guideway(path)
+        out, toml = tmp_path / (path.stem + suffix), tmp_path / (path.stem + suffix + ".toml")
+        convert(path, out)
+        convert(out, toml)
+        back = load_guideway(toml)
+        gap = centreline_gap_m(g, back, samples_per_m=16.0)
+        assert gap <= CHAIN_Z_M, (path.name, gap)
+        u = np.linspace(0.0, g.layout.horizontal_length_m, 20001)
+        assert np.abs(_bank_rad(back, u) - _bank_rad(g, u)).max() <= CHAIN_BANK_RAD, path.name

@@ -3,7 +3,8 @@
 Transitions are the smooth kind (grade follows a cubic smoothstep, so vertical curvature
 rises from and returns to zero), or the road/rail kinds whose curvature jumps at the ends:
 the parabolic curve (IFC PARABOLICARC, LandXML ParaCurve) and the circular arc (IFC
-CIRCULARARC, LandXML CircCurve).
+CIRCULARARC, LandXML CircCurve). The smooth kind is written to those formats as a chain
+of parabolic curves (:func:`smooth_as_parabolic`).
 """
 
 from __future__ import annotations
@@ -52,6 +53,76 @@ def curve_reach_m(v: Vertex, kind: str, grade_in: float, grade_out: float) -> tu
     a1, a2 = math.atan(grade_in), math.atan(grade_out)
     T = circular_radius_m(v.curve_m, grade_in, grade_out) * math.tan(0.5 * abs(a2 - a1))
     return T * math.cos(a1), T * math.cos(a2)
+
+
+def smooth_pieces(length_m: float, grade_change: float, tolerance_m: float) -> int:
+    """How many pieces :func:`smooth_as_parabolic` cuts a smooth curve into: the least ``n``
+    whose bound ``|Δg| L (1/(54 n³) + 1/(32 n⁴))`` on the elevation error is within
+    ``tolerance_m`` (the bound is derived there)."""
+    scale = abs(grade_change) * length_m
+    n = max(1, math.ceil((scale / (54.0 * tolerance_m)) ** (1.0 / 3.0)))
+    while scale * (1.0 / (54.0 * n**3) + 1.0 / (32.0 * n**4)) > tolerance_m:
+        n += 1
+    return n
+
+
+def smooth_as_parabolic(
+    v: Vertex, grade_in: float, grade_out: float, tolerance_m: float, min_length_m: float = 0.0
+) -> list[Vertex]:
+    """The smooth curve at ``v`` as abutting parabolic curves, within ``tolerance_m`` of it.
+
+    Over a smooth curve of length ``L`` the grade is ``g = g₁ + Δg (3x² − 2x³)``,
+    ``x = t / L``, so ``z`` is a quartic in ``t``. The curve is cut into ``n`` equal pieces
+    of length ``h``; each becomes two parabolic curves (constant ``z''``) meeting at its
+    middle. At the piece's ends they have the smooth curve's grade; at the middle, the grade
+    ``q = 4/3 g(m) − (g(a) + g(b)) / 6`` that makes the pair rise as much as the smooth curve
+    over the piece (Simpson's rule, exact for a cubic grade). So elevation and grade equal
+    the smooth curve's at every piece end, and both are continuous at every joint.
+
+    Inside a piece the elevation error is linear in the grade's quadratic and cubic parts
+    about the piece's middle: at most ``|g''| h³ / 324`` from the first (a third of the way
+    into each half) and ``|g'''| h⁴ / 384`` from the second. With ``|g''| ≤ 6 |Δg| / L²``
+    and ``|g'''| = 12 |Δg| / L³`` the error is at most ``|Δg| L (1/(54 n³) + 1/(32 n⁴))``:
+    ``n`` is the least that keeps it within ``tolerance_m`` (:func:`smooth_pieces`), and no
+    more than keeps each parabola at least ``min_length_m`` long.
+
+    Returns
+    -------
+    list of Vertex
+        The parabolic curves' vertices (tangent intersections, ``kind="parabolic"``,
+        ``curve_m`` each parabola's length), in order; ``v`` alone, made parabolic, when the
+        grades are equal (a straight either way).
+    """
+    L, dg = v.curve_m, grade_out - grade_in
+    if L <= 0.0 or dg == 0.0:
+        return [Vertex(v.station_m, v.elevation_m, L, v.name, "parabolic")]
+    n = smooth_pieces(L, dg, tolerance_m)
+    if min_length_m > 0.0:
+        n = max(1, min(n, int(L / (2.0 * min_length_m))))
+    ua = v.station_m - 0.5 * L
+    za = v.elevation_m - grade_in * 0.5 * L
+
+    def grade(t: float) -> float:
+        x = t / L
+        return grade_in + dg * x * x * (3.0 - 2.0 * x)
+
+    def elevation(t: float) -> float:
+        x = t / L
+        return za + grade_in * t + dg * L * x**3 * (1.0 - 0.5 * x)
+
+    name = v.name or "a PVI"
+    out = []
+    for j in range(n):
+        a, b = L * j / n, L * (j + 1) / n
+        ga, gb = grade(a), grade(b)
+        q = 4.0 / 3.0 * grade(0.5 * (a + b)) - (ga + gb) / 6.0
+        half = 0.5 * (b - a)
+        z_a = elevation(a)
+        z_m = z_a + 0.5 * (ga + q) * half
+        for k, (t0, z0, g0) in enumerate(((a, z_a, ga), (a + half, z_m, q))):
+            label = f"{name} (parabola {2 * j + k + 1} of {2 * n})"
+            out.append(Vertex(ua + t0 + 0.5 * half, z0 + g0 * 0.5 * half, half, label, "parabolic"))
+    return out
 
 
 class VerticalProfile:
@@ -114,7 +185,7 @@ class VerticalProfile:
                     f"vertical curve ({v.curve_m:g} m) runs into {what}", key=v.name or None
                 )
             za = v.elevation_m - g1 * before
-            if ua > cursor_u:
+            if ua > cursor_u + 1e-9:  # abutting curves (a parabolic chain) round apart by ~1e-14
                 pieces.append((cursor_u, ua, [cursor_z, g1]))
             if v.curve_m > 0:
                 L = ub - ua

@@ -15,17 +15,27 @@ from typing import Any
 
 import numpy as np
 
+from atn_viz import limits
 from atn_viz.errors import InputError
 from atn_viz.geometry.bank import BankProfile
 from atn_viz.geometry.guideway import AnalyticLayout, Guideway, analytic_layout
 from atn_viz.geometry.horizontal import Segment
-from atn_viz.geometry.vertical import Vertex, VerticalProfile
+from atn_viz.geometry.transitions import shape_jet
+from atn_viz.geometry.vertical import Vertex, VerticalProfile, smooth_as_parabolic
 
 #: samples per piece when a note measures a deviation
 _NOTE_SAMPLES = 401
 #: elements that do not join closer than this are refused (docs/interchange.md)
 JOIN_GAP_M = 1e-3
 JOIN_KINK_RAD = 1e-3
+#: what the formats' chains may differ from atn-viz's geometry: elevation (a smooth vertical
+#: curve as parabolic ones) and bank angle (a bank ramp as linear cant ramps); docs/interchange.md
+CHAIN_Z_M = 1e-5
+CHAIN_BANK_RAD = math.radians(1e-4)
+#: parabolic chains are laid out to this share of the elevation limit, leaving room for
+#: another evaluator's own error (IfcOpenShell's); a cant chain's deviation is the formats'
+#: own arithmetic (asin of a linear cant), measured, so it is laid out to the limit itself
+CHAIN_SHARE = 0.5
 
 
 #: the prefix of a design limit's property in the IFC property set and LandXML feature
@@ -105,46 +115,30 @@ def _segment_row(s: Segment) -> dict[str, Any]:
     }
 
 
-def alignment_of(guideway: Guideway, cant_as_sine: bool = True) -> tuple[AlignmentData, list[str]]:
+def alignment_of(
+    guideway: Guideway, for_interchange: bool = True
+) -> tuple[AlignmentData, list[str]]:
     """The alignment of an analytic guideway, and one note per thing written inexactly.
 
-    Smooth vertical curves become parabolic ones of the same length (the formats have no
-    smooth kind); bank becomes cant, ``d sin φ``, whose ramp follows the shape in cant
-    rather than in angle (``cant_as_sine``). Each note gives the largest deviation caused.
+    For IFC and LandXML (``for_interchange``), which have no smooth vertical curve and ramp
+    the cant ``d sin φ`` rather than the bank angle, each smooth vertical curve becomes a
+    chain of parabolic curves and each bank ramp that one cant ramp of its shape cannot
+    follow becomes a chain of linear cant ramps, within :data:`CHAIN_Z_M` and
+    :data:`CHAIN_BANK_RAD` of atn-viz's geometry (docs/interchange.md). Each note gives the
+    largest deviation caused, measured. Otherwise the guideway's own vertices and bank rows.
     """
     layout = analytic_layout(guideway, "IFC and LandXML carry straights, arcs and transitions")
     h, profile, bank = layout.horizontal, layout.profile, layout.bank
     notes: list[str] = []
-    vertices = [
-        replace(
-            v, kind="parabolic" if (v.kind or profile.kind) == "smooth" else v.kind or profile.kind
-        )
-        for v in profile.vertices
-    ]
-    smooth = [
-        v for v in profile.vertices[1:-1] if v.curve_m > 0 and (v.kind or profile.kind) == "smooth"
-    ]
-    if smooth:
-        written = VerticalProfile(vertices, "parabolic")
-        for v in smooth:
-            gap = _profile_gap(profile, written, v)
-            if gap > 0.0:  # a curve between equal grades is a straight either way
-                notes.append(
-                    f"{v.name or 'a PVI'} at {v.station_m:.6g} m: smooth vertical curve written "
-                    f"as a parabolic one of the same length; z differs by up to {gap:.3g} m"
-                )
-    rows = [
-        (float(u), float(phi), shape)
-        for u, phi, shape in zip(bank.stations, bank.bank, bank.shapes, strict=True)
-    ]
-    if cant_as_sine:
-        worst = _cant_gap_rad(bank)
-        if worst > 1e-12:
-            notes.append(
-                "bank written as cant (rail-height difference d·sin φ), whose ramps follow "
-                "their shape in cant, not in angle: bank differs by up to "
-                f"{math.degrees(worst):.3g}°"
-            )
+    if for_interchange:
+        vertices = _parabolic_vertices(profile, notes)
+        rows = _cant_rows(bank, notes)
+    else:
+        vertices = list(profile.vertices)
+        rows = [
+            (float(u), float(phi), shape)
+            for u, phi, shape in zip(bank.stations, bank.bank, bank.shapes, strict=True)
+        ]
     if guideway.closed:
         notes.append("closed = true: the formats describe open alignments; it ends where it starts")
     data = AlignmentData(
@@ -167,23 +161,137 @@ def _criteria_of(guideway: Guideway) -> dict[str, float]:
     return {} if c is None else {k: float(v) for k, v in vars(c).items() if v is not None}
 
 
-def _profile_gap(a: VerticalProfile, b: VerticalProfile, v: Vertex) -> float:
-    u = np.linspace(v.station_m - 0.5 * v.curve_m, v.station_m + 0.5 * v.curve_m, _NOTE_SAMPLES)
-    return float(np.max(np.abs(a.evaluate(u, order=0)[0] - b.evaluate(u, order=0)[0])))
+def _parabolic_vertices(profile: VerticalProfile, notes: list[str]) -> list[Vertex]:
+    """The profile's vertices with explicit kinds, each smooth curve a parabolic chain
+    (:func:`~atn_viz.geometry.vertical.smooth_as_parabolic`); a note per chain."""
+    given = profile.vertices
+    out: list[Vertex] = []
+    chains: list[tuple[Vertex, int]] = []
+    for i, v in enumerate(given):
+        kind = v.kind or profile.kind
+        if 0 < i < len(given) - 1 and v.curve_m > 0 and kind == "smooth":
+            a, b = given[i - 1], given[i + 1]
+            g1 = (v.elevation_m - a.elevation_m) / (v.station_m - a.station_m)
+            g2 = (b.elevation_m - v.elevation_m) / (b.station_m - v.station_m)
+            chain = smooth_as_parabolic(
+                v, g1, g2, CHAIN_SHARE * CHAIN_Z_M, min_length_m=limits.MIN_LENGTH_M
+            )
+            if g1 != g2:  # a curve between equal grades is a straight either way
+                chains.append((v, len(chain)))
+            out += chain
+        else:
+            out.append(replace(v, kind=kind if v.curve_m > 0 else v.kind))
+    if chains:
+        written = VerticalProfile(out, "parabolic")
+        for v, count in chains:
+            u = np.linspace(
+                v.station_m - 0.5 * v.curve_m,
+                v.station_m + 0.5 * v.curve_m,
+                max(_NOTE_SAMPLES, 64 * count + 1),
+            )
+            gap = float(
+                np.max(np.abs(profile.evaluate(u, order=0)[0] - written.evaluate(u, order=0)[0]))
+            )
+            notes.append(
+                f"{v.name or 'a PVI'} at {v.station_m:.6g} m: smooth vertical curve written as "
+                f"{count} parabolic ones (elevation and grade continuous); z differs by up to "
+                f"{gap:.3g} m"
+            )
+    return out
 
 
-def _cant_gap_rad(bank: BankProfile) -> float:
-    """Largest ``|asin(sin φa + (sin φb − sin φa) g) − φ(u)|`` over the bank ramps."""
-    worst = 0.0
-    for i in range(1, len(bank.stations)):
-        a, b = bank.stations[i - 1], bank.stations[i]
-        u = np.linspace(a, b, _NOTE_SAMPLES)
-        phi = bank.evaluate(u).d[0]
-        sa, sb = math.sin(bank.bank[i - 1]), math.sin(bank.bank[i])
-        denom = bank.bank[i] - bank.bank[i - 1]
-        g = (phi - bank.bank[i - 1]) / denom if denom else np.zeros_like(u)
-        worst = max(worst, float(np.max(np.abs(np.arcsin(sa + (sb - sa) * g) - phi))))
-    return worst
+def _cant_rows(bank: BankProfile, notes: list[str]) -> list[tuple[float, float, str]]:
+    """Bank rows for the formats' cant, and a note on how far it is from the bank.
+
+    A cant ramp of a shape runs ``sin φ`` along it, atn-viz's bank ramp runs ``φ``. A ramp
+    that one cant ramp of its own shape follows within :data:`CHAIN_BANK_RAD` keeps its
+    row; any other becomes a chain of linear cant ramps, exact at its joints
+    (:func:`_linear_cant_chain`): the smooth cant shapes all have zero slope at both ends,
+    so only linear ones can join where a ramp is still rising.
+    """
+    target = CHAIN_BANK_RAD
+    rows: list[tuple[float, float, str]] = []
+    worst, single, chained, pieces = 0.0, 0, 0, 0
+    for i in range(len(bank.stations)):
+        u, phi, shape = float(bank.stations[i]), float(bank.bank[i]), bank.shapes[i]
+        if i == 0 or phi == rows[-1][1]:
+            rows.append((u, phi, shape))
+            continue
+        a = rows[-1][0]
+        gap = _one_ramp_gap_rad(bank, a, u, shape)
+        if gap <= target:
+            rows.append((u, phi, shape))
+            single += gap > 0.0
+        else:
+            joints, gap = _linear_cant_chain(bank, a, u, target)
+            inner = bank.evaluate(joints[1:-1]).d[0]
+            rows += [
+                (float(x), float(p), "linear") for x, p in zip(joints[1:-1], inner, strict=True)
+            ]
+            rows.append((u, phi, "linear"))
+            chained += 1
+            pieces += len(joints) - 1
+        worst = max(worst, gap)
+    how = []
+    if chained:
+        how.append(f"{chained} ramp(s) as {pieces} linear cant ramps, exact at their joints")
+    if single:
+        how.append(f"{single} ramp(s) as one cant ramp of their shape")
+    if how:
+        notes.append(
+            f"bank written as cant (rail-height difference d·sin φ): {'; '.join(how)}; bank "
+            f"differs by up to {math.degrees(worst):.3g}°"
+        )
+    return rows
+
+
+def _one_ramp_gap_rad(bank: BankProfile, a: float, b: float, shape: str) -> float:
+    """Largest ``|asin(sin φa + (sin φb − sin φa) g) − φ|`` over the bank ramp ``[a, b]``."""
+    u = np.linspace(a, b, _NOTE_SAMPLES)
+    phi = bank.evaluate(u).d[0]
+    sa, sb = math.sin(phi[0]), math.sin(phi[-1])
+    g = shape_jet(shape, (u - a) / (b - a))[0]
+    return float(np.max(np.abs(np.arcsin(sa + (sb - sa) * g) - phi)))
+
+
+def _linear_cant_chain(
+    bank: BankProfile, a: float, b: float, target_rad: float
+) -> tuple[np.ndarray, float]:
+    """Joints of linear cant ramps that follow the bank ramp ``[a, b]`` within
+    ``target_rad``, and the largest deviation, measured.
+
+    Linear interpolation of ``c = sin φ`` over a piece ``h`` errs by ``h² |c''| / 8`` in
+    cant, that ``/ cos φ`` in angle: the joints equidistribute ``√(|c''| / cos φ)`` so that
+    every piece errs alike, and are added until the measured deviation is within
+    ``target_rad`` (at most one per :data:`~atn_viz.limits.MIN_LENGTH_M`).
+    """
+    u = np.linspace(a, b, 1025)
+    phi, d1, d2, _ = bank.evaluate(u).d
+    w = np.sqrt(np.abs(np.cos(phi) * d2 - np.sin(phi) * d1 * d1) / np.cos(phi))
+    w += 1e-3 * float(np.max(w))
+    W = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(u))])
+    n = max(1, math.ceil(W[-1] / math.sqrt(8.0 * target_rad)))
+    most = max(1, int((b - a) / limits.MIN_LENGTH_M))
+    while True:
+        joints = np.interp(np.linspace(0.0, W[-1], n + 1), W, u)
+        joints[0], joints[-1] = a, b
+        gap = _chain_gap_rad(bank, joints)
+        if gap <= target_rad or n >= most:
+            return joints, gap
+        n = min(most, n + max(1, n // 32))
+
+
+def _chain_gap_rad(bank: BankProfile, joints: np.ndarray) -> float:
+    """Largest deviation from ``φ`` of linear ramps between its values at the joints, read
+    either way: linear in cant (``asin`` of a linear ``sin φ``, the formats' definition)
+    or linear in angle (how atn-viz reads a linear cant ramp back)."""
+    t = np.linspace(0.0, 1.0, 17)
+    u = (joints[:-1, None] + np.diff(joints)[:, None] * t[None, :]).ravel()
+    at_joints = bank.evaluate(joints).d[0]
+    phi = bank.evaluate(u).d[0]
+    in_cant = np.arcsin(np.interp(u, joints, np.sin(at_joints)))
+    in_angle = np.interp(u, joints, at_joints)
+    return float(max(np.max(np.abs(in_cant - phi)), np.max(np.abs(in_angle - phi))))
 
 
 def centreline_gap_m(a: Guideway, b: Guideway, samples_per_m: float = 2.0) -> float:

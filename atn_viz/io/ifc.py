@@ -353,6 +353,28 @@ def representation_gap(
     """Largest distance between the file's geometric representation (evaluated by
     IfcOpenShell) and the guideway built from its business logic, and the horizontal
     distance where it occurs; ``None`` when the file has no representation."""
+    layout = guideway.layout
+    assert isinstance(layout, AnalyticLayout)  # read from business logic: segments
+    L = layout.horizontal_length_m
+    u = np.unique(np.concatenate([np.linspace(0.0, L, min(20001, int(L) + 2)), layout.joints_u()]))
+    found = representation_points(path, alignment, u)
+    if found is None:
+        return None
+    theirs, three_d = found
+    hp = layout.horizontal.evaluate(u)
+    z = layout.profile.evaluate(u, order=0)[0]
+    ours = np.stack([hp.x_m, hp.y_m, z], axis=1)
+    gap = np.linalg.norm((theirs - ours)[:, : 3 if three_d else 2], axis=1)
+    i = int(np.argmax(gap))
+    return float(gap[i]), float(u[i])
+
+
+def representation_points(
+    path: Path, alignment: str, u_m: np.ndarray
+) -> tuple[np.ndarray, bool] | None:
+    """The file's geometric representation at horizontal distances ``u_m``, evaluated by
+    IfcOpenShell: points, shape ``(n, 3)`` in metres, and whether the curve is 3D (a
+    gradient or reference curve; a 2D one has ``z = 0``); ``None`` without one."""
     import ifcopenshell.geom
     from ifcopenshell import ifcopenshell_wrapper as wrapper
 
@@ -369,19 +391,10 @@ def representation_gap(
         return None
     settings = ifcopenshell.geom.settings()
     evaluator = wrapper.function_item_evaluator(settings, wrapper.map_shape(settings, curve))
-    layout = guideway.layout
-    assert isinstance(layout, AnalyticLayout)  # read from business logic: segments
-    L = layout.horizontal_length_m
-    u = np.unique(np.concatenate([np.linspace(0.0, L, min(20001, int(L) + 2)), layout.joints_u()]))
     scale, _ = _units(f)
-    theirs = np.array([np.array(evaluator.evaluate(float(x) / scale))[:3, 3] for x in u]) * scale
-    hp = layout.horizontal.evaluate(u)
-    z = layout.profile.evaluate(u, order=0)[0]
-    ours = np.stack([hp.x_m, hp.y_m, z], axis=1)
+    points = np.array([np.array(evaluator.evaluate(float(x) / scale))[:3, 3] for x in u_m])
     three_d = curve.is_a("IfcGradientCurve") or curve.is_a("IfcSegmentedReferenceCurve")
-    gap = np.linalg.norm((theirs - ours)[:, : 3 if three_d else 2], axis=1)
-    i = int(np.argmax(gap))
-    return float(gap[i]), float(u[i])
+    return points * scale, bool(three_d)
 
 
 def write_ifc(guideway: Guideway, path: Path) -> list[str]:
@@ -588,7 +601,7 @@ def _write_vertical(f: Any, a: Any, data: AlignmentData) -> list[tuple[float, fl
 
 
 def _write_cant(f: Any, layout: Any, data: AlignmentData) -> None:
-    import ifcopenshell.api.nest
+    """The cant layout's segments, one per bank row (a chain's rows included: alignment_of)."""
     import ifcopenshell.guid
 
     d = RAIL_HEAD_DISTANCE_M
@@ -616,4 +629,8 @@ def _write_cant(f: Any, layout: Any, data: AlignmentData) -> None:
         kind = "CONSTANTCANT" if a0 == a1 else CANT_TYPE_OF_SHAPE[shape]
         made.append(segment(ua, ub - ua, a0, a1, kind))
     made.append(segment(L, 0.0, rows[-1][1], rows[-1][1], "CONSTANTCANT"))
-    ifcopenshell.api.nest.assign_object(f, related_objects=made, relating_object=layout)
+    # the nesting ifcopenshell.api.nest.assign_object makes, without its per-object checks
+    # (1.6 s for the 25 km line's chains of linear cant ramps)
+    f.createIfcRelNests(
+        GlobalId=ifcopenshell.guid.new(), RelatingObject=layout, RelatedObjects=made
+    )

@@ -57,8 +57,7 @@ def write_guideway(
 
     notes: list[str] = []
     if document is None:
-        data, _ = alignment_of(guideway, cant_as_sine=False)
-        data.vertices = list(guideway.layout.profile.vertices)  # type: ignore[union-attr]
+        data, _ = alignment_of(guideway, for_interchange=False)
         kind = guideway.layout.profile.kind  # type: ignore[union-attr]
         document = document_of(data)
         document["vertical_curve_kind"] = kind
