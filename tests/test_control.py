@@ -184,3 +184,16 @@ def test_reproduce_json_for_controlled_studies(capsys, tmp_path):
 
     img = imread(png)
     assert img.shape[0] > 500 and img[..., :3].std() > 0.05  # a real figure, not blank
+
+
+def test_a_profile_over_an_array_is_its_scalar_value_at_each_time():
+    """``reference`` on arrays runs the scalar functions compiled in a loop: the same bits."""
+    from atn_viz.control import profile as P
+    from atn_viz.io.scenario_file import load_scenario
+
+    for name in ("demo_controlled.toml", "planned_demo.toml"):
+        pr = load_scenario(Path(__file__).resolve().parent.parent / "scenarios" / name)[0].profile
+        t = np.linspace(-1.0, 120.0, 3000).reshape(3, 1000)
+        got = np.stack(P.reference(pr, t), axis=-1)
+        scalar = np.array([[P.reference(pr, float(x)) for x in row] for row in t])
+        assert np.array_equal(got, scalar), name

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -74,17 +75,44 @@ def table_reference(table: Any, t: float) -> tuple[float, float, float]:
     return s, v0 + tau * (a0 + 0.5 * jerk * tau), a0 + jerk * tau
 
 
+def profile_series(v0: float, T: float, D: float, t0: float, t: Any, out: Any) -> None:
+    """:func:`profile_reference` at every time of ``t`` into the rows of ``out`` (n, 3)."""
+    for i in range(t.size):
+        out[i, 0], out[i, 1], out[i, 2] = profile_reference(v0, T, D, t0, t[i])
+
+
+def table_series(table: Any, t: Any, out: Any) -> None:
+    """:func:`table_reference` at every time of ``t`` into the rows of ``out`` (n, 3)."""
+    for i in range(t.size):
+        out[i, 0], out[i, 1], out[i, 2] = table_reference(table, t[i])
+
+
+@functools.cache
+def _series() -> tuple[Any, Any]:
+    """:func:`profile_series` and :func:`table_series`, compiled from their own code with
+    the scalar functions they call (the interpreter's where numba is missing)."""
+    try:
+        from atn_viz.jit import compile_shared
+    except ImportError:
+        return profile_series, table_series
+    for f in (_ramp, profile_reference, table_reference):
+        compile_shared(f)
+    return compile_shared(profile_series), compile_shared(table_series)
+
+
 def reference(profile: Profile | PlannedProfile, t: Any) -> tuple[Any, Any, Any]:
     """``s_ref, ṡ_ref, s̈_ref`` of a profile for a number or an array of times."""
-    if isinstance(profile, PlannedProfile):
-        if np.ndim(t) == 0:
-            return table_reference(profile.table, float(t))
-        rows = np.array([table_reference(profile.table, x) for x in np.ravel(t).tolist()])
-        rows = rows.reshape(*np.shape(t), 3)
-        return rows[..., 0], rows[..., 1], rows[..., 2]
-    numbers = profile_numbers(profile)
+    planned = isinstance(profile, PlannedProfile)
     if np.ndim(t) == 0:
-        return profile_reference(*numbers, float(t))
-    out = np.array([profile_reference(*numbers, x) for x in np.ravel(t).tolist()])
+        if planned:
+            return table_reference(profile.table, float(t))
+        return profile_reference(*profile_numbers(profile), float(t))
+    times = np.ascontiguousarray(np.ravel(t), dtype=float)
+    out = np.empty((times.size, 3))
+    by_profile, by_table = _series()
+    if planned:
+        by_table(np.ascontiguousarray(profile.table, dtype=float), times, out)
+    else:
+        by_profile(*(float(x) for x in profile_numbers(profile)), times, out)
     out = out.reshape(*np.shape(t), 3)
     return out[..., 0], out[..., 1], out[..., 2]
