@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -531,6 +532,16 @@ def test_the_parabolic_chain_keeps_its_bound(length, grade_in, grade_out):
         assert written.evaluate(ua, order=1)[k][0] == pytest.approx(
             smooth.evaluate(ua, order=1)[k][0], abs=1e-9
         )
+
+
+def test_the_parabolic_chain_keeps_its_parabolas_readable():
+    """No parabola shorter than the shortest curve a file may hold (limits.MIN_LENGTH_M):
+    a curve too short to cut stays one parabolic curve."""
+    pvi = Vertex(10.0, 0.0, 0.0015, "pvi")
+    [one] = smooth_as_parabolic(pvi, 0.0, 0.5, 1e-5, min_length_m=1e-3)
+    assert (one.curve_m, one.kind) == (0.0015, "parabolic")
+    chain = smooth_as_parabolic(replace(pvi, curve_m=0.0042), 0.0, 0.5, 1e-12, 1e-3)
+    assert len(chain) == 4 and min(v.curve_m for v in chain) >= 1e-3
 
 
 #: bank ramps of every shape, two abutting, one too small to need a chain

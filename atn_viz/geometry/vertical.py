@@ -84,7 +84,8 @@ def smooth_as_parabolic(
     into each half) and ``|g'''| h⁴ / 384`` from the second. With ``|g''| ≤ 6 |Δg| / L²``
     and ``|g'''| = 12 |Δg| / L³`` the error is at most ``|Δg| L (1/(54 n³) + 1/(32 n⁴))``:
     ``n`` is the least that keeps it within ``tolerance_m`` (:func:`smooth_pieces`), and no
-    more than keeps each parabola at least ``min_length_m`` long.
+    more than keeps each parabola at least ``min_length_m`` long (a curve shorter than two
+    of those stays one parabolic curve).
 
     Returns
     -------
@@ -94,11 +95,11 @@ def smooth_as_parabolic(
         grades are equal (a straight either way).
     """
     L, dg = v.curve_m, grade_out - grade_in
-    if L <= 0.0 or dg == 0.0:
+    if L <= 0.0 or dg == 0.0 or L < 2.0 * min_length_m:
         return [Vertex(v.station_m, v.elevation_m, L, v.name, "parabolic")]
     n = smooth_pieces(L, dg, tolerance_m)
     if min_length_m > 0.0:
-        n = max(1, min(n, int(L / (2.0 * min_length_m))))
+        n = min(n, int(L / (2.0 * min_length_m)))
     ua = v.station_m - 0.5 * L
     za = v.elevation_m - grade_in * 0.5 * L
 
