@@ -26,6 +26,7 @@ from atn_viz.dynamics.forces import WindGust
 from atn_viz.dynamics.vehicle import Vehicle
 from atn_viz.errors import InputError
 from atn_viz.geometry.criteria import Criteria
+from atn_viz.geometry.frames import quaternions_xyzw
 from atn_viz.geometry.stations import wrap_station
 from atn_viz.io.mesh import BeamSection, beam_mesh
 from atn_viz.scenario import Initial, Scenario, Solver
@@ -45,9 +46,7 @@ PI_COLOUR_OK, PI_COLOUR_BAD = (30, 30, 30), (220, 40, 40)
 
 def _wxyz_from_rows(R: np.ndarray) -> np.ndarray:
     """viser's ``wxyz`` of the rotation whose columns are the guideway axes (rows of ``R``)."""
-    from scipy.spatial.transform import Rotation
-
-    x, y, z, w = Rotation.from_matrix(np.asarray(R).T).as_quat()  # scipy: xyzw
+    x, y, z, w = quaternions_xyzw(np.asarray(R)[None])[0]
     return np.array([w, x, y, z])
 
 

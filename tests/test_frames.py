@@ -156,3 +156,22 @@ def test_chunked_evaluation_equals_small_blocks(guideway):
     whole = g.evaluate(s)
     part = g.evaluate(s[12345:12400])
     assert np.array_equal(whole.d2R_ds2[12345:12400], part.d2R_ds2)
+
+
+def test_quaternions_of_frames_are_scipys():
+    """The frames' quaternions (recordings, the editor) against scipy's Rotation, including
+    half turns, where a naive formula divides by zero."""
+    from scipy.spatial.transform import Rotation
+
+    from atn_viz.geometry.frames import quaternions_xyzw
+
+    turns = np.array([[np.pi, 0, 0], [0, np.pi, 0], [0, 0, np.pi], [0, 0, 0], [1e-9, 0, 0]])
+    R = np.concatenate(
+        [Rotation.random(2000, random_state=4).as_matrix(), Rotation.from_rotvec(turns).as_matrix()]
+    )
+    q = quaternions_xyzw(np.transpose(R, (0, 2, 1)))  # frames' rows are the matrix's columns
+    ref = Rotation.from_matrix(R).as_quat()
+    ref *= np.where(ref[:, 3:4] < 0, -1.0, 1.0)
+    same_sign = np.max(np.abs(q - ref), axis=1)
+    other_sign = np.max(np.abs(q + ref), axis=1)  # w = 0: both signs are the same rotation
+    assert np.max(np.minimum(same_sign, other_sign)) < 1e-15 * 10

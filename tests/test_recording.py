@@ -94,12 +94,16 @@ def test_entities_and_series_read_back(demo):
         )
         t = np.array(cols["sim_time"]) / 1e9
         np.testing.assert_allclose(t, result.t_s, atol=2e-9)
-    # the vehicle's pose follows the bogie, one transform per sample
+    # the vehicle's pose follows the bogie, one transform per tick of the scene's clock
+    from atn_viz.viz.recording import SCENE_RATE_HZ
+
+    scene = np.arange(0, n, round(1.0 / (SCENE_RATE_HZ * (result.t_s[1] - result.t_s[0]))))
     tr = np.array([v[0] for v in data["/world/vehicle"]["Transform3D:translation"]])
-    assert tr.shape == (n, 3)
-    np.testing.assert_allclose(tr[:, 0], result["x_m"], atol=1e-3)  # float32 storage
+    assert tr.shape == (scene.size, 3) and scene.size < n
+    np.testing.assert_allclose(tr[:, 0], result["x_m"][scene], atol=1e-3)  # float32 storage
     quat = np.array([v[0] for v in data["/world/vehicle/cabin"]["Transform3D:quaternion"]])
-    np.testing.assert_allclose(2 * np.arctan2(quat[:, 0], quat[:, 3]), result["q_rad"], atol=1e-6)
+    q = 2 * np.arctan2(quat[:, 0], quat[:, 3])
+    np.testing.assert_allclose(q, result["q_rad"][scene], atol=1e-6)
 
 
 def test_metrics_and_scenario_text(demo):

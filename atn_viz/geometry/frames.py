@@ -187,3 +187,48 @@ def frames_from_angles(
     ):
         getattr(out, name)[...] = value
     return out
+
+
+def quaternions_xyzw(R: Array) -> Array:
+    """Unit quaternions ``(x, y, z, w)`` of the rotations that map the guideway axes to the
+    world, for frames ``R`` of shape ``(n, 3, 3)`` (rows ``Sx, Sy, Sz``: the rotation
+    matrix is ``Rᵀ``), by Shepperd's method (the largest of ``w, x, y, z`` first, so no
+    division loses digits); ``w ≥ 0``."""
+    M = np.transpose(np.asarray(R, dtype=float).reshape(-1, 3, 3), (0, 2, 1))
+    m00, m11, m22 = M[:, 0, 0], M[:, 1, 1], M[:, 2, 2]
+    m01, m02, m10, m12, m20, m21 = (
+        M[:, 0, 1],
+        M[:, 0, 2],
+        M[:, 1, 0],
+        M[:, 1, 2],
+        M[:, 2, 0],
+        M[:, 2, 1],
+    )
+    pick = np.argmax(np.stack([m00 + m11 + m22, m00, m11, m22]), axis=0)
+    big = 0.5 * np.sqrt(
+        np.maximum(
+            1.0
+            + np.choose(pick, [m00 + m11 + m22, m00 - m11 - m22, m11 - m00 - m22, m22 - m00 - m11]),
+            0.0,
+        )
+    )
+    f = 0.25 / big
+    q = np.empty((M.shape[0], 4))
+    w = pick == 0
+    q[w] = np.stack(
+        [(m21 - m12)[w] * f[w], (m02 - m20)[w] * f[w], (m10 - m01)[w] * f[w], big[w]], axis=1
+    )
+    x = pick == 1
+    q[x] = np.stack(
+        [big[x], (m01 + m10)[x] * f[x], (m02 + m20)[x] * f[x], (m21 - m12)[x] * f[x]], axis=1
+    )
+    y = pick == 2
+    q[y] = np.stack(
+        [(m01 + m10)[y] * f[y], big[y], (m12 + m21)[y] * f[y], (m02 - m20)[y] * f[y]], axis=1
+    )
+    z = pick == 3
+    q[z] = np.stack(
+        [(m02 + m20)[z] * f[z], (m12 + m21)[z] * f[z], big[z], (m10 - m01)[z] * f[z]], axis=1
+    )
+    q *= np.where(q[:, 3:4] < 0.0, -1.0, 1.0)
+    return q

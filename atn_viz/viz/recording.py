@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from atn_viz.errors import InputError
+from atn_viz.geometry.frames import quaternions_xyzw
 from atn_viz.geometry.stations import wrap_station, wrap_stations
 from atn_viz.io.mesh import BeamSection, beam_arrays, box_arrays, vertex_normals
 from atn_viz.io.stations import station_grid
@@ -60,6 +61,9 @@ SERIES: tuple[tuple[str, str, float, str, tuple[int, int, int]], ...] = (
 #: arrow lengths per unit: metres per newton for forces, per m/s² for the specific force
 FORCE_SCALE_M_PER_N = 1.0 / 200.0
 SPECIFIC_FORCE_SCALE = 0.25
+#: the 3D scene (vehicle, arrows, reference) is recorded at most this often; plots at every
+#: sample of the run (docs/formats.md, "Recordings")
+SCENE_RATE_HZ = 50.0
 
 
 def blueprint(eye: tuple[Array, Array] | None = None, duration_s: float | None = None) -> Any:
@@ -197,22 +201,24 @@ def log_samples(
     import rerun as rr
 
     g = scenario.guideway
-    t = result.t_s
+    t_all = result.t_s
+    # the scene at SCENE_RATE_HZ: a sample where the scene's clock ticks (each chunk's first)
+    tick = np.floor(t_all * SCENE_RATE_HZ + 1e-9)
+    keep = np.flatnonzero(np.diff(tick, prepend=-np.inf) > 0)
+    t = t_all[keep]
     times = [rr.TimeColumn(TIMELINE, duration=t)]
     L = g.length_m
-    s = result["s_m"]
+    s = result["s_m"][keep]
     local = wrap_stations(s, L, g.closed)
     fr = g.evaluate(local)
-    from scipy.spatial.transform import Rotation
-
     # the vehicle frame maps local (Sx, Sy, Sz) to world: the matrix whose columns are R's rows
-    quat_world = Rotation.from_matrix(np.transpose(fr.R, (0, 2, 1))).as_quat()  # xyzw
+    quat_world = quaternions_xyzw(fr.R)
     rec.send_columns(
         "world/vehicle",
         times,
         rr.Transform3D.columns(translation=fr.position_m, quaternion=quat_world),
     )
-    q = result["q_rad"]
+    q = result["q_rad"][keep]
     quat = np.column_stack([np.sin(q / 2), 0 * q, 0 * q, np.cos(q / 2)])  # xyzw, about Sx
     rec.send_columns("world/vehicle/cabin", times, rr.Transform3D.columns(quaternion=quat))
     # arrows in world coordinates: propulsion at the bogie, wind and specific force at the cabin
@@ -220,7 +226,7 @@ def log_samples(
     Ay = np.cos(q)[:, None] * fr.R[:, 1] + np.sin(q)[:, None] * fr.R[:, 2]
     Az = -np.sin(q)[:, None] * fr.R[:, 1] + np.cos(q)[:, None] * fr.R[:, 2]
     cabin = fr.position_m - l_c * Az
-    propulsion = result["F_P_N"][:, None] * fr.R[:, 0] * FORCE_SCALE_M_PER_N
+    propulsion = result["F_P_N"][keep, None] * fr.R[:, 0] * FORCE_SCALE_M_PER_N
     rec.send_columns(
         "world/forces/propulsion",
         times,
@@ -237,16 +243,16 @@ def log_samples(
         ),
     )
     f = (
-        result["longitudinal_mps2"][:, None] * fr.R[:, 0]
-        + result["lateral_mps2"][:, None] * Ay
-        + result["vertical_mps2"][:, None] * Az
+        result["longitudinal_mps2"][keep, None] * fr.R[:, 0]
+        + result["lateral_mps2"][keep, None] * Ay
+        + result["vertical_mps2"][keep, None] * Az
     )
     rec.send_columns(
         "world/forces/specific_force",
         times,
         rr.Arrows3D.columns(vectors=-f * SPECIFIC_FORCE_SCALE, origins=cabin),
     )
-    s_ref = result["s_ref_m"]
+    s_ref = result["s_ref_m"][keep]
     if np.all(np.isfinite(s_ref)):
         ref_local = wrap_stations(s_ref, L, g.closed)
         ref = g.evaluate(ref_local)
@@ -275,6 +281,7 @@ def log_samples(
             rr.Arrows3D.from_fields(colors=[colour], radii=0.04, labels=[name]),
             static=True,
         )
+    times = [rr.TimeColumn(TIMELINE, duration=t_all)]
     for path, key, scale, label, colour in SERIES:
         values = result[key] * scale
         if not np.any(np.isfinite(values)):
