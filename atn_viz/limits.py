@@ -21,8 +21,9 @@ MIN_LENGTH_M = 1e-3
 MIN_RADIUS_M = 1.0
 #: the steepest grade between control points or in a table: 45°, beyond any guideway
 MAX_GRADE = 1.0
-#: rows of one kind in one file: PIs, segments, PVIs, bank rows, point-table rows
-MAX_ROWS = 20_000
+#: rows of one kind in one file: PIs, segments, PVIs, bank rows, point-table rows (an
+#: exact IFC or LandXML export of a 25 km line chains ~22,000 cant rows)
+MAX_ROWS = 100_000
 #: a simulation's duration (one day) and its output samples (500,000 samples: a 150 MB
 #: CSV and a 220 MB recording, ~1 GB of memory at the peak)
 MAX_DURATION_S = 86_400.0

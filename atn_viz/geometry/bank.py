@@ -37,6 +37,7 @@ class BankProfile:
         self.stations = np.asarray(stations_m, dtype=float)
         self.bank = np.asarray(bank_rad, dtype=float)
         self.shapes = list(shapes) if shapes is not None else ["cosine"] * len(self.stations)
+        self._shapes = np.array(self.shapes, dtype=object)  # for lookups: built once
         if np.any(np.diff(self.stations) <= 0):
             i = int(np.flatnonzero(np.diff(self.stations) <= 0)[0]) + 1
             raise InputError("stations must increase", key=f"bank[{i}].station_m")
@@ -65,8 +66,9 @@ class BankProfile:
         span = ub - ua
         xi = np.clip((u - ua) / span, 0.0, 1.0)
         g = [np.zeros_like(u) for _ in range(4)]
-        for shape in set(self.shapes[1:]):
-            sel = np.flatnonzero(np.array(self.shapes)[j + 1] == shape)
+        into = self._shapes[j + 1]
+        for shape in set(into.tolist()):
+            sel = np.flatnonzero(into == shape)
             for k, value in enumerate(shape_jet(shape, xi[sel])):
                 g[k][sel] = value
         rise = pb - pa
