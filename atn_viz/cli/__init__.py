@@ -110,3 +110,7 @@ def main(argv: list[str] | None = None) -> int:
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
+    except OSError as exc:  # a path the checks above missed: still one line naming it
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"atn-viz: error: {printable(where + (exc.strerror or str(exc)))}", file=sys.stderr)
+        return EXIT_BAD_INPUT

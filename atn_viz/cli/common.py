@@ -63,9 +63,10 @@ def load(path: Path, alignment: str | None = None) -> Guideway:
 
 def is_network(path: Path) -> bool:
     """A ``.toml`` file with ``[[link]]`` rows is a network (docs/network.md)."""
-    if path.suffix.lower() != ".toml" or not path.is_file():
+    from atn_viz.io.fields import file_problem, read_toml
+
+    if path.suffix.lower() != ".toml" or file_problem(path):
         return False
-    from atn_viz.io.fields import read_toml
     from atn_viz.network.file import is_network_document
 
     return is_network_document(read_toml(path))

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from atn_viz.cli.common import EXIT_OK, live_viewers, write
 from atn_viz.errors import InputError
+from atn_viz.io.fields import file_problem
 
 HELP = "recordings of runs side by side in one recording"
 RECORDS = True
@@ -26,8 +27,9 @@ def run(args: argparse.Namespace) -> int:
     where = destinations(args, args.out, "--out")
     assert where.file is not None
     for path in args.recordings:
-        if not path.is_file():
-            raise InputError("file not found", str(path))
+        why = file_problem(path)
+        if why:
+            raise InputError(f"file {why}", str(path))
     slugs = write(
         where.file,
         lambda p: recording.compare_recordings(list(args.recordings), p),

@@ -10,6 +10,7 @@ from types import ModuleType
 
 from atn_viz.cli.common import EXIT_OK, alignment_option
 from atn_viz.errors import InputError
+from atn_viz.io.fields import file_problem
 
 HELP = "the viser web editor: lay out, check and ride a guideway"
 
@@ -27,8 +28,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.guideway is not None and not args.guideway.is_file():
-        raise InputError("file not found", str(args.guideway))
+    why = None if args.guideway is None else file_problem(args.guideway)
+    if why:
+        raise InputError(f"file {why}", str(args.guideway))
     check_port(args.port)
     editor_app().run_editor(args.guideway, host=args.host, port=args.port, alignment=args.alignment)
     return EXIT_OK

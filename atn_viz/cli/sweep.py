@@ -24,6 +24,7 @@ from atn_viz.cli.common import (
     write,
 )
 from atn_viz.errors import InputError
+from atn_viz.io.fields import file_problem
 
 HELP = "run every combination of a sweep file's parameters"
 RECORDS = True
@@ -58,8 +59,9 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"must be ≥ 1, got {args.workers}", key="--workers")
     if args.keep < 1:
         raise InputError(f"must be ≥ 1, got {args.keep}", key="--keep")
-    if not args.sweep.is_file():
-        raise InputError("file not found", str(args.sweep))
+    why = file_problem(args.sweep)
+    if why:
+        raise InputError(f"file {why}", str(args.sweep))
     base = _network_sweep_base(args.sweep)
     if base is not None:
         return _capacity_sweep(args, base)
@@ -67,9 +69,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("only a network sweep draws a capacity curve", key="--plot")
     check_rank_metric(args.by)
     where = destinations(args, args.rrd)
-    check_outputs([(where.file, "--rrd")], [args.sweep])
-    if not args.out.parent.exists():
-        raise InputError("folder does not exist", str(args.out.parent), "--out")
+    check_outputs([(where.file, "--rrd"), (args.out, "--out")], [args.sweep])
     sweep = load_sweep(args.sweep)
     say_if_compiling(fleet_engine(args))
     t0 = time.perf_counter()

@@ -17,7 +17,7 @@ import numpy as np
 from atn_viz import limits
 from atn_viz.errors import InputError
 from atn_viz.geometry.guideway import Guideway
-from atn_viz.io.fields import Fields, parse_toml, read_input_text
+from atn_viz.io.fields import Fields, file_problem, parse_toml, read_input_text
 from atn_viz.network.model import NODE_KINDS, Link, Network, Node, Station
 
 #: a join is refused (bad input) beyond these; within them ``validate`` reports the values
@@ -123,8 +123,9 @@ def _link(f: Fields, base: Path, cache: dict[Any, Guideway], source: str) -> Lin
         key = (file, alignment)
         if key not in cache:
             gpath = base / file
-            if not gpath.is_file():
-                raise f.error("guideway", f"guideway file not found: {gpath}")
+            why = file_problem(gpath)
+            if why:
+                raise f.error("guideway", f"guideway file {why}: {gpath}")
             cache[key] = load_guideway(gpath, alignment)
         g = cache[key]
     L = g.length_m
