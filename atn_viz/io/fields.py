@@ -7,6 +7,7 @@ A :class:`Fields` wraps one table; each ``take_*`` call consumes a key and
 from __future__ import annotations
 
 import math
+import re
 import stat
 import tomllib
 from collections.abc import Sequence
@@ -52,13 +53,42 @@ def read_input_text(path: Path, what: str = "TOML file") -> str:
         raise InputError(f"not UTF-8 text, expected a {what}", source) from None
 
 
+def file_problem(path: Path) -> str | None:
+    """Why ``path`` is no input file (``None``: a regular file is there): ``"not found"``
+    (missing, a folder, a path through a file) or the system's reason (a name too long)."""
+    try:
+        return None if stat.S_ISREG(path.stat().st_mode) else "not found"
+    except (FileNotFoundError, NotADirectoryError):
+        return "not found"
+    except OSError as exc:
+        return f"cannot be read ({exc.strerror})"
+
+
 def read_toml(path: Path) -> dict[str, Any]:
     """Parse a TOML file, turning every failure into an :class:`InputError`."""
     return parse_toml(read_input_text(path), str(path))
 
 
+#: a dotted key of more parts than this is refused before parsing (tomllib takes time and
+#: memory growing with the square of the parts: 20,000 take 8 s and 1.6 GB); keys here have 3
+MAX_KEY_PARTS = 64
+_PART = r"""(?>[A-Za-z0-9_-]+|"[^"\n]*"|'[^'\n]*')"""
+#: a run of dotted parts, begun at a word's start only and never backtracked: linear time
+_DOTTED = re.compile(rf"(?<![A-Za-z0-9_-])(?>{_PART}[ \t]*\.[ \t]*)+{_PART}")
+
+
+def _too_deep(text: str) -> bool:
+    """A dotted key (or anything shaped like one) of more than :data:`MAX_KEY_PARTS` parts;
+    one pass over the text, each run read once."""
+    return any(m.group().count(".") >= MAX_KEY_PARTS for m in _DOTTED.finditer(text))
+
+
 def parse_toml(text: str, source: str) -> dict[str, Any]:
     """Parse TOML text from ``source``, turning every failure into an :class:`InputError`."""
+    if _too_deep(text):
+        raise InputError(
+            f"not valid TOML here (a dotted key of more than {MAX_KEY_PARTS} parts)", source
+        )
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
