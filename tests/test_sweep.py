@@ -176,7 +176,7 @@ def test_parquet_output(tmp_path, local_rows):
         ('base = "bad.toml"\n[vary]\nbogie_poles = [-1.0]\n', "names the sweep file itself"),
         (
             'base = "../guideway.toml"\n[vary]\nbogie_poles = [-1.0]\n',
-            "guideway.toml: guideway: missing (required)",
+            "bad.toml: base: names",
         ),
         ('base = "broken.toml"\n[vary]\nbogie_poles = [-1.0]\n', "broken.toml: not valid TOML"),
         ('base = "short_controlled.toml"\n[vary]\nbogie_poles = []\n', "non-empty list"),

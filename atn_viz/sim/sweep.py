@@ -22,7 +22,7 @@ from typing import Any
 from atn_viz import limits
 from atn_viz.control.settings import PlannedProfile
 from atn_viz.errors import InputError
-from atn_viz.io.fields import Fields, read_toml
+from atn_viz.io.fields import Fields, file_problem, read_toml
 from atn_viz.sim.result import ROW_METRIC_KEYS, flat_metrics
 
 #: the parameters a sweep may vary, and what each value must be
@@ -72,10 +72,15 @@ def load_sweep(path: Path) -> Sweep:
     path = Path(path)
     top = Fields(read_toml(path), str(path))
     base = path.parent / top.take_str("base")
-    if not base.is_file():
-        raise top.error("base", f"base scenario not found: {base}")
+    why = file_problem(base)
+    if why:
+        raise top.error("base", f"base scenario {why}: {base}")
     if base.resolve() == path.resolve():
         raise top.error("base", "names the sweep file itself; it must name a scenario file")
+    if "guideway" not in read_toml(base):  # a guideway file, say: the sweep's key is wrong
+        raise top.error(
+            "base", f"names {base}, which has no guideway = key; it must name a scenario file"
+        )
     _base(str(base))  # a broken base (or a guideway file) is an error now, not 1,000 failed rows
     vary = top.take_table("vary", required=True)
     assert vary is not None
@@ -120,24 +125,31 @@ def _values(vary: Fields, name: str, base_dir: Path) -> list[Any]:
         if name == "guideway":
             if not isinstance(v, str):
                 raise vary.error(key, "expected a guideway file name")
-            if not (base_dir / v).is_file():
-                raise vary.error(key, f"guideway file not found: {base_dir / v}")
+            why = file_problem(base_dir / v)
+            if why:
+                raise vary.error(key, f"guideway file {why}: {base_dir / v}")
             out.append(str(base_dir / v))
         elif name == "gust_direction":
             if not (isinstance(v, list) and len(v) == 3 and all(_is_number(x) for x in v)):
                 raise vary.error(key, "expected [x, y, z], three numbers")
-            if not any(v) or not all(math.isfinite(x) for x in v):
+            xyz = [vary._check_number(f"{key}[{j}]", x) for j, x in enumerate(v)]
+            if not any(xyz):
                 raise vary.error(key, "expected a finite non-zero direction")
-            out.append([float(x) for x in v])
+            out.append(xyz)
         elif name in ("bogie_poles", "tilt_poles"):
             out.append(_pole(vary, key, name, v))
         else:
-            if not (_is_number(v) and math.isfinite(v)):
-                raise vary.error(key, f"expected a finite number, got {v!r}")
-            if not (v > 0 or name == "gust_peak_N"):
-                raise vary.error(key, f"must be > 0 ({PARAMETERS[name]}), got {v:g}")
-            out.append(float(v))
+            x = vary._check_number(key, v)
+            if not (x > 0 or name == "gust_peak_N"):
+                raise vary.error(key, f"must be > 0 ({PARAMETERS[name]}), got {x:g}")
+            out.append(x)
     return out
+
+
+def _shown(v: Any) -> str:
+    """A value as a message shows it: short, whatever it holds."""
+    text = repr(v)
+    return text if len(text) <= 40 else text[:39] + "…"
 
 
 def _is_number(v: Any) -> bool:
@@ -147,11 +159,15 @@ def _is_number(v: Any) -> bool:
 def _pole(vary: Fields, key: str, name: str, v: Any) -> float:
     """A pole value: ``[p, p]`` or ``p``, negative as in a scenario file (0: tilt off)."""
     if isinstance(v, list):
-        if len(v) != 2 or not all(_is_number(x) for x in v) or v[0] != v[1]:
-            raise vary.error(key, f"expected a repeated pair [p, p], got {v!r}")
-        v = v[0]
-    if not (_is_number(v) and math.isfinite(v)):
-        raise vary.error(key, f"expected a pole p < 0 or a pair [p, p], got {v!r}")
+        if len(v) != 2 or not all(_is_number(x) for x in v):
+            raise vary.error(key, f"expected a repeated pair [p, p], got {_shown(v)}")
+        first, second = (vary._check_number(f"{key}[{j}]", x) for j, x in enumerate(v))
+        if first != second:
+            raise vary.error(key, f"expected a repeated pair [p, p], got {_shown(v)}")
+        v = first
+    if not _is_number(v):
+        raise vary.error(key, f"expected a pole p < 0 or a pair [p, p], got {_shown(v)}")
+    v = vary._check_number(key, v)
     if v == 0 and name == "tilt_poles":
         return 0.0
     if v >= 0:
@@ -376,8 +392,8 @@ def run_sweep(
             _check_resumable(journal, sweep.columns, out)
             _drop_partial_row(journal)
         done = completed_ids(out) if resume else set()
-        if not resume:
-            journal.unlink(missing_ok=True)
+        if not resume and journal.is_file():  # a device or a pipe is written through, kept
+            journal.unlink()
         count = _run(sweep, journal, done, workers, client, progress, engine, on_row)
     except OSError as exc:
         raise InputError(f"cannot write: {exc.strerror or exc}", str(journal), "--out") from None
@@ -401,17 +417,19 @@ def _run(
     on_row: Callable[[dict[str, Any]], None] | None = None,
 ) -> int:
     """Append a row to ``journal`` for every run not in ``done``; returns how many."""
-    todo = [(i, p) for i, p in sweep.runs() if i not in done]
-    if todo and engine != "reference":
-        # once here: forked workers start with it, others load it from the disk cache
-        from atn_viz.sim.runner import warm_up_compiled
-
-        warm_up_compiled()
     total = sweep.size
     base = str(sweep.base)
     new_file = not journal.exists()
     count = 0
+    # opened first: an output that cannot be written is refused before any run (or compile);
+    # the runs are drawn as they go, never a list of a million combinations at once
     with journal.open("a", newline="") as f:
+        todo = ((i, p) for i, p in sweep.runs() if i not in done)
+        if total > len(done) and engine != "reference":
+            # once here: forked workers start with it, others load it from the disk cache
+            from atn_viz.sim.runner import warm_up_compiled
+
+            warm_up_compiled()
         writer = csv.DictWriter(f, fieldnames=sweep.columns)
         if new_file:
             writer.writeheader()
@@ -440,7 +458,7 @@ def _run(
 def _run_pool(
     workers: int,
     base: str,
-    todo: list[tuple[int, dict[str, Any]]],
+    todo: Iterator[tuple[int, dict[str, Any]]],
     write: Callable[[dict[str, Any]], None],
     engine: str,
 ) -> None:
@@ -480,7 +498,7 @@ def dask_client(address: str) -> Any:
 def _run_dask(
     client: Any,
     base: str,
-    todo: list[tuple[int, dict[str, Any]]],
+    todo: Iterator[tuple[int, dict[str, Any]]],
     write: Callable[[dict[str, Any]], None],
     engine: str,
 ) -> None:
