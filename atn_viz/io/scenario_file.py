@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from atn_viz import limits
 from atn_viz.control.settings import (
     CONTROLLER_KINDS,
     CONTROLLER_MODELS,
@@ -18,7 +19,7 @@ from atn_viz.dynamics.forces import WindGust
 from atn_viz.dynamics.vehicle import MODELS, Vehicle
 from atn_viz.errors import InputError
 from atn_viz.geometry.guideway import Guideway
-from atn_viz.io.fields import Fields, parse_toml, read_input_text
+from atn_viz.io.fields import Fields, file_problem, parse_toml, read_input_text
 from atn_viz.io.guideway_file import load_guideway
 from atn_viz.scenario import SOLVER_METHODS, Initial, Scenario, Solver
 
@@ -53,10 +54,29 @@ def _guideway(f: Fields, key: str, base: Path) -> Guideway:
     IFC or LandXML file's alignments."""
     name = f.take_str(key)
     gpath = base / name
-    if not gpath.is_file():
-        raise f.error(key, f"guideway file not found: {gpath}")
+    why = file_problem(gpath)
+    if why:
+        raise f.error(key, f"guideway file {why}: {gpath}")
     alignment = f.take_str("alignment") if f.has("alignment") else None
     return load_guideway(gpath, alignment)
+
+
+def _check_model_guideway(ctrl: Fields, model: Guideway, plant: Guideway) -> None:
+    """The controller's own guideway must cover every station the plant's reaches, and
+    wrap (closed) exactly when the plant's does; its shape may differ (model mismatch)."""
+    kinds = {True: "closed", False: "open"}
+    if model.closed != plant.closed:
+        raise ctrl.error(
+            "guideway",
+            f"is {kinds[model.closed]} where the plant's guideway is {kinds[plant.closed]}: "
+            "the controller's model would not follow the vehicle's stations",
+        )
+    if model.length_m < plant.length_m - limits.MIN_LENGTH_M:
+        raise ctrl.error(
+            "guideway",
+            f"is {model.length_m:.6g} m long, shorter than the plant's guideway "
+            f"({plant.length_m:.6g} m): the controller's model would run off its end",
+        )
 
 
 def _planned(pf: Fields, guideway: Guideway, start_s: float, source: str) -> PlannedProfile:
@@ -157,6 +177,7 @@ def scenario_from_dict(
             model_vehicle = _vehicle(cv, vehicle, allow_model=False) if cv is not None else None
             if ctrl.has("guideway"):
                 controller_guideway = _guideway(ctrl, "guideway", base)
+                _check_model_guideway(ctrl, controller_guideway, guideway)
             try:
                 controller = Controller(
                     model,
