@@ -260,7 +260,10 @@ def _criteria(table: Fields | None) -> Criteria:
     for name in defaults.__dataclass_fields__:
         values[name] = table.take_float(name, getattr(defaults, name), positive=True)
     table.done()
-    return Criteria(**values)  # type: ignore[arg-type]
+    try:
+        return Criteria(**values)  # type: ignore[arg-type]
+    except InputError as exc:  # max_tilt_deg ≥ 90: named with its table
+        raise exc.located(table.source, table.prefix) from None
 
 
 def _station(row: Fields, start_station: float) -> float:
