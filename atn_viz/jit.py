@@ -20,6 +20,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from atn_viz.resources import cache_root
+
 #: the modules whose functions are compiled; their source names the cache folder
 SOURCES = (
     "atn_viz.jit",
@@ -60,8 +62,7 @@ def source_digest() -> str:
 
 def cache_dir() -> Path:
     """This source version's cache folder; the few most recent others are kept (~2 MB each)."""
-    root = os.environ.get("ATN_VIZ_CACHE_DIR") or Path.home() / ".cache" / "atn-viz"
-    folder = Path(root) / "numba" / source_digest()
+    folder = cache_root() / "numba" / source_digest()
     if not folder.exists():
         try:
             folder.mkdir(parents=True)

@@ -33,3 +33,11 @@ def default_guideway() -> Path:
 def default_scenario() -> Path:
     """The embedded default run: the controlled trip on the demo loop."""
     return scenarios_dir() / DEFAULT_SCENARIO
+
+
+def cache_root() -> Path:
+    """Where atn-viz keeps what it computed once for a machine: compiled code, route plans
+    (``ATN_VIZ_CACHE_DIR``, default ``~/.cache/atn-viz``)."""
+    import os
+
+    return Path(os.environ.get("ATN_VIZ_CACHE_DIR") or Path.home() / ".cache" / "atn-viz")

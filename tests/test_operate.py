@@ -157,6 +157,29 @@ def test_a_route_is_planned_as_the_planner_plans_its_guideway(net):
     assert mine.trip_time_s == pytest.approx(theirs.trip_time_s, rel=1e-9)
 
 
+def test_route_plans_are_kept_on_disk_by_what_they_depend_on(net, tmp_path, monkeypatch):
+    """A plan is made once a machine: the second time it is read from the cache, the same
+    to the bit; other limits (or another guideway) are another plan."""
+    import dataclasses
+
+    from atn_viz.network import plans
+    from atn_viz.network.plans import plan_route, strictest
+
+    monkeypatch.setenv("ATN_VIZ_CACHE_DIR", str(tmp_path))
+    links = [net.links[n] for n in ("loop_2", "loop_3")]
+    crit = strictest(links, 15.0)
+    made = plan_route(links, 20.0, 100.0, crit, step_m=2.0)
+    assert len(list((tmp_path / "plans").iterdir())) == 1
+    planned = []
+    monkeypatch.setattr(plans, "_store_plan", lambda key, plan: planned.append(key))
+    again = plan_route(links, 20.0, 100.0, crit, step_m=2.0)
+    assert planned == []  # read back, not planned
+    for field in dataclasses.fields(made):
+        assert np.array_equal(getattr(again, field.name), getattr(made, field.name))
+    slower = plan_route(links, 20.0, 100.0, dataclasses.replace(crit, line_speed_mps=9.0), 2.0)
+    assert len(planned) == 1 and slower.trip_time_s > made.trip_time_s
+
+
 def test_every_trip_is_scored_for_comfort_and_agrees_with_its_full_dynamics_ride(tmp_path):
     """Each completed trip's ISO 2631 / EN 12299 indices (the cabin on its tilt setpoint)
     against the same trip ridden by the full model on the route it rode: the fore-and-aft

@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -83,7 +84,12 @@ def plan_route(
     for k in np.unique(which):
         x = np.clip(along[which == k] - starts[k], 0.0, lengths[k])
         rows.append(kernel.station_rows(links[k].evaluate(x)))
-    leg = plan_leg(d, d, np.ascontiguousarray(np.vstack(rows)), limit_values(criteria))
+    stations = np.ascontiguousarray(np.vstack(rows))
+    key = _plan_key(d, stations, criteria)
+    stored = _load_plan(key)
+    if stored is not None:
+        return stored
+    leg = plan_leg(d, d, stations, limit_values(criteria))
     table, t, _v, _a, _j = leg_motion(leg, criteria)
     T = float(table[-1, 0])
     grid = np.arange(0.0, T + TABLE_DT_S, TABLE_DT_S)
@@ -93,4 +99,70 @@ def plan_route(
     s_rows = np.maximum.accumulate(table[:, 1])
     t_leaving = np.interp(ends, s_rows, table[:, 0])
     t_arriving = np.interp(distance - END_M + ends, s_rows, table[:, 0])
-    return RoutePlan(distance, float(d[1] - d[0]), t, v_at_t, T, t_leaving, t_arriving)
+    plan = RoutePlan(distance, float(d[1] - d[0]), t, v_at_t, T, t_leaving, t_arriving)
+    _store_plan(key, plan)
+    return plan
+
+
+# -- plans on disk: a plan is a pure function of the route's station rows and the limits ----
+#: the modules whose code makes a plan: their sources are part of every plan's key
+_PLANNER = ("atn_viz.planning.speed", "atn_viz.planning.kernel", "atn_viz.network.plans")
+
+
+def _plan_key(d: Array, stations: Array, criteria: Criteria) -> str:
+    """The digest of everything a plan depends on: the grid, the guideway at every station
+    (:func:`~atn_viz.planning.kernel.station_rows`), the limits and the planner's code."""
+    import hashlib
+    import importlib.util
+    import sys
+
+    h = hashlib.sha256()
+    for name in _PLANNER:
+        module = sys.modules.get(name)
+        spec = None if module is not None else importlib.util.find_spec(name)
+        where = module.__file__ if module is not None else (spec.origin if spec else None)
+        h.update(Path(where or "").read_bytes())
+    h.update(np.ascontiguousarray(d).tobytes())
+    h.update(stations.tobytes())
+    h.update(repr(criteria).encode())
+    return h.hexdigest()[:32]
+
+
+def _plan_file(key: str) -> Path:
+    from atn_viz.resources import cache_root
+
+    return cache_root() / "plans" / f"{key}.npz"
+
+
+def _load_plan(key: str) -> RoutePlan | None:
+    """A plan made before on this machine, or ``None`` (none, or unreadable: planned anew)."""
+    try:
+        with np.load(_plan_file(key), allow_pickle=False) as z:
+            return RoutePlan(
+                float(z["distance_m"]),
+                float(z["step_m"]),
+                z["t_at_d"],
+                z["v_at_t"],
+                float(z["trip_time_s"]),
+                z["t_leaving"],
+                z["t_arriving"],
+            )
+    except (OSError, KeyError, ValueError):
+        return None
+
+
+def _store_plan(key: str, plan: RoutePlan) -> None:
+    """Keep ``plan`` on disk (written under a temporary name, then renamed); a cache that
+    cannot be written is no error."""
+    import os
+    import tempfile
+
+    path = _plan_file(key)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, **dataclasses.asdict(plan))
+        os.replace(tmp, path)
+    except OSError:
+        return
