@@ -191,9 +191,16 @@ def test_every_trip_is_scored_for_comfort_and_agrees_with_its_full_dynamics_ride
     net = load_network(DEMO)
     names = list(net.stations)
     tracks = Tracks(list(net.links))
+    second = Tracks(list(net.links), trip=1)  # what `--ride 2` keeps: that trip's vehicle
+
+    def both(*step):
+        tracks(*step)
+        second(*step)
+
     log: list[dict] = []
     trips = [(names[0], names[2], 1.0), (names[3], names[1], 5.0)]
-    out = operate(net, Operation.of(net, 4, 500.0), trips, on_step=tracks, trip_log=log)
+    out = operate(net, Operation.of(net, 4, 500.0), trips, on_step=both, trip_log=log)
+    assert sum(map(len, second.rows)) < sum(map(len, tracks.rows)) / 3
     assert out["trips_completed"] == 2 and out["comfort"]["trips_scored"] == 2
     for row in log:
         assert all(row[k] is not None and row[k] >= 0.0 for k in TRIP_INDICES)
@@ -204,6 +211,8 @@ def test_every_trip_is_scored_for_comfort_and_agrees_with_its_full_dynamics_ride
         iso = ride.metrics["comfort"]["iso2631"]
         for key in ("awd_x_mps2", "awk_z_mps2", "msdv_z_mps1_5"):
             assert row[key] == pytest.approx(iso[key], rel=0.1), key
+    alone, _ = ride_trip(net, second, log[1], net.stations[log[1]["origin"]].dwell_s)
+    assert alone.metrics == ride.metrics | {"wall_s": alone.metrics["wall_s"]}
 
 
 def test_operate_json_and_csv(tmp_path, capsys):

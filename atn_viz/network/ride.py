@@ -19,17 +19,22 @@ PATH_STEP_M = 1.0
 
 
 class Tracks:
-    """Every vehicle's link, position and speed at every step of a fleet run (an
-    ``on_step`` of :func:`~atn_viz.network.operate.operate`)."""
+    """The link, position and speed at every step of a fleet run (an ``on_step`` of
+    :func:`~atn_viz.network.operate.operate`) of the vehicles serving trip ``trip`` (an
+    index of the run's trips; ``None``: every vehicle), and of each one step after."""
 
-    def __init__(self, names: list[str]):
+    def __init__(self, names: list[str], trip: int | None = None):
         self.names = names
+        self.trip = trip
         self.t: list[float] = []
-        self.rows: list[list[tuple[int, float, float]]] = []
+        self.rows: list[dict[int, tuple[int, float, float]]] = []
+        self._serving: set[int] = set()
 
     def __call__(self, t: float, vs: list[Any], waiting: Any = None) -> None:
+        serving = {i for i, v in enumerate(vs) if self.trip is None or v.trip == self.trip}
         self.t.append(t)
-        self.rows.append([(v.route[0], v.x, v.v) for v in vs])
+        self.rows.append({i: (vs[i].route[0], vs[i].x, vs[i].v) for i in serving | self._serving})
+        self._serving = serving
 
 
 def ride_trip(
@@ -49,6 +54,7 @@ def ride_trip(
     t = np.array(tracks.t)
     start, end = trip["pickup_s"] + dwell_s, trip["dropoff_s"]
     sel = (t >= start - 1e-9) & (t <= end + 1e-9)
+    sel &= np.array([i in r for r in tracks.rows], dtype=bool)
     rows = [r[i] for r, s in zip(tracks.rows, sel, strict=True) if s]
     times = t[sel] - start
     # the path: each link's stretch in the order it was ridden
