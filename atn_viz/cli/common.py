@@ -99,11 +99,10 @@ def write(path: Path, writer: Any, inputs: list[Path], key: str) -> Any:
 
 
 def make_folder(folder: Path, key: str) -> None:
-    """An output folder, made if missing; one line when it cannot be."""
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"cannot make the folder: {exc.strerror}", str(folder), key) from None
+    """An output folder, made if missing and able to hold files; one line when not."""
+    from atn_viz.io.output import output_folder
+
+    output_folder(folder, key)
 
 
 def to_json(obj: Any) -> str:

@@ -11,6 +11,7 @@ from atn_viz.cli.common import (
     EXIT_CHECK_FAILED,
     EXIT_OK,
     EXIT_RUN_FAILED,
+    check_outputs,
     engine_option,
     format_metrics,
     live_viewers,
@@ -46,10 +47,11 @@ def run(args: argparse.Namespace) -> int:
         check_port(args.port)
     t0 = time.perf_counter()
     where = destinations(args, None)
+    check_outputs([(where.file, "--save")], [])
+    make_folder(args.out, "--out")
     guideway = load(default_guideway())
     report = validate(guideway)
     print(format_report(report, guideway))
-    make_folder(args.out, "--out")
     mesh = args.out / "demo_loop.glb"
     table = args.out / "demo_loop_stations.csv"
     faces = write(mesh, lambda p: export_mesh(guideway, p), [], "--out")

@@ -9,6 +9,7 @@ from typing import Any
 
 from atn_viz.cli.common import (
     EXIT_OK,
+    check_outputs,
     make_folder,
     record_side_by_side,
     to_json,
@@ -40,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
     from atn_viz.viz.viewers import destinations
 
     where = destinations(args, None)
+    check_outputs([(where.file, "--save")], [])
     for folder, key in ((args.plots, "--plots"), (args.rrd_dir, "--rrd-dir")):
         if folder is not None:
             make_folder(folder, key)

@@ -63,6 +63,26 @@ def output_target(path: Path, inputs: Iterable[Path] = (), key: str | None = Non
     return target
 
 
+def output_folder(folder: Path, key: str | None = None) -> Path:
+    """A folder outputs go into, made if missing and checked that it can hold files.
+
+    Raises
+    ------
+    InputError
+        It cannot be made (a file is in the way, a name too long) or holds no files
+        (``/proc``, read-only).
+    """
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        _probe_folder(folder / "probe")
+    except FileExistsError:
+        raise InputError("is a file; give a folder", str(folder), key) from None
+    except OSError as exc:
+        raise InputError(f"cannot write here: {exc.strerror or exc}", str(folder), key) from None
+    return folder
+
+
 def _mode(path: Path) -> int | None:
     """``st_mode`` of what ``path`` names, ``None`` if nothing is there yet."""
     try:
