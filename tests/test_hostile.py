@@ -17,6 +17,7 @@ import math
 import os
 import re
 import resource
+import stat
 import tempfile
 import time
 from pathlib import Path
@@ -73,6 +74,9 @@ HOSTILE: list[Any] = [
     {"a": 1.0},
     "../../../../../../etc/passwd",
     "/dev/zero",
+    [0.0, 10**400, 0.0],  # an integer beyond any float inside a list
+    [[10**400, 1.0]],
+    -(10**400),
 ]
 
 
@@ -250,6 +254,7 @@ def scenario_documents(draw: st.DrawFn) -> dict[str, Any]:
                     "tilt_poles": value(st.sampled_from([[-6.0, -6.0], [-3.0, -3.0]])),
                     "feedforward": value(st.booleans()),
                     "tilt_preview_s": number(0, 1),
+                    "guideway": _guideway_path(),
                 }
             )
         )
@@ -280,8 +285,15 @@ def scenario_documents(draw: st.DrawFn) -> dict[str, Any]:
     return doc
 
 
+#: values inside a [vary] list: sensible, beyond any float, not numbers at all
+_VARY_ODD = [10**400, -(10**400), math.nan, math.inf, True, "x", [math.nan, math.nan]]
+
+
 def _pole_values() -> st.SearchStrategy[Any]:
-    return value(st.lists(st.sampled_from([-2.0, -4.0, [-6.0, -6.0]]), min_size=1, max_size=2))
+    pole = st.sampled_from([-2.0, -4.0, 0.0, [-6.0, -6.0], [0.0, 0.0]])
+    return value(
+        st.lists(st.one_of(pole, pole, pole, st.sampled_from(_VARY_ODD)), min_size=1, max_size=3)
+    )
 
 
 @st.composite
@@ -304,8 +316,22 @@ def sweep_documents(draw: st.DrawFn) -> dict[str, Any]:
                         ),
                     )
                 ),
-                "gust_peak_N": value(st.lists(st.floats(0, 500), min_size=1, max_size=2)),
-                "gust_direction": value(st.just([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])),
+                "gust_peak_N": value(
+                    st.lists(
+                        st.one_of(st.floats(0, 500), st.sampled_from(_VARY_ODD)),
+                        min_size=1,
+                        max_size=3,
+                    )
+                ),
+                "gust_direction": value(
+                    st.sampled_from(
+                        [
+                            [[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]],
+                            [[0.0, 1.0, 0.0], [1.0, math.nan, 0.0]],
+                            [[0.0, 10**400, 0.0]],
+                        ]
+                    )
+                ),
             }
         )
     )
@@ -425,12 +451,47 @@ def _run(argv: list[str], named: Path, outputs: list[Path], refs: tuple[str, ...
         named_file = [f for f in files if line.startswith(f + ": ")]
         assert named_file or line.startswith("--"), text
         if named_file:  # then the key, unless the whole file is at fault
-            rest = line[len(max(named_file, key=len)) + 2 :]
+            who = max(named_file, key=len)
+            rest = line[len(who) + 2 :]
             key = re.match(r"[^\s:]+: ", rest)
             assert key or rest.startswith(WHOLE_FILE), text
+            if key and who == str(named):
+                _key_is_full(key.group()[:-2], rest, named, text)
         for out in outputs:
             assert not out.exists(), (out, text)
     return code
+
+
+def _key_paths(doc: Any, prefix: str = "") -> set[str]:
+    """Every key path of a parsed document as messages write them (``a.b[2].c``)."""
+    out: set[str] = set()
+    items = (
+        doc.items() if isinstance(doc, dict) else enumerate(doc) if isinstance(doc, list) else ()
+    )
+    for k, v in items:
+        path = f"{prefix}[{k}]" if isinstance(k, int) else f"{prefix}.{k}" if prefix else k
+        out |= {path, *_key_paths(v, path)}
+    return out
+
+
+def _leaf(path: str) -> str:
+    return re.sub(r"\[\d+\]", "", path).rsplit(".", 1)[-1]
+
+
+def _key_is_full(key: str, rest: str, named: Path, text: str) -> None:
+    """A key a message names, whose leaf name occurs in the file, is the full path of a
+    key that is there (``criteria.max_tilt_deg``, not ``max_tilt_deg``); a missing key
+    and an option (``--csv``) are not in the file."""
+    import tomllib
+
+    if key.startswith("-") or "missing" in rest:
+        return
+    try:
+        paths = _key_paths(tomllib.loads(named.read_text(encoding="utf-8")))
+    except (tomllib.TOMLDecodeError, ValueError, RecursionError, UnicodeDecodeError):
+        return
+    if _leaf(key) in {_leaf(p) for p in paths}:
+        assert key in paths, (key, text)
 
 
 def _refs(doc: Any) -> tuple[str, ...]:
@@ -516,3 +577,202 @@ def test_hostile_sweeps(doc, repeat):
         path.write_text(_toml(doc, repeat), encoding="utf-8")
         out = folder / "rows.csv"
         _run(["sweep", str(path), "--out", str(out)], path, [out], _refs(doc))
+
+
+# -- odd paths: every output option of every command, every input ---------------------------
+NETWORK = GUIDEWAYS / "network_demo.toml"
+#: every output option, as (command line with ``{T}`` for the target, the target's suffix,
+#: whether it names a folder, whether a run writing through a device is cheap enough here)
+OUTPUT_OPTIONS: list[tuple[str, list[str], str, bool, bool]] = [
+    ("export --csv", ["export", "{G}", "--csv", "{T}"], ".csv", False, True),
+    ("export --mesh", ["export", "{G}", "--mesh", "{T}"], ".glb", False, True),
+    ("plan --csv", ["plan", "{G}", "--csv", "{T}"], ".csv", False, True),
+    ("plan --plot", ["plan", "{G}", "--plot", "{T}"], ".png", False, False),
+    ("plan --rrd", ["plan", "{G}", "--simulate", "--rrd", "{T}"], ".rrd", False, False),
+    ("simulate --csv", ["simulate", "{S}", "--csv", "{T}"], ".csv", False, True),
+    ("simulate --rrd", ["simulate", "{S}", "--rrd", "{T}"], ".rrd", False, False),
+    ("simulate --save", ["simulate", "{S}", "--save", "{T}"], ".rrd", False, False),
+    ("sweep --out", ["sweep", "{SW}", "--out", "{T}"], ".csv", False, False),
+    ("sweep --rrd", ["sweep", "{SW}", "--rrd", "{T}"], ".rrd", False, False),
+    ("sweep --plot", ["sweep", "{NSW}", "--plot", "{T}"], ".png", False, False),
+    ("compare --out", ["compare", "{R}", "{R}", "--out", "{T}"], ".rrd", False, False),
+    ("reproduce --plots", ["reproduce", "frame-validation", "--plots", "{T}"], "", True, False),
+    ("reproduce --rrd-dir", ["reproduce", "frame-validation", "--rrd-dir", "{T}"], "", True, False),
+    ("reproduce --save", ["reproduce", "frame-validation", "--save", "{T}"], ".rrd", False, False),
+    (
+        "operate --csv",
+        ["operate", "{N}", "--duration-s", "60", "--csv", "{T}"],
+        ".csv",
+        False,
+        False,
+    ),
+    (
+        "operate --rrd",
+        ["operate", "{N}", "--duration-s", "60", "--rrd", "{T}"],
+        ".rrd",
+        False,
+        False,
+    ),
+    ("convert OUT", ["convert", "{G}", "{T}"], ".xml", False, True),
+    ("demo --out", ["demo", "--no-editor", "--out", "{T}"], "", True, False),
+    ("demo --save", ["demo", "--no-editor", "--save", "{T}", "--out", "{D}"], ".rrd", False, False),
+]
+#: odd targets that every output option must refuse at once, with one line naming the path
+ODD_TARGETS = ("fifo", "through_file", "missing_folder", "long", "proc", "dir_or_file")
+
+
+def _workspace(folder: Path) -> dict[str, str]:
+    """The inputs the odd-path tests run on, in ``folder``."""
+    sweep = folder / "sweep.toml"
+    sweep.write_text(f'base = "{SHORT_SCENARIO}"\n[vary]\ncabin_mass_kg = [100.0]\n')
+    network_sweep = folder / "network_sweep.toml"
+    network_sweep.write_text(f'base = "{NETWORK}"\n[vary]\nvehicles = [2]\n')
+    recording = folder / "run.rrd"
+    recording.write_bytes(b"not a recording")
+    (folder / "a_file").write_text("x")
+    return {
+        "G": str(GUIDEWAYS / "s_curve.toml"),
+        "S": str(SHORT_SCENARIO),
+        "SW": str(sweep),
+        "NSW": str(network_sweep),
+        "R": str(recording),
+        "N": str(NETWORK),
+        "D": str(folder / "demo_out"),
+    }
+
+
+def _odd_target(folder: Path, kind: str, suffix: str, is_folder: bool) -> Path | None:
+    if kind == "fifo":
+        path = folder / f"pipe{suffix}"
+        os.mkfifo(path)
+        return path
+    if kind == "through_file":
+        return folder / "a_file" / f"x{suffix}"
+    if kind == "missing_folder":
+        return folder / "no" / "such" / f"x{suffix}"
+    if kind == "long":
+        return folder / ("a" * 300 + suffix)
+    if kind == "proc":
+        return Path("/proc/atn-viz-x" + suffix) if Path("/proc/self").exists() else None
+    if kind == "dir_or_file":  # a folder where a file is asked for, a file for a folder
+        return folder / "a_file" if is_folder else folder
+    raise AssertionError(kind)
+
+
+def _run_line(argv: list[str]) -> tuple[int, str]:
+    err = io.StringIO()
+    t0 = time.perf_counter()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+        code = main(argv)
+    assert time.perf_counter() - t0 < SECONDS_PER_DOCUMENT, argv
+    text = err.getvalue()
+    assert code in (0, 1, 2, 3) and "Traceback" not in text, (code, text)
+    if code == 2:
+        lines = text.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("atn-viz: error: "), text
+    return code, text.strip()
+
+
+def _argv(template: list[str], names: dict[str, str], target: Path) -> list[str]:
+    return [names.get(w.strip("{}"), w) if w != "{T}" else str(target) for w in template]
+
+
+def test_odd_output_targets_are_refused_at_once():
+    """A pipe nobody reads, a path through a file, a missing folder, a name too long for
+    the file system, a folder that holds no files (/proc) and a folder for a file (or a
+    file for a folder): every output option refuses each before any work, in one line
+    naming the path, and leaves it as it was."""
+    for label, template, suffix, is_folder, _ in OUTPUT_OPTIONS:
+        for kind in ODD_TARGETS:
+            with tempfile.TemporaryDirectory() as d:
+                folder = Path(d)
+                names = _workspace(folder)
+                target = _odd_target(folder, kind, suffix, is_folder)
+                if target is None or (is_folder and kind == "missing_folder"):  # made
+                    continue
+                code, line = _run_line(_argv(template, names, target))
+                assert code == 2, (label, kind, line)
+                named = line.removeprefix("atn-viz: error: ")
+                assert named.startswith((str(target), str(target.parent))), (label, kind, line)
+                if kind == "fifo":
+                    assert stat.S_ISFIFO(os.stat(target).st_mode), (label, line)
+
+
+def _device(folder: Path) -> Path:
+    """A character device to write to: a null device of our own where we may make one
+    (root), else /dev/null itself (which only root could replace)."""
+    if os.geteuid() == 0:
+        path = folder / "null"
+        os.mknod(path, 0o666 | stat.S_IFCHR, os.makedev(1, 3))
+        return path
+    return Path(os.devnull)
+
+
+def test_a_device_is_written_through_never_replaced():
+    """``export --csv /dev/null`` and the like: the command writes through the device (or
+    refuses it in one line); the device stays a device."""
+    for label, template, _, _, cheap in OUTPUT_OPTIONS:
+        if not cheap:
+            continue
+        with tempfile.TemporaryDirectory() as d:
+            folder = Path(d)
+            device = _device(folder)
+            code, line = _run_line(_argv(template, _workspace(folder), device))
+            assert stat.S_ISCHR(os.stat(device).st_mode), (label, line)
+            assert code in (0, 1, 2), (label, line)
+            assert not list(folder.glob(".*partial*")), label
+
+
+def test_a_pipe_with_a_reader_gets_the_whole_file():
+    """A named pipe someone reads is written through (not replaced by a regular file)."""
+    import threading
+
+    with tempfile.TemporaryDirectory() as d:
+        pipe = Path(d) / "rows.csv"
+        os.mkfifo(pipe)
+        got: list[bytes] = []
+        reader = threading.Thread(target=lambda: got.append(pipe.read_bytes()))
+        reader.start()
+        time.sleep(0.2)  # the reader is waiting in open()
+        code, line = _run_line(["export", str(GUIDEWAYS / "s_curve.toml"), "--csv", str(pipe)])
+        reader.join(10)
+        assert code == 0, line
+        assert stat.S_ISFIFO(os.stat(pipe).st_mode)
+        assert got and got[0].startswith(b"s_m,") and got[0].count(b"\n") > 100
+
+
+#: every command that reads a file named on its command line, with ``{I}`` for it
+INPUT_COMMANDS = [
+    ["validate", "{I}"],
+    ["export", "{I}", "--csv", "{D}/x.csv"],
+    ["plan", "{I}"],
+    ["advise", "{I}"],
+    ["simulate", "{I}"],
+    ["sweep", "{I}", "--out", "{D}/x.csv"],
+    ["operate", "{I}"],
+    ["convert", "{I}", "{D}/x.xml"],
+    ["compare", "{I}", "{I}", "--out", "{D}/x.rrd"],
+]
+
+
+def test_odd_input_paths_are_one_line():
+    """A name too long, a folder, a path through a file, /dev/null and a pipe nobody
+    writes (which must not hang): every command refuses each in one line naming it."""
+    for template in INPUT_COMMANDS:
+        with tempfile.TemporaryDirectory() as d:
+            folder = Path(d)
+            (folder / "a_file.toml").write_text("x = 1\n")
+            os.mkfifo(folder / "pipe.toml")
+            for odd in (
+                folder / ("a" * 300 + ".toml"),
+                folder / "sub.toml",
+                folder / "a_file.toml" / "x.toml",
+                Path(os.devnull),
+                folder / "pipe.toml",
+            ):
+                if odd.name == "sub.toml":
+                    odd.mkdir(exist_ok=True)
+                argv = [str(odd) if w == "{I}" else w.replace("{D}", d) for w in template]
+                code, line = _run_line(argv)
+                assert code == 2, (argv, line)
+                assert line.removeprefix("atn-viz: error: ").startswith(str(odd)), (argv, line)
