@@ -82,8 +82,9 @@ def _list(vary: Fields, key: str, default: list[float], whole: bool) -> list[flo
         raise vary.error(key, "expected a non-empty list or a range {from, to, steps}")
     out = []
     for k, v in enumerate(raw):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise vary.error(f"{key}[{k}]", f"expected a number, got {v!r}")
+        v = vary._check_number(f"{key}[{k}]", v)  # NaN, infinite, beyond any float
         if whole and (v != int(v) or not 1 <= v <= 2000):
             raise vary.error(f"{key}[{k}]", f"expected a whole number 1..2000, got {v!r}")
         if not whole and not 0 <= v <= 1e5:
