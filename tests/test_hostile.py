@@ -338,6 +338,36 @@ def sweep_documents(draw: st.DrawFn) -> dict[str, Any]:
     return {"base": base, "vary": vary}
 
 
+@st.composite
+def capacity_sweep_documents(draw: st.DrawFn) -> dict[str, Any]:
+    """A sweep whose base is a network (docs/network.md): vehicles and trip rates."""
+    doc: dict[str, Any] = draw(
+        table({"duration_s": number(10, 60), "seed": value(st.integers(0, 9))})
+    )
+    doc["base"] = draw(value(st.just(str(GUIDEWAYS / "network_demo.toml"))))
+    doc["vary"] = draw(
+        table(
+            {
+                "vehicles": value(
+                    st.one_of(
+                        st.lists(
+                            st.one_of(st.integers(1, 4), st.sampled_from(_VARY_ODD)), max_size=2
+                        ),
+                        st.fixed_dictionaries(
+                            {"from": number(1, 2), "to": number(2, 4), "steps": number(1, 2)}
+                        ),
+                    )
+                ),
+                "trips_per_hour": value(
+                    st.lists(st.one_of(st.floats(0, 200), st.sampled_from(_VARY_ODD)), max_size=2)
+                ),
+            }
+        )
+    )
+    doc.setdefault("duration_s", 30.0)
+    return doc
+
+
 # -- shipped files, mutated: mostly valid documents with a few hostile leaves -------------
 def _shipped(folder: Path, names: list[str], fix: Any) -> list[dict[str, Any]]:
     import tomllib
@@ -568,7 +598,10 @@ def test_hostile_scenarios(doc, repeat):
 
 
 @SETTINGS
-@given(doc=st.one_of(sweep_documents(), mutated(SHIPPED_SWEEPS)), repeat=REPEAT)
+@given(
+    doc=st.one_of(sweep_documents(), capacity_sweep_documents(), mutated(SHIPPED_SWEEPS)),
+    repeat=REPEAT,
+)
 def test_hostile_sweeps(doc, repeat):
     _memory_ok()
     with tempfile.TemporaryDirectory() as d:
@@ -776,3 +809,176 @@ def test_odd_input_paths_are_one_line():
                 code, line = _run_line(argv)
                 assert code == 2, (argv, line)
                 assert line.removeprefix("atn-viz: error: ").startswith(str(odd)), (argv, line)
+
+
+def _scenario_with_model_guideway(name: str) -> str:
+    text = SHORT_SCENARIO.read_text().replace(
+        '"../../guideways/demo_loop.toml"', f'"{GUIDEWAYS / "demo_loop.toml"}"'
+    )
+    return text.replace("[controller]\n", f'[controller]\nguideway = "{GUIDEWAYS / name}"\n')
+
+
+#: the shapes issue 21 found short, each one line naming the file and the full key
+LAST_SHAPES = [
+    ("deep.toml", "a" + ".a" * 20_000 + " = 1\n", ["validate"], "not valid TOML here"),
+    (
+        "g.toml",
+        (GUIDEWAYS / "s_curve.toml")
+        .read_text()
+        .replace("[criteria]", "[criteria]\nmax_tilt_deg = 95.0"),
+        ["validate"],
+        "criteria.max_tilt_deg: must be < 90",
+    ),
+    (
+        "sw.toml",
+        f'base = "{SHORT_SCENARIO}"\n[vary]\ncabin_mass_kg = [100.0, 1{"0" * 400}]\n',
+        ["sweep"],
+        "vary.cabin_mass_kg[1]: expected a finite number",
+    ),
+    (
+        "sw.toml",
+        f'base = "{SHORT_SCENARIO}"\n[vary]\nbogie_poles = [-2.0, [-1.0, nan]]\n',
+        ["sweep"],
+        "vary.bogie_poles[1][1]: expected a finite number",
+    ),
+    (
+        "sw.toml",
+        f'base = "{GUIDEWAYS / "s_curve.toml"}"\n[vary]\ncabin_mass_kg = [100.0]\n',
+        ["sweep"],
+        "sw.toml: base: names",
+    ),
+    (
+        "sc.toml",
+        _scenario_with_model_guideway("s_curve.toml"),
+        ["simulate"],
+        "controller.guideway: is open",
+    ),
+    (
+        "sc.toml",
+        _scenario_with_model_guideway("circle_100m.toml"),
+        ["simulate"],
+        "controller.guideway: is 628.319 m long, shorter",
+    ),
+]
+
+
+def test_the_last_shapes_are_one_line_naming_file_and_key(tmp_path):
+    for name, text, command, expected in LAST_SHAPES:
+        path = tmp_path / name
+        path.write_text(text, encoding="utf-8")
+        t0 = time.perf_counter()
+        code, line = _run_line(
+            [
+                *command,
+                str(path),
+                *(["--out", str(tmp_path / "o.csv")] if command == ["sweep"] else []),
+            ]
+        )
+        assert time.perf_counter() - t0 < 2.0, name  # at once, not after tomllib's minute
+        assert code == 2 and line == f"atn-viz: error: {path}: " + line.split(f"{path}: ", 1)[1]
+        assert expected in line, line
+        assert not (tmp_path / "o.csv").exists()
+
+
+def test_tilt_poles_zero_in_a_sweep_turns_tilt_control_off(tmp_path):
+    """docs/scenarios.md: ``tilt_poles = [0.0, …]`` in ``[vary]`` turns tilt control off."""
+    path = tmp_path / "sw.toml"
+    path.write_text(f'base = "{SHORT_SCENARIO}"\n[vary]\ntilt_poles = [0.0, [0.0, 0.0], -6.0]\n')
+    code, line = _run_line(["sweep", str(path), "--out", str(tmp_path / "o.csv")])
+    assert code == 0, line
+    rows = (tmp_path / "o.csv").read_text().splitlines()
+    assert len(rows) == 4 and all("failed" not in r for r in rows), rows
+
+
+# -- every command's every option, with hostile values -------------------------------------
+_NUM = ["nan", "inf", "-inf", "-1", "0", "1e400", "9" * 400, "1e-320", "", "x", "\x1b[31m", "1"]
+_FLAG: list[str | None] = [None]
+_ENGINE = ["auto", "reference", "compiled", "x", ""]
+_NAME = ["x", "", "Zürich ☃", "\n"]
+#: each command's positionals (``{…}`` from the workspace) and its options' values
+COMMAND_OPTIONS: dict[str, tuple[list[str], dict[str, list[Any]]]] = {
+    "validate": (["{G}"], {"--json": _FLAG, "--alignment": _NAME}),
+    "export": (
+        ["{G}"],
+        {
+            "--csv": ["{D}/x.csv", "{D}/x", "{D}"],
+            "--mesh": ["{D}/x.glb", "{D}/x.stl", "{D}/x.foo"],
+            "--step-m": [*_NUM, "0.5"],
+            "--section": ["box", "i_beam", "x", ""],
+            "--alignment": _NAME,
+        },
+    ),
+    "plan": (
+        ["{G}"],
+        {
+            "--from": [*_NUM, "10", "577"],
+            "--to": [*_NUM, "300", "1e9"],
+            "--stop": [*_NUM, "100"],
+            "--dwell-s": _NUM,
+            "--step-m": [*_NUM, "0.5"],
+            "--json": _FLAG,
+            "--csv": ["{D}/x.csv", "{D}/x.txt"],
+            "--plot": ["{D}/x.png", "{D}/x.jpg"],
+            "--engine": _ENGINE,
+            "--alignment": _NAME,
+        },
+    ),
+    "advise": (["{G}"], {"--speed": [*_NUM, "12", "1e9"], "--json": _FLAG, "--alignment": _NAME}),
+    "simulate": (
+        ["{S}"],
+        {"--json": _FLAG, "--engine": _ENGINE, "--csv": ["{D}/x.csv", "{D}/x.rrd"]},
+    ),
+    "operate": (
+        ["{N}"],
+        {
+            "--vehicles": ["0", "-1", "9" * 400, "3", "1e3", "x"],
+            "--trips-per-hour": [*_NUM, "60"],
+            "--duration-s": ["nan", "-1", "0", "1e400", "9" * 400, "60", "x"],
+            "--seed": ["-1", "0", "9" * 400, "x", "1"],
+            "--ride": ["0", "-1", "9" * 40, "1", "x"],
+            "--demand": ["{D}", "{G}", "{D}/none.csv"],
+            "--json": _FLAG,
+            "--engine": _ENGINE,
+        },
+    ),
+    "sweep": (
+        ["{SW}"],
+        {
+            "--workers": ["0", "-1", "9" * 30, "1", "x"],
+            "--keep": ["0", "-1", "9" * 30, "1", "x"],
+            "--by": ["x", "", "max_tracking_error_m", "end_reason"],
+            "--resume": _FLAG,
+            "--out": ["{D}/x.csv", "{D}/x.txt", "{D}/x.parquet"],
+            "--engine": _ENGINE,
+        },
+    ),
+    "convert": (["{G}", "{D}/x.xml"], {"--alignment": _NAME}),
+    "compare": (["{R}", "{R}"], {"--out": ["{D}/x.rrd", "{D}/x.csv"]}),
+    "reproduce": (["no-such-study"], {"--json": _FLAG, "--plots": ["{D}/p"]}),
+}
+
+
+@st.composite
+def command_lines(draw: st.DrawFn) -> list[str]:
+    command = draw(st.sampled_from(sorted(COMMAND_OPTIONS)))
+    positionals, options = COMMAND_OPTIONS[command]
+    argv = [command, *positionals]
+    for option in draw(st.lists(st.sampled_from(sorted(options)), max_size=4, unique=True)):
+        v = draw(st.sampled_from(options[option]))
+        argv += [option] if v is None else [option, v]
+    if draw(st.integers(0, 9)) == 0:
+        argv.append(draw(st.sampled_from(["--no-such", "extra", "--json=1", "-"])))
+    return argv
+
+
+@settings(SETTINGS, max_examples=_HUNT or 40)
+@given(argv=command_lines())
+def test_hostile_options(argv):
+    """Every command with hostile option values: 0 to 3, one line on 2, no traceback, in time."""
+    _memory_ok()
+    with tempfile.TemporaryDirectory() as d:
+        names = {**_workspace(Path(d)), "D": d}
+        filled = [re.sub(r"\{(\w+)\}", lambda m: names[m.group(1)], w) for w in argv]
+        code, line = _run_line(filled)
+        if code == 2:
+            assert line.count(": ") >= 1, line
