@@ -31,6 +31,9 @@ TRANSITION_SHAPES = {
 }
 SEGMENT_KINDS = ("straight", "arc", *TRANSITION_SHAPES)
 _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(24)
+#: on a clothoid's panel (the heading turns < 0.5 rad, θ quadratic) 10 points already leave
+#: an error ~1e-31 of the panel: what each station's partial panel is integrated with
+_CLOTHOID_X, _CLOTHOID_W = np.polynomial.legendre.leggauss(10)
 
 
 @dataclass(frozen=True)
@@ -231,35 +234,45 @@ class HorizontalAlignment:
             y[const] += chord * np.sin(mid)
         spiral = ~const & ~shaped
         if np.any(spiral):
-            dx, dy = _clothoid_offset(t[spiral], th0[spiral], k0[spiral], c[spiral])
+            dx, dy = _clothoid_offset(
+                t[spiral], th0[spiral], k0[spiral], c[spiral], np.asarray(idx)[spiral]
+            )
             x[spiral] += dx
             y[spiral] += dy
         return x, y, theta
 
 
-def _clothoid_offset(t: Array, th0: Array, k0: Array, c: Array) -> tuple[Array, Array]:
+def _clothoid_offset(
+    t: Array, th0: Array, k0: Array, c: Array, piece: NDArray[np.intp] | None = None
+) -> tuple[Array, Array]:
     """``∫_0^t exp(i θ(v)) dv`` for ``θ(v) = th0 + k0 v + c v²/2`` with ``c ≠ 0``.
 
     By quadrature (:func:`_clothoid_quadrature`): as exact as the Fresnel integrals to the
     last digits, without their loss of digits far from the clothoid's origin, and without
     ``scipy.special`` on every command's start-up path.
     """
-    return _clothoid_quadrature(t, th0, k0, c)
+    return _clothoid_quadrature(t, th0, k0, c, piece)
 
 
-def _clothoid_quadrature(t: Array, th0: Array, k0: Array, c: Array) -> tuple[Array, Array]:
-    """Composite 24-point Gauss–Legendre on panels over which the heading turns < 0.5 rad.
+def _clothoid_quadrature(
+    t: Array, th0: Array, k0: Array, c: Array, piece: NDArray[np.intp] | None = None
+) -> tuple[Array, Array]:
+    """Composite Gauss–Legendre on panels over which the heading turns < 0.5 rad.
 
-    Stations on the same clothoid share its panels: each panel is integrated once and the
-    panels are summed in order, so a station costs one partial panel however far along it
-    lies (a 200 km spiral turning 10⁵ rad is 4·10⁵ panels, not that many per station).
+    Stations on the same clothoid (the same ``piece``, or else the same ``th0, k0, c``)
+    share its panels: each panel is integrated once and the panels are summed in order, so
+    a station costs one partial panel however far along it lies (a 200 km spiral turning
+    10⁵ rad is 4·10⁵ panels, not that many per station).
     """
     dx = np.zeros_like(t)
     dy = np.zeros_like(t)
-    keys = np.stack([th0, k0, c], axis=1)
-    _, group = np.unique(keys, axis=0, return_inverse=True)
-    for g in range(int(group.max()) + 1 if group.size else 0):
-        sel = np.flatnonzero(group.ravel() == g)
+    if piece is None:
+        _, piece = np.unique(np.stack([th0, k0, c], axis=1), axis=0, return_inverse=True)
+    group = np.ravel(piece)
+    order = np.argsort(group, kind="stable")  # stations come sorted: a linear pass
+    first = np.flatnonzero(np.diff(group[order], prepend=group[order[:1]] - 1))
+    for lo, hi in zip(first, [*first[1:], order.size], strict=True):
+        sel = order[lo:hi]
         a0, b0, c0 = float(th0[sel[0]]), float(k0[sel[0]]), float(c[sel[0]])
         end = float(np.max(t[sel]))
         turn_rate = abs(b0) + abs(c0) * end  # bounds |dθ/dv| on [0, end]
@@ -302,15 +315,20 @@ def _shaped_offset(t: Array, seg: Segment, th0: float) -> tuple[Array, Array]:
     return cx[j] + rx, cy[j] + ry
 
 
-def _gauss_of(a: Any, b: Any, theta: Any) -> tuple[Array, Array]:
-    """``∫_a^b exp(i θ(v)) dv`` by 24-point Gauss–Legendre, for each pair ``a, b``."""
+def _gauss_of(
+    a: Any, b: Any, theta: Any, nodes: tuple[Array, Array] = (_GAUSS_X, _GAUSS_W)
+) -> tuple[Array, Array]:
+    """``∫_a^b exp(i θ(v)) dv`` by Gauss–Legendre (24 points unless ``nodes`` says), for
+    each pair ``a, b``."""
+    x, weights = nodes
     a2, b2 = a[:, None], b[:, None]
-    v = 0.5 * (b2 - a2) * _GAUSS_X[None, :] + 0.5 * (a2 + b2)
+    v = 0.5 * (b2 - a2) * x[None, :] + 0.5 * (a2 + b2)
     th = theta(v)
-    w = 0.5 * (b2 - a2) * _GAUSS_W[None, :]
+    w = 0.5 * (b2 - a2) * weights[None, :]
     return np.sum(w * np.cos(th), axis=1), np.sum(w * np.sin(th), axis=1)
 
 
 def _gauss(a: Any, b: Any, th0: float, k0: float, c: float) -> tuple[Array, Array]:
-    """``∫_a^b exp(i θ(v)) dv`` for the clothoid ``θ = th0 + k0 v + c v²/2``."""
-    return _gauss_of(a, b, lambda v: th0 + k0 * v + 0.5 * c * v * v)
+    """``∫_a^b exp(i θ(v)) dv`` for the clothoid ``θ = th0 + k0 v + c v²/2`` (a panel
+    turning < 0.5 rad: 10 points)."""
+    return _gauss_of(a, b, lambda v: th0 + k0 * v + 0.5 * c * v * v, (_CLOTHOID_X, _CLOTHOID_W))
