@@ -843,6 +843,13 @@ LAST_SHAPES = [
     ),
     (
         "sw.toml",
+        f'base = "{SHORT_SCENARIO}"\n[vary]\n'
+        "cabin_mass_kg = {from = 50.0, to = -1e-300, steps = 2}\n",
+        ["sweep"],
+        "vary.cabin_mass_kg.to: must be > 0 (plant cabin mass > 0), got -1e-300",
+    ),
+    (
+        "sw.toml",
         f'base = "{GUIDEWAYS / "s_curve.toml"}"\n[vary]\ncabin_mass_kg = [100.0]\n',
         ["sweep"],
         "sw.toml: base: names",
@@ -893,7 +900,7 @@ def test_tilt_poles_zero_in_a_sweep_turns_tilt_control_off(tmp_path):
 # -- every command's every option, with hostile values -------------------------------------
 _NUM = ["nan", "inf", "-inf", "-1", "0", "1e400", "9" * 400, "1e-320", "", "x", "\x1b[31m", "1"]
 _FLAG: list[str | None] = [None]
-_ENGINE = ["auto", "reference", "compiled", "x", ""]
+_ENGINE = ["auto", "reference", "x", ""]  # not "compiled": a cold cache compiles for 15 s
 _NAME = ["x", "", "Zürich ☃", "\n"]
 #: each command's positionals (``{…}`` from the workspace) and its options' values
 COMMAND_OPTIONS: dict[str, tuple[list[str], dict[str, list[Any]]]] = {

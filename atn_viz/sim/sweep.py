@@ -108,6 +108,7 @@ def load_sweep(path: Path) -> Sweep:
 
 def _values(vary: Fields, name: str, base_dir: Path) -> list[Any]:
     raw = vary._raw(name, None)
+    ends: dict[int, str] = {}  # a range's values named by the ends they come from
     if isinstance(raw, dict):
         r = Fields(raw, vary.source, vary.path(name))
         lo, hi = r.take_float("from"), r.take_float("to")
@@ -116,34 +117,39 @@ def _values(vary: Fields, name: str, base_dir: Path) -> list[Any]:
             raise r.error("steps", f"expected a whole number, got {r.data['steps']!r}")
         steps = int(steps_raw)
         r.done()
-        raw = [lo + (hi - lo) * k / (steps - 1) for k in range(steps)] if steps > 1 else [lo]
+        inner = [lo + (hi - lo) * k / (steps - 1) for k in range(1, steps - 1)]
+        raw = [lo, *inner, hi] if steps > 1 else [lo]  # the ends exactly as written
+        ends = {0: f"{name}.from", len(raw) - 1: f"{name}.to"}
     if not isinstance(raw, list) or not raw:
         raise vary.error(name, "expected a non-empty list or a range {from, to, steps}")
-    out: list[Any] = []
-    for k, v in enumerate(raw):
-        key = f"{name}[{k}]"
-        if name == "guideway":
-            if not isinstance(v, str):
-                raise vary.error(key, "expected a guideway file name")
-            why = file_problem(base_dir / v)
-            if why:
-                raise vary.error(key, f"guideway file {why}: {base_dir / v}")
-            out.append(str(base_dir / v))
-        elif name == "gust_direction":
-            if not (isinstance(v, list) and len(v) == 3 and all(_is_number(x) for x in v)):
-                raise vary.error(key, "expected [x, y, z], three numbers")
-            xyz = [vary._check_number(f"{key}[{j}]", x) for j, x in enumerate(v)]
-            if not any(xyz):
-                raise vary.error(key, "expected a finite non-zero direction")
-            out.append(xyz)
-        elif name in ("bogie_poles", "tilt_poles"):
-            out.append(_pole(vary, key, name, v))
-        else:
-            x = vary._check_number(key, v)
-            if not (x > 0 or name == "gust_peak_N"):
-                raise vary.error(key, f"must be > 0 ({PARAMETERS[name]}), got {x:g}")
-            out.append(x)
-    return out
+    if ends:  # the ends first: a value between them is fine when both are
+        _value(vary, name, ends[0], raw[0], base_dir)
+        _value(vary, name, ends[len(raw) - 1], raw[-1], base_dir)
+    return [_value(vary, name, ends.get(k, f"{name}[{k}]"), v, base_dir) for k, v in enumerate(raw)]
+
+
+def _value(vary: Fields, name: str, key: str, v: Any, base_dir: Path) -> Any:
+    """One value of a varied parameter, checked; ``key`` names it in a message."""
+    if name == "guideway":
+        if not isinstance(v, str):
+            raise vary.error(key, "expected a guideway file name")
+        why = file_problem(base_dir / v)
+        if why:
+            raise vary.error(key, f"guideway file {why}: {base_dir / v}")
+        return str(base_dir / v)
+    if name == "gust_direction":
+        if not (isinstance(v, list) and len(v) == 3 and all(_is_number(x) for x in v)):
+            raise vary.error(key, "expected [x, y, z], three numbers")
+        xyz = [vary._check_number(f"{key}[{j}]", x) for j, x in enumerate(v)]
+        if not any(xyz):
+            raise vary.error(key, "expected a finite non-zero direction")
+        return xyz
+    if name in ("bogie_poles", "tilt_poles"):
+        return _pole(vary, key, name, v)
+    x = vary._check_number(key, v)
+    if not (x > 0 or name == "gust_peak_N"):
+        raise vary.error(key, f"must be > 0 ({PARAMETERS[name]}), got {x:g}")
+    return x
 
 
 def _shown(v: Any) -> str:
