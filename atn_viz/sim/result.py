@@ -124,7 +124,8 @@ class SimulationResult:
     series : dict of ndarray, each shape (n,)
         Every :data:`CSV_COLUMNS` entry, plus ``tilt_accel_mps2``, ``tilt_jerk_mps3``,
         ``horizontal_reaction_mps2``, ``vertical_reaction_mps2``, ``tilt_error_rad``,
-        ``tracking_error_m``.
+        ``tracking_error_m``, ``cabin_roll_rate_radps`` (the cabin's roll velocity in the
+        world: ``q̇ + ṡ k_x``).
     metrics : dict
         :data:`METRIC_KEYS`.
     end_reason : str

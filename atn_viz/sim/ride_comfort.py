@@ -288,9 +288,18 @@ def n_mv(t: Array, ax: Array, ay: Array, az: Array, block_s: float = 5.0) -> flo
     return 6.0 * math.sqrt(total)
 
 
-def transitions_of(guideway: Any, t: Array, s: Array) -> list[tuple[float, float]]:
-    """The times the vehicle rode each curve transition (a stretch where the curvature
-    changes: ``dk_z/ds ≠ 0``), from the ride's stations."""
+#: the last few guideways' transition stretches, by identity (a sweep's runs share one)
+_STRETCHES: dict[int, tuple[Any, list[tuple[float, float]]]] = {}
+
+
+def transition_stretches(guideway: Any) -> list[tuple[float, float]]:
+    """The stretches ``[a, b]`` of a guideway where its curvature changes (``dk_z/ds ≠ 0``,
+    sampled every 0.5 m), kept for the guideway's next runs."""
+    import weakref
+
+    kept = _STRETCHES.get(id(guideway))
+    if kept is not None and kept[0]() is guideway:
+        return kept[1]
     step = 0.5
     L = guideway.length_m
     grid = np.arange(0.0, L, step)
@@ -306,6 +315,17 @@ def transitions_of(guideway: Any, t: Array, s: Array) -> list[tuple[float, float
         while j < len(changing) and changing[j]:
             j += 1
         stretches.append((float(a), float(min(j * step, L))))
+    if len(_STRETCHES) >= 16:
+        _STRETCHES.pop(next(iter(_STRETCHES)))
+    _STRETCHES[id(guideway)] = (weakref.ref(guideway), stretches)
+    return stretches
+
+
+def transitions_of(guideway: Any, t: Array, s: Array) -> list[tuple[float, float]]:
+    """The times the vehicle rode each curve transition (a stretch where the curvature
+    changes: ``dk_z/ds ≠ 0``), from the ride's stations."""
+    stretches = transition_stretches(guideway)
+    L = guideway.length_m
     local = np.mod(s, L) if guideway.closed else np.clip(s, 0.0, L)
     out = []
     for a, b in stretches:
@@ -337,11 +357,8 @@ def comfort(series: dict[str, Array], guideway: Any) -> tuple[dict[str, Any], di
     if len(t) < 8 or not all(np.all(np.isfinite(a)) for a in (ax, ay, az)):
         empty = {k: np.full(t.shape, np.nan) for k in WEIGHTED_SERIES}
         return {"iso2631": None, "en12299": None}, empty
-    L = guideway.length_m
     s = series["s_m"]
-    fr = guideway.evaluate(np.mod(s, L) if guideway.closed else np.clip(s, 0.0, L))
-    # the cabin's roll velocity in the world: its tilt rate and the guideway's twist
-    roll = series["q_dot_radps"] + series["s_dot_mps"] * fr.k_1pm[:, 0]
+    roll = series["cabin_roll_rate_radps"]
     return indices(t, ax, ay, az, roll, transitions_of(guideway, t, s))
 
 

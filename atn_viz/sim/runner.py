@@ -454,6 +454,8 @@ class Simulation:
             "vertical_reaction_mps2": centripetal * aq + g * np.cos(q),
         }
         series["tracking_error_m"] = series["s_ref_m"] - s
+        # the cabin's roll velocity in the world: its tilt rate and the guideway's twist
+        series["cabin_roll_rate_radps"] = q_dot + s_dot * k[0]
         # the reference speed (the plan, on a planned profile) beside what the vehicle did
         if scn.profile is not None:
             from atn_viz.control.profile import reference
