@@ -951,7 +951,7 @@ COMMAND_OPTIONS: dict[str, tuple[list[str], dict[str, list[Any]]]] = {
     "sweep": (
         ["{SW}"],
         {
-            "--workers": ["0", "-1", "9" * 30, "1", "x"],
+            "--workers": ["0", "-1", "9" * 30, "1", "2", "x"],
             "--keep": ["0", "-1", "9" * 30, "1", "x"],
             "--by": ["x", "", "max_tracking_error_m", "end_reason"],
             "--resume": _FLAG,

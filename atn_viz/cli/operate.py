@@ -57,6 +57,8 @@ def run(args: argparse.Namespace) -> int:
     if not 0 < args.duration_s <= 86400:
         raise InputError(f"must be 0 to 86400 s, got {args.duration_s:g}", key="--duration-s")
     finite_option(args.trips_per_hour, 0.0, 1e5, "--trips-per-hour")
+    if args.seed < 0:
+        raise InputError(f"must be ≥ 0, got {args.seed}", key="--seed")
     if args.ride is not None and args.ride < 1:
         raise InputError(f"trips are numbered from 1, got {args.ride}", key="--ride")
     if not is_network(args.network):

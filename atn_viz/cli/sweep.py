@@ -27,6 +27,8 @@ from atn_viz.errors import InputError
 from atn_viz.io.fields import file_problem
 
 HELP = "run every combination of a sweep file's parameters"
+#: local worker processes at most (each is a Python process of ~100 MB)
+MAX_WORKERS = 1024
 RECORDS = True
 
 
@@ -55,8 +57,8 @@ def run(args: argparse.Namespace) -> int:
     from atn_viz.sim.sweep import check_rank_metric, load_sweep, run_sweep
     from atn_viz.viz.viewers import destinations
 
-    if args.workers < 1:
-        raise InputError(f"must be ≥ 1, got {args.workers}", key="--workers")
+    if not 1 <= args.workers <= MAX_WORKERS:
+        raise InputError(f"must be 1..{MAX_WORKERS}, got {args.workers:.6g}", key="--workers")
     if args.keep < 1:
         raise InputError(f"must be ≥ 1, got {args.keep}", key="--keep")
     why = file_problem(args.sweep)
