@@ -989,3 +989,20 @@ def test_hostile_options(argv):
         code, line = _run_line(filled)
         if code == 2:
             assert line.count(": ") >= 1, line
+
+
+def test_a_million_run_sweep_is_refused_at_once_when_its_output_cannot_be_written(tmp_path):
+    """A sweep at the run limit, into a pipe nobody reads: refused before a single run,
+    a compile or a list of a million combinations."""
+    path = tmp_path / "sw.toml"
+    path.write_text(
+        f'base = "{SHORT_SCENARIO}"\n[vary]\n'
+        "bogie_mass_kg = {from = 1000.0, to = 2000.0, steps = 1000}\n"
+        "gust_peak_N = {from = 1.0, to = 2.0, steps = 1000}\n"
+    )
+    pipe = tmp_path / "rows.csv"
+    os.mkfifo(pipe)
+    t0 = time.perf_counter()
+    code, line = _run_line(["sweep", str(path), "--out", str(pipe)])
+    assert code == 2 and f"{pipe}: --out: is a named pipe that nothing reads" in line, line
+    assert time.perf_counter() - t0 < 2.0

@@ -123,7 +123,8 @@ def _record_kept_runs(sweep: Any, args: argparse.Namespace, where: Any) -> None:
     from atn_viz.sim.sweep import ranked_rows, scenario_for
 
     chosen = ranked_rows(args.out, args.by, args.keep)
-    params = dict(sweep.runs())
+    ids = {int(row["run_id"]) for _, row in chosen}
+    params = {i: p for i, p in sweep.runs() if i in ids}  # not a million dicts: the kept ones
     runs = []
     for label, row in chosen:
         scn, cg = scenario_for(str(sweep.base), params[int(row["run_id"])])
