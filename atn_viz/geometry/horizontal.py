@@ -143,12 +143,29 @@ class HorizontalAlignment:
         }
         self.x0[0], self.y0[0] = start_xy_m
         self.theta0[0] = heading_rad
+        # each clothoid's panels (the heading turns < 0.5 rad over one), integrated once:
+        # a station costs its partial panel only (see :meth:`_clothoid_offsets`)
+        self._panel_h = np.ones(n + 1)
+        self._panel_count = np.zeros(n + 1, dtype=np.intp)
+        self._panel_start = np.zeros(n + 1, dtype=np.intp)
+        sums_x: list[Array] = []
+        sums_y: list[Array] = []
+        total = 0
         for i, seg in enumerate(segments):
             L = seg.length_m
             self.u0[i + 1] = self.u0[i] + L
-            p = self._evaluate_in(np.array([L]), np.array([i]))
+            if self.c[i] != 0.0 and seg.shape == "linear":
+                th0, k0, c = float(self.theta0[i]), float(self.kappa0[i]), float(self.c[i])
+                h, panels, sum_x, sum_y = clothoid_panels(L, th0, k0, c)
+                sums_x.append(sum_x)
+                sums_y.append(sum_y)
+                self._panel_h[i], self._panel_count[i], self._panel_start[i] = h, panels, total
+                total += panels + 1
+            p = self._evaluate_in(np.array([L]), np.array([i]), sums_x, sums_y)
             self.x0[i + 1], self.y0[i + 1] = p[0][0], p[1][0]
             self.theta0[i + 1] = p[2][0]
+        self._sum_x = np.concatenate(sums_x) if sums_x else np.zeros(0)
+        self._sum_y = np.concatenate(sums_y) if sums_y else np.zeros(0)
         self.length_m = float(self.u0[-1])
         # the curvature at the very end, for evaluation at u = L
         self.kappa0[-1] = segments[-1].end_curvature_1pm
@@ -203,8 +220,15 @@ class HorizontalAlignment:
                 d2kappa[sel] = dk * g2 / (L * L)
         return HorizontalPoint(x, y, theta, kappa, dkappa, d2kappa, idx)
 
-    def _evaluate_in(self, t: Array, idx: NDArray[np.intp]) -> tuple[Array, Array, Array]:
-        """Position and heading at distance ``t`` into piece ``idx``."""
+    def _evaluate_in(
+        self,
+        t: Array,
+        idx: NDArray[np.intp],
+        sums_x: list[Array] | None = None,
+        sums_y: list[Array] | None = None,
+    ) -> tuple[Array, Array, Array]:
+        """Position and heading at distance ``t`` into piece ``idx`` (``sums_*``: the panel
+        sums while the chain is still being laid out)."""
         th0, k0, c = self.theta0[idx], self.kappa0[idx], self.c[idx]
         theta = th0 + k0 * t + 0.5 * c * t * t
         x = self.x0[idx].copy()
@@ -234,59 +258,43 @@ class HorizontalAlignment:
             y[const] += chord * np.sin(mid)
         spiral = ~const & ~shaped
         if np.any(spiral):
-            dx, dy = _clothoid_offset(
-                t[spiral], th0[spiral], k0[spiral], c[spiral], np.asarray(idx)[spiral]
-            )
+            i = np.asarray(idx)[spiral]
+            sum_x = self._sum_x if sums_x is None else np.concatenate(sums_x)
+            sum_y = self._sum_y if sums_y is None else np.concatenate(sums_y)
+            dx, dy = self._clothoid_offsets(t[spiral], i, sum_x, sum_y)
             x[spiral] += dx
             y[spiral] += dy
         return x, y, theta
 
+    def _clothoid_offsets(
+        self, t: Array, i: NDArray[np.intp], sum_x: Array, sum_y: Array
+    ) -> tuple[Array, Array]:
+        """``∫_0^t exp(i θ(v)) dv`` on clothoid pieces ``i`` (``θ = θ0 + κ0 v + c v²/2``):
+        the piece's whole panels summed (``sum_*``), plus the partial panel by 10-point
+        Gauss–Legendre, all stations at once. As exact as the Fresnel integrals to the last
+        digits, without their loss of digits far from the clothoid's origin (and without
+        ``scipy.special`` on every command's start-up path)."""
+        h = self._panel_h[i]
+        j = np.minimum((t / h).astype(np.intp), self._panel_count[i])
+        th0, k0, c = self.theta0[i][:, None], self.kappa0[i][:, None], self.c[i][:, None]
+        rx, ry = _gauss_of(
+            j * h, t, lambda v: th0 + k0 * v + 0.5 * c * v * v, (_CLOTHOID_X, _CLOTHOID_W)
+        )
+        base = self._panel_start[i] + j
+        return sum_x[base] + rx, sum_y[base] + ry
 
-def _clothoid_offset(
-    t: Array, th0: Array, k0: Array, c: Array, piece: NDArray[np.intp] | None = None
-) -> tuple[Array, Array]:
-    """``∫_0^t exp(i θ(v)) dv`` for ``θ(v) = th0 + k0 v + c v²/2`` with ``c ≠ 0``.
 
-    By quadrature (:func:`_clothoid_quadrature`): as exact as the Fresnel integrals to the
-    last digits, without their loss of digits far from the clothoid's origin, and without
-    ``scipy.special`` on every command's start-up path.
-    """
-    return _clothoid_quadrature(t, th0, k0, c, piece)
-
-
-def _clothoid_quadrature(
-    t: Array, th0: Array, k0: Array, c: Array, piece: NDArray[np.intp] | None = None
-) -> tuple[Array, Array]:
-    """Composite Gauss–Legendre on panels over which the heading turns < 0.5 rad.
-
-    Stations on the same clothoid (the same ``piece``, or else the same ``th0, k0, c``)
-    share its panels: each panel is integrated once and the panels are summed in order, so
-    a station costs one partial panel however far along it lies (a 200 km spiral turning
-    10⁵ rad is 4·10⁵ panels, not that many per station).
-    """
-    dx = np.zeros_like(t)
-    dy = np.zeros_like(t)
-    if piece is None:
-        _, piece = np.unique(np.stack([th0, k0, c], axis=1), axis=0, return_inverse=True)
-    group = np.ravel(piece)
-    order = np.argsort(group, kind="stable")  # stations come sorted: a linear pass
-    first = np.flatnonzero(np.diff(group[order], prepend=group[order[:1]] - 1))
-    for lo, hi in zip(first, [*first[1:], order.size], strict=True):
-        sel = order[lo:hi]
-        a0, b0, c0 = float(th0[sel[0]]), float(k0[sel[0]]), float(c[sel[0]])
-        end = float(np.max(t[sel]))
-        turn_rate = abs(b0) + abs(c0) * end  # bounds |dθ/dv| on [0, end]
-        panels = max(1, math.ceil(turn_rate * end / 0.5))
-        h = end / panels
-        edges = np.arange(panels + 1) * h
-        px, py = _gauss(edges[:-1], edges[1:], a0, b0, c0)
-        cx = np.concatenate(([0.0], np.cumsum(px)))
-        cy = np.concatenate(([0.0], np.cumsum(py)))
-        ts = t[sel]
-        j = np.minimum((ts / h).astype(np.int64) if h > 0 else np.zeros(ts.size, np.int64), panels)
-        rx, ry = _gauss(edges[j], ts, a0, b0, c0)
-        dx[sel], dy[sel] = cx[j] + rx, cy[j] + ry
-    return dx, dy
+def clothoid_panels(
+    length_m: float, th0: float, k0: float, c: float
+) -> tuple[float, int, Array, Array]:
+    """A clothoid ``θ(v) = th0 + k0 v + c v²/2`` over ``[0, length_m]`` cut into panels over
+    which the heading turns < 0.5 rad: the panel length, their number and the running
+    sums of ``∫ exp(i θ) dv`` at the panel edges (``x``, ``y``; from 0)."""
+    panels = max(1, math.ceil((abs(k0) + abs(c) * length_m) * length_m / 0.5))
+    h = length_m / panels
+    edges = np.arange(panels + 1) * h
+    px, py = _gauss(edges[:-1], edges[1:], th0, k0, c)
+    return h, panels, np.concatenate(([0.0], np.cumsum(px))), np.concatenate(([0.0], np.cumsum(py)))
 
 
 def _shaped_offset(t: Array, seg: Segment, th0: float) -> tuple[Array, Array]:

@@ -14,7 +14,7 @@ import numpy as np
 
 from atn_viz import limits
 from atn_viz.errors import InputError
-from atn_viz.geometry.horizontal import HorizontalAlignment, Segment
+from atn_viz.geometry.horizontal import HorizontalAlignment, Segment, clothoid_panels
 from atn_viz.geometry.vertical import Vertex
 
 #: deflections below this (rad) need no curve
@@ -102,10 +102,8 @@ def spiral_end(length_m: float, radius_m: float, kind: str = "clothoid") -> tupl
         seg = Segment(SPIRAL_KINDS[kind], length_m, 0.0, 1.0 / radius_m)
         x, y, _, _ = HorizontalAlignment((0.0, 0.0), 0.0, [seg]).end_state()
         return x, y
-    x, y, _, _ = HorizontalAlignment(
-        (0.0, 0.0), 0.0, [Segment.spiral(length_m, 0.0, 1.0 / radius_m)]
-    ).end_state()
-    return x, y
+    _, _, sum_x, sum_y = clothoid_panels(length_m, 0.0, 0.0, 1.0 / (radius_m * length_m))
+    return float(sum_x[-1]), float(sum_y[-1])
 
 
 def _name(i: int) -> str:
