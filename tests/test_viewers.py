@@ -317,3 +317,26 @@ def test_reproduce_saves_a_studys_runs_side_by_side(tmp_path, capsys):
         main(["reproduce", "controlled-feedforward", "--save", "a.rrd", "--url", "http://x"]) == 2
     )
     assert "--url: expected a rerun URL" in capsys.readouterr().err
+
+
+def test_the_viewer_flags_are_reruns_own():
+    """The flags are declared without importing rerun: the same options, destinations and
+    defaults as ``rr.script_add_args`` (and ``--spawn``)."""
+    import argparse
+
+    import rerun as rr
+
+    from atn_viz.viz.viewers import add_viewer_args
+
+    ours, theirs = argparse.ArgumentParser(), argparse.ArgumentParser()
+    add_viewer_args(ours)
+    rr.script_add_args(theirs)
+    theirs.add_argument("--spawn", action="store_true")
+
+    def options(p: argparse.ArgumentParser) -> set[tuple[object, ...]]:
+        return {
+            (tuple(a.option_strings), a.dest, a.default, a.type, a.nargs, a.const)
+            for a in p._actions
+        }
+
+    assert options(ours) == options(theirs)

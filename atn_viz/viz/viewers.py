@@ -35,11 +35,19 @@ DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
 
 
 def add_viewer_args(parser: argparse.ArgumentParser) -> None:
-    """rerun's standard flags (``rr.script_add_args``) and ``--spawn``."""
-    import rerun as rr
-
+    """rerun's standard flags (the options and destinations of ``rr.script_add_args``,
+    declared here so that parsing a command does not import rerun) and ``--spawn``."""
     group = parser.add_argument_group("rerun viewers (nothing opens unless asked)")
-    rr.script_add_args(group)  # type: ignore[arg-type]
+    group.add_argument("--headless", action="store_true", help="accepted; nothing opens anyway")
+    group.add_argument("--connect", action="store_true", help="connect to a running viewer")
+    group.add_argument(
+        "--serve", action="store_true", help="serve rerun's web viewer on 127.0.0.1 and print it"
+    )
+    group.add_argument("--url", type=str, default=None, help="connect to this rerun URL")
+    group.add_argument("--save", type=str, default=None, help="save the recording to F.rrd")
+    group.add_argument(
+        "--stdout", action="store_true", help="the recording to standard output (`| rerun -`)"
+    )
     group.add_argument("--spawn", action="store_true", help="open rerun's native viewer")
 
 
