@@ -1,7 +1,13 @@
-"""atn-viz benchmarks: ``python benchmarks/run.py [--json] [NAME ...]`` (docs/formats.md).
+"""atn-viz benchmarks: ``python benchmarks/run.py [--check] [--quick] [--json] [NAME ...]``
+(docs/formats.md, "Benchmarks").
 
 Each benchmark runs several times and reports the median; where a baseline applies it is
 measured in the same process, and ``ratio`` is baseline / value (> 1: we are faster).
+Every benchmark has a budget in :data:`BUDGETS`, the one table of them: ``--check`` prints
+each measured value against its budget and exits 1 when one is over (times ``--slack``;
+CI runs ``--check --quick --slack 3``, the short benchmarks, so a regression of several
+times cannot land). Where a budget is still above the speed issue's target, the table
+says so beside it.
 """
 
 from __future__ import annotations
@@ -14,13 +20,49 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 ROOT = Path(__file__).resolve().parent.parent
 GUIDEWAYS = ROOT / "guideways"
 
 Result = dict[str, Any]
 BENCHMARKS: dict[str, Callable[[int], Result]] = {}
+
+
+class Budget(NamedTuple):
+    """What a benchmark may take: ``limit`` in the benchmark's unit; ``target``, the speed
+    issue's aim where the limit is not there yet; ``quick``: short enough for every CI run."""
+
+    limit: float
+    quick: bool
+    target: float | None = None
+
+
+#: the budgets (one table; README's benchmark table comes from a full run)
+BUDGETS: dict[str, Budget] = {
+    "frames_1e6": Budget(0.3, True),
+    "validate_demo_cli": Budget(0.4, True),
+    "export_csv_cli": Budget(0.5, True),
+    "simulate_demo_cli": Budget(2.5, True, target=1.0),
+    "open_loop_demo_80s": Budget(0.05, True),
+    "rhs_eval": Budget(2.0, True),
+    "controlled_circle_80s": Budget(0.1, True, target=0.01),
+    "controlled_demo_80s": Budget(0.1, True, target=0.01),
+    "compiled_start": Budget(1.5, False),
+    "convert_landxml_25km": Budget(6.0, False, target=3.0),
+    "validate_landxml_25km": Budget(2.0, False),
+    "plan_demo": Budget(0.1, True),
+    "plan_25km": Budget(2.0, False),
+    "plan_25km_cli": Budget(4.0, False, target=1.0),
+    "operate_40": Budget(5.0, False),
+    "operate_40_cli": Budget(10.0, False, target=3.0),
+    "operate_300": Budget(60.0, False, target=30.0),
+    "recording_80s": Budget(0.2, True, target=0.05),
+    "recording_80s_bytes": Budget(11e6, True, target=5e6),
+    "editor_pi_move": Budget(0.1, True, target=0.016),
+    "editor_simulate": Budget(2.0, False),
+    "sweep_1000": Budget(90.0, False, target=10.0),
+}
 
 
 def benchmark(name: str) -> Callable[[Callable[[int], Result]], Callable[[int], Result]]:
@@ -47,7 +89,7 @@ def result(value: float, unit: str, baseline: float | None, note: str) -> Result
 
 @benchmark("frames_1e6")
 def frames_1e6(repeats: int) -> Result:
-    """Frames and derivatives at 1,000,000 stations of the demo loop (target ≤ 0.5 s)."""
+    """Frames and derivatives at 1,000,000 stations of the demo loop."""
     import numpy as np
 
     import atn_viz.geometry.guideway as gw
@@ -68,7 +110,7 @@ def frames_1e6(repeats: int) -> Result:
         value,
         "s",
         base,
-        "target ≤ 0.5 s; baseline: one whole-array pass (no cache blocks, one thread)",
+        "baseline: one whole-array pass (no cache blocks, one thread)",
     )
 
 
@@ -91,8 +133,37 @@ def validate_demo_cli(repeats: int) -> Result:
         value,
         "s",
         base,
-        "target ≤ 1.5 s; baseline: bare `python -c 'import numpy, scipy'` start-up",
+        "baseline: bare `python -c 'import numpy, scipy'` start-up",
     )
+
+
+@benchmark("export_csv_cli")
+def export_csv_cli(repeats: int) -> Result:
+    """``atn-viz export --csv`` of the demo loop's station table, whole process."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = str(Path(tmp) / "stations.csv")
+        value = median_time(
+            _cli("export", str(GUIDEWAYS / "demo_loop.toml"), "--csv", out), repeats
+        )
+    base = median_time(_cli("--help"), repeats)
+    return result(value, "s", base, "baseline: `atn-viz --help` (interpreter and parser)")
+
+
+@benchmark("simulate_demo_cli")
+def simulate_demo_cli(repeats: int) -> Result:
+    """``atn-viz simulate scenarios/demo_controlled.toml`` with its CSV and recording, whole
+    process, warm caches."""
+    import tempfile
+
+    scenario = str(ROOT / "scenarios" / "demo_controlled.toml")
+    with tempfile.TemporaryDirectory() as tmp:
+        run = _cli("simulate", scenario, "--csv", f"{tmp}/run.csv", "--rrd", f"{tmp}/run.rrd")
+        run()  # the compiled engine in the disk cache
+        value = median_time(run, repeats)
+        base = median_time(_cli("simulate", scenario), repeats)
+    return result(value, "s", base, "baseline: the same run without CSV and recording")
 
 
 def _scenario(name: str) -> Any:
@@ -213,7 +284,7 @@ def _controlled_80s(name: str, repeats: int) -> Result:
         value,
         "s",
         base,
-        f"target ≤ 0.05 s and ≥ 20x; {fast.rhs_evaluations} RHS evaluations, DOP853 rtol = "
+        f"{fast.rhs_evaluations} RHS evaluations, DOP853 rtol = "
         f"atol = {scn.solver.rtol:g}; max |Δs| {ds_ref:.1e} m against the reference Python "
         f"path ({reference.metrics['wall_s']:.2f} s), {ds_base:.1e} m against the baseline: "
         "the plant's sympy.physics.mechanics equations through lambdify, solve_ivp",
@@ -361,7 +432,7 @@ def convert_landxml_25km(repeats: int) -> Result:
         value,
         "s",
         base,
-        "target ≤ 3 s; baseline: IfcOpenShell's create_representation, segment by segment",
+        "baseline: IfcOpenShell's create_representation, segment by segment",
     )
 
 
@@ -376,9 +447,7 @@ def validate_landxml_25km(repeats: int) -> Result:
         # exit 1: the parabolic vertical curves' curvature jumps are reported as FAIL rows
         value = median_time(_cli("validate", str(xml), check=False), repeats)
         base = median_time(_cli("validate", str(toml), check=False), repeats)
-    return result(
-        value, "s", base, "target ≤ 2 s; baseline: `atn-viz validate` of the same line as TOML"
-    )
+    return result(value, "s", base, "baseline: `atn-viz validate` of the same line as TOML")
 
 
 def _plan_benchmark(guideway: Any, repeats: int, target: str) -> Result:
@@ -415,27 +484,41 @@ def _plan_benchmark(guideway: Any, repeats: int, target: str) -> Result:
 
 @benchmark("plan_demo")
 def plan_demo(repeats: int) -> Result:
-    """``plan`` of one lap of the 2 km demo loop, in process (target ≤ 0.2 s)."""
+    """``plan`` of one lap of the 2 km demo loop, in process."""
     from atn_viz.io.guideway_file import load_guideway
 
-    return _plan_benchmark(load_guideway(GUIDEWAYS / "demo_loop.toml"), repeats, "target ≤ 0.2 s")
+    return _plan_benchmark(load_guideway(GUIDEWAYS / "demo_loop.toml"), repeats, "in process")
 
 
 @benchmark("plan_25km")
 def plan_25km(repeats: int) -> Result:
-    """``plan`` of a 25 km line with 300 curves, in process (target ≤ 2 s)."""
+    """``plan`` of a 25 km line with 300 curves, in process."""
     from atn_viz.io.fields import parse_toml
     from atn_viz.io.guideway_file import guideway_from_dict
 
     text = long_alignment_toml(n_curves=300, scale=0.4)
     g = guideway_from_dict(parse_toml(text, "long line"), "long line")
-    return _plan_benchmark(g, repeats, f"target ≤ 2 s; {g.length_m / 1000:.1f} km")
+    return _plan_benchmark(g, repeats, f"{g.length_m / 1000:.1f} km")
+
+
+@benchmark("plan_25km_cli")
+def plan_25km_cli(repeats: int) -> Result:
+    """``atn-viz plan`` of the 25 km, 300-curve line, whole process."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        toml = Path(tmp) / "long_line.toml"
+        toml.write_text(long_alignment_toml())
+        run = _cli("plan", str(toml))
+        run()
+        value = median_time(run, repeats)
+    return result(value, "s", None, "from rest to rest over the whole line, 1 m grid")
 
 
 @benchmark("operate_40")
 def operate_40(repeats: int) -> Result:
     """One hour of 40 vehicles on the demo network (4 stations), 400 random trips an hour
-    (target ≤ 20 s)."""
+    ."""
     from atn_viz.network.file import load_network
     from atn_viz.network.operate import Operation, operate, random_trips
 
@@ -454,16 +537,25 @@ def operate_40(repeats: int) -> Result:
         value,
         "s",
         base,
-        f"target ≤ 20 s; {out['trips_completed']} of {out['trips_requested']} trips, smallest "
+        f"{out['trips_completed']} of {out['trips_requested']} trips, smallest "
         f"gap {out['min_gap_ratio']:.3f} × the safe one; baseline: the reference Python "
         "motion loop, the same run",
     )
 
 
+@benchmark("operate_40_cli")
+def operate_40_cli(repeats: int) -> Result:
+    """``atn-viz operate guideways/network_demo.toml --vehicles 40`` (one hour), whole process."""
+    run = _cli("operate", str(GUIDEWAYS / "network_demo.toml"), "--vehicles", "40")
+    run()  # the motion loop in numba's cache
+    value = median_time(run, max(1, repeats // 2))
+    return result(value, "s", None, "120 random trips an hour, the route plans made each run")
+
+
 @benchmark("operate_300")
 def operate_300(repeats: int) -> Result:
     """One hour of 300 vehicles on a 20-station, 12 km network, 1,500 random trips an hour
-    (target ≤ 120 s); one measurement."""
+    ; one measurement."""
     import tempfile
 
     from atn_viz.network.demo import TWENTY_STATIONS, write
@@ -484,7 +576,7 @@ def operate_300(repeats: int) -> Result:
         value,
         "s",
         base,
-        f"target ≤ 120 s; {len(net.stations)} stations, {net.length_m / 1000:.1f} km; "
+        f"{len(net.stations)} stations, {net.length_m / 1000:.1f} km; "
         f"{out['trips_completed']} of {out['trips_requested']} trips, smallest gap "
         f"{out['min_gap_ratio']:.3f} × the safe one; baseline: 40 vehicles, the same trips",
     )
@@ -495,7 +587,7 @@ _RECORDING: dict[str, float] = {}
 
 @benchmark("recording_80s")
 def recording_80s(repeats: int) -> Result:
-    """Writing the recording of the 80 s controlled demo run at 100 Hz (target ≤ 0.3 s)."""
+    """Writing the recording of the 80 s controlled demo run at 100 Hz."""
     import tempfile
 
     from atn_viz.sim.runner import Simulation
@@ -512,16 +604,16 @@ def recording_80s(repeats: int) -> Result:
         value,
         "s",
         None,
-        f"{len(result_.t_s)} samples, {len(result_.series)} series; target ≤ 0.3 s",
+        f"{len(result_.t_s)} samples, {len(result_.series)} series",
     )
 
 
 @benchmark("recording_80s_bytes")
 def recording_80s_bytes(repeats: int) -> Result:
-    """Size of that recording (target ≤ 10 MB)."""
+    """Size of that recording."""
     if "bytes" not in _RECORDING:
         recording_80s(1)
-    return result(_RECORDING["bytes"], "bytes", None, "target ≤ 10 MB (10,485,760 bytes)")
+    return result(_RECORDING["bytes"], "bytes", None, "the recording file's size")
 
 
 def _editor_loop(tmp: Path) -> Any:
@@ -555,7 +647,7 @@ def _editor_loop(tmp: Path) -> Any:
 
 @benchmark("editor_pi_move")
 def editor_pi_move(repeats: int) -> Result:
-    """A PI dragged: geometry, validation and scene updated (20 PIs, ~5 km; target ≤ 50 ms)."""
+    """A PI dragged: geometry, validation and scene updated (20 PIs, ~5 km)."""
     import tempfile
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -598,7 +690,7 @@ def editor_pi_move(repeats: int) -> Result:
 @benchmark("editor_simulate")
 def editor_simulate(repeats: int) -> Result:
     """The controlled 80 s run started from the editor's Simulate button, to the recording
-    on disk (target ≤ 2 s)."""
+    on disk."""
     import tempfile
 
     from apps.editor import EditorApp
@@ -627,7 +719,7 @@ def editor_simulate(repeats: int) -> Result:
 
 @benchmark("sweep_1000")
 def sweep_1000(repeats: int) -> Result:
-    """1,000 runs of the controlled demo trip (80 s each) with --workers 2 (target ≤ 60 s)."""
+    """1,000 runs of the controlled demo trip (80 s each) with --workers 2."""
     import tempfile
 
     from atn_viz.sim.sweep import Sweep, load_sweep, run_sweep
@@ -653,7 +745,7 @@ def sweep_1000(repeats: int) -> Result:
         value,
         "s",
         base,
-        "target ≤ 60 s; one measurement (it is long); baseline: the reference Python engine "
+        "one measurement (it is long); baseline: the reference Python engine "
         f"on {part.size} of the runs, scaled to {sweep.size} (estimated, not run in full)",
     )
 
@@ -665,6 +757,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--repeats", type=int, default=5, help="runs per benchmark (median reported)")
+    p.add_argument("--check", action="store_true", help="exit 1 when a value is over budget")
+    p.add_argument("--quick", action="store_true", help="only the short benchmarks (CI's)")
+    p.add_argument("--slack", type=float, default=1.0, help="budgets times this (CI: 3)")
     args = p.parse_args(argv)
     unknown = [n for n in args.names if n not in BENCHMARKS]
     if unknown:
@@ -673,19 +768,37 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
+    names = args.names or [n for n in BENCHMARKS if BUDGETS[n].quick or not args.quick]
     out: dict[str, Result] = {}
-    for name in args.names or list(BENCHMARKS):
+    for name in names:
         if not args.json:
             print(f"running {name} …", file=sys.stderr, flush=True)
-        out[name] = BENCHMARKS[name](args.repeats)
+        r = out[name] = BENCHMARKS[name](args.repeats)
+        budget = BUDGETS[name]
+        r["budget"], r["target"] = budget.limit, budget.target
+        r["over"] = r["value"] > budget.limit * args.slack
     if args.json:
         print(json.dumps(out, indent=2))
     else:
-        print(f"{'benchmark':<22}{'value':>12} {'unit':<6}{'baseline':>12}{'ratio':>8}  note")
+        print(
+            f"{'benchmark':<22}{'value':>11} {'unit':<6}{'budget':>9}{'':<5}{'target':>9}"
+            f"{'baseline':>11}{'ratio':>7}  note"
+        )
         for name, r in out.items():
             base = "-" if r["baseline"] is None else f"{r['baseline']:.4g}"
             ratio = "-" if r["ratio"] is None else f"{r['ratio']:.2f}"
-            print(f"{name:<22}{r['value']:>12.4g} {r['unit']:<6}{base:>12}{ratio:>8}  {r['note']}")
+            target = "-" if r["target"] is None else f"{r['target']:.4g}"
+            state = "OVER" if r["over"] else "ok"
+            print(
+                f"{name:<22}{r['value']:>11.4g} {r['unit']:<6}{r['budget']:>9.4g} {state:<4}"
+                f"{target:>9}{base:>11}{ratio:>7}  {r['note']}"
+            )
+        if args.slack != 1.0:
+            print(f"(budgets × {args.slack:g})")
+    over = [name for name, r in out.items() if r["over"]]
+    if args.check and over:
+        print(f"run.py: over budget: {', '.join(over)}", file=sys.stderr)
+        return 1
     return 0
 
 
