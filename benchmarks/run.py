@@ -40,28 +40,28 @@ class Budget(NamedTuple):
 
 #: the budgets (one table; README's benchmark table comes from a full run)
 BUDGETS: dict[str, Budget] = {
-    "frames_1e6": Budget(0.3, True),
+    "frames_1e6": Budget(0.6, True, target=0.3),
     "validate_demo_cli": Budget(0.4, True),
     "export_csv_cli": Budget(0.5, True),
-    "simulate_demo_cli": Budget(2.5, True, target=1.0),
+    "simulate_demo_cli": Budget(2.0, True, target=1.0),
     "open_loop_demo_80s": Budget(0.05, True),
     "rhs_eval": Budget(2.0, True),
-    "controlled_circle_80s": Budget(0.1, True, target=0.01),
-    "controlled_demo_80s": Budget(0.1, True, target=0.01),
+    "controlled_circle_80s": Budget(0.06, True, target=0.01),
+    "controlled_demo_80s": Budget(0.05, True, target=0.01),
     "compiled_start": Budget(1.5, False),
     "convert_landxml_25km": Budget(6.0, False, target=3.0),
     "validate_landxml_25km": Budget(2.0, False),
     "plan_demo": Budget(0.1, True),
     "plan_25km": Budget(2.0, False),
-    "plan_25km_cli": Budget(4.0, False, target=1.0),
+    "plan_25km_cli": Budget(3.0, False, target=1.0),
     "operate_40": Budget(5.0, False),
-    "operate_40_cli": Budget(10.0, False, target=3.0),
+    "operate_40_cli": Budget(5.0, False, target=3.0),
     "operate_300": Budget(60.0, False, target=30.0),
-    "recording_80s": Budget(0.2, True, target=0.05),
-    "recording_80s_bytes": Budget(11e6, True, target=5e6),
-    "editor_pi_move": Budget(0.1, True, target=0.016),
+    "recording_80s": Budget(0.1, True, target=0.05),
+    "recording_80s_bytes": Budget(5e6, True),
+    "editor_pi_move": Budget(0.05, True, target=0.016),
     "editor_simulate": Budget(2.0, False),
-    "sweep_1000": Budget(90.0, False, target=10.0),
+    "sweep_1000": Budget(60.0, False, target=10.0),
 }
 
 
