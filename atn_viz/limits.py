@@ -32,3 +32,10 @@ MAX_OUTPUT_SAMPLES = 500_000
 MAX_STATIONS = 2_000_000
 #: runs in one sweep
 MAX_SWEEP_RUNS = 1_000_000
+#: cells of one terrain raster (a 5000 × 5000 GeoTIFF: 200 MB as float64), vertices of one
+#: LandXML surface, and zones (GeoJSON features) of one site (docs/site.md)
+MAX_RASTER_CELLS = 25_000_000
+MAX_SURFACE_POINTS = 2_000_000
+MAX_ZONES = 10_000
+#: vertices of one zone's polygon (all its rings)
+MAX_ZONE_VERTICES = 1_000_000

@@ -22,6 +22,7 @@ RANKS = {
     "io": 4,
     "planning": 4,
     "scenario": 4,
+    "site": 4,
     "sim": 5,
     "network": 6,
     "viz": 7,
@@ -156,6 +157,11 @@ HEAVY = (
     "atn_viz.sim",
     "atn_viz.jit",
     "atn_viz.network.operate",
+    "rasterio",
+    "pyproj",
+    "shapely",
+    "Pynite",
+    "atn_viz.site",
 )
 
 

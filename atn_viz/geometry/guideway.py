@@ -214,6 +214,9 @@ class Guideway:
     start_station_m: float = 0.0
     #: what reading it from an interchange file could not take exactly (docs/interchange.md)
     notes: tuple[str, ...] = ()
+    #: where it stands (``[site]``, ``[columns]``: an :class:`atn_viz.site.model.Site`, read
+    #: by atn_viz/io/site_file.py, docs/site.md); ``None`` for a guideway in empty space
+    site: object | None = None
 
     def __post_init__(self) -> None:
         if self.frame not in FRAME_KINDS:

@@ -30,6 +30,8 @@ class Check:
     at_s_m: float | None
     message: str = ""
     skipped: bool = False
+    #: where a site check fails, ``(first, last)`` 3D stations of each failing stretch
+    stretches: tuple[tuple[float, float], ...] = ()
 
     def cells(self, digits: int = 4, none: str = "-") -> tuple[str, str, str]:
         """Worst value, limit and station as text, for tables."""
@@ -50,6 +52,8 @@ class Check:
             out["skipped"] = True
         if self.message:
             out["message"] = self.message
+        if self.stretches:
+            out["failing_stretches_s_m"] = [list(iv) for iv in self.stretches]
         return out
 
 

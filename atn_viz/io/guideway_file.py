@@ -216,8 +216,10 @@ def _build(
             f"the guideway is {layout.length_m:.4g} m long; at most {limits.MAX_LENGTH_M:g} m "
             "(split a longer route into several guideways)",
         )
-    top.done()
-    return Guideway(
+    site_keys = any(top.has(k) for k in ("site", "columns", "column"))
+    if not site_keys:
+        top.done()
+    guideway = Guideway(
         name=name,
         layout=layout,
         closed=closed,
@@ -230,6 +232,14 @@ def _build(
         files=tuple(files),
         start_station_m=start_station,
     )
+    if site_keys:  # the site needs the route: read after it (docs/site.md)
+        from atn_viz.io.site_file import read_site
+
+        site = read_site(top, guideway, base_dir, allowed_files)
+        top.done()
+        guideway.site = site
+        guideway.files = (*guideway.files, *site.files)
+    return guideway
 
 
 def _referenced_file(

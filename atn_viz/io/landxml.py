@@ -579,3 +579,74 @@ def _tangent_intersection(
         return 0.5 * (x0 + x1), 0.5 * (y0 + y1)
     t = ((x1 - x0) * d1[1] - (y1 - y0) * d1[0]) / cross
     return x0 + t * d0[0], y0 + t * d0[1]
+
+
+def read_surface(
+    path: Path, name: str | None = None, key: str = "terrain"
+) -> tuple[np.ndarray, np.ndarray]:
+    """A LandXML 1.2 TIN ``<Surfaces><Surface><Definition surfType="TIN">``: its points
+    ``(E, N, Z)`` in metres, shape (n, 3), and its visible faces as point indices, shape
+    (m, 3) (``<F i="1">`` marks an invisible face, left out). ``name`` chooses one of
+    several surfaces.
+    """
+    source = str(path)
+    root = parse_xml(path)
+    scale = _units(root, source)
+    found = [s for group in _children(root, "Surfaces") for s in _children(group, "Surface")]
+    if not found:
+        raise InputError("no <Surfaces><Surface> in the file", source, key)
+    names = [s.get("name", "") for s in found]
+    if name is not None:
+        if name not in names:
+            shown = ", ".join(repr(n) for n in names[:10])
+            raise InputError(f"no surface named {name[:80]!r}; the file has {shown}", source, key)
+        surface = found[names.index(name)]
+    elif len(found) > 1:
+        shown = ", ".join(repr(n) for n in names[:10])
+        raise InputError(
+            f"the file has {len(found)} surfaces; choose one with surface = NAME: {shown}",
+            source,
+            key,
+        )
+    else:
+        surface = found[0]
+    here = f"Surface {surface.get('name', '')!r}"
+    definition = _child(surface, "Definition")
+    if definition is None or definition.get("surfType", "TIN").upper() != "TIN":
+        raise InputError('has no <Definition surfType="TIN">', source, here)
+    pnts, faces = _child(definition, "Pnts"), _child(definition, "Faces")
+    if pnts is None or faces is None:
+        raise InputError("needs <Pnts> and <Faces>", source, here)
+    if len(pnts) > limits.MAX_SURFACE_POINTS:
+        raise InputError(
+            f"{len(pnts)} points; at most {limits.MAX_SURFACE_POINTS:,}", source, f"{here}: Pnts"
+        )
+    index: dict[str, int] = {}
+    xyz = np.empty((len(pnts), 3))
+    for i, p in enumerate(pnts):
+        where = f"{here}: P {p.get('id', i + 1)}"
+        parts = (p.text or "").split()
+        try:
+            n, e, z = (float(v) for v in parts)
+        except ValueError:
+            raise InputError("expected 'northing easting elevation'", source, where) from None
+        if not all(
+            math.isfinite(v) and abs(v) * scale <= limits.MAX_COORDINATE_M for v in (n, e, z)
+        ):
+            raise InputError(f"beyond ±{limits.MAX_COORDINATE_M:g} m", source, where)
+        pid = p.get("id", str(i + 1))
+        if pid in index:
+            raise InputError("two points have this id", source, where)
+        index[pid] = i
+        xyz[i] = e * scale, n * scale, z * scale
+    triangles = []
+    for k, f in enumerate(faces):
+        if f.get("i") == "1":
+            continue
+        ids = (f.text or "").split()
+        if len(ids) != 3 or any(v not in index for v in ids):
+            raise InputError("a face names three point ids of <Pnts>", source, f"{here}: F {k + 1}")
+        triangles.append([index[v] for v in ids])
+    if not triangles:
+        raise InputError("has no visible faces", source, here)
+    return xyz, np.asarray(triangles, dtype=np.intp)

@@ -1,0 +1,244 @@
+"""Reading a guideway file's ``[site]``, ``[columns]`` and ``[[column]]`` tables into a
+:class:`~atn_viz.site.model.Site` (docs/site.md): terrain, CRS, zones, cabin and columns.
+
+Every key is checked; a terrain that misses the route names the first station it misses.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from atn_viz import limits
+from atn_viz.errors import InputError
+from atn_viz.io.fields import Fields
+from atn_viz.site.columns import BEAM_KINDS, ColumnSpec
+from atn_viz.site.envelope import Cabin
+from atn_viz.site.model import Site
+from atn_viz.site.terrain import ConstantTerrain, GridTerrain, Terrain, TinTerrain, shifted
+
+if TYPE_CHECKING:
+    from atn_viz.geometry.guideway import Guideway
+    from atn_viz.site.terrain import ToSource
+
+SITE_KEYS = ("site", "columns", "column")
+RASTER_SUFFIXES = (".tif", ".tiff")
+
+
+def has_site(top: Fields) -> bool:
+    return any(top.has(k) for k in SITE_KEYS)
+
+
+def read_site(
+    top: Fields,
+    guideway: Guideway,
+    base_dir: Path,
+    allowed_files: frozenset[Path] | None = None,
+) -> Site:
+    """The site of a guideway document (its ``[site]``, ``[columns]``, ``[[column]]``).
+
+    Raises
+    ------
+    InputError
+        One line naming the file and the key.
+    """
+    table = top.take_table("site")
+    columns_table = top.take_table("columns")
+    column_rows = top.take_tables("column")
+    if table is None:
+        what = "[columns]" if columns_table is not None else "[[column]]"
+        raise top.error("site", f"{what} needs a [site] (terrain_m = 0 for level ground at z = 0)")
+    origin = table.take_vector("origin_m", 2, (0.0, 0.0), bound=limits.MAX_COORDINATE_M)
+    origin_m = (float(origin[0]), float(origin[1]))
+    crs = table.take_str("crs") if table.has("crs") else None
+    files: list[str] = []
+    terrain = _terrain(table, origin_m, crs, base_dir, allowed_files, files)
+    zones: list[Any] = []
+    if table.has("zones"):
+        from atn_viz.io.geojson import read_zones
+
+        path = _file(table, "zones", base_dir, allowed_files)
+        zones = read_zones(path, origin_m)
+        files.append(str(path))
+    ground_clearance = table.take_float("ground_clearance_m", 2.5, nonnegative=True, maximum=1000.0)
+    cabin = _cabin(table.take_table("cabin"))
+    table.done()
+    spec = _columns(columns_table, column_rows, guideway)
+    site = Site(terrain, tuple(zones), crs, origin_m, cabin, ground_clearance, spec, tuple(files))
+    _check_coverage(table, guideway, site)
+    return site
+
+
+def _file(f: Fields, key: str, base_dir: Path, allowed_files: frozenset[Path] | None) -> Path:
+    name = f.take_str(key)
+    path = base_dir / name
+    if allowed_files is not None:
+        parts = Path(name).parts
+        if Path(name).is_absolute() or ".." in parts or path.resolve() not in allowed_files:
+            raise f.error(key, "an uploaded guideway may name only files uploaded with it")
+    if not path.is_file():
+        raise f.error(key, f"file not found: {path}")
+    return path
+
+
+def _transformer(
+    table: Fields, source_crs: str | None, crs: str | None, label: str
+) -> ToSource | None:
+    """Site CRS → the terrain file's CRS, when both are known and differ (pyproj)."""
+    if source_crs is None or crs is None:
+        return None
+    from pyproj import CRS, Transformer
+    from pyproj.exceptions import CRSError, ProjError
+
+    try:
+        site_crs = CRS.from_user_input(crs)
+    except CRSError:
+        raise table.error(
+            "crs", f"not a coordinate reference system pyproj knows: {crs[:60]!r}"
+        ) from None
+    try:
+        file_crs = CRS.from_user_input(source_crs)
+    except CRSError:
+        raise table.error("terrain", f"{label}: its CRS is not one pyproj knows") from None
+    if site_crs.equals(file_crs, ignore_axis_order=True):
+        return None
+    try:
+        t = Transformer.from_crs(site_crs, file_crs, always_xy=True)
+    except ProjError as exc:
+        raise table.error("crs", f"cannot transform to {label}'s CRS ({str(exc)[:80]})") from None
+
+    def transform(e: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x, y = t.transform(e, n)
+        return np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+
+    # a transformation that gives no finite point for the site's origin cannot be used
+    probe = transform(np.array([0.0]), np.array([0.0]))
+    if not np.isfinite(probe).all():
+        raise table.error("crs", f"cannot transform {crs[:60]!r} to {label}'s CRS")
+    return transform
+
+
+def _terrain(
+    table: Fields,
+    origin_m: tuple[float, float],
+    crs: str | None,
+    base_dir: Path,
+    allowed_files: frozenset[Path] | None,
+    files: list[str],
+) -> Terrain:
+    if table.has("terrain") == table.has("terrain_m"):
+        raise table.error(
+            None, "give exactly one of terrain (a GeoTIFF or LandXML file) or terrain_m"
+        )
+    if table.has("terrain_m"):
+        z = table.take_float(
+            "terrain_m", minimum=-limits.MAX_COORDINATE_M, maximum=limits.MAX_COORDINATE_M
+        )
+        return ConstantTerrain(z, f"terrain_m = {z:g}")
+    path = _file(table, "terrain", base_dir, allowed_files)
+    files.append(str(path))
+    to_site = shifted(origin_m)
+    suffix = path.suffix.lower()
+    if suffix in RASTER_SUFFIXES:
+        from atn_viz.io.geotiff import read_geotiff
+
+        if table.has("surface"):
+            raise table.error("surface", "names a LandXML surface; the terrain is a GeoTIFF")
+        try:
+            raster = read_geotiff(path, table.path("terrain"))
+        except InputError as exc:
+            raise exc.located(table.source) from None
+        t = _transformer(table, raster.crs_wkt, crs, f"GeoTIFF {path.name}")
+        return GridTerrain(
+            raster.z_m,
+            raster.e0_m,
+            raster.n0_m,
+            raster.dx_m,
+            raster.dy_m,
+            to_site if t is None else _then(to_site, t),
+            f"GeoTIFF {path.name}",
+        )
+    if suffix == ".xml":
+        from atn_viz.io.landxml import read_surface
+
+        name = table.take_str("surface") if table.has("surface") else None
+        points, triangles = read_surface(path, name, table.path("terrain"))
+        return TinTerrain(points, triangles, to_site, f"LandXML surface {path.name}")
+    raise table.error(
+        "terrain", f"expected a GeoTIFF (.tif) or LandXML (.xml) file, got {path.name[:60]!r}"
+    )
+
+
+def _then(first: ToSource, second: ToSource) -> ToSource:
+    def both(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return second(*first(x, y))
+
+    return both
+
+
+def _cabin(table: Fields | None) -> Cabin:
+    if table is None:
+        return Cabin()
+    d = Cabin()
+    values = {name: table.take_float(name, getattr(d, name)) for name in d.__dataclass_fields__}
+    table.done()
+    try:
+        return Cabin(**values)
+    except InputError as exc:
+        raise exc.located(table.source, table.prefix) from None
+
+
+def _columns(table: Fields | None, rows: list[Fields], guideway: Guideway) -> ColumnSpec:
+    d = ColumnSpec()
+    values: dict[str, Any] = {}
+    if table is not None:
+        for name in ("max_span_m", "min_span_m", "beam_depth_m", "footprint_m", "max_height_m"):
+            values[name] = table.take_float(name, getattr(d, name), positive=True, maximum=1e4)
+        values["stiffness_Nm2"] = table.take_float("stiffness_Nm2", d.stiffness_Nm2, positive=True)
+        values["mass_kg_per_m"] = table.take_float(
+            "mass_kg_per_m", d.mass_kg_per_m, nonnegative=True
+        )
+        values["beam"] = table.take_str("beam", d.beam, BEAM_KINDS)
+        table.done()
+    if rows:
+        lo = guideway.start_station_m
+        hi = float(guideway.station_m(np.array([guideway.length_m]))[0])
+        stations: list[float] = []
+        for row in rows:
+            st = row.take_float("station_m", minimum=lo - 1e-6, maximum=hi + 1e-6)
+            row.done()
+            if stations and st <= stations[-1]:
+                raise row.error(
+                    "station_m", f"must come after the previous column ({stations[-1]:g} m)"
+                )
+            stations.append(st)
+        values["stations_m"] = tuple(stations)
+    try:
+        return ColumnSpec(**values)
+    except InputError as exc:
+        raise exc.located(table.source if table else None, "columns") from None
+
+
+def _check_coverage(table: Fields, guideway: Guideway, site: Site) -> None:
+    """The terrain must have ground under the whole envelope: else the first station missed."""
+    from atn_viz.geometry.criteria import Criteria
+    from atn_viz.geometry.validation import sample_stations
+    from atn_viz.site.envelope import envelope
+
+    crit = guideway.criteria if isinstance(guideway.criteria, Criteria) else Criteria()
+    s = sample_stations(guideway)
+    frames = guideway.evaluate(s)
+    env = envelope(frames, site.cabin, site.columns.beam_depth_m, crit)
+    x = np.concatenate([frames.position_m[:, :1], env.low_m[:, :, 0]], axis=1)
+    y = np.concatenate([frames.position_m[:, 1:2], env.low_m[:, :, 1]], axis=1)
+    missing = ~np.isfinite(site.terrain.elevation_m(x, y)).all(axis=1)
+    if missing.any():
+        i = int(np.argmax(missing))
+        station = float(guideway.station_m(s[i : i + 1])[0])
+        raise table.error(
+            "terrain",
+            f"{site.terrain.label} does not cover the route: no ground under the cabin at "
+            f"station {station:.2f} m (x {x[i, 0]:.1f}, y {y[i, 0]:.1f} m local)",
+        )
