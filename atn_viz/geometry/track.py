@@ -212,9 +212,9 @@ class Track:
         rows, k, dk = series_frame(v)
         return Station((v[9], v[10], v[11]), rows, k, dk)
 
-    def evaluate(self, s: Array) -> Frames:
-        """Vectorized evaluation of the series, stations brought onto the track by
-        :func:`~atn_viz.geometry.stations.wrap_stations` (as the guideway's own evaluate)."""
+    def series(self, s: Array) -> Array:
+        """The series' values (see :data:`N_SERIES`) at stations ``s`` (n, 12), stations
+        brought onto the track by :func:`~atn_viz.geometry.stations.wrap_stations`."""
         s = np.asarray(s, dtype=float)
         sw = wrap_stations(s, self.length_m, self.closed)
         idx = np.clip(np.searchsorted(self.edges, sw, side="right") - 1, 0, len(self.coef) - 1)
@@ -227,6 +227,33 @@ class Track:
         for part in np.split(order, np.flatnonzero(np.diff(idx[order])) + 1):
             if part.size:
                 v[part] = T[part] @ self.coef[idx[part[0]]]
+        return v
+
+    def components(self, s: Array) -> tuple[Array, Rows, Vec, Vec]:
+        """Position ``(n, 3)``, frame rows, ``k`` and ``dk/ds`` (component arrays) at
+        stations ``s``: what the simulator's outputs need, without the frame's rates."""
+        v = self.series(s)
+        rows, k, dk = frame_kernel(
+            v[:, 1],
+            v[:, 2],
+            np.sin(v[:, 0]),
+            np.cos(v[:, 0]),
+            np.sin(v[:, 3]),
+            np.cos(v[:, 3]),
+            v[:, 4],
+            v[:, 5],
+            np.sin(v[:, 6]),
+            np.cos(v[:, 6]),
+            v[:, 7],
+            v[:, 8],
+        )
+        return v[:, 9:12].copy(), rows, k, dk
+
+    def evaluate(self, s: Array) -> Frames:
+        """Vectorized evaluation of the series, stations brought onto the track by
+        :func:`~atn_viz.geometry.stations.wrap_stations` (as the guideway's own evaluate)."""
+        s = np.asarray(s, dtype=float)
+        v = self.series(s)
         zero = np.zeros_like(s)
         theta = Jet([v[:, 0], v[:, 1], v[:, 2]])
         beta = Jet([v[:, 3], v[:, 4], v[:, 5]])

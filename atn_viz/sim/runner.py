@@ -389,8 +389,7 @@ class Simulation:
         scn, v = self.scenario, self.scenario.vehicle
         s, q, s_dot, q_dot = states
         local = wrap_stations(s, self.track.length_m, self.track.closed)
-        fr = self.track.evaluate(local)
-        rows, k, dk = _components(fr)
+        position, rows, k, dk = self.track.components(local)
         if self.engine == "compiled":
             from atn_viz.sim import compiled
 
@@ -416,7 +415,7 @@ class Simulation:
         a_C = [s_dd * kin.P[i] + q_dd * l_c * kin.Ay[i] + kin.a_C0[i] for i in range(3)]
         f = (a_C[0], a_C[1], a_C[2] + g)  # a_C − g_vec
         v_C = [s_dot * kin.P[i] + l_c * q_dot * kin.Ay[i] for i in range(3)]
-        z_B = fr.position_m[:, 2]
+        z_B = position[:, 2]
         z_C = z_B - l_c * kin.Az[2]
         energy = (
             0.5 * v.bogie_mass_kg * s_dot**2
@@ -445,8 +444,8 @@ class Simulation:
             "vertical_mps2": dot(f, kin.Az),
             "longitudinal_mps2": dot(f, Ax),
             "energy_J": energy,
-            "x_m": fr.position_m[:, 0].copy(),
-            "y_m": fr.position_m[:, 1].copy(),
+            "x_m": position[:, 0].copy(),
+            "y_m": position[:, 1].copy(),
             "z_m": z_B.copy(),
             "tilt_accel_mps2": l_c * q_dd,
             "tilt_jerk_mps3": l_c * gradient(q_dd),
