@@ -483,7 +483,7 @@ def _run(argv: list[str], named: Path, outputs: list[Path], refs: tuple[str, ...
         if named_file:  # then the key, unless the whole file is at fault
             who = max(named_file, key=len)
             rest = line[len(who) + 2 :]
-            key = re.match(r"[^\s:]+: ", rest)
+            key = re.match(r"(?:row \d+|[^\s:]+): ", rest)  # a CSV names its row
             assert key or rest.startswith(WHOLE_FILE), text
             if key and who == str(named):
                 _key_is_full(key.group()[:-2], rest, named, text)
