@@ -390,3 +390,55 @@ def test_a_guideway_without_a_site_has_none():
     del doc["site"], doc["columns"]
     g = guideway_from_dict(doc, source="g.toml")
     assert g.site is None and Cabin().depth_m == 2.6
+
+
+# -- the shipped demo site -------------------------------------------------------------------
+
+DEMO_SITE = Path(__file__).resolve().parent.parent / "guideways" / "demo_site.toml"
+
+
+def test_the_demo_site_passes_and_crosses_both_roads():
+    from atn_viz.io.guideway_file import load_guideway
+
+    g = load_guideway(DEMO_SITE)
+    site = site_of(g)
+    assert site is not None
+    rep = check_site(g, site)
+    assert all(c.passed for c in rep.checks), [c for c in rep.checks if not c.passed]
+    crossed = sorted({site.zones[c.zone].name for c in rep.crossings})
+    assert crossed == ["Ring Road", "Station Street"]
+    assert len(rep.crossings) == 3  # the ring road twice, the street once
+    assert check(rep, "building_clearance").value > 10.0  # the hall stands well clear
+
+
+def test_the_demo_site_files_are_what_the_script_makes(tmp_path, monkeypatch):
+    """guideways/site/make_demo_site.py remakes the shipped files byte for byte."""
+    import importlib.util
+
+    script = DEMO_SITE.parent / "site" / "make_demo_site.py"
+    spec = importlib.util.spec_from_file_location("make_demo_site", script)
+    assert spec and spec.loader
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    monkeypatch.setattr(module, "HERE", tmp_path)
+    module.main()
+    for name in ("demo_terrain.tif", "demo_zones.geojson"):
+        assert (tmp_path / name).read_bytes() == (script.parent / name).read_bytes(), name
+
+
+def test_the_profile_sheet_draws_the_zones(tmp_path):
+    import matplotlib.image
+
+    from atn_viz.io.guideway_file import load_guideway
+    from atn_viz.viz.profile_sheet import KIND_COLOURS, profile_sheet
+
+    g = load_guideway(DEMO_SITE)
+    site = site_of(g)
+    assert site is not None
+    path = profile_sheet(g, site, check_site(g, site), tmp_path / "sheet.png")
+    image = matplotlib.image.imread(path)
+    assert image.shape[:2] == (1210, 1540)
+    assert KIND_COLOURS["building"] == "#d62728"
+    r, g_, b = image[:, :, 0], image[:, :, 1], image[:, :, 2]
+    reddish = (r > 0.75) & (g_ < 0.55) & (b < 0.55)  # the hall's fill over the terrain
+    assert reddish.sum() > 2000
