@@ -62,6 +62,9 @@ BUDGETS: dict[str, Budget] = {
     "editor_pi_move": Budget(0.05, True, target=0.016),
     "editor_simulate": Budget(2.0, False),
     "sweep_1000": Budget(60.0, False, target=10.0),
+    "terrain_samples_1e6": Budget(0.2, True),
+    "validate_site_cli": Budget(1.0, True),
+    "loads_site_demo": Budget(6.0, False),
 }
 
 
@@ -748,6 +751,46 @@ def sweep_1000(repeats: int) -> Result:
         "one measurement (it is long); baseline: the reference Python engine "
         f"on {part.size} of the runs, scaled to {sweep.size} (estimated, not run in full)",
     )
+
+
+@benchmark("terrain_samples_1e6")
+def terrain_samples_1e6(repeats: int) -> Result:
+    """1,000,000 bilinear samples of the demo site's GeoTIFF (docs/site.md, "Terrain")."""
+    import numpy as np
+
+    from atn_viz.io.guideway_file import load_guideway
+
+    site: Any = load_guideway(GUIDEWAYS / "demo_site.toml").site
+    rng = np.random.default_rng(0)
+    x, y = rng.uniform(-200.0, 800.0, 1_000_000), rng.uniform(-150.0, 600.0, 1_000_000)
+    value = median_time(lambda: site.terrain.elevation_m(x, y), repeats)
+    base = median_time(lambda: np.interp(x, [-250.0, 850.0], [0.0, 1.0]), repeats)
+    return result(value, "s", base, "baseline: one np.interp over the same points")
+
+
+@benchmark("validate_site_cli")
+def validate_site_cli(repeats: int) -> Result:
+    """``atn-viz validate`` on the demo loop over its site (terrain, zones, 67 columns),
+    whole process."""
+    value = median_time(_cli("validate", str(GUIDEWAYS / "demo_site.toml")), repeats)
+    base = median_time(_cli("validate", str(GUIDEWAYS / "demo_loop.toml")), repeats)
+    return result(value, "s", base, "baseline: the same loop without its site")
+
+
+@benchmark("loads_site_demo")
+def loads_site_demo(repeats: int) -> Result:
+    """The column loads of the demo trip over its site (the run done once before): the
+    PyNiteFEA influence lines of the spans the vehicle passes and the reactions."""
+    from atn_viz.io.scenario_file import load_scenario
+    from atn_viz.sim.loads import column_loads_of
+    from atn_viz.sim.runner import Simulation
+
+    scenario, controller = load_scenario(ROOT / "scenarios" / "demo_site_loads.toml")
+    run = Simulation(scenario, controller).run()
+    site: Any = scenario.guideway.site
+    value = median_time(lambda: column_loads_of(run, scenario, site, "pynite"), repeats)
+    base = median_time(lambda: column_loads_of(run, scenario, site, "three_moment"), repeats)
+    return result(value, "s", base, "baseline: the three-moment equation (the same reactions)")
 
 
 def main(argv: list[str] | None = None) -> int:
