@@ -442,3 +442,44 @@ def test_the_profile_sheet_draws_the_zones(tmp_path):
     r, g_, b = image[:, :, 0], image[:, :, 1], image[:, :, 2]
     reddish = (r > 0.75) & (g_ < 0.55) & (b < 0.55)  # the hall's fill over the terrain
     assert reddish.sum() > 2000
+
+
+def test_ifc_has_the_columns_the_beam_and_the_map_conversion(tmp_path):
+    """IfcColumn at each column (placed at x, y, ground; extruded to the underside), one
+    IfcBeam placed along the IfcGradientCurve, IfcMapConversion to the site's CRS; the file
+    is valid and its alignment reads back as before."""
+    import ifcopenshell
+    import ifcopenshell.validate
+
+    from atn_viz.io.guideway_file import load_guideway
+    from atn_viz.io.ifc import read_ifc, write_ifc
+
+    g = load_guideway(DEMO_SITE)
+    site = site_of(g)
+    assert site is not None
+    rep = check_site(g, site)
+    out = tmp_path / "site.ifc"
+    write_ifc(g, out)
+    f = ifcopenshell.open(str(out))
+    columns = f.by_type("IfcColumn")
+    assert len(columns) == len(rep.columns)
+    for ifc_column, c in zip(columns, rep.columns, strict=True):
+        at = ifc_column.ObjectPlacement.RelativePlacement.Location.Coordinates
+        assert at == pytest.approx((c.x_m, c.y_m, c.ground_m), abs=1e-9)
+        (solid,) = ifc_column.Representation.Representations[0].Items
+        assert solid.Depth == pytest.approx(c.height_m)
+        assert solid.SweptArea.Radius == pytest.approx(0.5 * site.columns.footprint_m)
+    (beam,) = f.by_type("IfcBeam")
+    where = beam.ObjectPlacement.RelativePlacement.Location
+    assert where.BasisCurve.is_a("IfcGradientCurve") and where.DistanceAlong.wrappedValue == 0.0
+    (positions,) = f.by_type("IfcRelPositions")
+    assert positions.RelatingPositioningElement.is_a("IfcAlignment")
+    assert len(positions.RelatedProducts) == len(columns) + 1
+    (conversion,) = f.by_type("IfcMapConversion")
+    assert (conversion.Eastings, conversion.Northings) == site.origin_m
+    assert conversion.TargetCRS.Name == "EPSG:25832"
+    logger = ifcopenshell.validate.json_logger()
+    ifcopenshell.validate.validate(f, logger)
+    assert logger.statements == []
+    ((data, _),) = read_ifc(out)
+    assert data.name == g.name

@@ -398,10 +398,144 @@ def representation_points(
 
 
 def write_ifc(guideway: Guideway, path: Path) -> list[str]:
-    """Write the guideway as an IFC4X3_ADD2 alignment; returns the notes of :func:`alignment_of`."""
+    """Write the guideway as an IFC4X3_ADD2 alignment; returns the notes of :func:`alignment_of`.
+
+    A guideway with a site (docs/site.md) also gets an ``IfcSite`` holding its columns as
+    ``IfcColumn`` and its beam as an ``IfcBeam`` along the alignment, and, when the site
+    names a CRS, an ``IfcMapConversion`` to it (:func:`write_site`).
+    """
     data, notes = alignment_of(guideway)
-    write_atomically(Path(path), lambda tmp: _build_file(data).write(str(tmp)), key="out")
+
+    def build(tmp: Path) -> None:
+        f = _build_file(data)
+        if guideway.site is not None:
+            notes.extend(write_site(f, guideway))
+        f.write(str(tmp))
+
+    write_atomically(Path(path), build, key="out")
     return notes
+
+
+#: the beam's width in the IFC model (the site gives its depth)
+BEAM_WIDTH_M = 0.8
+
+
+def write_site(f: Any, guideway: Guideway) -> list[str]:
+    """The site's pieces in an IFC file made by :func:`_build_file` (docs/site.md, "IFC").
+
+    - ``IfcSite`` under the project, with the columns and the beam contained in it;
+    - each column an ``IfcColumn``: a local placement at ``(x, y, ground)`` and an extruded
+      circle of the footprint's diameter up to the beam's underside;
+    - the beam an ``IfcBeam`` placed by ``IfcLinearPlacement`` at distance 0 along the
+      alignment's ``IfcGradientCurve``, its body an ``IfcDirectrixDerivedReferenceSweptAreaSolid``
+      of a rectangle ``BEAM_WIDTH_M`` × ``beam_depth_m`` hanging from the curve;
+    - ``IfcRelPositions`` from the alignment to the beam and the columns;
+    - with ``[site] crs``: ``IfcMapConversion`` (Eastings, Northings = ``origin_m``, no
+      rotation, scale 1) to an ``IfcProjectedCRS`` named by the CRS.
+    """
+    import ifcopenshell.api.aggregate
+    import ifcopenshell.api.georeference
+    import ifcopenshell.api.root
+    import ifcopenshell.api.spatial
+    import ifcopenshell.guid
+
+    from atn_viz.site.columns import columns_at, place_columns
+    from atn_viz.site.model import Site
+
+    site = guideway.site
+    assert isinstance(site, Site)
+    project = f.by_type("IfcProject")[0]
+    body_context = _body_context(f)
+    ifc_site = ifcopenshell.api.root.create_entity(f, ifc_class="IfcSite", name="Site")
+    ifcopenshell.api.aggregate.assign_object(f, products=[ifc_site], relating_object=project)
+    origin = f.createIfcAxis2Placement3D(f.createIfcCartesianPoint((0.0, 0.0, 0.0)))
+    ifc_site.ObjectPlacement = f.createIfcLocalPlacement(None, origin)
+    spec = site.columns
+    try:
+        column_s = place_columns(guideway, spec, site.zones, site.terrain)
+    except InputError as exc:
+        raise exc.located(guideway.source) from None
+    products = []
+    for i, c in enumerate(columns_at(guideway, site.terrain, column_s, spec.beam_depth_m)):
+        column = ifcopenshell.api.root.create_entity(
+            f, ifc_class="IfcColumn", name=f"Column {i + 1} at {c.station_m:.2f} m"
+        )
+        place = f.createIfcAxis2Placement3D(f.createIfcCartesianPoint((c.x_m, c.y_m, c.ground_m)))
+        column.ObjectPlacement = f.createIfcLocalPlacement(ifc_site.ObjectPlacement, place)
+        if c.height_m > 0:
+            solid = f.createIfcExtrudedAreaSolid(
+                f.createIfcCircleProfileDef("AREA", None, None, 0.5 * spec.footprint_m),
+                None,
+                f.createIfcDirection((0.0, 0.0, 1.0)),
+                c.height_m,
+            )
+            column.Representation = _shape(f, body_context, "SweptSolid", solid)
+        products.append(column)
+    curve = f.by_type("IfcGradientCurve")[0]
+    beam = ifcopenshell.api.root.create_entity(f, ifc_class="IfcBeam", name="Guideway beam")
+    at_start = f.createIfcPointByDistanceExpression(
+        f.createIfcLengthMeasure(0.0), None, None, None, curve
+    )
+    beam.ObjectPlacement = f.createIfcLinearPlacement(
+        ifc_site.ObjectPlacement, f.createIfcAxis2PlacementLinear(at_start, None, None), None
+    )
+    profile = f.createIfcRectangleProfileDef(
+        "AREA",
+        None,
+        f.createIfcAxis2Placement2D(f.createIfcCartesianPoint((0.0, -0.5 * spec.beam_depth_m))),
+        BEAM_WIDTH_M,
+        spec.beam_depth_m,
+    )
+    length = float(guideway.layout.horizontal_length_m)
+    sweep = f.createIfcDirectrixDerivedReferenceSweptAreaSolid(
+        profile,
+        None,
+        curve,
+        f.createIfcLengthMeasure(0.0),
+        f.createIfcLengthMeasure(length),
+        f.createIfcDirection((0.0, 0.0, 1.0)),
+    )
+    beam.Representation = _shape(f, body_context, "AdvancedSweptSolid", sweep)
+    products.append(beam)
+    ifcopenshell.api.spatial.assign_container(f, products=products, relating_structure=ifc_site)
+    alignment = f.by_type("IfcAlignment")[0]
+    f.createIfcRelPositions(ifcopenshell.guid.new(), None, "positions", None, alignment, products)
+    notes = [f"the site: {len(products) - 1} IfcColumn and one IfcBeam along the alignment"]
+    if site.crs is not None:
+        ifcopenshell.api.georeference.add_georeferencing(f, name=site.crs)
+        ifcopenshell.api.georeference.edit_georeferencing(
+            f,
+            projected_crs={"Name": site.crs},
+            coordinate_operation={
+                "Eastings": site.origin_m[0],
+                "Northings": site.origin_m[1],
+                "OrthogonalHeight": 0.0,
+                "XAxisAbscissa": 1.0,
+                "XAxisOrdinate": 0.0,
+                "Scale": 1.0,
+            },
+        )
+    return notes
+
+
+def _body_context(f: Any) -> Any:
+    """The model's ``Body`` subcontext, made when missing."""
+    for c in f.by_type("IfcGeometricRepresentationSubContext"):
+        if c.ContextIdentifier == "Body":
+            return c
+    model = next(
+        c
+        for c in f.by_type("IfcGeometricRepresentationContext")
+        if c.ContextType == "Model" and not c.is_a("IfcGeometricRepresentationSubContext")
+    )
+    return f.createIfcGeometricRepresentationSubContext(
+        "Body", "Model", None, None, None, None, model, None, "MODEL_VIEW", None
+    )
+
+
+def _shape(f: Any, context: Any, kind: str, item: Any) -> Any:
+    rep = f.createIfcShapeRepresentation(context, "Body", kind, (item,))
+    return f.createIfcProductDefinitionShape(None, None, (rep,))
 
 
 def _build_file(data: AlignmentData) -> Any:
