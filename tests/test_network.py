@@ -100,7 +100,7 @@ BAD = [
         'guideway = "missing.toml"',
         "link[0].guideway: guideway file not found",
     ),
-    ("to_s_m = 317.6135219673221\n", "to_s_m = 60.5\n", "link[0].to_s_m: the link is 0.5 m long"),
+    ("to_s_m = 317.61352196732213\n", "to_s_m = 60.5\n", "link[0].to_s_m: the link is 0.5 m long"),
     ('kind = "merge"', 'kind = "merge"\nspeed = 3', "node[1].speed"),
 ]
 
