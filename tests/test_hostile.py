@@ -31,6 +31,7 @@ from atn_viz.io.toml_writer import dumps
 
 ROOT = Path(__file__).resolve().parent.parent
 GUIDEWAYS = ROOT / "guideways"
+NETWORK = GUIDEWAYS / "network_demo.toml"
 SHORT_SCENARIO = Path(__file__).parent / "data" / "short_controlled.toml"
 #: the issue's bounds for one hostile document, and for the whole run's memory
 SECONDS_PER_DOCUMENT = 10.0
@@ -613,7 +614,6 @@ def test_hostile_sweeps(doc, repeat):
 
 
 # -- odd paths: every output option of every command, every input ---------------------------
-NETWORK = GUIDEWAYS / "network_demo.toml"
 #: every output option, as (command line with ``{T}`` for the target, the target's suffix,
 #: whether it names a folder, whether a run writing through a device is cheap enough here)
 OUTPUT_OPTIONS: list[tuple[str, list[str], str, bool, bool]] = [
@@ -847,6 +847,12 @@ LAST_SHAPES = [
         "cabin_mass_kg = {from = 50.0, to = -1e-300, steps = 2}\n",
         ["sweep"],
         "vary.cabin_mass_kg.to: must be > 0 (plant cabin mass > 0), got -1e-300",
+    ),
+    (
+        "sw.toml",
+        f'base = "{NETWORK}"\n[vary]\nvehicles = {{from = 1.0, to = 2.5, steps = 3}}\n',
+        ["sweep"],
+        "vary.vehicles.to: expected a whole number 1..2000, got 2.5",
     ),
     (
         "sw.toml",

@@ -70,25 +70,32 @@ def load_capacity_sweep(top: Fields, base: Path) -> CapacitySweep:
 def _list(vary: Fields, key: str, default: list[float], whole: bool) -> list[float]:
     raw = vary.data.get(key, default)
     vary._used.add(key)
+    names: dict[int, str] = {}  # a range's values named by the ends they come from
     if isinstance(raw, dict):  # a range {from, to, steps}
         r = Fields(raw, vary.source, vary.path(key))
         lo, hi = r.take_float("from"), r.take_float("to")
-        steps = int(r.take_float("steps", minimum=1.0, maximum=100.0))
+        steps_raw = r.take_float("steps", minimum=1.0, maximum=100.0)
+        if steps_raw != int(steps_raw):
+            raise r.error("steps", f"expected a whole number, got {steps_raw:g}")
+        steps = int(steps_raw)
         r.done()
-        raw = [lo + (hi - lo) * k / max(steps - 1, 1) for k in range(steps)]
-        if whole:
-            raw = [round(x) for x in raw]
+        inner = [lo + (hi - lo) * k / (steps - 1) for k in range(1, steps - 1)]
+        raw = [lo, *inner, hi] if steps > 1 else [lo]
+        if whole:  # the ends as written, so a fraction there is refused, not rounded away
+            raw = [raw[0], *(round(x) for x in raw[1:-1]), raw[-1]] if steps > 1 else raw
+        names = {len(raw) - 1: f"{key}.to", 0: f"{key}.from"}  # one step: from
     if not isinstance(raw, list) or not raw:
         raise vary.error(key, "expected a non-empty list or a range {from, to, steps}")
     out = []
     for k, v in enumerate(raw):
+        name = names.get(k, f"{key}[{k}]")
         if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise vary.error(f"{key}[{k}]", f"expected a number, got {v!r}")
-        v = vary._check_number(f"{key}[{k}]", v)  # NaN, infinite, beyond any float
+            raise vary.error(name, f"expected a number, got {v!r}")
+        v = vary._check_number(name, v)  # NaN, infinite, beyond any float
         if whole and (v != int(v) or not 1 <= v <= 2000):
-            raise vary.error(f"{key}[{k}]", f"expected a whole number 1..2000, got {v!r}")
+            raise vary.error(name, f"expected a whole number 1..2000, got {v!r}")
         if not whole and not 0 <= v <= 1e5:
-            raise vary.error(f"{key}[{k}]", f"expected 0 to 100000 trips an hour, got {v!r}")
+            raise vary.error(name, f"expected 0 to 100000 trips an hour, got {v!r}")
         out.append(float(v))
     return out
 

@@ -119,7 +119,7 @@ def _values(vary: Fields, name: str, base_dir: Path) -> list[Any]:
         r.done()
         inner = [lo + (hi - lo) * k / (steps - 1) for k in range(1, steps - 1)]
         raw = [lo, *inner, hi] if steps > 1 else [lo]  # the ends exactly as written
-        ends = {0: f"{name}.from", len(raw) - 1: f"{name}.to"}
+        ends = {len(raw) - 1: f"{name}.to", 0: f"{name}.from"}  # one step: from
     if not isinstance(raw, list) or not raw:
         raise vary.error(name, "expected a non-empty list or a range {from, to, steps}")
     if ends:  # the ends first: a value between them is fine when both are
