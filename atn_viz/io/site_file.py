@@ -60,7 +60,7 @@ def read_site(
         from atn_viz.io.geojson import read_zones
 
         path = _file(table, "zones", base_dir, allowed_files)
-        zones = read_zones(path, origin_m)
+        zones = cached(path, ("zones", origin_m), lambda: read_zones(path, origin_m))
         files.append(str(path))
     ground_clearance = table.take_float("ground_clearance_m", 2.5, nonnegative=True, maximum=1000.0)
     cabin = _cabin(table.take_table("cabin"))
@@ -147,7 +147,7 @@ def _terrain(
         if table.has("surface"):
             raise table.error("surface", "names a LandXML surface; the terrain is a GeoTIFF")
         try:
-            raster = read_geotiff(path, table.path("terrain"))
+            raster = cached(path, ("raster",), lambda: read_geotiff(path, table.path("terrain")))
         except InputError as exc:
             raise exc.located(table.source) from None
         t = _transformer(table, raster.crs_wkt, crs, f"GeoTIFF {path.name}")
@@ -164,8 +164,16 @@ def _terrain(
         from atn_viz.io.landxml import read_surface
 
         name = table.take_str("surface") if table.has("surface") else None
-        points, triangles = read_surface(path, name, table.path("terrain"))
-        return TinTerrain(points, triangles, to_site, f"LandXML surface {path.name}")
+        key = ("surface", name, origin_m)
+        return cached(
+            path,
+            key,
+            lambda: TinTerrain(
+                *read_surface(path, name, table.path("terrain")),
+                to_site,
+                f"LandXML surface {path.name}",
+            ),
+        )
     raise table.error(
         "terrain", f"expected a GeoTIFF (.tif) or LandXML (.xml) file, got {path.name[:60]!r}"
     )
@@ -222,23 +230,36 @@ def _columns(table: Fields | None, rows: list[Fields], guideway: Guideway) -> Co
 
 
 def _check_coverage(table: Fields, guideway: Guideway, site: Site) -> None:
-    """The terrain must have ground under the whole envelope: else the first station missed."""
-    from atn_viz.geometry.criteria import Criteria
+    """The terrain must have ground under the route (the beam's line every 0.25 m and at
+    every joint): else the first station missed. Ground missing under a swung cabin's
+    corner beside it fails ``ground_clearance`` instead (docs/site.md)."""
     from atn_viz.geometry.validation import sample_stations
-    from atn_viz.site.envelope import envelope
 
-    crit = guideway.criteria if isinstance(guideway.criteria, Criteria) else Criteria()
     s = sample_stations(guideway)
-    frames = guideway.evaluate(s)
-    env = envelope(frames, site.cabin, site.columns.beam_depth_m, crit)
-    x = np.concatenate([frames.position_m[:, :1], env.low_m[:, :, 0]], axis=1)
-    y = np.concatenate([frames.position_m[:, 1:2], env.low_m[:, :, 1]], axis=1)
-    missing = ~np.isfinite(site.terrain.elevation_m(x, y)).all(axis=1)
+    xyz = guideway.evaluate(s).position_m
+    missing = ~np.isfinite(site.terrain.elevation_m(xyz[:, 0], xyz[:, 1]))
     if missing.any():
         i = int(np.argmax(missing))
         station = float(guideway.station_m(s[i : i + 1])[0])
         raise table.error(
             "terrain",
-            f"{site.terrain.label} does not cover the route: no ground under the cabin at "
-            f"station {station:.2f} m (x {x[i, 0]:.1f}, y {y[i, 0]:.1f} m local)",
+            f"{site.terrain.label} does not cover the route: no ground at station "
+            f"{station:.2f} m (x {xyz[i, 0]:.1f}, y {xyz[i, 1]:.1f} m local)",
         )
+
+
+#: terrains and zones read, by file (resolved path, modification time, size) and what
+#: else shaped them: the editor rebuilds the guideway on every drag of a point
+_READ: dict[tuple[Any, ...], Any] = {}
+_READ_KEEP = 8
+
+
+def cached(path: Path, extra: tuple[Any, ...], read: Any) -> Any:
+    """``read()``, or what it gave for the same unchanged file and ``extra`` before."""
+    st = path.stat()
+    key = (str(path.resolve()), st.st_mtime_ns, st.st_size, *extra)
+    if key not in _READ:
+        while len(_READ) >= _READ_KEEP:
+            del _READ[next(iter(_READ))]
+        _READ[key] = read()
+    return _READ[key]

@@ -179,24 +179,32 @@ def place_columns(
 def _shortest(
     line: Array, allowed: NDArray[np.bool_], spec: ColumnSpec, guideway: Guideway
 ) -> Array:
-    """The cheapest chain of allowed stations from ``line[0]`` to ``line[-1]``."""
+    """The cheapest chain of allowed stations from ``line[0]`` to ``line[-1]`` (evenly
+    spaced): a span of ``d`` steps joins ``i − d`` to ``i``, ``d`` from the shortest span's
+    steps to the longest's, so the stations of a block as long as the shortest span depend
+    only on those before the block and are solved together."""
     total = line[-1] - line[0]
     target = total / max(1, math.ceil(total / spec.max_span_m - 1e-9))
     n = len(line)
+    h = (line[-1] - line[0]) / max(1, n - 1)
+    d_min = max(1, math.ceil((spec.min_span_m - 1e-9) / h))
+    d_max = math.floor((spec.max_span_m + 1e-9) / h)
     big = 1e12
     cost = np.full(n, np.inf)
     previous = np.full(n, -1, dtype=np.intp)
     cost[0] = 0.0
-    lo = np.searchsorted(line, line - spec.max_span_m - 1e-9, "left")
-    hi = np.searchsorted(line, line - spec.min_span_m + 1e-9, "right")
-    for i in range(1, n):
-        if not allowed[i] or hi[i] <= lo[i]:
-            continue
-        j = np.arange(lo[i], hi[i])
-        c = cost[j] + big + (line[i] - line[j] - target) ** 2
-        k = int(np.argmin(c))
-        if math.isfinite(c[k]):
-            cost[i], previous[i] = c[k], j[k]
+    d = np.arange(d_min, d_max + 1)
+    for i0 in range(1, n, d_min):
+        i = np.arange(i0, min(n, i0 + d_min))
+        j = i[:, None] - d[None, :]  # (block, spans)
+        valid = j >= 0
+        jj = np.where(valid, j, 0)
+        c = np.where(valid, cost[jj] + big + (line[i][:, None] - line[jj] - target) ** 2, np.inf)
+        k = np.argmin(c, axis=1)
+        best = c[np.arange(len(i)), k]
+        keep = allowed[i] & np.isfinite(best)
+        cost[i[keep]] = best[keep]
+        previous[i[keep]] = jj[np.arange(len(i)), k][keep]
     if not math.isfinite(cost[-1]):
         reached = line[np.isfinite(cost)]
         far = float(guideway.station_m(np.array([min(reached[-1], guideway.length_m)]))[0])
