@@ -122,13 +122,13 @@ def test_without_plans_the_fleet_rides_the_envelopes_and_keeps_its_gaps(monkeypa
     """Where the planner finds no profile for a route, its vehicles ride the links' speed
     envelopes instead (the path of a vehicle waved off): the run goes on, every trip is
     still served within the brick-wall gap, and none counts as ridden on its plan."""
-    import atn_viz.network.operate as operate_module
+    import atn_viz.network.fleet as fleet_module
     from atn_viz.errors import InputError
 
     def refuse(*args, **kwargs):
         raise InputError("no jerk-limited profile", key="max_jerk_mps3")
 
-    monkeypatch.setattr(operate_module, "plan_route", refuse)
+    monkeypatch.setattr(fleet_module, "plan_route", refuse)
     fresh = load_network(DEMO)  # no plans kept from other tests
     names = list(fresh.stations)
     trips = [(names[k % 4], names[(k + 1) % 4], 20.0 * k) for k in range(12)]

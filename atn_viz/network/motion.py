@@ -1,20 +1,39 @@
 """The fleet's motion loop: every vehicle's step at once (docs/network.md, "The motion loop").
 
-One call of :func:`fleet_step` takes the fleet's numbers for a step (positions, speeds,
-routes, plans, and the merge gaps and stop lines the dispatcher in
-atn_viz/network/operate.py worked out) and, for every vehicle that moves, finds its leader
-along its route, the acceleration its plan (or envelope) asks for, caps it by the
-brick-wall and comfortable gaps, and moves it. The functions here are plain Python (the
+One call of :func:`fleet_step` takes the fleet's numbers for a step (a :class:`FleetArrays`:
+positions, speeds, routes, plans, and the merge gaps and stop lines the policies worked
+out) and, for every vehicle that moves, finds its leader along its route
+(:func:`leader_of`, the one leader search), the acceleration its plan (or envelope) asks
+for, holds it to the comfortable following law (jerk-limited, :func:`comfortable_accel`)
+and caps it by the brick-wall gap, then moves it. The functions here are plain Python (the
 reference engine runs them so); :func:`compiled_step` is the same code compiled by numba
-the way the simulator's shared equations are (atn_viz/jit.py), and both give the
-same run to the last bit (tests/test_operate.py).
+the way the simulator's shared equations are (atn_viz/jit.py), and both give the same run
+to the last bit (tests/test_operate.py).
+
+The comfortable following law. A step's acceleration ``a'`` may differ from the last one by
+at most ``max_jerk · dt`` and lie in ``[−max_decel, max_accel]``; of those, the vehicle takes
+the largest (at most what its plan asks) after which, for every leader (the one ahead on
+its route and, at a merge, the one before it in the merge's order) and every stop ahead,
+
+- it can still stop behind where the leader would stop, both braking jerk-limited at the
+  service rate (:func:`stop_distance`), with :data:`STOP_GAP_M` beyond the margin to spare;
+- once it has matched the leader's speed, jerk-limited (:func:`closing_distance`), the gap
+  left is at least :data:`HEADWAY_FACTOR` × the brick-wall gap at its present speed. At line
+  speed that is the time headway it follows at (the gap closes while it matches, and the
+  brick-wall gap only shrinks as it slows, so the brick-wall gap holds all the way);
+- it can stop, jerk-limited at the service rate, at its stop (a berth) or a merge's stop
+  line.
+
+Only where none of these can be kept within the jerk limit does it brake harder (then at
+once, up to the service rate), and the brick-wall cap below all of it brakes up to the
+emergency rate: ``emergency_brakings`` counts every vehicle step below ``−max_decel``.
 """
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,8 +42,59 @@ from atn_viz.network.plans import END_M, END_STEP_M, TABLE_DT_S, RoutePlan
 
 Array = NDArray[np.float64]
 Ints = NDArray[np.int64]
+Bools = NDArray[np.bool_]
 #: the entries of a plan's time tables at each rest
 N_ENDS = round(END_M / END_STEP_M) + 1
+#: following at line speed, the gap a vehicle keeps over the brick-wall gap
+HEADWAY_FACTOR = 1.1
+#: a vehicle stops this far beyond the headway margin behind a standing leader, m (so that
+#: vehicles queue one berth spacing apart: vehicle length + margin + this)
+STOP_GAP_M = 0.5
+#: slack for the step's discretisation in the comfortable law's distances, m
+SLACK_M = 0.05
+#: bisection steps of the comfortable law (of a range of at most 2·jerk·dt)
+BISECTIONS = 12
+
+
+class FleetArrays(NamedTuple):
+    """One step's numbers for :func:`fleet_step`, one entry per vehicle (``routes``: one row
+    of link indices per vehicle, the first the link it is on)."""
+
+    moving: Bools
+    x_m: Array  # along its current link (updated)
+    v_mps: Array  # (updated)
+    a_mps2: Array  # the acceleration of its last step (updated)
+    ran_m: Array  # run on its plan (updated)
+    behind_m: Array  # how far behind its plan's start it started
+    to_go_m: Array  # along its route to its stop (updated)
+    plan: Ints  # its plan's number in the plan tables (−1: the envelope)
+    target_x_m: Array  # where on its stop's link it stops
+    stops_here: Bools  # its stop is on the link it is on
+    routes: Ints
+    route_len: Ints
+    line_m: Array  # a merge zone's stop line ahead (inf: none)
+    virtual_gap_m: Array  # the gap to the one before it in a merge's order (inf: none)
+    virtual_leader: Ints  # that vehicle (−1: none)
+    leader: Ints  # the vehicle ahead on its route (−1: none; written)
+    gap_m: Array  # the gap to it (inf: none; written)
+
+
+class TrackArrays(NamedTuple):
+    """The links: lengths and speed envelopes (every ``envelope_step_m``), packed."""
+
+    length_m: Array
+    env_mps: Array
+    env_at: Ints
+    env_n: Ints
+
+
+class PlanTables(NamedTuple):
+    """The route plans a fleet rides, packed (:class:`PlanStore`)."""
+
+    meta: Array
+    t_at_d: Array
+    v_at_t: Array
+    ends: Array
 
 
 class Packed:
@@ -74,6 +144,9 @@ class PlanStore:
             )
         return k
 
+    def tables(self) -> PlanTables:
+        return PlanTables(self.meta, self.t_at_d.data, self.v_at_t.data, self.ends.data)
+
 
 def plan_table(data: Array, at: int, n: int, u: float) -> float:
     """Linear interpolation in the ``n`` values from ``data[at]``, at fractional index ``u``."""
@@ -95,9 +168,8 @@ def plan_accel(
 ) -> float:
     """The acceleration that brings speed ``v`` to plan ``p``'s one step after the plan
     passes where the vehicle is, for a vehicle that has run ``ran`` from a start ``behind``
-    behind the plan's (a berth further back in the platform): the smaller of the plan at
-    ``ran`` and at ``ran − behind`` (where the track is), where inside the plan; ``inf``
-    if neither is. So a vehicle never runs faster than the plan where the track is."""
+    behind the plan's: the smaller of the plan at ``ran`` and at ``ran − behind`` (where the
+    track is), where inside the plan; ``inf`` if neither is."""
     distance, step = meta[p, 0], meta[p, 1]
     n_ends = N_ENDS
     best = math.inf
@@ -136,122 +208,250 @@ def safe_accel(v: float, gap: float, dt: float, de: float, margin: float) -> flo
     return (-B + math.sqrt(disc)) / (2 * A)
 
 
-def fleet_step(
-    moving: NDArray[np.bool_],
+def stop_distance(v: float, a: float, decel: float, jerk: float) -> float:
+    """How far a vehicle at speed ``v`` and acceleration ``a`` runs to rest, braking as hard
+    as ``decel`` allows with its acceleration changing at most at ``jerk`` (and easing off
+    to stand still), m. Below rest (``v ≤ 0``) with no acceleration: 0."""
+    if v <= 0.0 and a <= 0.0:
+        return 0.0
+    a = max(a, -decel)
+    if a < 0.0 and a * a > 2.0 * jerk * v:  # it stands still before it has eased off
+        t = (-a - math.sqrt(a * a - 2.0 * jerk * v)) / jerk
+        return v * t + a * t * t / 2 + jerk * t * t * t / 6
+    peak2 = jerk * v + a * a / 2  # the braking peak, squared, if it never holds -decel
+    if peak2 <= decel * decel:
+        ap, t2 = -math.sqrt(peak2), 0.0
+    else:
+        ap, t2 = -decel, (v + (a * a - 2 * decel * decel) / (2 * jerk)) / decel
+    t1 = (a - ap) / jerk  # easing into the peak
+    x = v * t1 + a * t1 * t1 / 2 - jerk * t1 * t1 * t1 / 6
+    v1 = v + a * t1 - jerk * t1 * t1 / 2
+    x += v1 * t2 + ap * t2 * t2 / 2  # holding it
+    v2 = v1 + ap * t2
+    t3 = -ap / jerk  # easing off to rest
+    return x + v2 * t3 + ap * t3 * t3 / 2 + jerk * t3 * t3 * t3 / 6
+
+
+def closing_distance(u: float, a: float, decel: float, jerk: float) -> float:
+    """How far a vehicle closes on its leader while it brings the speed difference ``u``
+    (its speed less the leader's) and acceleration difference ``a`` to zero, jerk-limited
+    (:func:`stop_distance` in the leader's frame), m; 0 once it falls back for good."""
+    if u < 0.0:
+        if a <= 0.0:
+            return 0.0
+        u = u + a * a / (2.0 * jerk)  # what is left once the acceleration is eased off
+        if u <= 0.0:
+            return 0.0
+        a = 0.0
+    return stop_distance(u, a, decel, jerk)
+
+
+def leader_of(
+    i: int,
     x: Array,
-    v: Array,
-    a_prev: Array,
-    ran: Array,
-    behind: Array,
-    to_go: Array,
-    plan: Ints,
-    target_x: Array,
-    stops_here: NDArray[np.bool_],
     routes: Ints,
     route_len: Ints,
-    line: Array,
-    virtual: Array,
+    start: Ints,
+    members: Ints,
     length: Array,
-    env: Array,
-    env_at: Ints,
-    env_n: Ints,
-    meta: Array,
-    t_at_d: Array,
-    v_at_t: Array,
-    ends: Array,
-    params: Array,
-    stats: Array,
-) -> Array:
-    """One step of every ``moving`` vehicle: its acceleration (returned; ``-inf`` for the
-    others), and ``x, v, a_prev, ran, to_go`` updated in place. ``stats``: the smallest
-    gap ratio seen and the emergency brakings, updated."""
+    vehicle_length: float,
+    lookahead: float,
+) -> tuple[float, int]:
+    """The gap from vehicle ``i``'s front to the rear of the nearest vehicle ahead along its
+    route (``inf`` when none within ``lookahead``), and that vehicle (−1: none). ``members``
+    from ``start[k]`` to ``start[k+1]`` are the vehicles on link ``k``."""
+    xi = x[i]
+    dist = -xi
+    for r in range(route_len[i]):
+        lk = routes[i, r]
+        best = math.inf
+        who = -1
+        for m in range(start[lk], start[lk + 1]):
+            j = members[m]
+            if j == i:
+                continue
+            xj = x[j]
+            if r == 0 and xj < xi - 1e-9:
+                continue
+            if r == 0 and abs(xj - xi) <= 1e-9 and j < i:
+                continue
+            if xj < best:
+                best = xj
+                who = j
+        if who >= 0:
+            return dist + best - vehicle_length, who
+        dist += length[lk]
+        if dist > lookahead:
+            break
+    return math.inf, -1
+
+
+def _keeps(
+    a1: float,
+    v: float,
+    dt: float,
+    decel: float,
+    jerk: float,
+    de: float,
+    margin: float,
+    stop_m: float,
+    gaps: Array,
+    lead_v: Array,
+    lead_a: Array,
+) -> bool:
+    """Whether acceleration ``a1`` over the step keeps the comfortable law (module
+    docstring) to its stop ``stop_m`` ahead and to each leader (``gaps``, with their speeds
+    and accelerations; ``inf`` gaps are none)."""
+    v1 = max(v + a1 * dt, 0.0)
+    dx = 0.5 * (v + v1) * dt
+    if math.isfinite(stop_m) and stop_distance(v1, a1, decel, jerk) > stop_m - dx + 1e-9:
+        return False
+    for k in range(len(gaps)):
+        g = gaps[k]
+        if not math.isfinite(g):
+            continue
+        vl, al = lead_v[k], lead_a[k]
+        vl1 = max(vl + al * dt, 0.0)
+        g1 = g + 0.5 * (vl + vl1) * dt - dx
+        if g1 < margin:  # behind it already (a merge's order): nothing keeps that
+            return False
+        slack = SLACK_M if v1 > 0.0 else 0.0
+        room = g1 + stop_distance(vl1, al, decel, jerk) - (margin + STOP_GAP_M + slack)
+        if stop_distance(v1, a1, decel, jerk) > room + 1e-9:
+            return False
+        headway = HEADWAY_FACTOR * (v1 * v1 / (2 * de) + margin)
+        # relative to a leader speeding up, braking at the service rate closes faster
+        closing = closing_distance(v1 - vl1, a1 - al, decel + max(al, 0.0), jerk)
+        if g1 - closing < headway - SLACK_M:
+            if v1 > 0.0:
+                return False
+    return True
+
+
+def comfortable_accel(
+    want: float,
+    a_prev: float,
+    v: float,
+    dt: float,
+    accel: float,
+    decel: float,
+    jerk: float,
+    de: float,
+    margin: float,
+    stop_m: float,
+    gaps: Array,
+    lead_v: Array,
+    lead_a: Array,
+) -> float:
+    """The largest acceleration up to ``want`` within the jerk, acceleration and service
+    braking limits that keeps the comfortable law (:func:`_keeps`); where none does, the
+    largest that does with the jerk limit set aside, else ``−decel``."""
+    lo = max(a_prev - jerk * dt, -decel)
+    hi = min(want, a_prev + jerk * dt, accel)
+    if hi < lo:  # the plan asks for less than the jerk limit allows: ease down to it
+        hi = lo
+    if _keeps(hi, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a):
+        return hi
+    if not _keeps(lo, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a):
+        if not _keeps(-decel, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a):
+            return -decel
+        hi, lo = lo, -decel
+    for _ in range(BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        if _keeps(mid, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def fleet_step(
+    s: FleetArrays, track: TrackArrays, plans: PlanTables, params: Array, stats: Array
+) -> None:
+    """One step of every ``moving`` vehicle: ``x, v, a, ran, to_go`` updated in place, and
+    each vehicle's leader and gap written. ``stats``: the smallest gap ratio seen and the
+    vehicle steps braked harder than the service rate, updated."""
     dt, accel, decel, jerk, de, margin, L, lookahead, env_step = params
+    x, v = s.x_m, s.v_mps
     n = len(x)
+    length = track.length_m
     n_links = len(length)
     # the vehicles on each link (index order): counts, offsets, members
     count = np.zeros(n_links + 1, dtype=np.int64)
     for i in range(n):
-        count[routes[i, 0] + 1] += 1
+        count[s.routes[i, 0] + 1] += 1
     start = np.cumsum(count)
     members = np.empty(n, dtype=np.int64)
     fill = start[:-1].copy()
     for i in range(n):
-        lk = routes[i, 0]
+        lk = s.routes[i, 0]
         members[fill[lk]] = i
         fill[lk] += 1
-    out = np.full(n, -math.inf)
+    out = np.zeros(n)
+    gaps = np.empty(2)
+    lead_v = np.empty(2)
+    lead_a = np.empty(2)
     for i in range(n):
-        if not moving[i]:
+        gap, j = leader_of(i, x, s.routes, s.route_len, start, members, length, L, lookahead)
+        s.leader[i], s.gap_m[i] = j, gap
+        if not s.moving[i]:
             continue
-        vi, xi = v[i], x[i]
-        # what it would do alone: its plan (or its link's envelope), its stop, the jerk
-        d_stop = to_go[i]
-        stop = math.sqrt(2 * decel * max(d_stop, 0.0)) if math.isfinite(d_stop) else math.inf
-        if plan[i] >= 0:
-            a = plan_accel(meta, t_at_d, v_at_t, ends, plan[i], ran[i], behind[i], vi, dt)
-            a = min(a, (stop - vi) / dt)
+        vi = v[i]
+        # what it would do alone: its plan (or its link's envelope)
+        if s.plan[i] >= 0:
+            want = plan_accel(
+                plans.meta,
+                plans.t_at_d,
+                plans.v_at_t,
+                plans.ends,
+                s.plan[i],
+                s.ran_m[i],
+                s.behind_m[i],
+                vi,
+                dt,
+            )
         else:
-            lk = routes[i, 0]
-            k = min(int(xi / env_step), env_n[lk] - 1)
-            a = (min(env[env_at[lk] + k], stop) - vi) / dt
-        a = min(a, accel, max(a_prev[i], 0.0) + jerk * dt)
-        # the leader along its route
-        gap = math.inf
-        dist = -xi
-        for r in range(route_len[i]):
-            lk = routes[i, r]
-            best = math.inf
-            found = False
-            for m in range(start[lk], start[lk + 1]):
-                j = members[m]
-                if j == i:
-                    continue
-                xj = x[j]
-                if r == 0 and xj < xi - 1e-9:
-                    continue
-                if r == 0 and abs(xj - xi) <= 1e-9 and j < i:
-                    continue
-                if xj < best:
-                    best = xj
-                    found = True
-            if found:
-                gap = dist + best - L
-                break
-            dist += length[lk]
-            if dist > lookahead:
-                break
-        if math.isfinite(line[i]):  # a stop line: brake to stand at it (not a vehicle)
-            a = min(a, (math.sqrt(2 * decel * max(line[i], 0.0)) - vi) / dt)
-        for which in range(2):
-            g = gap if which == 0 else virtual[i]
+            lk = s.routes[i, 0]
+            k = min(int(x[i] / env_step), track.env_n[lk] - 1)
+            want = (track.env_mps[track.env_at[lk] + k] - vi) / dt
+        stop = min(s.to_go_m[i], s.line_m[i])
+        gaps[0], gaps[1] = gap, s.virtual_gap_m[i]
+        for w in range(2):
+            lead = j if w == 0 else s.virtual_leader[i]
+            lead_v[w] = v[lead] if lead >= 0 else 0.0
+            lead_a[w] = s.a_mps2[lead] if lead >= 0 else 0.0
+        a = comfortable_accel(
+            want, s.a_mps2[i], vi, dt, accel, decel, jerk, de, margin, stop, gaps, lead_v, lead_a
+        )
+        for w in range(2):  # the brick-wall gap, whatever the law asked
+            g = gaps[w]
             if not math.isfinite(g):
                 continue
             ratio = g / (vi * vi / (2 * de) + margin) if g > 0 else 0.0
             if vi > 0 or g < margin:
                 stats[0] = min(stats[0], ratio)
-            comfort = math.sqrt(max(2 * decel * (g - margin - 2.0), 0.0))
-            a = min(a, (comfort - vi) / dt)
-            safe = safe_accel(vi, g, dt, de, margin)
-            if safe < -decel - 1e-9:
-                stats[1] += 1
-            a = min(a, safe)
+            # the margin and what a last step's stop can overrun the continuous stop by
+            a = min(a, safe_accel(vi, g, dt, de, margin + de * dt * dt / 8))
         out[i] = max(a, -de)
     for i in range(n):  # every vehicle moves after every acceleration is known
-        if not moving[i]:
+        if not s.moving[i]:
+            s.a_mps2[i] = 0.0
             continue
         a = out[i]
         v1 = max(v[i] + a * dt, 0.0)
         dx = 0.5 * (v[i] + v1) * dt
-        if stops_here[i]:
-            to_stop = target_x[i] - x[i]
+        if s.stops_here[i]:
+            to_stop = s.target_x_m[i] - x[i]
             if 0.0 <= to_stop <= dx + 1e-9:
                 dx, v1 = to_stop, 0.0
+        done = (v1 - v[i]) / dt  # what it did (at rest, no more than it had)
+        if done < -decel - 1e-9:
+            stats[1] += 1
         v[i] = v1
         x[i] += dx
-        ran[i] += dx
-        to_go[i] -= dx
-        a_prev[i] = a
-    return out
+        s.ran_m[i] += dx
+        s.to_go_m[i] -= dx
+        s.a_mps2[i] = done
 
 
 _COMPILED: list[Any] = []
@@ -263,7 +463,16 @@ def compiled_step() -> Any:
     if not _COMPILED:
         from atn_viz.jit import compile_shared
 
-        for f in (plan_table, plan_accel, safe_accel):
+        for f in (
+            plan_table,
+            plan_accel,
+            safe_accel,
+            stop_distance,
+            closing_distance,
+            leader_of,
+            _keeps,
+            comfortable_accel,
+        ):
             compile_shared(f)
         _COMPILED.append(compile_shared(fleet_step))
     return _COMPILED[0]

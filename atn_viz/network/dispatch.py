@@ -1,0 +1,214 @@
+"""Dispatch policies (docs/network.md, "Dispatch"): who serves each waiting passenger and
+where the empty vehicles go. Each is a small object behind one interface
+(:class:`Policy`), chosen by name (``operate --dispatch NAME``, :data:`POLICIES`).
+
+Both policies here assign by *planned arrival time*: a waiting passenger gets the free
+vehicle that would stand at its station's berth soonest (at the links' speed envelopes,
+after any dwell it is in), and the assignment is revisited every step: a vehicle that
+becomes free and would arrive :data:`REVISIT_GAIN_S` sooner than the one on its way takes
+the passenger over (the other becomes free again). They differ in the empty vehicles:
+
+- ``nearest`` is reactive: a vehicle that sets down parks at that berth; it moves only when
+  called, when a working vehicle needs its berth, or (not at a berth) to the station with
+  the most free berths.
+- ``dtp`` adds a proactive redistribution, the *dynamic transportation problem* of the PRT
+  literature (Lees-Miller & Wilson, "Proactive empty vehicle redistribution for personal
+  rapid transit and taxis", Transportation Planning and Technology 35(1), 2012; after
+  Andréasson's surplus/deficit): every :data:`REDISTRIBUTE_S` each station's target stock
+  is the requests it can expect over :data:`HORIZON_S` (its rate so far) and its waiting
+  passengers, up to its berths; free vehicles beyond a station's target are matched to the
+  stations short of theirs at the least total planned arrival time (an assignment problem,
+  scipy's ``linear_sum_assignment``: the transportation problem's integral optimum).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol
+
+import numpy as np
+
+from atn_viz.errors import InputError
+from atn_viz.network.fleet import Fleet, Trip, Vehicle
+from atn_viz.network.stations import in_platform, parked, send
+
+#: a free vehicle takes over a passenger if it would arrive this much sooner, s
+REVISIT_GAIN_S = 5.0
+#: ``dtp``: how often the empty vehicles are redistributed, s
+REDISTRIBUTE_S = 10.0
+#: ``dtp``: the demand a station's stock is kept for, s
+HORIZON_S = 240.0
+
+
+class State:
+    """What a policy sees and changes: the fleet, its vehicles, the trips and who waits."""
+
+    def __init__(
+        self, fleet: Fleet, vs: list[Vehicle], demand: list[Trip], waiting: dict[str, list[int]]
+    ):
+        self.fleet, self.vs, self.demand, self.waiting = fleet, vs, demand, waiting
+        #: requests so far at each station
+        self.requested = {name: 0 for name in fleet.stations}
+
+    def free(self, t: float) -> list[int]:
+        """Vehicles serving no trip (parked, circulating or moving empty)."""
+        return [i for i, v in enumerate(self.vs) if v.trip is None]
+
+    def assign(self, i: int, k: int, st: str) -> None:
+        me = self.vs[i]
+        self.demand[k].vehicle = i
+        me.trip, me.idle, me.carrying = k, False, False
+        if not (in_platform(self.fleet, me) and me.station == st):
+            send(self.fleet, me, st)
+        else:
+            me.target = (me.route[0], me.x)
+            me.to_go_m = 0.0
+
+    def release(self, i: int) -> None:
+        """Vehicle ``i`` is no longer on its way to a pickup (another took it over): it
+        goes on to that station, free."""
+        me = self.vs[i]
+        if me.trip is not None:
+            self.demand[me.trip].vehicle = None
+        me.trip, me.idle = None, True
+
+
+class Policy(Protocol):
+    name: str
+
+    def step(self, state: State, t: float) -> None:
+        """Assign waiting passengers and move empty vehicles, at time ``t``."""
+
+
+class Nearest:
+    """By planned arrival time, revisited every step; empty vehicles move when needed."""
+
+    name = "nearest"
+
+    def __init__(self) -> None:
+        self._free: set[int] = set()
+
+    def step(self, state: State, t: float) -> None:
+        fleet, vs = state.fleet, state.vs
+        free = set(state.free(t))
+        newly = free - self._free
+        for st, queue in state.waiting.items():
+            if not free:
+                break
+            k_st = fleet.station_names.index(st)
+            for k in queue:
+                trip = state.demand[k]
+                if trip.vehicle is None:
+                    if not free:
+                        break
+                    best = min(free, key=lambda i: (fleet.arrival_s(vs[i], k_st, t), i))
+                    state.assign(best, k, st)
+                    free.discard(best)
+                elif newly and not vs[trip.vehicle].carrying:  # revisited
+                    mine = fleet.arrival_s(vs[trip.vehicle], k_st, t)
+                    cand = [i for i in newly if i in free]
+                    if not cand:
+                        continue
+                    best = min(cand, key=lambda i: (fleet.arrival_s(vs[i], k_st, t), i))
+                    if fleet.arrival_s(vs[best], k_st, t) < mine - REVISIT_GAIN_S:
+                        old = trip.vehicle
+                        state.release(old)
+                        state.assign(best, k, st)
+                        free.discard(best)
+                        free.add(old)
+        self._free = set(state.free(t))
+        for me in vs:  # an idle vehicle not at a berth goes to the emptiest station
+            if parked(me) and not in_platform(fleet, me) and me.dwell_until <= t:
+                send(fleet, me, emptiest(fleet, vs))
+
+    def park_elsewhere(self, state: State, me: Vehicle) -> None:
+        """A parked vehicle that must leave its berth (a working one needs it)."""
+        others = [n for n in state.fleet.stations if n != me.station]
+        if others:
+            send(state.fleet, me, emptiest(state.fleet, state.vs, others))
+
+
+class TransportationProblem(Nearest):
+    """:class:`Nearest`, and every :data:`REDISTRIBUTE_S` the empty vehicles matched to the
+    stations short of their expected demand (the dynamic transportation problem)."""
+
+    name = "dtp"
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._next_s = 0.0
+
+    def step(self, state: State, t: float) -> None:
+        super().step(state, t)
+        if t >= self._next_s:
+            self._next_s = t + REDISTRIBUTE_S
+            self.redistribute(state, t)
+
+    def targets(self, state: State, t: float) -> dict[str, int]:
+        """Each station's stock: the requests expected over the horizon and those waiting
+        unserved, up to its berths."""
+        fleet = state.fleet
+        total = sum(state.requested.values())
+        n = len(fleet.stations)
+        out = {}
+        for name, st in fleet.stations.items():
+            # the rate so far, with one request spread evenly as the prior
+            rate = (state.requested[name] + 1.0 / n) / max(t, 60.0)
+            unserved = sum(1 for k in state.waiting[name] if state.demand[k].vehicle is None)
+            want = math.ceil(rate * HORIZON_S - 1e-9) + unserved if total else 1
+            out[name] = min(want, len(fleet.berths_m(st)))
+        return out
+
+    def redistribute(self, state: State, t: float) -> None:
+        from scipy.optimize import linear_sum_assignment
+
+        fleet, vs = state.fleet, state.vs
+        target = self.targets(state, t)
+        at: dict[str, list[int]] = {name: [] for name in fleet.stations}
+        loose: list[int] = []
+        for i in state.free(t):
+            me = vs[i]
+            if me.station is not None:
+                at[me.station].append(i)
+            else:
+                loose.append(i)
+        spare = list(loose)
+        short: list[int] = []
+        for k, name in enumerate(fleet.station_names):
+            have = at[name]
+            if len(have) > target[name]:  # the ones furthest from the berths go
+                have.sort(key=lambda i: fleet.arrival_s(vs[i], k, t))
+                spare += have[target[name] :]
+            short += [k] * max(target[name] - len(have), 0)
+        if not spare or not short:
+            return
+        cost = np.array([[fleet.arrival_s(vs[i], k, t) for k in short] for i in spare])
+        rows, cols = linear_sum_assignment(cost)
+        for r, c in zip(rows, cols, strict=True):
+            me = vs[spare[r]]
+            name = fleet.station_names[short[c]]
+            if me.station != name and me.dwell_until <= t:
+                send(fleet, me, name)
+
+
+def emptiest(fleet: Fleet, vs: list[Vehicle], among: list[str] | None = None) -> str:
+    """The station (of ``among``) with the most berths no vehicle holds or is bound for."""
+    held = {name: 0 for name in fleet.stations}
+    for v in vs:
+        if v.station is not None:
+            held[v.station] += 1
+    names = among or list(fleet.stations)
+    return max(names, key=lambda n: len(fleet.berths_m(fleet.stations[n])) - held[n])
+
+
+#: the dispatch policies by name (``operate --dispatch NAME``)
+POLICIES: dict[str, type[Nearest]] = {"nearest": Nearest, "dtp": TransportationProblem}
+
+
+def policy(name: str) -> Nearest:
+    """The policy called ``name``; an unknown name is the input error naming ``--dispatch``."""
+    if name not in POLICIES:
+        raise InputError(
+            f"no dispatch policy {name[:40]!r} (one of {', '.join(POLICIES)})", key="--dispatch"
+        )
+    return POLICIES[name]()

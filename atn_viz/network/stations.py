@@ -1,0 +1,196 @@
+"""Stations (docs/network.md, "Stations"): sending a vehicle to one, its berths (every one
+loads and unloads), arriving, and deciding before the diverge whether there is room (a
+wave-off only when nothing else can make it)."""
+
+from __future__ import annotations
+
+import math
+
+from atn_viz.network.fleet import Fleet, Trip, Vehicle, distance_to
+
+#: a vehicle decides whether to enter its station's siding this far before the diverge, m
+WAVE_OFF_DECIDE_M = 120.0
+#: vehicles a siding takes beyond its berths (queued behind the platform)
+SIDING_QUEUE = 2
+#: how near a berth's mark a standing vehicle is at that berth, m
+AT_BERTH_M = 1e-6
+
+
+def send(fleet: Fleet, me: Vehicle, st: str) -> None:
+    """Bound for station ``st`` (its front berth: :func:`retarget` moves the stop back to the
+    first free berth on the way in); slots at merges no longer on its way are given up. A
+    vehicle standing at a berth rides the plan from that berth."""
+    station = fleet.stations[st]
+    link = fleet.index[station.link]
+    at_berth = in_platform(fleet, me) and me.station != st
+    keep = me.route[: committed_links(fleet, me)]
+    if keep[-1] == link and (len(keep) > 1 or me.x <= station.position_m + 1e-9):
+        me.route = keep
+    else:
+        me.route = keep[:-1] + fleet.route_via(keep[-1], link)
+    me.route_rev += 1
+    me.plan = None  # off any plan (moving, or not at a berth) it runs the envelope
+    if at_berth:
+        me.plan = fleet.plan(me.route, me.x, station.position_m)
+        me.ran_m, me.behind_m = 0.0, 0.0
+    me.target = (link, station.position_m)
+    me.to_go_m = distance_to(me, fleet, *me.target)
+    me.station = st
+    give_up_slots(fleet, me)
+
+
+def committed_links(fleet: Fleet, me: Vehicle) -> int:
+    """How many links of its route a vehicle must keep when it changes its route: those it
+    reaches within its comfortable braking distance (it cannot take another branch at a
+    diverge it could not stop before: a queue there would be a wall)."""
+    op = fleet.op
+    reach = me.v * me.v / (2 * op.decel_mps2) + op.berth_spacing_m
+    d = fleet.length[me.route[0]] - me.x
+    k = 1
+    while d < reach and k < len(me.route):
+        d += fleet.length[me.route[k]]
+        k += 1
+    return k
+
+
+def give_up_slots(fleet: Fleet, me: Vehicle) -> None:
+    """After a change of route: the merge slots no longer on the vehicle's way go (the
+    merge control reads ``reserved``; :mod:`atn_viz.network.merges` drops them)."""
+    for m in list(me.reserved):
+        ins = {fleet.index[n] for n in fleet.merges[m].ins}
+        if not ins & set(me.route):
+            del me.reserved[m]
+
+
+def in_platform(fleet: Fleet, me: Vehicle) -> bool:
+    """Whether the vehicle stands at one of its station's berths."""
+    if me.station is None or me.v > 0.0:
+        return False
+    st = fleet.stations[me.station]
+    if me.route[0] != fleet.index[st.link]:
+        return False
+    return any(abs(me.x - b) <= AT_BERTH_M for b in fleet.berths_m(st))
+
+
+def retarget(fleet: Fleet, vs: list[Vehicle], on_link: list[list[int]], me: Vehicle) -> None:
+    """On its station's link, a vehicle's stop is the front-most berth behind every vehicle
+    ahead of it before the platform's end (or one berth spacing behind the nearest, in the
+    queue behind the platform): vehicles fill the platform from the front."""
+    if me.target is None or len(me.route) != 1 or me.target[0] != me.route[0]:
+        return
+    if me.station is None or me.x > me.target[1] + 1e-6:
+        return
+    st = fleet.stations[me.station]
+    front = st.position_m
+    ahead = [
+        vs[j].x
+        for j in on_link[me.route[0]]
+        if vs[j] is not me and me.x - 1e-9 <= vs[j].x <= front + 1e-6 and vs[j].x >= me.x
+    ]
+    if not ahead:
+        x = front
+    else:
+        limit = min(ahead) - fleet.op.berth_spacing_m
+        x = next((b for b in fleet.berths_m(st) if b <= limit + AT_BERTH_M), limit)
+    x = max(x, me.x)  # it cannot go back
+    if x != me.target[1]:
+        me.target = (me.target[0], x)
+        me.to_go_m = x - me.x
+
+
+def arrive(
+    fleet: Fleet,
+    me: Vehicle,
+    demand: list[Trip],
+    waiting: dict[str, list[int]],
+    t: float,
+) -> None:
+    """A vehicle standing at its station's berth: unload, board, or park."""
+    if me.target is None or me.v > 0.0 or me.dwell_until > t or me.station is None:
+        return
+    if not in_platform(fleet, me):
+        return
+    st = fleet.stations[me.station]
+    if me.trip is None:
+        me.target, me.idle, me.to_go_m = None, True, math.inf
+        return
+    trip = demand[me.trip]
+    if not me.carrying and trip.origin == me.station:
+        trip.pickup_s = t
+        waiting[me.station].remove(me.trip)
+        me.carrying = True
+        me.dwell_until = t + st.dwell_s
+        send(fleet, me, trip.destination)
+        return
+    if me.carrying and trip.destination == me.station:
+        trip.dropoff_s = t
+        fleet.on_plan += me.plan is not None
+        me.dwell_until = t + st.dwell_s
+        me.trip, me.carrying, me.idle, me.target = None, False, True, None
+        me.to_go_m = math.inf
+
+
+def parked(me: Vehicle) -> bool:
+    return me.idle and me.target is None and me.trip is None
+
+
+def blocking(fleet: Fleet, vs: list[Vehicle], on_link: list[list[int]]) -> list[Vehicle]:
+    """Parked vehicles at a station that hold up a working one: one behind them ready to
+    leave, or one queued behind the platform for a berth."""
+    out = []
+    for link, st in fleet.station_of_link.items():
+        here = sorted((vs[i] for i in on_link[link]), key=lambda v: -v.x)
+        last_berth = fleet.berths_m(st)[-1]
+        for k, v in enumerate(here):
+            if not parked(v) or v.x > st.position_m + 1e-6:
+                continue
+            for w in here[k + 1 :]:
+                leaving = w.target is not None and w.station != st.name
+                queued = w.station == st.name and w.target is not None and w.x < last_berth - 1e-6
+                if leaving or queued:
+                    out.append(v)
+                    break
+    return out
+
+
+def room_at(
+    fleet: Fleet, vs: list[Vehicle], me: Vehicle, on_link: list[list[int]]
+) -> tuple[bool, Vehicle | None]:
+    """Before the diverge into its station's siding: whether the vehicle should enter (its
+    berths and :data:`SIDING_QUEUE` more, counting those already committed), and, where it
+    is full, a parked vehicle there that can leave to make room for one that is working."""
+    siding = me.route[1]
+    st = fleet.station_of_link[siding]
+    room = len(fleet.berths_m(st)) + SIDING_QUEUE
+    taken = [v for v in vs if v is not me and (v.route[0] == siding or v.committed == siding)]
+    if len(taken) < room:
+        return True, None
+    if me.trip is None:
+        return False, None
+    idle_there = [vs[i] for i in on_link[siding] if parked(vs[i])]
+    return bool(idle_there), (max(idle_there, key=lambda v: v.x) if idle_there else None)
+
+
+def deciding(fleet: Fleet, me: Vehicle) -> bool:
+    """Whether the vehicle is at the point of deciding on its station's siding."""
+    if me.target is None or len(me.route) < 2 or me.route[1] != me.target[0]:
+        return False
+    siding = me.route[1]
+    if siding not in fleet.station_of_link:
+        return False
+    return me.committed != siding and fleet.length[me.route[0]] - me.x <= WAVE_OFF_DECIDE_M
+
+
+def wave_off(fleet: Fleet, me: Vehicle) -> None:
+    """It stays on the main line and comes round again."""
+    siding = me.route[1]
+    other = next((o for o in fleet.succ[me.route[0]] if o != siding), None)
+    if other is None or committed_links(fleet, me) > 1:
+        me.committed = siding  # too late to take the other branch
+        return
+    me.route = [me.route[0], *fleet.route(other, siding)]
+    me.route_rev += 1
+    me.plan = None
+    assert me.target is not None
+    me.to_go_m = distance_to(me, fleet, *me.target)
+    give_up_slots(fleet, me)
