@@ -32,7 +32,9 @@ from atn_viz.io.mesh import BeamSection, beam_mesh
 from atn_viz.scenario import Initial, Scenario, Solver
 from atn_viz.sim.result import SimulationResult, flat_metrics, metric_label
 from atn_viz.sim.runner import Simulation, warm_up_compiled
+from atn_viz.site.model import Site
 from atn_viz.viz import scene as scene_math
+from atn_viz.viz import site_scene
 from atn_viz.viz.editor_state import (
     CRITERIA_KEYS,
     DRAG_VALIDATION_STEP_M,
@@ -94,6 +96,8 @@ class EditorApp:
         self._camera_set = False
         self._pi_handles: list[Any] = []
         self._check_buttons: list[Any] = []
+        self.site_plot: Any = None
+        self._site_drawn: Any = None  # the site whose terrain and zones are on screen
         self._sim_thread: threading.Thread | None = None
         self.warm_up_thread: threading.Thread | None = None
         self._stop = threading.Event()
@@ -788,6 +792,7 @@ class EditorApp:
             self._draw_points()
             self._draw_checks()
             self._draw_profile(sampled)
+            self._draw_site_profile()
             self._sync_criteria()
         self._show_status()
         names = self._point_names()
@@ -826,7 +831,12 @@ class EditorApp:
         segs = np.stack([p[:-1], p[1:]], axis=1)
         cols = np.stack([c[:-1], c[1:]], axis=1)
         sc.add_line_segments("/guideway/centreline", segs.astype(np.float32), cols, thickness=0.5)
-        supports = scene_math.support_columns(g)
+        report = self.state.site_report
+        supports = (
+            site_scene.column_segments(report)
+            if report is not None
+            else scene_math.support_columns(g)
+        )
         if len(supports):
             sc.add_line_segments(
                 "/guideway/supports", supports.astype(np.float32), (120, 120, 120), thickness=0.35
@@ -837,14 +847,17 @@ class EditorApp:
         )
         centre = 0.5 * (lo_xy + hi_xy)
         size = float(max(hi_xy - lo_xy)) + 200.0
-        sc.add_grid(
-            "/ground",
-            width=size,
-            height=size,
-            position=(float(centre[0]), float(centre[1]), 0.0),
-            cell_size=10.0,
-            section_size=100.0,
-        )
+        if g.site is None:
+            sc.add_grid(
+                "/ground",
+                width=size,
+                height=size,
+                position=(float(centre[0]), float(centre[1]), 0.0),
+                cell_size=10.0,
+                section_size=100.0,
+            )
+        else:
+            self._draw_site(g.site, lo_xy - 100.0, hi_xy + 100.0)
         if not self._camera_set:  # the first view: the whole guideway from the south-west, above
             self._camera_set = True
             z = float(sampled.frames.position_m[:, 2].mean())
@@ -855,6 +868,28 @@ class EditorApp:
             cam.up = (0.0, 0.0, 1.0)
             cam.far = 20.0 * size
             cam.near = 0.5
+
+    def _draw_site(self, site: Any, xy_min: np.ndarray, xy_max: np.ndarray) -> None:
+        """The terrain as a surface and the zones as outlines (docs/site.md, "The editor"):
+        drawn again only when the site itself changed (a new file), not on every drag."""
+        if self._site_drawn is site:
+            return
+        self._site_drawn = site
+        sc = self.server.scene
+        with contextlib.suppress(KeyError):
+            sc.remove_by_name("/ground")
+        surface = site_scene.terrain_surface(site, xy_min, xy_max)
+        sc.add_mesh_simple(
+            "/site/terrain",
+            surface.vertices,
+            surface.faces,
+            color=(150, 190, 140),
+            opacity=0.9,
+            flat_shading=False,
+        )
+        segments, colours = site_scene.zone_outlines(site)
+        if len(segments):
+            sc.add_line_segments("/site/zones", segments.astype(np.float32), colours, thickness=2.0)
 
     def _draw_points(self) -> None:
         """PI gizmos, labels and dots; reused while the count is unchanged, so a drag in
@@ -957,6 +992,34 @@ class EditorApp:
                 aspect=1.6,
                 scales={"x": up.Scale(time=False)},
                 order=self.checks_md.order + 0.5,
+            )
+
+    def _draw_site_profile(self) -> None:
+        """The beam's underside, the cabin's envelope and the ground along the guideway."""
+        import viser.uplot as up
+
+        g, report = self.state.guideway, self.state.site_report
+        if self.site_plot is not None:
+            self.site_plot.remove()
+            self.site_plot = None
+        if g is None or report is None:
+            return
+        s = np.linspace(0.0, g.length_m, 1200)
+        assert isinstance(g.site, Site)
+        lines = site_scene.profile_lines(g, g.site, report, s)
+        with self.check_tab:
+            self.site_plot = self.server.gui.add_uplot(
+                (s, lines["underside_m"], lines["envelope_m"], lines["ground_m"]),
+                (
+                    up.Series(label="s [m]"),
+                    up.Series(label="beam underside [m]", stroke="#4d4d4d"),
+                    up.Series(label="cabin envelope [m]", stroke="#b07f00"),
+                    up.Series(label="ground [m]", stroke="#2e6b2e"),
+                ),
+                title="profile on the site",
+                aspect=1.6,
+                scales={"x": up.Scale(time=False)},
+                order=self.checks_md.order + 0.6,
             )
 
     def _show_status(self) -> None:

@@ -294,11 +294,10 @@ def bad(doc: dict, base: Path | None, pattern: str) -> None:
 
 def test_terrain_that_misses_the_route_names_the_first_station(tmp_path):
     write_plane_tif(tmp_path / "t.tif", -10.0, -20.0)  # covers x −11 … 229
-    bad(
-        straight({"terrain": "t.tif"}, 300.0),
-        tmp_path,
-        r"g\.toml: site\.terrain: .*station 22[6-9]\.\d\d m",
-    )
+    with pytest.raises(
+        InputError, match=r"g\.toml: site\.terrain: .*no ground at station 229\.25 m"
+    ):
+        report(straight({"terrain": "t.tif"}, 300.0), tmp_path)
 
 
 def test_unreadable_raster(tmp_path):

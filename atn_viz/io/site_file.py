@@ -67,7 +67,6 @@ def read_site(
     table.done()
     spec = _columns(columns_table, column_rows, guideway)
     site = Site(terrain, tuple(zones), crs, origin_m, cabin, ground_clearance, spec, tuple(files))
-    _check_coverage(table, guideway, site)
     return site
 
 
@@ -227,25 +226,6 @@ def _columns(table: Fields | None, rows: list[Fields], guideway: Guideway) -> Co
         return ColumnSpec(**values)
     except InputError as exc:
         raise exc.located(table.source if table else None, "columns") from None
-
-
-def _check_coverage(table: Fields, guideway: Guideway, site: Site) -> None:
-    """The terrain must have ground under the route (the beam's line every 0.25 m and at
-    every joint): else the first station missed. Ground missing under a swung cabin's
-    corner beside it fails ``ground_clearance`` instead (docs/site.md)."""
-    from atn_viz.geometry.validation import sample_stations
-
-    s = sample_stations(guideway)
-    xyz = guideway.evaluate(s).position_m
-    missing = ~np.isfinite(site.terrain.elevation_m(xyz[:, 0], xyz[:, 1]))
-    if missing.any():
-        i = int(np.argmax(missing))
-        station = float(guideway.station_m(s[i : i + 1])[0])
-        raise table.error(
-            "terrain",
-            f"{site.terrain.label} does not cover the route: no ground at station "
-            f"{station:.2f} m (x {xyz[i, 0]:.1f}, y {xyz[i, 1]:.1f} m local)",
-        )
 
 
 #: terrains and zones read, by file (resolved path, modification time, size) and what

@@ -74,6 +74,7 @@ def check_site(guideway: Guideway, site: Site, step_m: float = tol.VALIDATION_ST
     height = low[:, :, 2] - ground_low
     clearance = np.min(height, axis=1)
     ground = site.terrain.elevation_m(frames.position_m[:, 0], frames.position_m[:, 1])
+    _check_coverage(guideway, site, s, frames.position_m, ground)
     try:
         column_s = place_columns(guideway, spec, site.zones, site.terrain)
     except InputError as exc:
@@ -91,6 +92,22 @@ def check_site(guideway: Guideway, site: Site, step_m: float = tol.VALIDATION_ST
         _building_check(site, env, s),
     ]
     return SiteReport(checks, columns, env, clearance, ground, crossings)
+
+
+def _check_coverage(guideway: Guideway, site: Site, s: Array, xyz: Array, ground: Array) -> None:
+    """The terrain must have ground under the route's line at every sampled station: else
+    bad input naming ``site.terrain`` and the first station missed (ground missing under a
+    swung corner beside the line fails ``ground_clearance`` instead)."""
+    missing = ~np.isfinite(ground)
+    if missing.any():
+        i = int(np.argmax(missing))
+        station = float(guideway.station_m(s[i : i + 1])[0])
+        raise InputError(
+            f"{site.terrain.label} does not cover the route: no ground at station "
+            f"{station:.2f} m (x {xyz[i, 0]:.1f}, y {xyz[i, 1]:.1f} m local)",
+            guideway.source,
+            "site.terrain",
+        )
 
 
 def runs(mask: NDArray[np.bool_], s: Array) -> tuple[tuple[float, float], ...]:

@@ -94,12 +94,16 @@ def forbidden(
         return out
     import shapely
 
-    points = shapely.points(np.asarray(x_m), np.asarray(y_m))
+    x, y = np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float)
     for k, zone in enumerate(zones):
         if zone.columns_allowed:
             continue
-        near = (shapely.distance(points, zone.polygon) < radius_m) & (out < 0)
-        out[near] = k
+        x0, y0, x1, y1 = zone.polygon.bounds
+        box = (x > x0 - radius_m) & (x < x1 + radius_m) & (y > y0 - radius_m) & (y < y1 + radius_m)
+        idx = np.flatnonzero(box & (out < 0))
+        if idx.size:
+            d = shapely.distance(shapely.points(x[idx], y[idx]), zone.polygon)
+            out[idx[d < radius_m]] = k
     return out
 
 

@@ -15,10 +15,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from atn_viz import tolerances as tol
 from atn_viz.errors import InputError
 from atn_viz.geometry.criteria import Criteria
 from atn_viz.geometry.guideway import Guideway
-from atn_viz.geometry.validation import Report, validate
+from atn_viz.geometry.validation import Check, Report, validate
 from atn_viz.io.fields import parse_toml, read_toml
 from atn_viz.io.guideway_file import guideway_from_dict
 from atn_viz.io.interchange import INTERCHANGE_SUFFIXES, alignment_document, guideway_bytes
@@ -82,6 +83,8 @@ class EditorState:
     allowed_files: frozenset[Path] | None = None
     #: what reading an IFC or LandXML design could not say exactly (empty for TOML)
     notes: list[str] = field(default_factory=list)
+    #: the site's checks of the guideway on screen (docs/site.md), ``None`` without a site
+    site_report: Any = None
 
     # -- construction -------------------------------------------------------------------
     @classmethod
@@ -142,9 +145,20 @@ class EditorState:
         return True
 
     def _validate(self, g: Guideway) -> Report:
-        if self.validate_step_m is None:
-            return validate(g)
-        return validate(g, step_m=self.validate_step_m)
+        step = tol.VALIDATION_STEP_M if self.validate_step_m is None else self.validate_step_m
+        report = validate(g, step_m=step)
+        self.site_report = None
+        if g.site is not None:  # the clearances and columns, at the same step (docs/site.md)
+            from atn_viz.site.checks import check_site
+            from atn_viz.site.model import Site
+
+            assert isinstance(g.site, Site)
+            try:
+                self.site_report = check_site(g, g.site, step)
+                report.checks += self.site_report.checks
+            except InputError as exc:  # no placement of the columns: shown as the span check
+                report.checks.append(Check("span", False, None, None, None, exc.one_line()))
+        return report
 
     def revalidate(self) -> None:
         """Validate the guideway on screen again at the current step (after a drag ends)."""
