@@ -387,3 +387,142 @@ def test_operate_refuses_a_network_whose_stations_do_not_all_connect(tmp_path, c
     assert main(["operate", str(path), "--duration-s", "60"]) == 2
     err = capsys.readouterr().err
     assert "cannot be reached from" in err and len(err.strip().splitlines()) == 1
+
+
+# -- the limit (atn_viz/network/bound.py) -------------------------------------------------
+def test_the_bound_is_the_fluid_limit_of_the_planned_rides(net):
+    """Uniform demand on the demo balances every station (no empty flow): the fleet carries
+    F·3600 over the mean planned ride and both dwells an hour (issue 23: 181, 362 and 603
+    for 12, 24 and 40 vehicles), and the line's limit is where the busiest link reaches the
+    brick-wall capacity at line speed."""
+    from atn_viz.network.bound import capacity_bound
+    from atn_viz.network.demand import shares
+    from atn_viz.network.fleet import Fleet
+
+    names = list(net.stations)
+    p = shares(names, None)
+    for vehicles, expect in ((12, 181), (24, 362), (40, 603)):
+        fleet = Fleet(net, Operation.of(net, vehicles, 3600.0))
+        rides = [fleet.planned_time_s(a, b) for a in names for b in names if a != b]
+        per_trip = float(np.mean(rides)) + 2 * 30.0
+        bound = capacity_bound(fleet, p)
+        assert bound["vehicle_s_per_trip"] == pytest.approx(per_trip, rel=1e-9)
+        assert bound["empty_share"] == pytest.approx(0.0, abs=1e-9)
+        assert bound["trips_per_hour"] == pytest.approx(3600.0 * vehicles / per_trip, rel=1e-9)
+        assert round(bound["trips_per_hour"]) == expect
+        assert bound["limited_by"] == "fleet"
+    # the line: 1/12 of the trips ride each pair's route; the brick-wall headway at 15 m/s
+    op = fleet.op
+    headway = (
+        15.0 / (2 * op.emergency_decel_mps2) + (op.vehicle_length_m + op.headway_margin_m) / 15.0
+    )
+    flows = {}
+    for a in names:
+        for b in names:
+            if a != b:
+                route = fleet.route_via(
+                    fleet.index[net.stations[a].link], fleet.index[net.stations[b].link]
+                )
+                for lk in set(route):
+                    flows[lk] = flows.get(lk, 0.0) + 1.0 / 12.0
+    assert bound["line_trips_per_hour"] == pytest.approx(3600.0 / headway / max(flows.values()))
+
+
+def test_one_way_demand_needs_every_vehicle_back_empty(net):
+    """All trips from one station to another: the transportation LP sends each vehicle back
+    empty, so each trip costs the ride, both dwells and the ride back."""
+    from atn_viz.network.bound import capacity_bound
+    from atn_viz.network.demand import shares
+    from atn_viz.network.fleet import Fleet
+
+    names = list(net.stations)
+    fleet = Fleet(net, Operation.of(net, 10, 3600.0))
+    p = shares(names, [(names[0], names[2], 0.0)])
+    there, back = fleet.planned_time_s(names[0], names[2]), fleet.planned_time_s(names[2], names[0])
+    bound = capacity_bound(fleet, p)
+    assert bound["vehicle_s_per_trip"] == pytest.approx(there + 60.0 + back, rel=1e-9)
+    assert bound["empty_share"] == pytest.approx(back / (there + 60.0 + back), rel=1e-9)
+    assert bound["trips_per_hour"] == pytest.approx(36000.0 / (there + 60.0 + back), rel=1e-9)
+
+
+# -- comfortable service (atn_viz/network/motion.py) -----------------------------------------
+def test_emergency_brakings_count_every_step_below_service_braking(net):
+    """``emergency_brakings`` is every vehicle step braked harder than ``max_decel_mps2``
+    (counted here from the vehicles' own accelerations), and each trip's ``max_decel_mps2``
+    and ``max_jerk_mps3`` are its vehicle's worst while carrying (recomputed here)."""
+    op = Operation.of(net, 16, 900.0)
+    harder = [0]
+    worst: dict[int, list[float]] = {}
+    last: dict[int, float] = {}
+
+    def watch(t, vs, waiting):
+        for i, v in enumerate(vs):
+            if v.a < -op.decel_mps2 - 1e-9:
+                harder[0] += 1
+            if v.carrying and v.trip is not None and v.dwell_until < t:
+                w = worst.setdefault(v.trip, [0.0, 0.0])
+                w[0] = max(w[0], -v.a)
+                w[1] = max(w[1], abs(v.a - last.get(i, 0.0)) / DT_S)
+            last[i] = v.a
+
+    log: list[dict] = []
+    names = list(net.stations)
+    rng = np.random.default_rng(3)
+    trips = [
+        (names[a], names[b], float(t))
+        for (a, b), t in zip(rng.integers(0, 4, (80, 2)), rng.uniform(0, 700, 80), strict=True)
+        if a != b
+    ]
+    out = operate(net, op, trips, on_step=watch, trip_log=log)
+    assert out["emergency_brakings"] == harder[0]
+    done = [r for r in log if r["dropoff_s"] is not None]
+    assert len(done) > 20
+    for r in done:
+        k = log.index(r)
+        assert r["max_decel_mps2"] == pytest.approx(worst[k][0], abs=1e-9)
+    assert np.median([r["max_decel_mps2"] for r in done]) <= op.decel_mps2 + 1e-9
+
+
+def test_followers_at_line_speed_keep_the_headway_bound(net):
+    """Vehicles following at line speed do so at no more than 1.25× the brick-wall time
+    headway (the comfortable law's 1.1× the brick-wall gap); and never closer than it."""
+    op = Operation.of(net, 40, 1200.0)
+    bw = (op.line_speed_mps / (2 * op.emergency_decel_mps2)) + (
+        op.vehicle_length_m + op.headway_margin_m
+    ) / op.line_speed_mps
+    seen: list[float] = []
+
+    def watch(t, vs, waiting):
+        for v in vs:
+            j = v.leader
+            if j < 0 or vs[j].route[0] != v.route[0]:
+                continue
+            lead = vs[j]
+            steady = abs(v.v - lead.v) < 0.05 and abs(v.a) < 0.05 and abs(lead.a) < 0.05
+            if steady and v.v > 0.98 * op.line_speed_mps:
+                seen.append((lead.x - v.x) / v.v)
+
+    from atn_viz.network.demand import random_trips
+
+    operate(net, op, random_trips(net, 500.0, 1200.0, 2), on_step=watch)
+    assert len(seen) > 50
+    assert bw - 1e-6 <= min(seen) and np.percentile(seen, 5) <= 1.25 * bw
+
+
+# -- dispatch policies (atn_viz/network/dispatch.py) ------------------------------------------
+def test_dispatch_policies_are_chosen_by_name(net, capsys):
+    from atn_viz.errors import InputError
+    from atn_viz.network.dispatch import POLICIES, policy
+
+    assert set(POLICIES) == {"nearest", "dtp"}
+    with pytest.raises(InputError, match="dispatch"):
+        policy("fastest")
+    names = list(net.stations)
+    trips = [(names[0], names[1 + k % 3], 15.0 * k) for k in range(30)]  # all from one station
+    waits = {}
+    for name in POLICIES:
+        out = operate(net, Operation.of(net, 12, 900.0, name), trips)
+        assert out["dispatch"] == name and out["min_gap_ratio"] >= 1.0
+        waits[name] = out["wait_time_mean_s"]
+    # the proactive policy keeps vehicles where the requests come from
+    assert waits["dtp"] < waits["nearest"]

@@ -31,6 +31,11 @@ CAPACITY_COLUMNS = (
     "busiest_link_vehicles_per_hour",
     "vehicle_utilisation",
     "n_mv_mean",
+    "bound_trips_per_hour",
+    "served_share_of_bound",
+    "emergency_brakings",
+    "merge_stops",
+    "dispatch",
     "wall_s",
 )
 MAX_RUNS = 400
@@ -45,6 +50,7 @@ class CapacitySweep:
     rates: list[float]
     duration_s: float
     seed: int
+    dispatch: str = "nearest"
 
     @property
     def runs(self) -> list[tuple[int, int, float]]:
@@ -55,13 +61,16 @@ def load_capacity_sweep(top: Fields, base: Path) -> CapacitySweep:
     """A sweep file whose ``base`` is a network: ``[vary] vehicles``, ``trips_per_hour``."""
     duration = top.take_float("duration_s", 3600.0, positive=True, maximum=86400.0)
     seed = top.take_float("seed", 1.0, nonnegative=True)
+    from atn_viz.network.dispatch import POLICIES
+
+    dispatch = top.take_str("dispatch", "nearest", choices=tuple(POLICIES))
     vary = top.take_table("vary", required=True)
     assert vary is not None
     vehicles = _list(vary, "vehicles", [10.0], whole=True)
     rates = _list(vary, "trips_per_hour", [120.0], whole=False)
     vary.done()
     top.done()
-    sweep = CapacitySweep(base, [int(v) for v in vehicles], rates, duration, int(seed))
+    sweep = CapacitySweep(base, [int(v) for v in vehicles], rates, duration, int(seed), dispatch)
     if len(sweep.runs) > MAX_RUNS:
         raise top.error("vary", f"{len(sweep.runs)} runs; at most {MAX_RUNS}")
     return sweep
@@ -108,18 +117,23 @@ def run_one(
     duration: float,
     seed: int,
     engine: str = "compiled",
+    dispatch: str = "nearest",
 ) -> dict[str, Any]:
-    """One combination (in a worker process)."""
+    """One combination (in a worker process); its ``bound`` for uniform demand."""
+    from atn_viz.network.demand import shares
     from atn_viz.network.file import load_network
     from atn_viz.network.operate import Operation, operate, random_trips
 
     net = load_network(Path(network))
     out = operate(
         net,
-        Operation.of(net, vehicles, duration),
+        Operation.of(net, vehicles, duration, dispatch),
         random_trips(net, rate, duration, seed),
         engine=engine,
+        pattern=shares(list(net.stations), None),
     )
+    bound = out["bound"]["trips_per_hour"]
+    served = out["trips_completed"] * 3600.0 / duration
     busiest = max((v["vehicles_per_hour"] for v in out["links"].values()), default=0.0)
     return {
         "run_id": run_id,
@@ -127,7 +141,7 @@ def run_one(
         "trips_per_hour": rate,
         "trips_requested": out["trips_requested"],
         "trips_completed": out["trips_completed"],
-        "completed_per_hour": out["trips_completed"] * 3600.0 / duration,
+        "completed_per_hour": served,
         "wait_time_mean_s": out["wait_time_mean_s"],
         "wait_time_p95_s": out["wait_time_p95_s"],
         "trip_time_ratio_mean": out["trip_time_ratio_mean"],
@@ -136,6 +150,11 @@ def run_one(
         "busiest_link_vehicles_per_hour": busiest,
         "vehicle_utilisation": out["vehicle_utilisation"],
         "n_mv_mean": (out["comfort"]["n_mv"] or {}).get("mean"),
+        "bound_trips_per_hour": bound,
+        "served_share_of_bound": served / bound if bound > 0 else None,
+        "emergency_brakings": out["emergency_brakings"],
+        "merge_stops": out["merge_stops"],
+        "dispatch": dispatch,
         "wall_s": out["wall_s"],
     }
 
@@ -151,7 +170,7 @@ def run_capacity_sweep(
     """Every combination, rows written to ``out`` (CSV) as they finish, sorted at the end;
     on local processes, or on the Dask scheduler at ``scheduler``."""
     args = [
-        (str(sweep.network), i, n, r, sweep.duration_s, sweep.seed, engine)
+        (str(sweep.network), i, n, r, sweep.duration_s, sweep.seed, engine, sweep.dispatch)
         for i, n, r in sweep.runs
     ]
     rows: list[dict[str, Any]] = []
@@ -206,14 +225,14 @@ def knee(rows: list[dict[str, Any]], vehicles: int) -> float | None:
 
 
 def plot_capacity(rows: list[dict[str, Any]], path: Path, title: str) -> None:
-    """Wait time and the busiest link's flow against demand, a curve per fleet size, with
-    each fleet's knee marked."""
+    """Wait time, trips carried and the busiest link's flow against demand, a curve per
+    fleet size, with each fleet's knee (dotted) and its capacity bound (dashed) marked."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2), dpi=130)
+    fig, (ax1, ax3, ax2) = plt.subplots(1, 3, figsize=(15, 4.2), dpi=130)
     for n in sorted({r["vehicles"] for r in rows}):
         mine = sorted((r for r in rows if r["vehicles"] == n), key=lambda r: r["trips_per_hour"])
         x = [r["trips_per_hour"] for r in mine]
@@ -222,17 +241,27 @@ def plot_capacity(rows: list[dict[str, Any]], path: Path, title: str) -> None:
         ]
         flow = [r["busiest_link_vehicles_per_hour"] for r in mine]
         (line,) = ax1.plot(x, wait, marker="o", label=f"{n} vehicles")
-        ax2.plot(x, flow, marker="o", color=line.get_color(), label=f"{n} vehicles")
+        colour = line.get_color()
+        ax2.plot(x, flow, marker="o", color=colour, label=f"{n} vehicles")
+        ax3.plot(x, [r["completed_per_hour"] for r in mine], marker="o", color=colour)
+        bound = mine[0].get("bound_trips_per_hour")
+        if bound is not None:
+            for ax in (ax1, ax3):
+                ax.axvline(bound, color=colour, ls="--", lw=1)
+            ax3.axhline(bound, color=colour, ls="--", lw=1, label=f"bound, {n} vehicles")
         k = knee(rows, n)
         if k is not None:
-            ax1.axvline(k, color=line.get_color(), ls=":", lw=1)
+            ax1.axvline(k, color=colour, ls=":", lw=1)
     ax1.set_xlabel("demand [trips/h]")
     ax1.set_ylabel("mean wait [s]")
-    ax1.set_title(f"wait (dotted: the knee, < {SERVED:.0%} of trips served)")
+    ax1.set_title(f"wait (dotted: the knee, < {SERVED:.0%} served; dashed: the bound)")
+    ax3.set_xlabel("demand [trips/h]")
+    ax3.set_ylabel("carried [trips/h]")
+    ax3.set_title("trips carried against the bound (dashed)")
     ax2.set_xlabel("demand [trips/h]")
     ax2.set_ylabel("busiest link [vehicles/h]")
     ax2.set_title("link flow")
-    for ax in (ax1, ax2):
+    for ax in (ax1, ax2, ax3):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle(title)
