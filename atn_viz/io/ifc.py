@@ -409,7 +409,7 @@ def write_ifc(guideway: Guideway, path: Path) -> list[str]:
     def build(tmp: Path) -> None:
         f = _build_file(data)
         if guideway.site is not None:
-            notes.extend(write_site(f, guideway))
+            write_site(f, guideway)
         f.write(str(tmp))
 
     write_atomically(Path(path), build, key="out")
@@ -420,7 +420,7 @@ def write_ifc(guideway: Guideway, path: Path) -> list[str]:
 BEAM_WIDTH_M = 0.8
 
 
-def write_site(f: Any, guideway: Guideway) -> list[str]:
+def write_site(f: Any, guideway: Guideway) -> int:
     """The site's pieces in an IFC file made by :func:`_build_file` (docs/site.md, "IFC").
 
     - ``IfcSite`` under the project, with the columns and the beam contained in it;
@@ -432,6 +432,8 @@ def write_site(f: Any, guideway: Guideway) -> list[str]:
     - ``IfcRelPositions`` from the alignment to the beam and the columns;
     - with ``[site] crs``: ``IfcMapConversion`` (Eastings, Northings = ``origin_m``, no
       rotation, scale 1) to an ``IfcProjectedCRS`` named by the CRS.
+
+    Returns the number of columns written.
     """
     import ifcopenshell.api.aggregate
     import ifcopenshell.api.georeference
@@ -500,7 +502,6 @@ def write_site(f: Any, guideway: Guideway) -> list[str]:
     ifcopenshell.api.spatial.assign_container(f, products=products, relating_structure=ifc_site)
     alignment = f.by_type("IfcAlignment")[0]
     f.createIfcRelPositions(ifcopenshell.guid.new(), None, "positions", None, alignment, products)
-    notes = [f"the site: {len(products) - 1} IfcColumn and one IfcBeam along the alignment"]
     if site.crs is not None:
         ifcopenshell.api.georeference.add_georeferencing(f, name=site.crs)
         ifcopenshell.api.georeference.edit_georeferencing(
@@ -515,7 +516,7 @@ def write_site(f: Any, guideway: Guideway) -> list[str]:
                 "Scale": 1.0,
             },
         )
-    return notes
+    return len(products) - 1
 
 
 def _body_context(f: Any) -> Any:
