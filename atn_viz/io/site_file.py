@@ -83,11 +83,24 @@ def _file(f: Fields, key: str, base_dir: Path, allowed_files: frozenset[Path] | 
 
 
 def _transformer(
-    table: Fields, source_crs: str | None, crs: str | None, label: str
+    table: Fields,
+    source_crs: str | None,
+    crs: str | None,
+    label: str,
+    origin_m: tuple[float, float],
 ) -> ToSource | None:
-    """Site CRS → the terrain file's CRS, when both are known and differ (pyproj)."""
+    """Site CRS → the raster's CRS, when both are known and differ (pyproj; whether they
+    differ is asked of rasterio first, which has them already: pyproj takes 0.1 s to import)."""
     if source_crs is None or crs is None:
         return None
+    from rasterio.crs import CRS as RasterCRS
+    from rasterio.errors import CRSError as RasterCRSError
+
+    try:
+        if RasterCRS.from_user_input(crs) == RasterCRS.from_wkt(source_crs):
+            return None
+    except RasterCRSError:
+        pass  # pyproj decides, and names what is wrong
     from pyproj import CRS, Transformer
     from pyproj.exceptions import CRSError, ProjError
 
@@ -113,7 +126,7 @@ def _transformer(
         return np.asarray(x, dtype=float), np.asarray(y, dtype=float)
 
     # a transformation that gives no finite point for the site's origin cannot be used
-    probe = transform(np.array([0.0]), np.array([0.0]))
+    probe = transform(np.array([origin_m[0]]), np.array([origin_m[1]]))
     if not np.isfinite(probe).all():
         raise table.error("crs", f"cannot transform {crs[:60]!r} to {label}'s CRS")
     return transform
@@ -149,7 +162,7 @@ def _terrain(
             raster = cached(path, ("raster",), lambda: read_geotiff(path, table.path("terrain")))
         except InputError as exc:
             raise exc.located(table.source) from None
-        t = _transformer(table, raster.crs_wkt, crs, f"GeoTIFF {path.name}")
+        t = _transformer(table, raster.crs_wkt, crs, f"GeoTIFF {path.name}", origin_m)
         return GridTerrain(
             raster.z_m,
             raster.e0_m,
