@@ -48,5 +48,17 @@ def demo_loop_figure() -> Path:
     return path
 
 
+def demo_site_figure() -> Path:
+    """The profile sheet of the demo loop on its site (docs/site.md)."""
+    from atn_viz.site.checks import check_site, site_of
+    from atn_viz.viz.profile_sheet import profile_sheet
+
+    g = load_guideway(ROOT / "guideways" / "demo_site.toml")
+    site = site_of(g)
+    assert site is not None
+    return profile_sheet(g, site, check_site(g, site), OUT / "demo_site_profile.png")
+
+
 if __name__ == "__main__":
     print(demo_loop_figure())
+    print(demo_site_figure())
