@@ -186,5 +186,10 @@ def _plan(ax: Any, guideway: Guideway, site: Site, report: SiteReport, xyz: np.n
         else ""
     )
     ax.set_title(f"plan{crs}", fontsize=10)
-    ax.legend(handles=[*ax.get_legend_handles_labels()[0], *handles], loc="center", fontsize=8)
+    ax.legend(
+        handles=[*ax.get_legend_handles_labels()[0], *handles],
+        loc="center",
+        bbox_to_anchor=(0.5, 0.36),
+        fontsize=8,
+    )
     ax.grid(alpha=0.2)
