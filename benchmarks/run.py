@@ -65,6 +65,7 @@ BUDGETS: dict[str, Budget] = {
     "terrain_samples_1e6": Budget(0.2, True),
     "validate_site_cli": Budget(1.0, True),
     "loads_site_demo": Budget(6.0, False),
+    "editor_pi_move_site": Budget(0.1, True, target=0.05),
 }
 
 
@@ -791,6 +792,36 @@ def loads_site_demo(repeats: int) -> Result:
     value = median_time(lambda: column_loads_of(run, scenario, site, "pynite"), repeats)
     base = median_time(lambda: column_loads_of(run, scenario, site, "three_moment"), repeats)
     return result(value, "s", base, "baseline: the three-moment equation (the same reactions)")
+
+
+@benchmark("editor_pi_move_site")
+def editor_pi_move_site(repeats: int) -> Result:
+    """A PI of the demo loop on its site dragged: geometry, validation, the site's checks
+    (envelope, columns, zones) and the scene updated (docs/site.md, "The editor")."""
+    import tempfile
+
+    from apps.editor import EditorApp
+    from atn_viz.viz.editor_state import EditorState
+
+    with tempfile.TemporaryDirectory() as tmp:
+        state = EditorState.open(GUIDEWAYS / "demo_site.toml", autosave_enabled=False)
+        app = EditorApp(state, port=0, out_dir=Path(tmp), background=False)
+        try:
+            x0, y0, z0 = app.state.points[1]["position_m"]
+            step = [0]
+
+            def drag() -> None:
+                step[0] += 1
+                app.dragging = True
+                app.request_move(1, (x0 + 0.5 * step[0], y0, z0))
+                app.process_pending()
+
+            drag()
+            value = median_time(drag, max(repeats, 9))
+            assert app.state.problem is None and app.state.site_report is not None
+        finally:
+            app.stop()
+    return result(value, "s", None, "1961 m loop, 67 columns, 3 zones; the site checked at 1 m")
 
 
 def main(argv: list[str] | None = None) -> int:
