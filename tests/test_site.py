@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from atn_viz import limits
 from atn_viz.errors import InputError
@@ -482,3 +484,59 @@ def test_ifc_has_the_columns_the_beam_and_the_map_conversion(tmp_path):
     assert logger.statements == []
     ((data, _),) = read_ifc(out)
     assert data.name == g.name
+
+
+# -- properties ----------------------------------------------------------------------------
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    roll=st.floats(-0.6, 0.6),
+    pitch=st.floats(-0.15, 0.15),
+    yaw=st.floats(-3.1, 3.1),
+    q_lo=st.floats(-0.7, 0.7),
+    width=st.floats(0.1, 2.0),
+    depth=st.floats(0.2, 4.0),
+    swing=st.floats(0.0, 0.6),
+)
+def test_the_lowest_point_is_the_lowest_over_the_tilt_range(
+    roll, pitch, yaw, q_lo, width, depth, swing
+):
+    """The closed form's lowest point of ``base + cos q U + sin q V`` over [q_lo, q_hi]
+    is never above a dense sampling of q, and within rounding of its best."""
+    from atn_viz.site.envelope import _lowest
+
+    cr, sr, cp, sp, cy, sy = (f(a) for a in (roll, pitch, yaw) for f in (math.cos, math.sin))
+    Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    _, Sy, Sz = (Rz @ Ry @ Rx).T  # rows Sx, Sy, Sz of the frame, world coordinates
+    q_hi = q_lo + swing
+    b, gamma = width / 2, -depth
+    U, V = b * Sy + gamma * Sz, b * Sz - gamma * Sy
+    low = _lowest(np.zeros((1, 3)), U[None], V[None], np.array([q_lo]), np.array([q_hi]))
+    q = np.linspace(q_lo, q_hi, 4001)
+    z = np.cos(q) * U[2] + np.sin(q) * V[2]
+    assert low[0, 2] <= z.min() + 1e-12
+    assert low[0, 2] >= z.min() - 0.5 * (swing / 4000) ** 2 * math.hypot(U[2], V[2]) - 1e-12
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.floats(5.0, 40.0), min_size=1, max_size=6), st.booleans())
+def test_reactions_balance_any_load(spans, closed):
+    """Equilibrium: a unit load anywhere on the beam is carried by the columns in full."""
+    from atn_viz.site.columns import ColumnSpec
+    from atn_viz.site.loads import influence_lines
+
+    ends = np.concatenate([[0.0], np.cumsum(spans)])
+    columns = ends[:-1] if closed else ends
+    if len(columns) < 2:
+        return
+    lines = influence_lines(
+        columns,
+        ColumnSpec(beam="continuous", min_span_m=1.0, max_span_m=50.0),
+        float(ends[-1]) if closed else None,
+        solver="three_moment",
+    )
+    x = np.linspace(0.0, float(ends[-1]), 97)
+    assert np.allclose(lines.at(x).sum(axis=0), 1.0, atol=1e-9)
