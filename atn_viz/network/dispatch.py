@@ -92,34 +92,55 @@ class Nearest:
         fleet, vs = state.fleet, state.vs
         free = set(state.free(t))
         newly = free - self._free
-        for st, queue in state.waiting.items():
-            if not free:
-                break
-            k_st = fleet.station_names.index(st)
-            for k in queue:
-                trip = state.demand[k]
-                if trip.vehicle is None:
-                    if not free:
-                        break
-                    best = min(free, key=lambda i: (fleet.arrival_s(vs[i], k_st, t), i))
-                    state.assign(best, k, st)
-                    free.discard(best)
-                elif newly and not vs[trip.vehicle].carrying:  # revisited
-                    mine = fleet.arrival_s(vs[trip.vehicle], k_st, t)
-                    cand = [i for i in newly if i in free]
-                    if not cand:
-                        continue
-                    best = min(cand, key=lambda i: (fleet.arrival_s(vs[i], k_st, t), i))
-                    if fleet.arrival_s(vs[best], k_st, t) < mine - REVISIT_GAIN_S:
-                        old = trip.vehicle
-                        state.release(old)
-                        state.assign(best, k, st)
-                        free.discard(best)
-                        free.add(old)
+        self.revisit(state, t, newly, free)
+        self.match(state, t, free)
         self._free = set(state.free(t))
         for me in vs:  # an idle vehicle not at a berth goes to the emptiest station
             if parked(me) and not in_platform(fleet, me) and me.dwell_until <= t:
                 send(fleet, me, emptiest(fleet, vs))
+
+    def match(self, state: State, t: float, free: set[int]) -> None:
+        """The waiting passengers no vehicle serves yet (each station's in the order they
+        came) and the free vehicles, paired soonest planned arrival first."""
+        fleet, vs = state.fleet, state.vs
+        pending = {
+            st: [k for k in queue if state.demand[k].vehicle is None]
+            for st, queue in state.waiting.items()
+        }
+        pending = {st: ks for st, ks in pending.items() if ks}
+        if not pending or not free:
+            return
+        pairs = sorted(
+            (fleet.arrival_s(vs[i], fleet.station_names.index(st), t), i, st)
+            for st in pending
+            for i in free
+        )
+        for _, i, st in pairs:
+            if i in free and pending[st]:
+                state.assign(i, pending[st].pop(0), st)
+                free.discard(i)
+
+    def revisit(self, state: State, t: float, newly: set[int], free: set[int]) -> None:
+        """A vehicle that came free takes over a passenger whose vehicle, still on its way
+        empty, would arrive :data:`REVISIT_GAIN_S` later."""
+        if not newly:
+            return
+        fleet, vs = state.fleet, state.vs
+        for st, queue in state.waiting.items():
+            k_st = fleet.station_names.index(st)
+            for k in queue:
+                trip = state.demand[k]
+                cand = [i for i in newly if i in free]
+                if trip.vehicle is None or vs[trip.vehicle].carrying or not cand:
+                    continue
+                mine = fleet.arrival_s(vs[trip.vehicle], k_st, t)
+                best = min(cand, key=lambda i: (fleet.arrival_s(vs[i], k_st, t), i))
+                if fleet.arrival_s(vs[best], k_st, t) < mine - REVISIT_GAIN_S:
+                    old = trip.vehicle
+                    state.release(old)
+                    state.assign(best, k, st)
+                    free.discard(best)
+                    free.add(old)
 
     def park_elsewhere(self, state: State, me: Vehicle) -> None:
         """A parked vehicle that must leave its berth (a working one needs it)."""

@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from atn_viz.errors import InputError
 from atn_viz.geometry.criteria import Criteria
 from atn_viz.network.model import Network, Station
-from atn_viz.network.motion import STOP_GAP_M
+from atn_viz.network.motion import STOP_GAP_M, stop_distance
 from atn_viz.network.plans import RoutePlan, plan_route, strictest
 
 Array = NDArray[np.float64]
@@ -279,11 +279,21 @@ class Fleet:
         st = self.stations[self.station_names[station]]
         link = me.route[0]
         wait = max(me.dwell_until - t, 0.0)
-        if link == self.index[st.link] and me.x <= st.position_m + 1e-6:
+        if link == self.index[st.link] and self.can_stop(me, st.position_m):
             ta = self.time_along[link]
             k = lambda x: min(int(x / ENVELOPE_STEP_M), len(ta) - 1)  # noqa: E731
             return wait + float(ta[k(st.position_m)] - ta[k(me.x)])
         return wait + self.time_to(link, me.x) + float(self.to_station_s()[link, station])
+
+    def can_stop(self, me: Vehicle, x: float) -> bool:
+        """Whether the vehicle, on its link, can still stop at ``x`` ahead of it braking
+        jerk-limited at the service rate."""
+        op = self.op
+        ahead = x - me.x
+        return (
+            ahead >= -1e-6
+            and stop_distance(me.v, me.a, op.decel_mps2, op.jerk_mps3) <= ahead + 1e-6
+        )
 
     # -- berths -------------------------------------------------------------------------
     def berths_m(self, st: Station) -> list[float]:

@@ -310,13 +310,12 @@ def _keeps(
         g = gaps[k]
         if not math.isfinite(g):
             continue
+        if g - dx < v1 * v1 / (2 * de) + margin + de * dt * dt / 8:
+            return False  # the brick-wall gap, as the cap below the law keeps it
         vl, al = lead_v[k], lead_a[k]
         vl1 = max(vl + al * dt, 0.0)
         g1 = g + 0.5 * (vl + vl1) * dt - dx
-        if g1 < margin:  # behind it already (a merge's order): nothing keeps that
-            return False
-        slack = SLACK_M if v1 > 0.0 else 0.0
-        room = g1 + stop_distance(vl1, al, decel, jerk) - (margin + STOP_GAP_M + slack)
+        room = g1 + stop_distance(vl1, al, decel, jerk) - (margin + STOP_GAP_M)
         if stop_distance(v1, a1, decel, jerk) > room + 1e-9:
             return False
         headway = HEADWAY_FACTOR * (v1 * v1 / (2 * de) + margin)

@@ -24,7 +24,7 @@ def send(fleet: Fleet, me: Vehicle, st: str) -> None:
     link = fleet.index[station.link]
     at_berth = in_platform(fleet, me) and me.station != st
     keep = me.route[: committed_links(fleet, me)]
-    if keep[-1] == link and (len(keep) > 1 or me.x <= station.position_m + 1e-9):
+    if keep[-1] == link and (len(keep) > 1 or fleet.can_stop(me, station.position_m)):
         me.route = keep
     else:
         me.route = keep[:-1] + fleet.route_via(keep[-1], link)
