@@ -132,9 +132,11 @@ def vertex_normals(vertices: Array, faces: NDArray[np.int64]) -> Array:
     """Unit normals at the vertices: the faces' normals around each, weighted by area."""
     tri = vertices[faces]
     face_n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # |n| = 2 × area
-    out = np.zeros_like(vertices)
-    for k in range(3):
-        np.add.at(out, faces[:, k], face_n)
+    n = vertices.shape[0]
+    corners = faces.ravel()  # each face's normal to its three corners, summed per vertex
+    out = np.stack(
+        [np.bincount(corners, np.repeat(face_n[:, d], 3), minlength=n) for d in range(3)], axis=1
+    )
     norm = np.linalg.norm(out, axis=1, keepdims=True)
     return np.divide(out, norm, out=np.zeros_like(out), where=norm > 0)
 
