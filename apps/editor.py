@@ -97,6 +97,7 @@ class EditorApp:
         self._pi_handles: list[Any] = []
         self._check_buttons: list[Any] = []
         self.site_plot: Any = None
+        self.site_failures: Any = None
         self._site_drawn: Any = None  # the site whose terrain and zones are on screen
         self._sim_thread: threading.Thread | None = None
         self.warm_up_thread: threading.Thread | None = None
@@ -793,6 +794,7 @@ class EditorApp:
             self._draw_checks()
             self._draw_profile(sampled)
             self._draw_site_profile()
+            self._draw_site_failures()
             self._sync_criteria()
         self._show_status()
         names = self._point_names()
@@ -993,6 +995,22 @@ class EditorApp:
                 scales={"x": up.Scale(time=False)},
                 order=self.checks_md.order + 0.5,
             )
+
+    def _draw_site_failures(self) -> None:
+        """The site's failing stretches in red along the beam (none: nothing drawn)."""
+        g, report = self.state.guideway, self.state.site_report
+        segments = (
+            site_scene.failing_segments(g, g.site, report)  # type: ignore[arg-type]
+            if g is not None and report is not None
+            else np.zeros((0, 2, 3))
+        )
+        if len(segments):
+            self.site_failures = self.server.scene.add_line_segments(
+                "/site/failures", segments.astype(np.float32), (230, 30, 30), thickness=6.0
+            )
+        elif self.site_failures is not None:
+            self.site_failures.remove()
+            self.site_failures = None
 
     def _draw_site_profile(self) -> None:
         """The beam's underside, the cabin's envelope and the ground along the guideway."""

@@ -91,7 +91,14 @@ def test_the_app_draws_the_site_and_shows_a_failing_clearance(app):
     app.state.move_point(0, (0.0, 0.0, 5.0))
     app.redraw()
     buttons = [b for b in app._check_buttons if b.label.startswith("Show ground_clearance")]
-    assert buttons
+    assert buttons and app.site_failures is not None  # the failing stretch drawn in red
+    segments = site_scene.failing_segments(
+        app.state.guideway, app.state.guideway.site, app.state.site_report
+    )
+    assert len(segments) and np.hypot(*segments[0, 0, :2]) < 300.0  # near PI 0
     check = next(c for c in app.state.report.checks if c.name == "ground_clearance")
     p = app.show_station(check.at_s_m)
     assert app.check_marker.visible and np.allclose(app.check_marker.position, p)
+    app.state.move_point(0, (0.0, 0.0, 8.0))  # back up: the red marks go
+    app.redraw()
+    assert app.state.report.passed and app.site_failures is None

@@ -101,3 +101,17 @@ def profile_lines(
         "envelope_m": np.interp(s_m, s, report.envelope.lowest_z_m),
         "ground_m": np.interp(s_m, s, report.ground_m),
     }
+
+
+def failing_segments(guideway: Guideway, site: Site, report: SiteReport) -> Array:
+    """Every failing stretch of the site's checks as line segments along the beam's
+    underside (shape (k, 2, 3)): where they are, for the editor to mark in red."""
+    pieces = []
+    depth = site.columns.beam_depth_m
+    for check in report.checks:
+        for a, b in check.stretches:
+            s = np.linspace(a, max(b, a + 0.5), max(2, int((b - a) / 1.0) + 2))
+            s = np.clip(s, 0.0, guideway.length_m)
+            p = guideway.evaluate(s).position_m - np.array([0.0, 0.0, depth])
+            pieces.append(np.stack([p[:-1], p[1:]], axis=1))
+    return np.concatenate(pieces) if pieces else np.zeros((0, 2, 3))
