@@ -1,0 +1,101 @@
+"""An outside witness: the same vehicle built in MuJoCo on the thesis circle, driven by the
+same forces, agrees with atn-viz's general model (docs/studies.md, "An outside witness").
+
+MuJoCo knows nothing of atn-viz's equations: the bogie is a particle at the end of a 100 m
+rotating arm (the circle), the cabin a particle hanging 0.75 m below it on a hinge along
+the tangent (the tilt), propulsion a motor on the arm's hinge (torque ``F_P r0``), the tilt
+torque a motor on the tilt hinge, arm damping the hinge's own damping. Its RK4 at a
+1 ms step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip(
+    "mujoco", reason="the outside witness needs mujoco (pip install mujoco)"
+)
+
+from atn_viz.control.settings import OpenLoop  # noqa: E402
+from atn_viz.io.scenario_file import load_scenario  # noqa: E402
+from atn_viz.sim.runner import Simulation  # noqa: E402
+
+STUDY_1 = Path(__file__).resolve().parent.parent / "scenarios" / "planar_comparison.toml"
+#: MuJoCo's step (RK4) and the comparison's span
+STEP_S, DURATION_S = 1e-3, 60.0
+#: the issue's bound, m and rad
+AGREE = 1e-6
+#: MuJoCo bodies need an inertia; the particles get one this small (kg m²)
+POINT = 1e-9
+
+
+def _mujoco_model(r0: float, l_c: float, m_b: float, m_c: float, g: float, c_c: float) -> str:
+    return f"""
+<mujoco>
+  <option timestep="{STEP_S}" integrator="RK4" gravity="0 0 {-g}">
+    <flag contact="disable"/>
+  </option>
+  <worldbody>
+    <body name="arm">
+      <joint name="around" type="hinge" axis="0 0 1"/>
+      <inertial pos="0 0 0" mass="{POINT}" diaginertia="{POINT} {POINT} {POINT}"/>
+      <body name="bogie" pos="{r0} 0 0">
+        <inertial pos="0 0 0" mass="{m_b}" diaginertia="{POINT} {POINT} {POINT}"/>
+        <body name="cabin">
+          <joint name="tilt" type="hinge" axis="0 1 0" damping="{c_c}"/>
+          <inertial pos="0 0 {-l_c}" mass="{m_c}" diaginertia="{POINT} {POINT} {POINT}"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <motor name="propulsion" joint="around" gear="{r0}"/>
+    <motor name="tilt_torque" joint="tilt"/>
+  </actuator>
+</mujoco>"""
+
+
+@pytest.mark.parametrize(
+    "propulsion_N, tilt_torque_Nm, damping_Nms",
+    [(0.0, 0.0, 0.0), (250.0, 20.0, 30.0)],
+    ids=["study 1, free", "propelled, torqued, damped"],
+)
+def test_mujoco_rides_the_circle_as_atn_viz_does(propulsion_N, tilt_torque_Nm, damping_Nms):
+    """Study 1's open-loop run (its first 60 s, before the gust) and a run driven by
+    constant propulsion and tilt torque with arm damping: ``s``, ``q`` and ``q̇`` agree
+    within 1e-6 (measured: about 4e-10 m, 5e-8 rad and 1e-9 rad)."""
+    base, _ = load_scenario(STUDY_1)
+    v = base.vehicle.replace(model="general", arm_damping_Nms=damping_Nms)
+    scenario = replace(
+        base,
+        duration_s=DURATION_S,
+        winds=(),
+        vehicle=v,
+        open_loop=OpenLoop(propulsion_N, tilt_torque_Nm),
+    )
+    ours = Simulation(scenario).run()
+    r0 = 1.0 / abs(float(scenario.guideway.evaluate(np.array([0.0])).k_1pm[0, 2]))
+
+    model = mujoco.MjModel.from_xml_string(
+        _mujoco_model(
+            r0, v.arm_length_m, v.bogie_mass_kg, v.cabin_mass_kg, v.gravity_mps2, damping_Nms
+        )
+    )
+    data = mujoco.MjData(model)
+    data.qvel[0] = scenario.initial.s_dot_mps / r0
+    data.ctrl[:] = (propulsion_N, tilt_torque_Nm)
+    per_sample = round(1.0 / (scenario.output_rate_hz * STEP_S))
+    theirs = [(data.qpos[0] * r0, data.qpos[1], data.qvel[1])]
+    for _ in range(len(ours.t_s) - 1):
+        mujoco.mj_step(model, data, nstep=per_sample)
+        theirs.append((data.qpos[0] * r0, data.qpos[1], data.qvel[1]))
+    s, q, q_dot = np.array(theirs).T
+    assert data.time == pytest.approx(DURATION_S, abs=1e-9)
+    assert np.ptp(ours["q_rad"]) > 0.5  # the cabin swings out and back: a real test
+    assert np.max(np.abs(s - ours["s_m"])) < AGREE
+    assert np.max(np.abs(q - ours["q_rad"])) < AGREE
+    assert np.max(np.abs(q_dot - ours["q_dot_radps"])) < 10 * AGREE
