@@ -104,14 +104,17 @@ def profile_lines(
 
 
 def failing_segments(guideway: Guideway, site: Site, report: SiteReport) -> Array:
-    """Every failing stretch of the site's checks as line segments along the beam's
-    underside (shape (k, 2, 3)): where they are, for the editor to mark in red."""
+    """Every failing stretch of the site's checks as line segments under the beam at the
+    cabin envelope's lowest point (shape (k, 2, 3)): where the clearance runs out, for the
+    editor to mark in red."""
+    del site
     pieces = []
-    depth = site.columns.beam_depth_m
+    env = report.envelope
     for check in report.checks:
         for a, b in check.stretches:
             s = np.linspace(a, max(b, a + 0.5), max(2, int((b - a) / 1.0) + 2))
             s = np.clip(s, 0.0, guideway.length_m)
-            p = guideway.evaluate(s).position_m - np.array([0.0, 0.0, depth])
+            p = guideway.evaluate(s).position_m
+            p[:, 2] = np.interp(s, env.s_m, env.lowest_z_m)
             pieces.append(np.stack([p[:-1], p[1:]], axis=1))
     return np.concatenate(pieces) if pieces else np.zeros((0, 2, 3))
