@@ -102,15 +102,14 @@ def _series() -> tuple[Any, Any]:
 
 def reference(profile: Profile | PlannedProfile, t: Any) -> tuple[Any, Any, Any]:
     """``s_ref, ṡ_ref, s̈_ref`` of a profile for a number or an array of times."""
-    planned = isinstance(profile, PlannedProfile)
     if np.ndim(t) == 0:
-        if planned:
+        if isinstance(profile, PlannedProfile):
             return table_reference(profile.table, float(t))
         return profile_reference(*profile_numbers(profile), float(t))
     times = np.ascontiguousarray(np.ravel(t), dtype=float)
     out = np.empty((times.size, 3))
     by_profile, by_table = _series()
-    if planned:
+    if isinstance(profile, PlannedProfile):
         by_table(np.ascontiguousarray(profile.table, dtype=float), times, out)
     else:
         by_profile(*(float(x) for x in profile_numbers(profile)), times, out)
