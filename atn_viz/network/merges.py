@@ -21,6 +21,7 @@ the smallest gap ratio stays ≥ 1.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -30,6 +31,8 @@ from atn_viz.network.plans import RoutePlan
 
 #: a vehicle asks for its merge slot from this far before the merge zone, m
 RESERVE_AHEAD_M = 200.0
+#: a vehicle refused a slot asks again this much later, s
+RETRY_S = 0.5
 #: the share of its time to the merge zone a vehicle may lose easing off for a slot
 EASE_SHARE = 0.2
 #: two slots are the time headway at line speed and this much more apart, s
@@ -58,23 +61,36 @@ class MergeControl:
         self.delays: dict[int, list[float]] = {m: [] for m in fleet.merges}
         self.stops: dict[int, int] = {m: 0 for m in fleet.merges}
         self.now_s = 0.0
+        #: when a vehicle refused a slot asks again; each vehicle's first merge, by route
+        self._retry: dict[int, float] = {}
+        self._next: dict[int, Any] = {}
         self._ins = {m: {fleet.index[n] for n in node.ins} for m, node in fleet.merges.items()}
 
     # -- where a vehicle is relative to a merge -----------------------------------------
     def next_merge(self, me: Vehicle) -> tuple[int, int, float] | None:
         """The next merge on the vehicle's way before its stop: (merge, in-link, distance to
-        it), within the request range."""
+        it), within the request range (where on its route that is: kept per route)."""
+        key = (me.route_rev, len(me.route))
+        found = self._next.get(me.index)
+        if found is None or found[0] != key:
+            found = (key, self._first_merge(me))
+            self._next[me.index] = found
+        first = found[1]
+        if first is None:
+            return None
+        m, lk, at = first
+        d = at - me.x
+        return (m, lk, d) if d <= self.zone_m + RESERVE_AHEAD_M else None
+
+    def _first_merge(self, me: Vehicle) -> tuple[int, int, float] | None:
         fleet = self.fleet
-        d = -me.x
-        reach = self.zone_m + RESERVE_AHEAD_M
+        at = 0.0
         last = len(me.route) - 1
         for k, lk in enumerate(me.route):
-            d += fleet.length[lk]
+            at += fleet.length[lk]
             m = fleet.merge_of_link.get(lk)
             if m is not None and not (k == last and me.target is not None and me.target[0] == lk):
-                return (m, lk, d) if d <= reach else None
-            if d > reach:
-                return None
+                return m, lk, float(at)
         return None
 
     def distance_to_merge(self, me: Vehicle, m: int) -> float:
@@ -139,9 +155,14 @@ class MergeControl:
                 return "none", math.inf, -1, -1
             if i not in self.requests[m]:
                 self.requests[m][i] = (t, me.plan, me.ran_m, d, lk)
-            pos = self._may_reserve(vs, i, m, lk, d)
+            pos = None
+            if self._retry.get(i, -math.inf) <= t:
+                pos = self._may_reserve(vs, i, m, lk, d)
+                if pos is None:
+                    self._retry[i] = t + RETRY_S
             if pos is None:
                 return "line", max(d - self.zone_m, 0.0), -1, m
+            self._retry.pop(i, None)
             me.reserved[m] = pos
             self.order[m].insert(pos, i)
         order = self.order[m]
