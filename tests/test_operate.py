@@ -228,10 +228,22 @@ def test_operate_json_and_csv(tmp_path, capsys):
         "trip_time_ratio_mean",
         "min_gap_ratio",
         "merge_delay_mean_s",
+        "merge_stops",
+        "emergency_brakings",
         "links",
         "wall_s",
     ):
         assert key in out, key
+    bound = out["bound"]
+    assert set(bound) >= {
+        "trips_per_hour",
+        "empty_share",
+        "vehicle_s_per_trip",
+        "line_trips_per_hour",
+        "limited_by",
+    }
+    # random demand is uniform: the demo's limit for 12 vehicles (issue 23)
+    assert round(bound["trips_per_hour"]) == 181 and bound["limited_by"] == "fleet"
     assert out["min_gap_ratio"] >= 1.0
     assert set(out["links"]) == set(load_network(DEMO).links)
     assert all("vehicles_per_hour" in v for v in out["links"].values())
@@ -241,7 +253,7 @@ def test_operate_json_and_csv(tmp_path, capsys):
     assert all(v["vehicles_per_hour"] > 0 for v in out["merges"].values())
     rows = csv.read_text().splitlines()
     assert rows[0].startswith("origin,destination,request_s,pickup_s,dropoff_s")
-    assert rows[0].endswith(",".join(TRIP_INDICES))
+    assert rows[0].endswith("max_decel_mps2,max_jerk_mps3," + ",".join(TRIP_INDICES))
     assert len(rows) - 1 == out["trips_requested"]
     assert out["comfort"]["trips_scored"] == out["trips_completed"] > 0
 
@@ -255,6 +267,7 @@ def test_operate_json_and_csv(tmp_path, capsys):
         ("origin,destination,time_s\nLibrary,Stadium,soon\n", [], "row 2: time_s is not a number"),
         (None, ["--vehicles", "500"], "--vehicles: a fleet of 500 is more than"),
         (None, ["--duration-s", "-5"], "--duration-s"),
+        (None, ["--dispatch", "fastest"], "--dispatch: no dispatch policy 'fastest'"),
     ],
 )
 def test_bad_operate_input_is_one_line(tmp_path, text, args, expect, capsys):
@@ -320,6 +333,11 @@ def test_a_capacity_sweep_draws_the_curve(tmp_path, capsys):
         k: int(r["trips_completed"]) / max(int(r["trips_requested"]), 1) for k, r in by.items()
     }
     assert share[("6", "600.0")] < share[("6", "60.0")]
+    for r in rows:  # each run against its fleet's limit
+        assert float(r["served_share_of_bound"]) == pytest.approx(
+            float(r["completed_per_hour"]) / float(r["bound_trips_per_hour"]), rel=1e-6
+        )
+    assert "of the bound" in printed
 
 
 def test_a_network_sweep_refuses_bad_values(tmp_path, capsys):

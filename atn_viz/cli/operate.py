@@ -36,6 +36,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--duration-s", type=float, default=3600.0, help="default 3600 s")
     p.add_argument("--seed", type=int, default=1, help="random trips' seed (default 1)")
+    p.add_argument(
+        "--dispatch",
+        default="nearest",
+        metavar="POLICY",
+        help="dispatch policy: nearest or dtp (docs/network.md, default nearest)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--csv", type=Path, help="write one row per trip")
     p.add_argument("--rrd", type=Path, help="write the run's rerun recording")
@@ -49,6 +55,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from atn_viz.network.demand import shares
+    from atn_viz.network.dispatch import policy
     from atn_viz.network.file import load_network
     from atn_viz.network.operate import Operation, operate, random_trips, read_demand
 
@@ -61,17 +69,20 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"must be ≥ 0, got {args.seed}", key="--seed")
     if args.ride is not None and args.ride < 1:
         raise InputError(f"trips are numbered from 1, got {args.ride}", key="--ride")
+    policy(args.dispatch)  # an unknown policy is one line naming --dispatch
     if not is_network(args.network):
         raise InputError("not a network file (it has no [[link]] rows)", str(args.network))
     net = load_network(args.network)
     inputs = [args.network, *((args.demand,) if args.demand else ())]
     check_outputs([(args.csv, "--csv"), (args.rrd, "--rrd")], inputs)
+    pattern = None  # a table's own origin-destination shares; random demand is uniform
     if args.demand is not None:
         trips = read_demand(args.demand, net)
     else:
         rate = 120.0 if args.trips_per_hour is None else args.trips_per_hour
         trips = random_trips(net, rate, args.duration_s, args.seed)
-    op = Operation.of(net, args.vehicles, args.duration_s)
+        pattern = shares(list(net.stations), None)
+    op = Operation.of(net, args.vehicles, args.duration_s, args.dispatch)
     log: list[Any] = []
     recorder = None
     if args.rrd is not None:
@@ -82,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
     if args.ride is not None:
         from atn_viz.network.ride import Tracks
 
-        tracks = Tracks(list(net.links))
+        tracks = Tracks(list(net.links), trip=args.ride - 1)
 
     def on_step(t: float, vs: Any, waiting: Any) -> None:
         for listener in (recorder, tracks):
@@ -99,7 +110,16 @@ def run(args: argparse.Namespace) -> int:
                 file=sys.stderr,
                 flush=True,
             )
-    out = operate(net, op, trips, progress_printer(), on_step=on_step, trip_log=log, engine=engine)
+    out = operate(
+        net,
+        op,
+        trips,
+        progress_printer(),
+        on_step=on_step,
+        trip_log=log,
+        engine=engine,
+        pattern=pattern,
+    )
     if tracks is not None:
         out["ride"] = _ride_trip(net, tracks, log, args, inputs)
     if recorder is not None:
@@ -121,7 +141,10 @@ def run(args: argparse.Namespace) -> int:
             f"{num(out['wait_time_mean_s'])} s mean, {num(out['wait_time_p95_s'])} s p95; "
             f"trip time ×{num(out['trip_time_ratio_mean'])} of unobstructed; smallest gap "
             f"{num(out['min_gap_ratio'])} × the safe one; merge delay "
-            f"{num(out['merge_delay_mean_s'])} s mean; {_comfort_words(out['comfort'])} "
+            f"{num(out['merge_delay_mean_s'])} s mean, {out['merge_stops']} stops; "
+            f"{out['emergency_brakings']} emergency brakings; the bound "
+            f"{out['bound']['trips_per_hour']:.0f} trips/h ({out['bound']['limited_by']}); "
+            f"{_comfort_words(out['comfort'])} "
             f"({out['wall_s']:.1f} s)"
         )
     return EXIT_OK

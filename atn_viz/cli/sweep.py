@@ -178,7 +178,16 @@ def _capacity_sweep(args: argparse.Namespace, base: Path) -> int:
     print(f"{len(rows)} runs in {time.perf_counter() - t0:.1f} s; rows in {args.out}")
     for n in sweep.vehicles:
         k = knee(rows, n)
-        print(f"  {n} vehicles: " + (f"saturates at {k:g} trips/h" if k else "no knee in range"))
+        bound = next(r["bound_trips_per_hour"] for r in rows if r["vehicles"] == n)
+        share = f" ({k / bound:.0%} of the bound, {bound:.0f})" if k else ""
+        print(
+            f"  {n} vehicles: "
+            + (
+                f"saturates at {k:g} trips/h{share}"
+                if k
+                else f"no knee in range (bound {bound:.0f})"
+            )
+        )
     if args.plot is not None:
         write(
             args.plot, lambda p: plot_capacity(rows, p, f"{net.name}: capacity"), inputs, "--plot"
