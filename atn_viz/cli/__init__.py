@@ -29,6 +29,8 @@ COMMANDS = (
     "editor",
     "plan",
     "advise",
+    "profile",
+    "loads",
     "operate",
     "export",
 )
