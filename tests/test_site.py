@@ -171,6 +171,13 @@ def test_landxml_tin_terrain_is_linear_on_its_triangles(tmp_path):
     )
 
 
+def test_a_tin_whose_faces_overlap_is_one_line(tmp_path):
+    write_tin(tmp_path / "s.xml")
+    text = (tmp_path / "s.xml").read_text().replace("<F>1 2 5</F>", "<F>1 2 5</F><F>2 1 5</F>")
+    (tmp_path / "s.xml").write_text(text)
+    bad(straight({"terrain": "s.xml"}), tmp_path, r"s\.xml: site\.terrain: not a usable TIN")
+
+
 def test_a_million_terrain_samples(tmp_path):
     write_plane_tif(tmp_path / "t.tif", -10.0, -20.0)
     g, _ = report(straight({"terrain": "t.tif"}), tmp_path)

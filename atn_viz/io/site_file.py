@@ -176,16 +176,24 @@ def _terrain(
         from atn_viz.io.landxml import read_surface
 
         name = table.take_str("surface") if table.has("surface") else None
-        key = ("surface", name, origin_m)
-        return cached(
-            path,
-            key,
-            lambda: TinTerrain(
+
+        def read() -> TinTerrain:
+            tin = TinTerrain(
                 *read_surface(path, name, table.path("terrain")),
                 to_site,
                 f"LandXML surface {path.name}",
-            ),
-        )
+            )
+            try:  # matplotlib's triangle finder refuses overlapping or repeated faces
+                tin.elevation_m(np.zeros(1), np.zeros(1))
+            except (RuntimeError, ValueError) as exc:
+                raise InputError(
+                    f"not a usable TIN ({str(exc)[:80]}: faces overlap or repeat)",
+                    str(path),
+                    table.path("terrain"),
+                ) from None
+            return tin
+
+        return cached(path, ("surface", name, origin_m), read)
     raise table.error(
         "terrain", f"expected a GeoTIFF (.tif) or LandXML (.xml) file, got {path.name[:60]!r}"
     )
