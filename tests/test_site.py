@@ -547,3 +547,54 @@ def test_reactions_balance_any_load(spans, closed):
     )
     x = np.linspace(0.0, float(ends[-1]), 97)
     assert np.allclose(lines.at(x).sum(axis=0), 1.0, atol=1e-9)
+
+
+_VALUES = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-(10**30), 10**30),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=12),
+    st.lists(st.floats(-1e9, 1e9), max_size=3),
+    st.dictionaries(st.sampled_from(["width_m", "depth_m", "x"]), st.floats(-10, 10), max_size=2),
+)
+_SITE_KEYS = [
+    "terrain",
+    "terrain_m",
+    "crs",
+    "origin_m",
+    "zones",
+    "ground_clearance_m",
+    "cabin",
+    "surface",
+    "x",
+]
+_COLUMN_KEYS = ["max_span_m", "min_span_m", "beam_depth_m", "footprint_m", "beam", "max_height_m"]
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    site=st.dictionaries(st.sampled_from(_SITE_KEYS), _VALUES, max_size=4),
+    columns=st.dictionaries(st.sampled_from(_COLUMN_KEYS), _VALUES, max_size=3),
+    features=st.lists(
+        st.fixed_dictionaries(
+            {"kind": st.sampled_from(["road", "rail", "building", "x", ""]), "clearance_m": _VALUES}
+        ),
+        max_size=3,
+    ),
+)
+def test_hostile_sites_are_input_errors_or_checks(tmp_path_factory, site, columns, features):
+    """Anything in [site] and [columns] (and in a zone's properties) is either read and
+    checked, or one InputError naming the file: never another exception."""
+    tmp = tmp_path_factory.mktemp("hostile")
+    write_zones(tmp / "z.geojson", *(box(40, -30, 50, 30, **f) for f in features))
+    if site.get("zones") is not None:
+        site["zones"] = "z.geojson"
+    doc = straight({"terrain_m": 0.0, **site}, columns=columns)
+    try:
+        g = guideway_from_dict(doc, source="g.toml", base_dir=tmp)
+        s = site_of(g)
+        assert s is not None
+        check_site(g, s, step_m=1.0)
+    except InputError as exc:
+        assert "\n" not in str(exc) and exc.source in ("g.toml", str(tmp / "z.geojson"))
