@@ -139,6 +139,7 @@ class Fleet:
         self.station_of_link = {self.index[s.link]: s for s in self.stations.values()}
         self._routes: dict[tuple[int, int], list[int]] = {}
         self._to_station: Array | None = None
+        self._berths: dict[str, list[float]] = {}
         #: completed trips ridden on their planned profile to the end (not waved off)
         self.on_plan = 0
 
@@ -298,8 +299,12 @@ class Fleet:
     # -- berths -------------------------------------------------------------------------
     def berths_m(self, st: Station) -> list[float]:
         """Where on its link each of a station's berths is, the front one first."""
-        s = self.op.berth_spacing_m
-        return [st.position_m - k * s for k in range(st.berths) if st.position_m - k * s >= 0.0]
+        if st.name not in self._berths:
+            s = self.op.berth_spacing_m
+            self._berths[st.name] = [
+                st.position_m - k * s for k in range(st.berths) if st.position_m - k * s >= 0.0
+            ]
+        return self._berths[st.name]
 
 
 def distance_to(me: Vehicle, fleet: Fleet, link: int, x: float) -> float:

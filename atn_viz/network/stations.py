@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 
 from atn_viz.network.fleet import Fleet, Trip, Vehicle, distance_to
+from atn_viz.network.motion import stop_distance
 
 #: a vehicle decides whether to enter its station's siding this far before the diverge, m
 WAVE_OFF_DECIDE_M = 120.0
@@ -82,16 +83,25 @@ def retarget(fleet: Fleet, vs: list[Vehicle], on_link: list[list[int]], me: Vehi
         return
     st = fleet.stations[me.station]
     front = st.position_m
-    ahead = [
-        vs[j].x
-        for j in on_link[me.route[0]]
-        if vs[j] is not me and me.x - 1e-9 <= vs[j].x <= front + 1e-6 and vs[j].x >= me.x
-    ]
+    ahead = []  # where the vehicles ahead that stand or stop in this platform will be
+    for j in on_link[me.route[0]]:
+        other = vs[j]
+        if other is me or not (me.x - 1e-9 <= other.x <= front + 1e-6):
+            continue
+        stopping = other.station == me.station and len(other.route) == 1
+        if stopping and other.target is not None and other.v > 0.0:
+            ahead.append(other.target[1])  # it will stand at its berth
+        else:
+            ahead.append(other.x)  # standing, or leaving: where it is
     if not ahead:
         x = front
     else:
         limit = min(ahead) - fleet.op.berth_spacing_m
         x = next((b for b in fleet.berths_m(st) if b <= limit + AT_BERTH_M), limit)
+    op = fleet.op
+    reach = me.x + stop_distance(me.v, me.a, op.decel_mps2, op.jerk_mps3)
+    if x < me.target[1] and x < reach:
+        return  # too late to stop short of it: the following law holds it behind the leader
     x = max(x, me.x)  # it cannot go back
     if x != me.target[1]:
         me.target = (me.target[0], x)
