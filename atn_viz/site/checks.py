@@ -16,7 +16,13 @@ from atn_viz.errors import InputError
 from atn_viz.geometry.criteria import Criteria
 from atn_viz.geometry.guideway import Guideway
 from atn_viz.geometry.validation import Check, sample_stations
-from atn_viz.site.columns import Column, columns_at, forbidden, place_columns
+from atn_viz.site.columns import (
+    CANDIDATE_STEP_M,
+    Column,
+    columns_at,
+    forbidden,
+    place_columns,
+)
 from atn_viz.site.envelope import Envelope, envelope
 from atn_viz.site.model import Site
 
@@ -76,7 +82,8 @@ def check_site(guideway: Guideway, site: Site, step_m: float = tol.VALIDATION_ST
     ground = site.terrain.elevation_m(frames.position_m[:, 0], frames.position_m[:, 1])
     _check_coverage(guideway, site, s, frames.position_m, ground)
     try:
-        column_s = place_columns(guideway, spec, site.zones, site.terrain)
+        grid = max(CANDIDATE_STEP_M, step_m)  # a drag's coarser step places coarser
+        column_s = place_columns(guideway, spec, site.zones, site.terrain, grid)
     except InputError as exc:
         raise exc.located(guideway.source) from None
     columns = columns_at(guideway, site.terrain, column_s, spec.beam_depth_m)

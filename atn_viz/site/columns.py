@@ -133,9 +133,14 @@ def columns_at(
 
 
 def place_columns(
-    guideway: Guideway, spec: ColumnSpec, zones: list[Zone] | tuple[Zone, ...], terrain: Terrain
+    guideway: Guideway,
+    spec: ColumnSpec,
+    zones: list[Zone] | tuple[Zone, ...],
+    terrain: Terrain,
+    step_m: float = CANDIDATE_STEP_M,
 ) -> Array:
-    """3D stations of the columns: ``spec.stations_m`` when given, else placed.
+    """3D stations of the columns: ``spec.stations_m`` when given, else placed (on a grid
+    of ``step_m``: the editor's drag looks coarser, the checks at :data:`CANDIDATE_STEP_M`).
 
     The placement looks at stations every :data:`CANDIDATE_STEP_M` where no zone forbids
     the column's footprint and the terrain has ground, and by dynamic programming takes the
@@ -153,7 +158,7 @@ def place_columns(
     if spec.stations_m is not None:
         return np.sort(station_to_s(guideway, np.asarray(spec.stations_m, dtype=float)))
     L = guideway.length_m
-    count = max(2, math.floor(L / CANDIDATE_STEP_M) + 1)
+    count = max(2, math.floor(L / step_m) + 1)
     s = np.linspace(0.0, L, count)
     if guideway.closed:
         s = s[:-1]
