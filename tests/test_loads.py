@@ -34,11 +34,22 @@ def test_simple_spans_follow_the_closed_form_influence_lines(solver):
         assert np.allclose(others, 0.0, atol=SOLVE)
 
 
-def test_two_equal_continuous_spans_in_closed_form():
+@pytest.mark.parametrize("solver", ["pynite", "three_moment"])
+def test_two_equal_continuous_spans_in_closed_form(solver):
     """A unit load at the middle of the first of two equal spans: the support moment is
-    −3ℓ/32, so the reactions are 13/32, 22/32 and −3/32."""
-    lines = influence_lines(np.array([0.0, 10.0, 20.0]), ColumnSpec(beam="continuous"), None)
+    −3ℓ/32, so the reactions are 13/32, 22/32 and −3/32; at a along the span the moment
+    is −a (ℓ² − a²)/(4ℓ²), the same cubic."""
+    spec = ColumnSpec(beam="continuous")
+    lines = influence_lines(np.array([0.0, 10.0, 20.0]), spec, None, solver=solver)
     assert lines.at(np.array([5.0]))[:, 0] == pytest.approx([13 / 32, 22 / 32, -3 / 32], abs=SOLVE)
+    a = np.linspace(0.0, 10.0, 11)
+    moment = lines.moments_at(a)
+    assert moment[1] == pytest.approx(-a * (100.0 - a**2) / 400.0, abs=1e-12)
+    assert np.allclose(moment[[0, 2]], 0.0, atol=1e-12)  # the beam's ends carry none
+    simple = influence_lines(
+        np.array([0.0, 10.0, 20.0]), ColumnSpec(beam="simple"), None, solver=solver
+    )
+    assert np.allclose(simple.moments_at(a), 0.0, atol=1e-12)
 
 
 @pytest.mark.parametrize("closed", [None, 118.0])
@@ -51,6 +62,7 @@ def test_pynite_and_the_three_moment_equation_agree(closed):
     cl = influence_lines(columns, spec, closed, solver="three_moment")
     x = np.linspace(0.0, closed or 95.0, 233)
     assert np.abs(fe.at(x) - cl.at(x)).max() < 1e-9
+    assert np.abs(fe.moments_at(x) - cl.moments_at(x)).max() < 1e-8  # N·m per N
     assert np.allclose(fe.at(x).sum(axis=0), 1.0, atol=1e-9)
 
 

@@ -103,7 +103,11 @@ def test_loads_per_column(capsys, tmp_path):
     assert first["max_vertical_N"] >= 1500.0 * 9.8 - 1e-6
     assert first["dynamic_factor"] == pytest.approx(1.0, abs=0.05)
     rows = csv.read_text().splitlines()
-    assert rows[0] == "station_m,max_vertical_N,max_lateral_N,max_moment_Nm,dynamic_factor"
+    assert rows[0] == (
+        "station_m,max_vertical_N,max_lateral_N,max_moment_Nm,dynamic_factor,max_beam_moment_Nm"
+    )
+    assert doc["columns"][0]["max_beam_moment_Nm"] < 1e-6  # the loop's joint: rounding
+    assert doc["columns"][1]["max_beam_moment_Nm"] > 0.0  # over a continuous beam's bearing
     assert len(rows) == 68
 
 

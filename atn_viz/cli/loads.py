@@ -82,7 +82,14 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _write_csv(path: Path, rows: list[dict[str, float | None]]) -> None:
-    keys = ("station_m", "max_vertical_N", "max_lateral_N", "max_moment_Nm", "dynamic_factor")
+    keys = (
+        "station_m",
+        "max_vertical_N",
+        "max_lateral_N",
+        "max_moment_Nm",
+        "dynamic_factor",
+        "max_beam_moment_Nm",
+    )
     lines = [",".join(keys)]
     for r in rows:
         lines.append(",".join("" if r[k] is None else f"{r[k]:.9g}" for k in keys))
@@ -93,8 +100,8 @@ def _table(name: str, beam: str, solver: str, loads: list[Any]) -> str:
     """The columns the vehicle loaded, one line each, kN and kN·m."""
     lines = [
         f"{name}: {len(loads)} columns, {beam} beam ({solver})",
-        f"{'station [m]':>12}{'vertical [kN]':>15}{'lateral [kN]':>14}{'moment [kN·m]':>15}"
-        f"{'dynamic':>10}",
+        f"{'station [m]':>12}{'vertical [kN]':>15}{'lateral [kN]':>14}{'base M [kN·m]':>15}"
+        f"{'dynamic':>10}{'beam M [kN·m]':>15}",
     ]
     for c in loads:
         if not c.max_vertical_N:
@@ -102,7 +109,7 @@ def _table(name: str, beam: str, solver: str, loads: list[Any]) -> str:
         factor = "-" if c.dynamic_factor is None else f"{c.dynamic_factor:.4f}"
         lines.append(
             f"{c.station_m:>12.2f}{c.max_vertical_N / 1e3:>15.3f}{c.max_lateral_N / 1e3:>14.3f}"
-            f"{c.max_moment_Nm / 1e3:>15.3f}{factor:>10}"
+            f"{c.max_moment_Nm / 1e3:>15.3f}{factor:>10}{c.max_beam_moment_Nm / 1e3:>15.3f}"
         )
     worst = max(loads, key=lambda c: c.max_vertical_N)
     lines.append(

@@ -29,25 +29,36 @@ G_PA = 81e9
 
 @dataclass(frozen=True)
 class InfluenceLines:
-    """Reaction influence lines: ``coefficients[j, k]`` are the cubic's coefficients (in
+    """Influence lines: ``coefficients[j, k]`` are the cubic's coefficients (in
     ``t = (s − start_k) / span_k``, highest power first) of column ``j``'s reaction to a
-    unit downward load in span ``k``; shape (columns, spans, 4)."""
+    unit downward load in span ``k``, shape (columns, spans, 4); ``moment_coefficients``
+    the same for the beam's bending moment over column ``j`` (sagging positive, m per N)."""
 
     column_s_m: Array
     span_start_m: Array
     span_m: Array
     coefficients: Array
     closed_length_m: float | None
+    moment_coefficients: Array | None = None
 
     def at(self, s_m: Array) -> Array:
         """Every column's reaction to a unit load at each of ``s_m``, shape (columns, n)."""
+        return self._evaluate(self.coefficients, s_m)
+
+    def moments_at(self, s_m: Array) -> Array:
+        """The beam's bending moment over every column for a unit load at each of ``s_m``
+        (N·m per N), shape (columns, n)."""
+        assert self.moment_coefficients is not None
+        return self._evaluate(self.moment_coefficients, s_m)
+
+    def _evaluate(self, coefficients: Array, s_m: Array) -> Array:
         s = np.asarray(s_m, dtype=float)
         if self.closed_length_m is not None:
             s = self.span_start_m[0] + np.mod(s - self.span_start_m[0], self.closed_length_m)
         k = np.clip(np.searchsorted(self.span_start_m, s, "right") - 1, 0, len(self.span_m) - 1)
         t = (s - self.span_start_m[k]) / self.span_m[k]
         outside = (t < -1e-9) | (t > 1.0 + 1e-9)
-        c = self.coefficients[:, k, :]  # (columns, n, 4)
+        c = coefficients[:, k, :]  # (columns, n, 4)
         out = ((c[..., 0] * t + c[..., 1]) * t + c[..., 2]) * t + c[..., 3]
         out[:, outside] = 0.0
         return out
@@ -84,12 +95,14 @@ def influence_lines(
         np.arange(len(spans)) if loaded_spans is None else np.asarray(loaded_spans, dtype=np.intp)
     )
     probe = _pynite_probes if solver == "pynite" else _three_moment_probes
-    reactions = probe(ends, spans, loaded, spec.beam == "simple", spec.stiffness_Nm2)
+    reactions, moments = probe(ends, spans, loaded, spec.beam == "simple", spec.stiffness_Nm2)
     if closed_length_m is not None:  # the last node is the first column again
         reactions[0] += reactions[-1]
         reactions = reactions[:-1]
+        moments = moments[:-1]  # the beam's ends (its joint at the first column): M = 0
     n_cols = reactions.shape[0]
     coefficients = np.zeros((n_cols, len(spans), 4))
+    moment_coefficients = np.zeros((n_cols, len(spans), 4))
     t = np.array([0.0, *PROBES, 1.0])
     V = np.vander(t, 4)
     pinv = np.linalg.pinv(V)  # the least-squares cubic through the five values
@@ -100,14 +113,19 @@ def influence_lines(
         values[left, 0] = 1.0
         values[right, -1] = 1.0
         coefficients[:, k] = values @ pinv.T
-    return InfluenceLines(cs, ends[:-1], spans, coefficients, closed_length_m)
+        values = np.zeros((n_cols, len(t)))  # a load over a bearing bends nothing
+        values[:, 1:-1] = moments[:, k]
+        moment_coefficients[:, k] = values @ pinv.T
+    return InfluenceLines(cs, ends[:-1], spans, coefficients, closed_length_m, moment_coefficients)
 
 
 def _pynite_probes(
     ends: Array, spans: Array, loaded: NDArray[np.intp], simple: bool, stiffness_Nm2: float
-) -> Array:
-    """Reactions at every node (shape (nodes, spans, probes)) to a unit downward load at
-    each probe of each loaded span, by PyNiteFEA."""
+) -> tuple[Array, Array]:
+    """Reactions at every node, by PyNiteFEA, and the beam's bending moment there (sagging
+    positive) from them by statics, ``M(x_i) = Σ_{x_j < x_i} R_j (x_i − x_j) − (x_i − a)⁺``
+    for the unit load at ``a``; each shape (nodes, spans, probes), for a unit downward load
+    at each probe of each loaded span."""
     from Pynite import FEModel3D
 
     model = FEModel3D()
@@ -136,12 +154,19 @@ def _pynite_probes(
         for k in loaded:
             for p in range(len(PROBES)):
                 reactions[i, k, p] = rxn[f"S{k}P{p}"]
-    return reactions
+    moments = np.zeros_like(reactions)
+    if not simple:  # over each node, from the FE reactions left of it (statics)
+        lever = np.maximum(ends[:, None] - ends[None, :], 0.0)  # (node, node left of it)
+        for k in loaded:
+            for p, frac in enumerate(PROBES):
+                at = ends[k] + frac * spans[k]
+                moments[:, k, p] = lever @ reactions[:, k, p] - np.maximum(ends - at, 0.0)
+    return reactions, moments
 
 
 def _three_moment_probes(
     ends: Array, spans: Array, loaded: NDArray[np.intp], simple: bool, stiffness_Nm2: float
-) -> Array:
+) -> tuple[Array, Array]:
     """The same reactions by the three-moment equation: at each interior support ``i``,
     ``M_{i−1} L_{i−1} + 2 M_i (L_{i−1} + L_i) + M_{i+1} L_i = −P a (L² − a²)/L`` for a
     load ``P`` at ``a`` from the left end of the span left of ``i``, or
@@ -152,6 +177,7 @@ def _three_moment_probes(
     del stiffness_Nm2
     n = len(ends)
     reactions = np.zeros((n, len(spans), len(PROBES)))
+    moments = np.zeros_like(reactions)
     m = len(spans)
     A = np.zeros((n, n))
     for i in range(1, n - 1):
@@ -180,7 +206,8 @@ def _three_moment_probes(
                 R[j] += shear
                 R[j + 1] -= shear
             reactions[:, k, p] = R
-    return reactions
+            moments[:, k, p] = M
+    return reactions, moments
 
 
 def simple_span_reactions(x_m: Array, span_m: float) -> tuple[Array, Array]:
@@ -199,6 +226,9 @@ class ColumnLoads:
     max_lateral_N: float
     max_moment_Nm: float
     dynamic_factor: float | None
+    #: the beam's largest bending moment over the column (hogging, a continuous beam; 0
+    #: for simple spans), N·m
+    max_beam_moment_Nm: float = 0.0
 
     def as_dict(self) -> dict[str, float | None]:
         return {
@@ -207,6 +237,7 @@ class ColumnLoads:
             "max_lateral_N": self.max_lateral_N,
             "max_moment_Nm": self.max_moment_Nm,
             "dynamic_factor": self.dynamic_factor,
+            "max_beam_moment_Nm": self.max_beam_moment_Nm,
         }
 
 
@@ -219,8 +250,9 @@ def column_loads(
     stations_m: Array,
     heights_m: Array,
 ) -> tuple[list[ColumnLoads], Array, Array]:
-    """Each column's largest vertical and lateral reaction, base moment and dynamic factor
-    for loads at ``s_m`` (each shape (n,)); also the reaction histories, (columns, n) each.
+    """Each column's largest vertical and lateral reaction, base moment, dynamic factor and
+    the beam's largest bending moment over it, for loads at ``s_m`` (each shape (n,)); also
+    the reaction histories, (columns, n) each.
 
     The base moment is the lateral reaction times the column's height (the bearing at the
     beam's underside); the dynamic factor the largest vertical reaction over the reaction
@@ -228,6 +260,11 @@ def column_loads(
     the vehicle never loads the column.
     """
     il = lines.at(s_m)
+    bending = (
+        np.abs(lines.moments_at(s_m) * vertical_N[None, :]).max(axis=1)
+        if lines.moment_coefficients is not None and len(s_m)
+        else np.zeros(il.shape[0])
+    )
     vertical = il * vertical_N[None, :]
     lateral = il * lateral_N[None, :]
     static = il * static_vertical_N[None, :]
@@ -238,5 +275,9 @@ def column_loads(
         h = float(np.max(np.abs(lateral[j])))
         st = float(np.abs(static[j, i]))
         factor = v / st if st > 1e-9 * max(1.0, float(np.max(np.abs(static_vertical_N)))) else None
-        out.append(ColumnLoads(float(stations_m[j]), v, h, h * float(heights_m[j]), factor))
+        out.append(
+            ColumnLoads(
+                float(stations_m[j]), v, h, h * float(heights_m[j]), factor, float(bending[j])
+            )
+        )
     return out, vertical, lateral
