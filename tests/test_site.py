@@ -314,6 +314,21 @@ def test_unreadable_raster(tmp_path):
     bad(straight({"terrain": "t.tif"}), tmp_path, r"t\.tif: site\.terrain: not a readable raster")
 
 
+def test_a_raster_without_georeferencing(tmp_path, recwarn):
+    import rasterio
+
+    with rasterio.open(
+        tmp_path / "t.tif", "w", driver="GTiff", height=4, width=4, count=1, dtype="float32"
+    ) as ds:
+        ds.write(np.zeros((4, 4), np.float32), 1)
+    bad(
+        straight({"terrain": "t.tif"}),
+        tmp_path,
+        r"t\.tif: site\.terrain: the raster is not georeferenced",
+    )
+    assert not [w for w in recwarn if "georeferenced" in str(w.message).lower()]  # no warning line
+
+
 def test_raster_beyond_the_size_limit(tmp_path, monkeypatch):
     write_plane_tif(tmp_path / "t.tif", -10.0, -20.0)
     monkeypatch.setattr(limits, "MAX_RASTER_CELLS", 1000)

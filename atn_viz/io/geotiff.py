@@ -44,15 +44,27 @@ def read_geotiff(path: Path, key: str = "terrain") -> Raster:
         One line naming ``path`` (and ``key``, the file key that named it): unreadable,
         rotated or sheared, larger than :data:`~atn_viz.limits.MAX_RASTER_CELLS`, no data.
     """
+    import warnings
+
     import rasterio
-    from rasterio.errors import RasterioError
+    from rasterio.errors import NotGeoreferencedWarning, RasterioError
 
     source = str(path)
     problem = file_problem(path)
     if problem is not None:
         raise InputError(f"terrain file {problem}", source, key)
     try:
-        with rasterio.open(path) as ds:
+        with warnings.catch_warnings():
+            # a raster without a geotransform is refused below, not warned about
+            warnings.simplefilter("ignore", NotGeoreferencedWarning)
+            ds = rasterio.open(path)
+        with ds:
+            if ds.transform.is_identity and ds.crs is None:
+                raise InputError(
+                    "the raster is not georeferenced (no geotransform): where is it?",
+                    source,
+                    key,
+                )
             rows, cols = ds.height, ds.width
             if rows * cols > limits.MAX_RASTER_CELLS:
                 raise InputError(
