@@ -98,7 +98,7 @@ class EditorApp:
         self._check_buttons: list[Any] = []
         self.site_plot: Any = None
         self.site_failures: Any = None
-        self._site_drawn: Any = None  # the site whose terrain and zones are on screen
+        self._site_drawn: Any = None  # which terrain and zones are on screen
         self._sim_thread: threading.Thread | None = None
         self.warm_up_thread: threading.Thread | None = None
         self._stop = threading.Event()
@@ -874,21 +874,23 @@ class EditorApp:
     def _draw_site(self, site: Any, xy_min: np.ndarray, xy_max: np.ndarray) -> None:
         """The terrain as a surface and the zones as outlines (docs/site.md, "The editor"):
         drawn again only when the site itself changed (a new file), not on every drag."""
-        if self._site_drawn is site:
+        key = site_scene.drawn_key(site)
+        if self._site_drawn == key:
             return
-        self._site_drawn = site
+        self._site_drawn = key
         sc = self.server.scene
         with contextlib.suppress(KeyError):
             sc.remove_by_name("/ground")
         surface = site_scene.terrain_surface(site, xy_min, xy_max)
-        sc.add_mesh_simple(
-            "/site/terrain",
-            surface.vertices,
-            surface.faces,
-            color=(150, 190, 140),
-            opacity=0.9,
-            flat_shading=False,
-        )
+        for i, (faces, colour) in enumerate(site_scene.height_bands(surface)):
+            sc.add_mesh_simple(
+                f"/site/terrain/band{i}",
+                surface.vertices,
+                faces,
+                color=colour,
+                opacity=0.9,
+                flat_shading=False,
+            )
         segments, colours = site_scene.zone_outlines(site)
         if len(segments):
             sc.add_line_segments("/site/zones", segments.astype(np.float32), colours, thickness=2.0)

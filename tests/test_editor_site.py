@@ -72,6 +72,8 @@ def test_scene_pieces(design):
     roof = segments[(colours[:, 0] == site_scene.ZONE_RGB["building"]).all(axis=1)][:, 0]
     ground = site.terrain.elevation_m(roof[:, 0], roof[:, 1])
     assert np.allclose(roof[:, 2] - ground, hall.height_m + site_scene.LIFT_M)  # at its roof
+    bands = site_scene.height_bands(surface)
+    assert sum(len(f) for f, _ in bands) == len(surface.faces) and len(bands) > 1
     columns = site_scene.column_segments(report)
     assert columns.shape == (67, 2, 3)
     assert np.allclose(columns[:, 1, 2] - columns[:, 0, 2], [c.height_m for c in report.columns])
@@ -87,7 +89,11 @@ def app(design, tmp_path):
 
 
 def test_the_app_draws_the_site_and_shows_a_failing_clearance(app):
-    assert app._site_drawn is app.state.guideway.site and app.site_plot is not None
+    drawn = app._site_drawn
+    assert drawn == site_scene.drawn_key(app.state.guideway.site) and app.site_plot is not None
+    app.state.move_point(1, (452.0, -40.0, 8.0))  # a drag rebuilds the site, not the terrain
+    app.redraw()
+    assert app._site_drawn == drawn
     app.state.move_point(0, (0.0, 0.0, 5.0))
     app.redraw()
     buttons = [b for b in app._check_buttons if b.label.startswith("Show ground_clearance")]

@@ -158,20 +158,24 @@ def _terrain(
 
         if table.has("surface"):
             raise table.error("surface", "names a LandXML surface; the terrain is a GeoTIFF")
-        try:
-            raster = cached(path, ("raster",), lambda: read_geotiff(path, table.path("terrain")))
-        except InputError as exc:
-            raise exc.located(table.source) from None
-        t = _transformer(table, raster.crs_wkt, crs, f"GeoTIFF {path.name}", origin_m)
-        return GridTerrain(
-            raster.z_m,
-            raster.e0_m,
-            raster.n0_m,
-            raster.dx_m,
-            raster.dy_m,
-            to_site if t is None else _then(to_site, t),
-            f"GeoTIFF {path.name}",
-        )
+
+        def grid() -> GridTerrain:
+            try:
+                raster = read_geotiff(path, table.path("terrain"))
+            except InputError as exc:
+                raise exc.located(table.source) from None
+            t = _transformer(table, raster.crs_wkt, crs, f"GeoTIFF {path.name}", origin_m)
+            return GridTerrain(
+                raster.z_m,
+                raster.e0_m,
+                raster.n0_m,
+                raster.dx_m,
+                raster.dy_m,
+                to_site if t is None else _then(to_site, t),
+                f"GeoTIFF {path.name}",
+            )
+
+        return cached(path, ("raster", origin_m, crs), grid)
     if suffix == ".xml":
         from atn_viz.io.landxml import read_surface
 

@@ -54,6 +54,34 @@ def terrain_surface(site: Site, xy_min: Array, xy_max: Array, n: int = 160) -> S
     return Surface(vertices.astype(np.float32), faces.astype(np.uint32))
 
 
+#: the terrain's colours from low to high ground (RGB), one mesh per band
+BAND_RGB = ((205, 225, 190), (175, 205, 160), (145, 185, 130), (115, 165, 105), (90, 140, 85))
+
+
+def height_bands(surface: Surface) -> list[tuple[NDArray[np.uint32], tuple[int, int, int]]]:
+    """The surface's faces split into equal bands of their mean height, each with its
+    colour (viser's simple meshes have one colour each)."""
+    if len(surface.faces) == 0:
+        return []
+    z = surface.vertices[surface.faces, 2].mean(axis=1)
+    lo, hi = float(z.min()), float(z.max())
+    n = len(BAND_RGB)
+    band = np.minimum(((z - lo) / max(hi - lo, 1e-9) * n).astype(int), n - 1)
+    return [(surface.faces[band == i], BAND_RGB[i]) for i in range(n) if np.any(band == i)]
+
+
+def drawn_key(site: Site) -> tuple[object, ...]:
+    """What the drawn terrain and zones depend on: the same objects while their files are
+    unchanged (they are read once), a level terrain by its elevation."""
+    from atn_viz.site.terrain import ConstantTerrain
+
+    terrain = site.terrain
+    return (
+        ("level", terrain.z_m) if isinstance(terrain, ConstantTerrain) else id(terrain),
+        tuple(id(z) for z in site.zones),
+    )
+
+
 def zone_outlines(site: Site, step_m: float = 2.0) -> tuple[Array, NDArray[np.uint8]]:
     """Every zone's rings as line segments draped on the terrain (shape (k, 2, 3)) and their
     colours (shape (k, 2, 3)); a building's ring stands at its height."""
