@@ -613,3 +613,14 @@ def test_hostile_sites_are_input_errors_or_checks(tmp_path_factory, site, column
         check_site(g, s, step_m=1.0)
     except InputError as exc:
         assert "\n" not in str(exc) and exc.source in ("g.toml", str(tmp / "z.geojson"))
+
+
+def test_interchange_says_what_of_the_site_it_cannot_write(tmp_path):
+    from atn_viz.io.interchange import convert
+
+    ifc = convert(DEMO_SITE, tmp_path / "g.ifc")
+    xml = convert(DEMO_SITE, tmp_path / "g.xml")
+    assert any("terrain and zones are not written" in n for n in ifc)
+    assert any("the site ([site], [columns]) is not written" in n for n in xml)
+    plain = convert(DEMO_SITE.parent / "demo_loop.toml", tmp_path / "h.xml")
+    assert not any("site" in n for n in plain)

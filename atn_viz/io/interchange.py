@@ -46,11 +46,13 @@ def write_guideway(
     if suffix == ".ifc":
         from atn_viz.io.ifc import write_ifc
 
-        return write_ifc(guideway, out)
+        site = ["the site's terrain and zones are not written (its columns, beam and CRS are)"]
+        return [*write_ifc(guideway, out), *(site if guideway.site is not None else [])]
     if suffix == ".xml":
         from atn_viz.io.landxml import write_landxml
 
-        return write_landxml(guideway, out)
+        site = ["LandXML keeps the alignment only: the site ([site], [columns]) is not written"]
+        return [*write_landxml(guideway, out), *(site if guideway.site is not None else [])]
     from atn_viz.io.alignment import alignment_of
     from atn_viz.io.output import write_text_atomically
     from atn_viz.io.toml_writer import dumps
