@@ -158,3 +158,12 @@ def test_odd_inputs_and_outputs_are_one_line_at_once(capsys, tmp_path, argv):
     assert time.perf_counter() - t0 < 5.0
     lines = err.strip().splitlines()
     assert code == 2 and len(lines) == 1 and lines[0].startswith("atn-viz: error: "), err
+
+
+def test_demo_with_its_site(capsys, tmp_path):
+    """``demo --site``: the demo loop's run as always, plus its site's checks and the sheet;
+    the default demo is left as it was (no site, no sheet)."""
+    code, out, _ = run(capsys, "demo", "--no-editor", "--site", "--out", str(tmp_path))
+    assert code == 0 and "ground_clearance" in out and "crosses road 'Ring Road'" in out
+    assert (tmp_path / "demo_site_profile.png").read_bytes()[:4] == b"\x89PNG"
+    assert (tmp_path / "demo_controlled.rrd").is_file()

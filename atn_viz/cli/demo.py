@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
+from typing import Any
 
 from atn_viz.cli.common import (
     EXIT_CHECK_FAILED,
@@ -30,6 +31,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out/)")
     p.add_argument("--no-editor", action="store_true", help="stop after writing the files")
     p.add_argument("--port", type=int, default=8080, help="the editor's port (default 8080)")
+    p.add_argument(
+        "--site",
+        action="store_true",
+        help="the demo loop on its shipped site (guideways/demo_site.toml, docs/site.md): "
+        "its site's checks, and the profile sheet out/demo_site_profile.png",
+    )
     engine_option(p)
 
 
@@ -52,6 +59,8 @@ def run(args: argparse.Namespace) -> int:
     guideway = load(default_guideway())
     report = validate(guideway)
     print(format_report(report, guideway))
+    if args.site:  # the same loop on its site (docs/site.md)
+        report.checks += _site(args.out).checks
     mesh = args.out / "demo_loop.glb"
     table = args.out / "demo_loop_stations.csv"
     faces = write(mesh, lambda p: export_mesh(guideway, p), [], "--out")
@@ -83,3 +92,24 @@ def run(args: argparse.Namespace) -> int:
         print("\nstarting the editor on the demo loop (--no-editor to skip)", flush=True)
         editor_app().run_editor(None, port=args.port)
     return EXIT_OK
+
+
+def _site(out: Path) -> Any:
+    """Check the demo loop on its shipped site, print the site's summary, write the sheet."""
+    from atn_viz.cli.validate import format_site
+    from atn_viz.resources import guideways_dir
+    from atn_viz.site.checks import check_site, site_of
+    from atn_viz.viz.profile_sheet import profile_sheet
+
+    guideway = load(guideways_dir() / "demo_site.toml")
+    site = site_of(guideway)
+    assert site is not None
+    report = check_site(guideway, site)
+    for c in report.checks:
+        value, limit, at = c.cells()
+        print(f"{c.name:<22}{'pass' if c.passed else 'FAIL':<8}{value:>12}{limit:>12}{at:>12}")
+    print(format_site(guideway, site, report))
+    sheet = out / "demo_site_profile.png"
+    write(sheet, lambda p: profile_sheet(guideway, site, report, p), [], "--out")
+    print(f"wrote {sheet}")
+    return report
