@@ -101,8 +101,9 @@ def profile_sheet(guideway: Guideway, site: Site, report: SiteReport, path: Path
             a, b = _stretch_stations(guideway, a_s, b_s)
             ax.axvspan(a, max(b, a + 0.5), color="r", alpha=0.3, lw=0)
     _station_ticks(ax, station)
+    _curve_band(ax, guideway)
     ax.set_xlim(float(station[0]), float(station[-1]))
-    ax.set_ylim(floor, float(np.max(z)) + 4.0)
+    ax.set_ylim(floor, float(np.max(z)) + 7.0)
     ax.set_xlabel("station [m]")
     ax.set_ylabel("elevation [m]")
     worst = next(c for c in report.checks if c.name == "ground_clearance")
@@ -111,7 +112,7 @@ def profile_sheet(guideway: Guideway, site: Site, report: SiteReport, path: Path
         f"(limit {worst.limit:g} m)",
         fontsize=10,
     )
-    ax.legend(loc="upper left", fontsize=8, ncol=3)
+    ax.legend(loc="upper left", bbox_to_anchor=(0.0, 0.92), fontsize=8, ncol=3)
     ax.grid(alpha=0.3)
     _plan(plan, guideway, site, report, frames.position_m)
     fig.tight_layout()
@@ -126,6 +127,34 @@ def _station_ticks(ax: Any, station: np.ndarray) -> None:
     ticks = np.arange(np.ceil(station[0] / 100.0) * 100.0, station[-1] + 1e-9, 100.0)
     top.set_xticks(ticks)
     top.set_xticklabels([f"{t / 1000:.1f}k" for t in ticks], fontsize=7)
+
+
+def _curve_band(ax: Any, guideway: Guideway) -> None:
+    """The horizontal curves as a band along the top (spirals light, arcs darker), each
+    named by its PI and radius: the alignment's curvature diagram, as profile sheets have."""
+    import math
+
+    from matplotlib.transforms import blended_transform_factory
+
+    band = blended_transform_factory(ax.transData, ax.transAxes)
+    for c in guideway.curves:
+        if not math.isfinite(c.start_station_m) or c.radius_m <= 0:
+            continue
+        a = guideway.start_station_m + c.start_station_m
+        arc0, arc1 = a + c.spiral_m, a + c.spiral_m + c.arc_m
+        b = arc1 + c.spiral_m
+        ax.fill_between([a, b], 0.965, 1.0, transform=band, color="#9ecae1", lw=0)
+        ax.fill_between([arc0, arc1], 0.965, 1.0, transform=band, color="#3182bd", lw=0)
+        ax.text(
+            0.5 * (a + b),
+            0.955,
+            f"PI {c.index}  R {c.radius_m:g}",
+            transform=band,
+            ha="center",
+            va="top",
+            fontsize=6.5,
+            color="#08519c",
+        )
 
 
 def _plan(ax: Any, guideway: Guideway, site: Site, report: SiteReport, xyz: np.ndarray) -> None:
