@@ -670,6 +670,8 @@ def _workspace(folder: Path) -> dict[str, str]:
         "NSW": str(network_sweep),
         "R": str(recording),
         "N": str(NETWORK),
+        "GS": str(GUIDEWAYS / "demo_site.toml"),
+        "SS": str(ROOT / "scenarios" / "demo_site_loads.toml"),
         "D": str(folder / "demo_out"),
     }
 
@@ -950,6 +952,7 @@ COMMAND_OPTIONS: dict[str, tuple[list[str], dict[str, list[Any]]]] = {
             "--seed": ["-1", "0", "9" * 400, "x", "1"],
             "--ride": ["0", "-1", "9" * 40, "1", "x"],
             "--demand": ["{D}", "{G}", "{D}/none.csv"],
+            "--dispatch": ["nearest", "dtp", "x", ""],
             "--json": _FLAG,
             "--engine": _ENGINE,
         },
@@ -966,9 +969,58 @@ COMMAND_OPTIONS: dict[str, tuple[list[str], dict[str, list[Any]]]] = {
         },
     ),
     "convert": (["{G}", "{D}/x.xml"], {"--alignment": _NAME}),
+    "profile": (
+        ["{GS}"],
+        {"--plot": ["{D}/x.png", "{D}/x.jpg", "{D}"], "--json": _FLAG, "--alignment": _NAME},
+    ),
+    "loads": (
+        ["{SS}"],
+        {
+            "--json": _FLAG,
+            "--csv": ["{D}/x.csv", "{D}"],
+            "--solver": ["three_moment", "x", ""],
+            "--engine": _ENGINE,
+        },
+    ),
     "compare": (["{R}", "{R}"], {"--out": ["{D}/x.rrd", "{D}/x.csv"]}),
     "reproduce": (["no-such-study"], {"--json": _FLAG, "--plots": ["{D}/p"]}),
 }
+
+
+#: the commands the options hunt leaves out: the editor serves until stopped, the demo runs
+#: every other command's work (its options have their own tests)
+NOT_HUNTED = {"editor", "demo"}
+#: options hunted elsewhere: the output options against odd targets (OUTPUT_OPTIONS), a
+#: plan's ride (a full simulation), a Dask scheduler (a cluster)
+HUNTED_ELSEWHERE = {
+    ("plan", "--rrd"),
+    ("plan", "--simulate"),
+    ("simulate", "--rrd"),
+    ("operate", "--csv"),
+    ("operate", "--rrd"),
+    ("sweep", "--plot"),
+    ("sweep", "--rrd"),
+    ("sweep", "--scheduler"),
+    ("reproduce", "--rrd-dir"),
+}
+
+
+def test_the_options_hunt_covers_every_command():
+    """A new command gets its hostile options here, or says why not."""
+    from atn_viz.cli import COMMANDS, command_module, parser
+
+    assert set(COMMANDS) - NOT_HUNTED == set(COMMAND_OPTIONS)
+    sub = next(a for a in parser()._actions if a.dest == "command")
+    for name, (_, options) in COMMAND_OPTIONS.items():
+        declared = {
+            o
+            for a in sub.choices[name]._actions  # type: ignore[union-attr]
+            for o in a.option_strings
+            if o not in ("-h", "--help")
+        }
+        elsewhere = {o for c, o in HUNTED_ELSEWHERE if c == name}
+        assert declared - elsewhere == set(options), (name, declared ^ set(options))
+        assert command_module(name).HELP
 
 
 @st.composite
