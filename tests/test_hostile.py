@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -46,6 +47,19 @@ SETTINGS = settings(
     derandomize=not _HUNT,  # in CI the same documents every run: a failure can be rerun
     database=None,
 )
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _compiled_once():
+    """The compiled engines loaded (or, on a fresh machine, compiled) before any timed
+    document: the simulator, the speed planner's kernel and the fleet's motion loop."""
+    from atn_viz.sim.runner import warm_up_compiled
+
+    warm_up_compiled()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        main(["plan", str(GUIDEWAYS / "s_curve.toml"), "--json"])
+        main(["operate", str(NETWORK), "--vehicles", "2", "--duration-s", "120", "--json"])
+
 
 HOSTILE: list[Any] = [
     1e308,
