@@ -161,9 +161,16 @@ def test_odd_inputs_and_outputs_are_one_line_at_once(capsys, tmp_path, argv):
 
 
 def test_demo_with_its_site(capsys, tmp_path):
-    """``demo --site``: the demo loop's run as always, plus its site's checks and the sheet;
-    the default demo is left as it was (no site, no sheet)."""
-    code, out, _ = run(capsys, "demo", "--no-editor", "--site", "--out", str(tmp_path))
+    """``demo``: the demo loop's run as always, plus its site's checks and the sheet
+    (``--no-site`` leaves them out)."""
+    code, out, _ = run(capsys, "demo", "--no-editor", "--out", str(tmp_path))
     assert code == 0 and "ground_clearance" in out and "crosses road 'Ring Road'" in out
     assert (tmp_path / "demo_site_profile.png").read_bytes()[:4] == b"\x89PNG"
     assert (tmp_path / "demo_controlled.rrd").is_file()
+
+
+def test_demo_without_its_site(capsys, tmp_path):
+    """``demo --no-site``: the demo loop alone, no site checks, no sheet."""
+    code, out, _ = run(capsys, "demo", "--no-editor", "--no-site", "--out", str(tmp_path))
+    assert code == 0 and "ground_clearance" not in out
+    assert not (tmp_path / "demo_site_profile.png").exists()

@@ -32,10 +32,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-editor", action="store_true", help="stop after writing the files")
     p.add_argument("--port", type=int, default=8080, help="the editor's port (default 8080)")
     p.add_argument(
-        "--site",
+        "--no-site",
         action="store_true",
-        help="the demo loop on its shipped site (guideways/demo_site.toml, docs/site.md): "
-        "its site's checks, and the profile sheet out/demo_site_profile.png",
+        help="leave out the demo loop's site (guideways/demo_site.toml, docs/site.md): its "
+        "checks and the profile sheet out/demo_site_profile.png",
     )
     engine_option(p)
 
@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
     guideway = load(default_guideway())
     report = validate(guideway)
     print(format_report(report, guideway))
-    if args.site:  # the same loop on its site (docs/site.md)
+    if not args.no_site:  # the same loop on its shipped site (docs/site.md)
         report.checks += _site(args.out).checks
     mesh = args.out / "demo_loop.glb"
     table = args.out / "demo_loop_stations.csv"
