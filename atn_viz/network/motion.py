@@ -315,7 +315,9 @@ def _keeps(
         vl, al = lead_v[k], lead_a[k]
         vl1 = max(vl + al * dt, 0.0)
         g1 = g + 0.5 * (vl + vl1) * dt - dx
-        room = g1 + stop_distance(vl1, al, decel, jerk) - (margin + STOP_GAP_M)
+        # where the leader would stand braking at the service rate at once (as a vehicle
+        # that cannot keep the law does), not eased in: the queue behind it stays comfortable
+        room = g1 + vl1 * vl1 / (2 * decel) - (margin + STOP_GAP_M)
         if stop_distance(v1, a1, decel, jerk) > room + 1e-9:
             return False
         headway = HEADWAY_FACTOR * (v1 * v1 / (2 * de) + margin)
