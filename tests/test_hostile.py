@@ -985,7 +985,12 @@ COMMAND_OPTIONS: dict[str, tuple[list[str], dict[str, list[Any]]]] = {
     "convert": (["{G}", "{D}/x.xml"], {"--alignment": _NAME}),
     "profile": (
         ["{GS}"],
-        {"--plot": ["{D}/x.png", "{D}/x.jpg", "{D}"], "--json": _FLAG, "--alignment": _NAME},
+        {
+            "--plot": ["{D}/x.png", "{D}/x.jpg", "{D}"],
+            "--json": _FLAG,
+            "--alignment": _NAME,
+            "--link": _NAME,
+        },
     ),
     "loads": (
         ["{SS}"],

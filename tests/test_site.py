@@ -443,10 +443,11 @@ def test_the_demo_site_files_are_what_the_script_makes(tmp_path, monkeypatch):
     assert spec and spec.loader
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    monkeypatch.setattr(module, "HERE", tmp_path)
+    (tmp_path / "site").mkdir()  # the network's file is written beside its site folder
+    monkeypatch.setattr(module, "HERE", tmp_path / "site")
     module.main()
     for name in ("demo_terrain.tif", "demo_zones.geojson"):
-        assert (tmp_path / name).read_bytes() == (script.parent / name).read_bytes(), name
+        assert (tmp_path / "site" / name).read_bytes() == (script.parent / name).read_bytes()
 
 
 def test_the_profile_sheet_draws_the_zones(tmp_path):

@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
         out = report.as_dict()
         out["notes"] = list(guideway.notes)
         if site_report is not None:
-            out.update(site_json(guideway, site_report))
+            out.update(site_json(guideway, guideway.site, site_report))
         if is_ifc:
             out["representation_gap"] = (
                 None
@@ -121,42 +121,15 @@ def format_report(report: Any, guideway: Any) -> str:
     return "\n".join(lines)
 
 
-def site_json(guideway: Any, report: Any) -> dict[str, Any]:
+def site_json(guideway: Any, site: Any, report: Any) -> dict[str, Any]:
     """``columns`` and ``crossings`` of a guideway on its site (docs/site.md)."""
-    site = guideway.site
-    return {
-        "columns": [c.as_dict() for c in report.columns],
-        "crossings": [
-            {
-                "zone": site.zones[x.zone].name,
-                "kind": site.zones[x.zone].kind,
-                "from_station_m": float(guideway.station_m([x.first_s_m])[0]),
-                "to_station_m": float(guideway.station_m([x.last_s_m])[0]),
-                "clearance_m": x.clearance_m,
-                "limit_m": site.zones[x.zone].clearance_m,
-            }
-            for x in report.crossings
-        ],
-    }
+    from atn_viz.site import report as site_report  # only for a guideway on a site
+
+    return site_report.site_json(guideway, site, report)
 
 
 def format_site(guideway: Any, site: Any, report: Any) -> str:
     """The site's summary under the checks: terrain, CRS, zones, columns, crossings."""
-    where = f", {site.crs} with local (0, 0) at E {site.origin_m[0]:.1f}, N {site.origin_m[1]:.1f}"
-    lines = [f"site: {site.terrain.label}{where if site.crs else ''}, {len(site.zones)} zone(s)"]
-    cols = report.columns
-    if cols:
-        heights = [c.height_m for c in cols]
-        lines.append(
-            f"columns: {len(cols)} ({site.columns.beam} beam), {min(heights):.2f}–"
-            f"{max(heights):.2f} m tall, the first at station {cols[0].station_m:.2f} m"
-        )
-    for x in report.crossings:
-        zone = site.zones[x.zone]
-        a, b = guideway.station_m([x.first_s_m, x.last_s_m])
-        ok = "≥" if x.clearance_m >= zone.clearance_m else "<"
-        lines.append(
-            f"crosses {zone.kind} {zone.name!r} at stations {a:.1f}–{b:.1f} m: clearance "
-            f"{x.clearance_m:.2f} m {ok} {zone.clearance_m:g} m"
-        )
-    return "\n".join(lines)
+    from atn_viz.site import report as site_report
+
+    return site_report.format_site(guideway, site, report)

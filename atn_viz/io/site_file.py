@@ -6,6 +6,7 @@ Every key is checked; a terrain that misses the route names the first station it
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -44,6 +45,25 @@ def read_site(
     InputError
         One line naming the file and the key.
     """
+    site, rows = read_site_tables(top, base_dir, allowed_files)
+    if rows:
+        stations = _column_stations(rows, guideway)
+        site = replace(site, columns=replace(site.columns, stations_m=stations))
+    return site
+
+
+def read_site_tables(
+    top: Fields, base_dir: Path, allowed_files: frozenset[Path] | None = None
+) -> tuple[Site, list[Fields]]:
+    """``[site]`` and ``[columns]`` of a guideway or a network document, and its
+    ``[[column]]`` rows left to the caller to read (a guideway gives them by station, a
+    network by link and position, docs/site.md).
+
+    Raises
+    ------
+    InputError
+        One line naming the file and the key.
+    """
     table = top.take_table("site")
     columns_table = top.take_table("columns")
     column_rows = top.take_tables("column")
@@ -65,9 +85,9 @@ def read_site(
     ground_clearance = table.take_float("ground_clearance_m", 2.5, nonnegative=True, maximum=1000.0)
     cabin = _cabin(table.take_table("cabin"))
     table.done()
-    spec = _columns(columns_table, column_rows, guideway)
+    spec = _columns(columns_table)
     site = Site(terrain, tuple(zones), crs, origin_m, cabin, ground_clearance, spec, tuple(files))
-    return site
+    return site, column_rows
 
 
 def _file(f: Fields, key: str, base_dir: Path, allowed_files: frozenset[Path] | None) -> Path:
@@ -222,7 +242,7 @@ def _cabin(table: Fields | None) -> Cabin:
         raise exc.located(table.source, table.prefix) from None
 
 
-def _columns(table: Fields | None, rows: list[Fields], guideway: Guideway) -> ColumnSpec:
+def _columns(table: Fields | None) -> ColumnSpec:
     d = ColumnSpec()
     values: dict[str, Any] = {}
     if table is not None:
@@ -234,23 +254,26 @@ def _columns(table: Fields | None, rows: list[Fields], guideway: Guideway) -> Co
         )
         values["beam"] = table.take_str("beam", d.beam, BEAM_KINDS)
         table.done()
-    if rows:
-        lo = guideway.start_station_m
-        hi = float(guideway.station_m(np.array([guideway.length_m]))[0])
-        stations: list[float] = []
-        for row in rows:
-            st = row.take_float("station_m", minimum=lo - 1e-6, maximum=hi + 1e-6)
-            row.done()
-            if stations and st <= stations[-1]:
-                raise row.error(
-                    "station_m", f"must come after the previous column ({stations[-1]:g} m)"
-                )
-            stations.append(st)
-        values["stations_m"] = tuple(stations)
     try:
         return ColumnSpec(**values)
     except InputError as exc:
         raise exc.located(table.source if table else None, "columns") from None
+
+
+def _column_stations(rows: list[Fields], guideway: Guideway) -> tuple[float, ...]:
+    """``[[column]] station_m`` of a guideway, as it counts stations, ascending."""
+    lo = guideway.start_station_m
+    hi = float(guideway.station_m(np.array([guideway.length_m]))[0])
+    stations: list[float] = []
+    for row in rows:
+        st = row.take_float("station_m", minimum=lo - 1e-6, maximum=hi + 1e-6)
+        row.done()
+        if stations and st <= stations[-1]:
+            raise row.error(
+                "station_m", f"must come after the previous column ({stations[-1]:g} m)"
+            )
+        stations.append(st)
+    return tuple(stations)
 
 
 #: terrains and zones read, by file (resolved path, modification time, size) and what

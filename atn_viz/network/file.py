@@ -1,4 +1,5 @@
-"""Reading network files (docs/network.md): ``[[link]]``, ``[[node]]``, ``[[station]]``.
+"""Reading network files (docs/network.md): ``[[link]]``, ``[[node]]``, ``[[station]]``, and
+the site under them (``[site]``, ``[columns]``, ``[[column]]``: docs/site.md, "Networks").
 
 Every error is one line naming the file and the row (``link[2].to_s_m``, ``node[0].out``,
 ``station[3].link``); joins that leave a gap, kink or curvature jump beyond
@@ -89,7 +90,11 @@ def network_from_dict(data: dict[str, Any], source: str, base: Path) -> Network:
         if st.name in stations:
             raise f.error("name", f"two stations are named {st.name!r}")
         stations[st.name] = st
-    top.done()
+    from atn_viz.io.site_file import has_site
+
+    site_keys = has_site(top)
+    if not site_keys:
+        top.done()
     net = Network(name, links, nodes, stations, criteria, source)
     for i, node in enumerate(nodes.values()):
         _check_join(net, node, source, f"node[{i}]")
@@ -102,6 +107,11 @@ def network_from_dict(data: dict[str, Any], source: str, base: Path) -> Network:
                 source,
                 f"station[{i}].offline",
             )
+    if site_keys:  # the site needs the links: read after them (docs/site.md, "Networks")
+        from atn_viz.network.site import read_network_site
+
+        net.site = read_network_site(top, net, base)
+        top.done()
     return net
 
 

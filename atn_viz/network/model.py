@@ -80,6 +80,9 @@ class Network:
     source: str = ""
     #: the planned profiles fleet runs have made on it, by route, ends and limits
     plans: dict[Any, Any] = field(default_factory=dict, repr=False, compare=False)
+    #: where it stands (``[site]``, ``[columns]``, ``[[column]]``: an
+    #: :class:`atn_viz.network.site.NetworkSite`, docs/site.md); ``None`` in empty space
+    site: object | None = field(default=None, repr=False, compare=False)
 
     # -- the graph ------------------------------------------------------------------------
     def start_node(self, link: str) -> Node | None:

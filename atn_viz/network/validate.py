@@ -1,10 +1,11 @@
 """``atn-viz validate NETWORK`` (docs/network.md): every link's own checks, continuity at every
-node, beam clearance after diverges and before merges, reachability, no dead ends."""
+node, beam clearance after diverges and before merges, reachability, no dead ends; on a site,
+every link's site checks (docs/site.md, "Networks")."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -12,6 +13,9 @@ from atn_viz import tolerances as tol
 from atn_viz.geometry.validation import Check, Report, validate
 from atn_viz.network.file import join_errors
 from atn_viz.network.model import Network
+
+if TYPE_CHECKING:
+    from atn_viz.network.site import NetworkSiteReport
 
 #: the beams' separation is sampled every this along the branch
 CLEARANCE_STEP_M = 0.25
@@ -36,14 +40,20 @@ class NetworkReport:
     checks: list[Check]
     guideways: dict[str, Report]
     clearances: list[Clearance] = field(default_factory=list)
+    #: every link's site checks, when the network has a ``[site]``
+    site: NetworkSiteReport | None = None
 
     @property
     def passed(self) -> bool:
-        return all(c.passed for c in self.checks) and all(r.passed for r in self.guideways.values())
+        return (
+            all(c.passed for c in self.checks)
+            and all(r.passed for r in self.guideways.values())
+            and (self.site is None or self.site.passed)
+        )
 
     def as_dict(self) -> dict[str, Any]:
         net = self.network
-        return {
+        out = {
             "network": net.name,
             "links": len(net.links),
             "nodes": len(net.nodes),
@@ -54,6 +64,13 @@ class NetworkReport:
             "clearance": [c.as_dict() for c in self.clearances],
             "guideways": {name: r.as_dict() for name, r in self.guideways.items()},
         }
+        if self.site is not None:
+            from atn_viz.network.site import network_site_json
+
+            extra = network_site_json(self.site)
+            out["checks"] += extra.pop("checks")
+            out.update(extra)
+        return out
 
 
 def validate_network(net: Network) -> NetworkReport:
@@ -84,7 +101,12 @@ def validate_network(net: Network) -> NetworkReport:
         key = f"{g.name} ({g.source})" if g.source else g.name
         if key not in guideways:
             guideways[key] = validate(g)
-    return NetworkReport(net, checks, guideways, clearances)
+    site = None
+    if net.site is not None:
+        from atn_viz.network.site import check_network_site
+
+        site = check_network_site(net)
+    return NetworkReport(net, checks, guideways, clearances, site)
 
 
 def _join_checks(net: Network) -> list[Check]:
@@ -194,6 +216,14 @@ def format_network_report(report: NetworkReport) -> str:
         lines.append(
             f"{c.name:<20}{'pass' if c.passed else 'FAIL':<8}{value:>12}{limit:>10}  {c.message}"
         )
+    if report.site is not None:
+        from atn_viz.network.site import check_rows
+
+        for name, passed, c, message in check_rows(report.site):
+            value, limit, _ = c.cells()
+            lines.append(
+                f"{name:<20}{'pass' if passed else 'FAIL':<8}{value:>12}{limit:>10}  {message}"
+            )
     for cl in report.clearances:
         where = "never" if cl.clear_m is None else f"after {cl.clear_m:.2f} m"
         lines.append(f"  clearance at {cl.node}: {cl.link} is clear of {cl.other} {where}")
@@ -204,5 +234,9 @@ def format_network_report(report: NetworkReport) -> str:
             + ("passed" if not failed else f"FAILED ({', '.join(failed)})")
             + f" ({len(r.checks)} checks)"
         )
+    if report.site is not None:
+        from atn_viz.network.site import format_network_site
+
+        lines.append(format_network_site(report.site))
     lines.append("passed" if report.passed else "FAILED")
     return "\n".join(lines)
