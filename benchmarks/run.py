@@ -66,6 +66,7 @@ BUDGETS: dict[str, Budget] = {
     "validate_site_cli": Budget(1.0, True),
     "loads_site_demo": Budget(6.0, False),
     "editor_pi_move_site": Budget(0.1, True, target=0.05),
+    "validate_network_site_cli": Budget(2.5, True),
 }
 
 
@@ -776,6 +777,15 @@ def validate_site_cli(repeats: int) -> Result:
     value = median_time(_cli("validate", str(GUIDEWAYS / "demo_site.toml")), repeats)
     base = median_time(_cli("validate", str(GUIDEWAYS / "demo_loop.toml")), repeats)
     return result(value, "s", base, "baseline: the same loop without its site")
+
+
+@benchmark("validate_network_site_cli")
+def validate_network_site_cli(repeats: int) -> Result:
+    """``atn-viz validate`` on the demo network over its site (15 links, 6.6 km, 225
+    columns, the six site checks per link), whole process."""
+    value = median_time(_cli("validate", str(GUIDEWAYS / "network_demo_site.toml")), repeats)
+    base = median_time(_cli("validate", str(GUIDEWAYS / "network_demo.toml")), repeats)
+    return result(value, "s", base, "baseline: the same network without its site")
 
 
 @benchmark("loads_site_demo")
