@@ -171,6 +171,23 @@ def test_columns_of_two_links_on_one_footprint_are_one():
     assert sum(1 for c in rep.columns if set(c.links) == {"a", "b"}) == 2  # start and 10 m
 
 
+def test_a_link_shorter_than_the_shortest_span_fails_span():
+    """A link between two nodes has its end columns whatever its length: one too short for
+    min_span_m is a failing span, not a placement that cannot be made."""
+    doc = network()
+    doc["link"].insert(1, {"name": "short", "layout": layout(100.0, 6.0)})
+    doc["link"][2]["layout"]["start"]["position_m"][0] = 106.0
+    doc["node"] = [
+        {"name": "j1", "kind": "join", "in": ["a"], "out": ["short"]},
+        {"name": "j2", "kind": "join", "in": ["short"], "out": ["b"]},
+    ]
+    rep = check_network_site(load(doc))
+    assert [c.s_m for c in rep.links["short"].report.columns] == pytest.approx([0.0, 6.0])
+    span = next(c for c in rep.links["short"].report.checks if c.name == "span")
+    assert not span.passed and span.value == pytest.approx(6.0) and span.limit == 30.0
+    assert next(c for c in rep.links["a"].report.checks if c.name == "span").passed
+
+
 # -- the shipped network on its site -------------------------------------------------------
 
 

@@ -227,8 +227,11 @@ def check_network_site(
         link = net.links[name]
         g = link_guideway(link, net.source)
         site = ns.site
-        if ns.positions_m is not None:
-            x = _with_ends(ns.positions_m[name], link.length_m)
+        given = ns.positions_m
+        if given is None and link.length_m < site.columns.min_span_m:
+            given = {name: ()}  # its end columns only: a span the check finds too short
+        if given is not None:
+            x = _with_ends(given[name], link.length_m)
             stations = tuple(float(v) for v in g.station_m(x))
             site = replace(site, columns=replace(site.columns, stations_m=stations))
         try:
