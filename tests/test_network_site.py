@@ -353,3 +353,21 @@ def test_the_fleet_reads_a_network_on_its_site():
     assert with_site.stations == without.stations
     g = load_guideway(ROOT / "guideways" / "network_demo_loop.toml")
     assert with_site.links["loop_1"].guideway.length_m == pytest.approx(g.length_m)
+
+
+def test_a_network_without_a_site_imports_none_of_the_site():
+    """validate NETWORK imports the site's code (and shapely, rasterio) only for a site."""
+    import subprocess
+    import sys
+
+    probe = (
+        "import sys; from atn_viz.cli import main; main(['validate', sys.argv[1], '--json']); "
+        "names = ('shapely', 'rasterio', 'pyproj', 'atn_viz.network.site', 'atn_viz.site.checks'); "
+        "print([m for m in names if m in sys.modules], file=sys.stderr)"
+    )
+    for path, expected in ((NETWORK, "[]"), (NETWORK_SITE, "'shapely'")):
+        done = subprocess.run(
+            [sys.executable, "-c", probe, str(path)], capture_output=True, text=True, check=True
+        )
+        assert expected in done.stderr.strip().splitlines()[-1], done.stderr
+    assert "pyproj" not in done.stderr  # the site's CRS is the raster's: no transformation
