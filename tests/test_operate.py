@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -544,3 +545,98 @@ def test_dispatch_policies_are_chosen_by_name(net, capsys):
         waits[name] = out["wait_time_mean_s"]
     # the proactive policy keeps vehicles where the requests come from
     assert waits["dtp"] < waits["nearest"]
+
+
+def test_a_follower_answers_its_leader_braking_within_the_jerk_limit():
+    """A vehicle following at line speed as close as the comfortable law lets it answers
+    its leader's jerk-limited service stop within the service rate and the jerk limit
+    until it is nearly at rest (the following gap is made good jerk-limited, not by a
+    jolt: before, 1.08 m/s³), and keeps the brick-wall gap. (Its last step into rest is
+    not held to the jerk limit: docs/network.md.)"""
+    from atn_viz.network import motion
+
+    op = Operation()
+    dt, j, d, de = DT_S, op.jerk_mps3, op.decel_mps2, op.emergency_decel_mps2
+    m = op.headway_margin_m
+    v_line = op.line_speed_mps
+    lo, hi = 0.0, 200.0  # the closest gap the law keeps cruising behind a cruising leader
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        ok = motion._keeps(
+            0.0,
+            v_line,
+            dt,
+            d,
+            j,
+            de,
+            m,
+            math.inf,
+            np.array([mid]),
+            np.array([v_line]),
+            np.array([0.0]),
+            True,
+        )
+        lo, hi = (lo, mid) if ok else (mid, hi)
+    gap = hi
+    lv, la, fv, fa = v_line, 0.0, v_line, 0.0
+    jerks, ratios = [], []
+    for step in range(800):
+        if step >= 20:  # the leader: cruising 5 s, then a jerk-limited service stop
+            la = max(la - j * dt, -d) if lv > la * la / (2 * j) else min(la + j * dt, 0.0)
+        want = (v_line - fv) / dt
+        a = motion.comfortable_accel(
+            want,
+            fa,
+            fv,
+            dt,
+            op.accel_mps2,
+            d,
+            j,
+            de,
+            m,
+            math.inf,
+            np.array([gap, math.inf]),
+            np.array([lv, 0.0]),
+            np.array([la, 0.0]),
+        )
+        a = max(min(a, motion.safe_accel(fv, gap, dt, de, m + de * dt * dt / 8)), -de)
+        lv1, fv1 = max(lv + la * dt, 0.0), max(fv + a * dt, 0.0)
+        gap += 0.5 * (lv + lv1) * dt - 0.5 * (fv + fv1) * dt
+        if fv1 > 0.5:
+            jerks.append((a - fa) / dt)
+        ratios.append(gap / (fv1**2 / (2 * de) + m))
+        lv, fv, fa = lv1, fv1, a
+        if lv == 0.0 and fv == 0.0:
+            break
+    assert lv == 0.0 and fv == 0.0
+    assert max(abs(x) for x in jerks) <= j + 1e-9
+    assert min(ratios) >= 1.0
+
+
+def test_a_working_vehicle_queues_on_the_siding_and_a_free_one_takes_only_a_berth(net):
+    """A siding takes its berths and a queue behind them back to QUEUE_CLEAR_M from its
+    start for vehicles that work (before, two more: a carrying vehicle waved off by six
+    working ones rode a whole lap); a free vehicle enters only while a berth is free."""
+    from atn_viz.network.fleet import Fleet, Vehicle
+    from atn_viz.network.stations import QUEUE_CLEAR_M, room_at, siding_room
+
+    fleet = Fleet(net, Operation.of(net, 10, 60.0))
+    st = next(iter(fleet.stations.values()))
+    siding = fleet.index[st.link]
+    before = next(i for i, s in enumerate(fleet.succ) if siding in s)
+    berths = fleet.berths_m(st)
+    queue = siding_room(fleet, st) - len(berths)
+    assert queue == int((berths[-1] - QUEUE_CLEAR_M) // fleet.op.berth_spacing_m) > 2
+    on_link = [[] for _ in fleet.names]
+
+    def holding(k):  # k vehicles working on the siding
+        vs = [Vehicle([siding], berths[-1] - 5.5 * n, trip=n, idle=False) for n in range(k)]
+        on_link[siding][:] = list(range(k))
+        return vs
+
+    me = Vehicle([before, siding], fleet.length[before] - 100.0, trip=99, idle=False)
+    free = Vehicle([before, siding], fleet.length[before] - 100.0)
+    assert room_at(fleet, holding(6), me, on_link) == (True, None)
+    assert room_at(fleet, holding(siding_room(fleet, st)), me, on_link) == (False, None)
+    assert room_at(fleet, holding(len(berths) - 1), free, on_link) == (True, None)
+    assert room_at(fleet, holding(len(berths)), free, on_link) == (False, None)

@@ -10,7 +10,7 @@ the passenger over (the other becomes free again). They differ in the empty vehi
 
 - ``nearest`` is reactive: a vehicle that sets down parks at that berth; it moves only when
   called, when a working vehicle needs its berth, or (not at a berth) to the station with
-  the most free berths.
+  a free berth it reaches soonest.
 - ``dtp`` adds a proactive redistribution, the *dynamic transportation problem* of the PRT
   literature (Lees-Miller & Wilson, "Proactive empty vehicle redistribution for personal
   rapid transit and taxis", Transportation Planning and Technology 35(1), 2012; after
@@ -95,9 +95,9 @@ class Nearest:
         self.revisit(state, t, newly, free)
         self.match(state, t, free)
         self._free = set(state.free(t))
-        for me in vs:  # an idle vehicle not at a berth goes to the emptiest station
+        for me in vs:  # an idle vehicle not at a berth goes to park
             if parked(me) and not in_platform(fleet, me) and me.dwell_until <= t:
-                send(fleet, me, emptiest(fleet, vs))
+                send(fleet, me, nearest_berth(fleet, vs, me, t))
 
     def match(self, state: State, t: float, free: set[int]) -> None:
         """The waiting passengers no vehicle serves yet (each station's in the order they
@@ -146,7 +146,7 @@ class Nearest:
         """A parked vehicle that must leave its berth (a working one needs it)."""
         others = [n for n in state.fleet.stations if n != me.station]
         if others:
-            send(state.fleet, me, emptiest(state.fleet, state.vs, others))
+            send(state.fleet, me, nearest_berth(state.fleet, state.vs, me, 0.0, others))
 
 
 class TransportationProblem(Nearest):
@@ -212,14 +212,30 @@ class TransportationProblem(Nearest):
                 send(fleet, me, name)
 
 
-def emptiest(fleet: Fleet, vs: list[Vehicle], among: list[str] | None = None) -> str:
-    """The station (of ``among``) with the most berths no vehicle holds or is bound for."""
+def free_berths(fleet: Fleet, vs: list[Vehicle]) -> dict[str, int]:
+    """Each station's berths that no vehicle holds or is bound for."""
     held = {name: 0 for name in fleet.stations}
     for v in vs:
         if v.station is not None:
             held[v.station] += 1
+    return {name: len(fleet.berths_m(st)) - held[name] for name, st in fleet.stations.items()}
+
+
+def nearest_berth(
+    fleet: Fleet, vs: list[Vehicle], me: Vehicle, t: float, among: list[str] | None = None
+) -> str:
+    """Where a free vehicle goes to park: the station (of ``among``) with a free berth it
+    would reach soonest (:func:`free_berths`; the one with the most when none has one). Before,
+    the one with the most free berths, wherever it was: a vehicle pushed off a berth rode
+    past the next station with room to one a lap away."""
     names = among or list(fleet.stations)
-    return max(names, key=lambda n: len(fleet.berths_m(fleet.stations[n])) - held[n])
+    room = free_berths(fleet, vs)
+    if not any(room[n] > 0 for n in names):
+        return max(names, key=lambda n: room[n])
+    return min(
+        (n for n in names if room[n] > 0),
+        key=lambda n: fleet.arrival_s(me, fleet.station_names.index(n), t),
+    )
 
 
 #: the dispatch policies by name (``operate --dispatch NAME``)

@@ -274,4 +274,5 @@ def keeps_headway(fleet: Fleet, me: Vehicle, leader: Vehicle, gap: float) -> boo
         np.array([leader.v]),
         # a leader standing ready to leave is about to speed up
         np.array([leader.a if leader.v > 0.0 else op.accel_mps2]),
+        True,
     )

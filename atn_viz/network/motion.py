@@ -298,10 +298,12 @@ def _keeps(
     gaps: Array,
     lead_v: Array,
     lead_a: Array,
+    headway: bool,
 ) -> bool:
     """Whether acceleration ``a1`` over the step keeps the comfortable law (module
     docstring) to its stop ``stop_m`` ahead and to each leader (``gaps``, with their speeds
-    and accelerations; ``inf`` gaps are none)."""
+    and accelerations; ``inf`` gaps are none); ``headway=False`` leaves out the following
+    gap (:data:`HEADWAY_FACTOR`), which is spacing, not safety."""
     v1 = max(v + a1 * dt, 0.0)
     dx = 0.5 * (v + v1) * dt
     if math.isfinite(stop_m) and stop_distance(v1, a1, decel, jerk) > stop_m - dx + 1e-9:
@@ -320,10 +322,12 @@ def _keeps(
         room = g1 + vl1 * vl1 / (2 * decel) - (margin + STOP_GAP_M)
         if stop_distance(v1, a1, decel, jerk) > room + 1e-9:
             return False
-        headway = HEADWAY_FACTOR * (v1 * v1 / (2 * de) + margin)
+        if not headway:
+            continue
+        keep = HEADWAY_FACTOR * (v1 * v1 / (2 * de) + margin)
         # relative to a leader speeding up, braking at the service rate closes faster
         closing = closing_distance(v1 - vl1, a1 - al, decel + max(al, 0.0), jerk)
-        if g1 - closing < headway - SLACK_M:
+        if g1 - closing < keep - SLACK_M:
             if v1 > 0.0:
                 return False
     return True
@@ -345,21 +349,33 @@ def comfortable_accel(
     lead_a: Array,
 ) -> float:
     """The largest acceleration up to ``want`` within the jerk, acceleration and service
-    braking limits that keeps the comfortable law (:func:`_keeps`); where none does, the
-    largest that does with the jerk limit set aside, else ``−decel``."""
+    braking limits that keeps the comfortable law (:func:`_keeps`). Where none does: the
+    hardest braking the jerk limit allows, if that keeps the law but for the following gap
+    (a leader that slows pulls the gap in by one step's reaction before the follower can
+    answer: the gap is made good jerk-limited, never by a jolt); else the largest that keeps
+    it with the jerk limit set aside, else ``−decel``."""
     lo = max(a_prev - jerk * dt, -decel)
     hi = min(want, a_prev + jerk * dt, accel)
     if hi < lo:  # the plan asks for less than the jerk limit allows: ease down to it
         hi = lo
-    if _keeps(hi, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a):
+    if _keeps(hi, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a, True):
         return hi
-    if not _keeps(lo, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a):
-        if not _keeps(-decel, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a):
+    if not _keeps(lo, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a, True):
+        if _keeps(lo, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a, False):
+            return lo
+        if not _keeps(-decel, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a, False):
             return -decel
         hi, lo = lo, -decel
+        for _ in range(BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            if _keeps(mid, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a, False):
+                lo = mid
+            else:
+                hi = mid
+        return lo
     for _ in range(BISECTIONS):
         mid = 0.5 * (lo + hi)
-        if _keeps(mid, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a):
+        if _keeps(mid, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a, True):
             lo = mid
         else:
             hi = mid

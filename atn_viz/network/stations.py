@@ -7,12 +7,15 @@ from __future__ import annotations
 import math
 
 from atn_viz.network.fleet import Fleet, Trip, Vehicle, distance_to
+from atn_viz.network.model import Station
 from atn_viz.network.motion import stop_distance
 
 #: a vehicle decides whether to enter its station's siding this far before the diverge, m
 WAVE_OFF_DECIDE_M = 120.0
-#: vehicles a siding takes beyond its berths (queued behind the platform)
-SIDING_QUEUE = 2
+#: a siding's queue behind its platform reaches back no nearer its start than this, m (a
+#: vehicle standing nearer the diverge would stand beside the main line: the demo's beams
+#: are 2.5 m apart 33–34 m after each diverge)
+QUEUE_CLEAR_M = 40.0
 #: how near a berth's mark a standing vehicle is at that berth, m
 AT_BERTH_M = 1e-6
 
@@ -163,15 +166,26 @@ def blocking(fleet: Fleet, vs: list[Vehicle], on_link: list[list[int]]) -> list[
     return out
 
 
+def siding_room(fleet: Fleet, st: Station) -> int:
+    """How many vehicles working at a station its siding takes: its berths and the queue
+    behind them, one berth spacing apart, back to :data:`QUEUE_CLEAR_M` from its start."""
+    berths = fleet.berths_m(st)
+    queue = int((berths[-1] - QUEUE_CLEAR_M) // fleet.op.berth_spacing_m)
+    return len(berths) + max(queue, 0)
+
+
 def room_at(
     fleet: Fleet, vs: list[Vehicle], me: Vehicle, on_link: list[list[int]]
 ) -> tuple[bool, Vehicle | None]:
-    """Before the diverge into its station's siding: whether the vehicle should enter (its
-    berths and :data:`SIDING_QUEUE` more, counting those already committed), and, where it
-    is full, a parked vehicle there that can leave to make room for one that is working."""
+    """Before the diverge into its station's siding: whether the vehicle should enter, and,
+    where it is full, a parked vehicle there that can leave to make room for one that is
+    working. A working vehicle (carrying, or sent for a passenger) enters while the siding
+    holds fewer than :func:`siding_room` (counting those already committed); a free one
+    only while there is a berth for it (the queue is kept for the working ones: one waved
+    off rides a whole lap)."""
     siding = me.route[1]
     st = fleet.station_of_link[siding]
-    room = len(fleet.berths_m(st)) + SIDING_QUEUE
+    room = siding_room(fleet, st) if me.trip is not None else len(fleet.berths_m(st))
     taken = [v for v in vs if v is not me and (v.route[0] == siding or v.committed == siding)]
     if len(taken) < room:
         return True, None
