@@ -43,6 +43,8 @@ class Vehicle:
         Which equations of motion integrate the plant.
     arm_friction : tuple of 6 floats or None
         Makkar coefficients ``γ1..γ6``; ``None`` turns friction off.
+    suspension : Suspension or None
+        The passive joints between bogie and cabin; ``None``: the rigid model.
     """
 
     bogie_mass_kg: float = 1400.0
@@ -55,6 +57,7 @@ class Vehicle:
     gravity_mps2: float = 9.8
     model: str = "general"
     arm_friction: tuple[float, ...] | None = None
+    suspension: Suspension | None = None
 
     def __post_init__(self) -> None:
         for name, (lo, hi) in RANGES.items():
@@ -71,6 +74,11 @@ class Vehicle:
                 raise InputError(
                     "expected six numbers γ1..γ6 between 0 and 1e4", key="arm_friction"
                 )
+        if self.suspension is not None and self.model == "planar":
+            raise InputError(
+                "the planar model is rigid; [vehicle.suspension] needs the general model",
+                key="model",
+            )
 
     @property
     def parameters(self) -> tuple[float, float, float, float, float, float, float, float]:
@@ -91,3 +99,99 @@ class Vehicle:
         from dataclasses import replace
 
         return replace(self, **changes)  # type: ignore[arg-type]
+
+
+#: what each suspension parameter may be (docs/model.md, "Suspension"): a stiffness or an
+#: inertia beyond these makes a mode so fast that the explicit integrator's steps would
+#: not end a run; a roll spring, a hanger and the actuator's rotor cannot be zero
+SUSPENSION_RANGES: dict[str, tuple[float, float]] = {
+    "pitch_stiffness_Nm_per_rad": (0.0, 1e8),
+    "pitch_damping_Nms": (0.0, 1e7),
+    "roll_stiffness_Nm_per_rad": (1.0, 1e8),
+    "roll_damping_Nms": (0.0, 1e7),
+    "actuator_inertia_kgm2": (1e-3, 1e4),
+    "hanger_stiffness_N_per_m": (10.0, 1e9),
+    "hanger_damping_Ns_per_m": (0.0, 1e7),
+}
+
+
+@dataclass(frozen=True)
+class Suspension:
+    """The passive joints between bogie and cabin (docs/model.md, "Suspension"): the
+    scenario's ``[vehicle.suspension]``. A joint is there when one of its keys is given.
+
+    Parameters
+    ----------
+    pitch_stiffness_Nm_per_rad, pitch_damping_Nms : float or None
+        The pitch hinge about the arm's lateral axis at the pivot, ``k_p θ + c_p θ̇``
+        (either given: the hinge is there, the other is 0; stiffness 0 is a free swing).
+    roll_stiffness_Nm_per_rad, roll_damping_Nms : float or None
+        The torsional spring between the tilt actuator and the cabin, ``k_r (q − φ) +
+        c_r (q̇ − φ̇)``; the stiffness is needed for roll compliance, > 0.
+    actuator_inertia_kgm2 : float or None
+        ``J_A``, the actuator's rotor as the tilt axis sees it (through its gear); needed
+        with roll compliance (the actuator's angle is then a state of its own).
+    hanger_stiffness_N_per_m, hanger_damping_Ns_per_m : float or None
+        The hanger along the arm, ``k_h b + c_h ḃ`` beyond the cabin's weight; the
+        stiffness is needed for bounce, > 0.
+    """
+
+    pitch_stiffness_Nm_per_rad: float | None = None
+    pitch_damping_Nms: float | None = None
+    roll_stiffness_Nm_per_rad: float | None = None
+    roll_damping_Nms: float | None = None
+    actuator_inertia_kgm2: float | None = None
+    hanger_stiffness_N_per_m: float | None = None
+    hanger_damping_Ns_per_m: float | None = None
+
+    def __post_init__(self) -> None:
+        for name, (lo, hi) in SUSPENSION_RANGES.items():
+            value = getattr(self, name)
+            if value is None:
+                continue
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise InputError(f"expected a number, got {value!r}", key=name)
+            if not (math.isfinite(value) and lo <= value <= hi):
+                raise InputError(f"must be between {lo:g} and {hi:g}, got {value:g}", key=name)
+        needs = (
+            ("roll_damping_Nms", "roll_stiffness_Nm_per_rad"),
+            ("actuator_inertia_kgm2", "roll_stiffness_Nm_per_rad"),
+            ("roll_stiffness_Nm_per_rad", "actuator_inertia_kgm2"),
+            ("hanger_damping_Ns_per_m", "hanger_stiffness_N_per_m"),
+        )
+        for given, needed in needs:
+            if getattr(self, given) is not None and getattr(self, needed) is None:
+                raise InputError(f"needs {needed} beside it", key=given)
+
+    @property
+    def pitch(self) -> bool:
+        return self.pitch_stiffness_Nm_per_rad is not None or self.pitch_damping_Nms is not None
+
+    @property
+    def roll(self) -> bool:
+        return self.roll_stiffness_Nm_per_rad is not None
+
+    @property
+    def bounce(self) -> bool:
+        return self.hanger_stiffness_N_per_m is not None
+
+    @property
+    def parameters(self) -> tuple[float, ...]:
+        """``roll, k_r, c_r, J_A, pitch, k_p, c_p, bounce, k_h, c_h`` as floats (a joint's
+        flag 1.0 where it is there, 0.0 where not; its numbers 0.0 then)."""
+
+        def num(x: float | None) -> float:
+            return 0.0 if x is None else float(x)
+
+        return (
+            float(self.roll),
+            num(self.roll_stiffness_Nm_per_rad),
+            num(self.roll_damping_Nms),
+            num(self.actuator_inertia_kgm2),
+            float(self.pitch),
+            num(self.pitch_stiffness_Nm_per_rad),
+            num(self.pitch_damping_Nms),
+            float(self.bounce),
+            num(self.hanger_stiffness_N_per_m),
+            num(self.hanger_damping_Ns_per_m),
+        )

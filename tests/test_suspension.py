@@ -1,0 +1,399 @@
+"""The suspended model (docs/model.md, "Suspension"): the closed form agrees with the
+KanesMethod derivation, reduces to the rigid model, conserves energy, and a free pitch
+hinge settles where a pendulum on an accelerating support does."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from atn_viz.dynamics.derivation import sympy_suspended_accelerations
+from atn_viz.dynamics.general import general_mass_forcing, solve_2x2, vehicle_mass_forcing
+from atn_viz.dynamics.suspended import (
+    rigid_projection,
+    solve_arrow,
+    suspended_accelerations,
+    suspended_energy,
+    suspended_mass_forcing,
+)
+from atn_viz.dynamics.vehicle import Suspension, Vehicle
+from atn_viz.errors import InputError
+from atn_viz.geometry.stations import wrap_station
+from atn_viz.geometry.track import Track
+
+#: closed form against sympy, relative to the size of each equation's terms (the issue's)
+AGREEMENT = 1e-10
+#: closed form against itself where the reduction is exact (rounding of the same sums)
+EXACT = 1e-12
+#: (roll compliance, pitch, bounce): every joint, each alone, and pitch with bounce
+COMBINATIONS = [
+    (True, True, True),
+    (True, False, False),
+    (False, True, False),
+    (False, False, True),
+    (False, True, True),
+]
+
+
+def _suspension(roll: bool, pitch: bool, bounce: bool, rng, n):
+    """Random joint numbers (arrays) and the flags as ``Suspension.parameters`` orders them."""
+    return (
+        float(roll),
+        rng.uniform(500, 5e4, n) * roll,
+        rng.uniform(0, 500, n) * roll,
+        rng.uniform(0.5, 30, n) * roll,
+        float(pitch),
+        rng.uniform(0, 2e4, n) * pitch,
+        rng.uniform(0, 300, n) * pitch,
+        float(bounce),
+        rng.uniform(1e4, 1e6, n) * bounce,
+        rng.uniform(0, 3e3, n) * bounce,
+    )
+
+
+def _states(rng, n):
+    q = rng.uniform(-1.4, 1.4, n)
+    return dict(
+        s_dot=rng.uniform(-60, 60, n),
+        q=q,
+        q_dot=rng.uniform(-5, 5, n),
+        phi=q + rng.uniform(-0.3, 0.3, n),
+        phi_dot=rng.uniform(-5, 5, n),
+        theta=rng.uniform(-0.8, 0.8, n),
+        theta_dot=rng.uniform(-4, 4, n),
+        b=rng.uniform(-0.2, 0.2, n),
+        b_dot=rng.uniform(-2, 2, n),
+        m_B=rng.uniform(300, 3000, n),
+        m_C=rng.uniform(50, 800, n),
+        l_c=rng.uniform(0.3, 2.5, n),
+        g=rng.uniform(9.7, 9.9, n),
+        F_P=rng.uniform(-3000, 3000, n),
+        T_A=rng.uniform(-2000, 2000, n),
+        F_R=rng.uniform(-500, 500, n),
+        T_arm=rng.uniform(-300, 300, n),
+        wind=rng.uniform(-800, 800, (3, n)),
+    )
+
+
+def _rows(fr):
+    R = fr.R
+    return (
+        [[R[:, i, j] for j in range(3)] for i in range(3)],
+        [fr.k_1pm[:, i] for i in range(3)],
+        [fr.dk_ds_1pm2[:, i] for i in range(3)],
+    )
+
+
+def _closed_form(fr, x, susp, roll):
+    rows, k, dk = _rows(fr)
+    phi = x["phi"] if roll else x["q"]
+    phi_dot = x["phi_dot"] if roll else x["q_dot"]
+    theta = x["theta"] * (susp[4] > 0)
+    theta_dot = x["theta_dot"] * (susp[4] > 0)
+    b, b_dot = x["b"] * (susp[7] > 0), x["b_dot"] * (susp[7] > 0)
+    mf = suspended_mass_forcing(
+        rows,
+        k,
+        dk,
+        x["s_dot"],
+        x["q"],
+        x["q_dot"],
+        phi,
+        np.cos(phi),
+        np.sin(phi),
+        phi_dot,
+        theta,
+        np.cos(theta),
+        np.sin(theta),
+        theta_dot,
+        b,
+        b_dot,
+        x["m_B"],
+        x["m_C"],
+        x["l_c"],
+        x["g"],
+        x["F_R"],
+        x["T_arm"],
+        list(x["wind"]),
+        susp,
+    )
+    return np.array(solve_arrow(mf, x["F_P"], x["T_A"], susp)), mf
+
+
+def _scale(mf, acc):
+    """Each equation's size over its inertia: ``1 + |ü| + (|f| + |c s̈|) / D``."""
+    s_dd = np.abs(acc[0])
+    return np.array(
+        [
+            1 + s_dd + np.abs(mf.f_s) / mf.M_ss,
+            1
+            + np.abs(acc[1])
+            + (np.abs(mf.f_q) + np.abs(mf.c_q) * s_dd) / np.maximum(mf.D_q, 1e-300),
+            1 + np.abs(acc[2]) + (np.abs(mf.f_phi) + np.abs(mf.c_phi) * s_dd) / mf.D_phi,
+            1 + np.abs(acc[3]) + (np.abs(mf.f_theta) + np.abs(mf.c_theta) * s_dd) / mf.D_theta,
+            1 + np.abs(acc[4]) + (np.abs(mf.f_b) + np.abs(mf.c_b) * s_dd) / mf.D_b,
+        ]
+    )
+
+
+@pytest.mark.parametrize("name", ["banked_hills", "demo_loop"])
+@pytest.mark.parametrize(
+    "dofs", COMBINATIONS, ids=lambda d: "roll{}-pitch{}-bounce{}".format(*map(int, d))
+)
+def test_closed_form_and_sympy_agree_on_3d_guideways(guideway, name, dofs):
+    g = guideway(name)
+    rng = np.random.default_rng(hash((name, dofs)) % 2**32)
+    n = 150
+    fr = g.evaluate(rng.uniform(0, g.length_m, n))
+    assert np.abs(fr.k_1pm[:, 0]).max() > 0 and np.abs(fr.dk_ds_1pm2).max() > 0
+    x = _states(rng, n)
+    susp = _suspension(*dofs, rng, n)
+    acc, mf = _closed_form(fr, x, susp, dofs[0])
+    scale = _scale(mf, acc)
+    worst = 0.0
+    for i in range(n):
+        y = [
+            0.0,
+            x["q"][i],
+            x["phi"][i],
+            x["theta"][i] * dofs[1],
+            x["b"][i] * dofs[2],
+            x["s_dot"][i],
+            x["q_dot"][i],
+            x["phi_dot"][i],
+            x["theta_dot"][i] * dofs[1],
+            x["b_dot"][i] * dofs[2],
+        ]
+        constants = [x[c][i] for c in ("m_B", "m_C", "l_c", "g")]
+        constants += [
+            susp[3][i],
+            susp[1][i],
+            susp[2][i],
+            susp[5][i],
+            susp[6][i],
+            susp[8][i],
+            susp[9][i],
+        ]
+        constants += [x[c][i] for c in ("F_P", "T_A", "F_R", "T_arm")] + list(x["wind"][:, i])
+        theirs = sympy_suspended_accelerations(
+            fr.R[i], fr.dR_ds[i], fr.d2R_ds2[i], y, constants, dofs
+        )
+        worst = max(worst, float(np.max(np.abs(theirs - acc[:, i]) / scale[:, i])))
+    assert worst <= AGREEMENT
+    moving = np.abs(acc).max(axis=1)  # every present joint is exercised
+    assert moving[3] > 0 if dofs[1] else moving[3] == 0
+    assert moving[4] > 0 if dofs[2] else moving[4] == 0
+
+
+def _rigid_inputs(x):
+    return (
+        x["s_dot"],
+        x["q"],
+        x["q_dot"],
+        x["m_B"],
+        x["m_C"],
+        x["l_c"],
+        x["g"],
+        x["F_R"],
+        x["T_arm"],
+        list(x["wind"]),
+    )
+
+
+@pytest.mark.parametrize("name", ["banked_hills", "s_curve"])
+def test_without_joints_it_is_the_rigid_model(guideway, name):
+    """Every joint absent: the arrow system is the rigid 2×2 one, to rounding."""
+    g = guideway(name)
+    rng = np.random.default_rng(5)
+    n = 4000
+    fr = g.evaluate(rng.uniform(0, g.length_m, n))
+    x = _states(rng, n)
+    none = Suspension().parameters
+    assert none == (0.0,) * 10
+    acc, mf = _closed_form(fr, x, none, False)
+    rows, k, dk = _rows(fr)
+    sd, q, qd, m_B, m_C, l_c, gr, F_R, T_arm, w = _rigid_inputs(x)
+    rigid = general_mass_forcing(
+        rows, k, dk, sd, np.cos(q), np.sin(q), qd, m_B, m_C, l_c, gr, F_R, T_arm, w
+    )
+    s_dd, q_dd = solve_2x2(rigid, x["F_P"], x["T_A"])
+    sc = _scale(mf, acc)
+    assert np.max(np.abs(acc[0] - s_dd) / sc[0]) <= EXACT
+    assert np.max(np.abs(acc[1] - q_dd) / sc[2]) <= EXACT
+    assert np.array_equal(acc[1], acc[2]) and not acc[3].any() and not acc[4].any()
+
+
+def test_rigid_motion_projects_onto_the_rigid_model(guideway):
+    """With every joint in but held where the rigid model is (``θ = b = 0``, ``φ = q``,
+    ``φ̇ = q̇``), Kane's equations projected on the rigid speeds are the rigid model's
+    plus the actuator's rotor (``J_A`` about ``Sx``): the springs cancel, exactly."""
+    g = guideway("banked_hills")
+    rng = np.random.default_rng(9)
+    n = 4000
+    fr = g.evaluate(rng.uniform(0, g.length_m, n))
+    x = _states(rng, n)
+    x.update(
+        phi=x["q"],
+        phi_dot=x["q_dot"],
+        theta=0 * x["q"],
+        theta_dot=0 * x["q"],
+        b=0 * x["q"],
+        b_dot=0 * x["q"],
+    )
+    susp = _suspension(True, True, True, rng, n)
+    _, mf = _closed_form(fr, x, susp, True)
+    M11, M12, M22, f1, f2 = rigid_projection(mf)
+    rows, k, dk = _rows(fr)
+    r = general_mass_forcing(
+        rows, k, dk, *_rigid_inputs(x)[:1], np.cos(x["q"]), np.sin(x["q"]), *_rigid_inputs(x)[2:]
+    )
+    J, kx, dkx, v2 = susp[3], fr.k_1pm[:, 0], fr.dk_ds_1pm2[:, 0], x["s_dot"] ** 2
+    size = np.abs(r.f1) + r.M11
+    assert np.max(np.abs(M11 - (r.M11 + J * kx * kx)) / size) <= EXACT
+    assert np.max(np.abs(M12 - (r.M12 + J * kx)) / (r.M22 + J)) <= EXACT
+    assert np.max(np.abs(M22 - (r.M22 + J)) / (r.M22 + J)) <= EXACT
+    assert np.max(np.abs(f1 - (r.f1 - J * kx * v2 * dkx)) / size) <= EXACT
+    assert np.max(np.abs(f2 - (r.f2 - J * v2 * dkx)) / (np.abs(r.f2) + r.M22)) <= EXACT
+
+
+# -- runs: the suspended model through scipy's DOP853 at the rigid reference's tolerance --
+RTOL = ATOL = 1e-10
+
+
+def _run(vehicle, g, y0, T, F_P=0.0, T_A=0.0, t_eval=None):
+    """Integrate the suspended (or, ``suspension=None``, the rigid) model; states (10, m)."""
+    from scipy.integrate import solve_ivp
+
+    track = Track.of(g)
+    p = vehicle.parameters
+    susp = (vehicle.suspension or Suspension()).parameters
+    friction = vehicle.arm_friction
+
+    def rhs(t, y):
+        st = track.station(wrap_station(float(y[0]), track.length_m, track.closed))
+        if vehicle.suspension is None:
+            mf = vehicle_mass_forcing(
+                st.rows,
+                st.k,
+                st.dk,
+                y[5],
+                math.cos(y[1]),
+                math.sin(y[1]),
+                y[6],
+                p,
+                friction,
+                (0.0, 0.0, 0.0),
+            )
+            s_dd, q_dd = solve_2x2(mf, F_P, T_A)
+            return [y[5], y[6], y[6], 0, 0, s_dd, q_dd, q_dd, 0, 0]
+        acc = suspended_accelerations(
+            st.rows,
+            st.k,
+            st.dk,
+            y,
+            p,
+            susp,
+            friction,
+            (0.0, 0.0, 0.0),
+            F_P,
+            T_A,
+            math.cos,
+            math.sin,
+        )
+        return [*y[5:], *acc]
+
+    sol = solve_ivp(rhs, (0, T), y0, method="DOP853", rtol=RTOL, atol=ATOL, t_eval=t_eval)
+    assert sol.status == 0
+    return sol.t, sol.y, track
+
+
+def _energy(vehicle, track, y):
+    p = vehicle.parameters
+    susp = vehicle.suspension.parameters
+    out = []
+    for col in y.T:
+        st = track.station(wrap_station(float(col[0]), track.length_m, track.closed))
+        out.append(
+            suspended_energy(st.rows, st.k, st.dk, st.position[2], col, p, susp, math.cos, math.sin)
+        )
+    return np.array(out)
+
+
+def test_energy_is_conserved_without_losses(guideway):
+    """Every joint in, springs and no damping, no propulsion, resistance or friction, on
+    a banked 3D loop: the mechanical energy, springs and rotor included, stays put."""
+    g = guideway("banked_hills")
+    v = Vehicle(
+        davis_c1_Ns_per_m=0.0,
+        davis_c2_Ns2_per_m2=0.0,
+        arm_damping_Nms=0.0,
+        suspension=Suspension(
+            pitch_stiffness_Nm_per_rad=3000.0,
+            roll_stiffness_Nm_per_rad=8000.0,
+            actuator_inertia_kgm2=4.0,
+            hanger_stiffness_N_per_m=2e5,
+        ),
+    )
+    y0 = [0.0, 0.1, -0.1, 0.05, 0.01, 15.0, 0.0, 0.3, 0.0, 0.0]
+    _, y, track = _run(v, g, y0, 20.0, t_eval=np.linspace(0, 20, 201))
+    E = _energy(v, track, y)
+    assert np.ptp(y[3]) > 0.05 and np.ptp(y[4]) > 1e-3 and np.ptp(y[1] - y[2]) > 0.05
+    assert np.max(np.abs(E - E[0])) / (0.5 * v.bogie_mass_kg * 15.0**2) < 1e-8
+
+
+def test_stiff_joints_approach_the_rigid_run(guideway):
+    """Pitch and bounce stiffened tenfold move the run tenfold closer to the rigid one
+    (the joints' deflections go as 1/k), on the thesis circle under propulsion: the
+    stiff limit is the rigid model (the errors in ``s`` and ``q`` over 10 s)."""
+    g = guideway("circle_100m")
+    y0 = [0.0, 0.0, 0.0, 0.0, 0.0, 20.0, 0.0, 0.0, 0.0, 0.0]
+    T = 10.0
+    ts = np.linspace(0, T, 101)
+    _, rigid, _ = _run(Vehicle(), g, y0, T, F_P=400.0, t_eval=ts)
+    errors = []
+    for k in (1e5, 1e6):
+        v = Vehicle(
+            suspension=Suspension(
+                pitch_stiffness_Nm_per_rad=k,
+                pitch_damping_Nms=2e3,
+                hanger_stiffness_N_per_m=10 * k,
+                hanger_damping_Ns_per_m=2e3,
+            )
+        )
+        _, y, _ = _run(v, g, y0, T, F_P=400.0, t_eval=ts)
+        errors.append(np.max(np.abs(y[1] - rigid[1])) + np.max(np.abs(y[0] - rigid[0])))
+    # measured 3.0e-3 and 3.0e-4 (m + rad): the ratio 9.94
+    assert errors[1] < 5e-4 and 8 < errors[0] / errors[1] < 12
+
+
+def test_free_pitch_settles_at_atan_a_over_g(guideway):
+    """A damped free pitch hinge (no spring) under constant propulsion on a straight
+    without resistance: the cabin hangs back at ``atan(s̈/g)`` from the vertical."""
+    g = guideway("s_curve")  # a level straight for its first 100 m
+    v = Vehicle(
+        davis_c1_Ns_per_m=0.0,
+        davis_c2_Ns2_per_m2=0.0,
+        suspension=Suspension(pitch_damping_Nms=400.0),
+    )
+    F_P = 1500.0
+    a = F_P / (v.bogie_mass_kg + v.cabin_mass_kg)
+    _, y, _ = _run(v, g, [0.0] * 10, 8.0, F_P=F_P, t_eval=[8.0])
+    assert y[0, -1] < 100.0  # still on the straight
+    assert y[3, -1] == pytest.approx(math.atan(a / v.gravity_mps2), abs=2e-4)
+
+
+def test_suspension_keys_are_checked():
+    with pytest.raises(InputError, match="roll_stiffness_Nm_per_rad"):
+        Suspension(roll_damping_Nms=10.0)
+    with pytest.raises(InputError, match="actuator_inertia_kgm2"):
+        Suspension(roll_stiffness_Nm_per_rad=1e4)
+    with pytest.raises(InputError, match="hanger_stiffness_N_per_m"):
+        Suspension(hanger_stiffness_N_per_m=-1.0)
+    with pytest.raises(InputError, match="pitch_damping_Nms"):
+        Suspension(pitch_damping_Nms=float("nan"))
+    with pytest.raises(InputError, match="model"):
+        Vehicle(model="planar", suspension=Suspension(pitch_stiffness_Nm_per_rad=0.0))
+    s = Suspension(pitch_damping_Nms=5.0)
+    assert s.pitch and not s.roll and not s.bounce and s.parameters[4:7] == (1.0, 0.0, 5.0)
