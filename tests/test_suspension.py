@@ -393,7 +393,5 @@ def test_suspension_keys_are_checked():
         Suspension(hanger_stiffness_N_per_m=-1.0)
     with pytest.raises(InputError, match="pitch_damping_Nms"):
         Suspension(pitch_damping_Nms=float("nan"))
-    with pytest.raises(InputError, match="model"):
-        Vehicle(model="planar", suspension=Suspension(pitch_stiffness_Nm_per_rad=0.0))
     s = Suspension(pitch_damping_Nms=5.0)
     assert s.pitch and not s.roll and not s.bounce and s.parameters[4:7] == (1.0, 0.0, 5.0)

@@ -20,6 +20,7 @@ from atn_viz.dynamics.general import (
 )
 from atn_viz.dynamics.planar import Circle, planar_vehicle_mass_forcing
 from atn_viz.dynamics.vehicle import Vehicle
+from atn_viz.errors import InputError
 from atn_viz.geometry.frames import Rows, Vec, frame_rates
 from atn_viz.geometry.guideway import Guideway
 
@@ -34,10 +35,17 @@ class Plant:
     guideway : Guideway
         Needed by the planar model, which checks that it is a horizontal circle.
     with_disturbances : bool
-        ``False`` for a controller's model: no wind, no arm friction (docs/model.md).
+        ``False`` for a controller's model: no wind, no arm friction, and the rigid model
+        whatever the vehicle's suspension (docs/model.md, "Suspension").
     """
 
     def __init__(self, vehicle: Vehicle, guideway: Guideway, with_disturbances: bool = True):
+        if with_disturbances and vehicle.suspension is not None:
+            raise InputError(
+                "the simulator does not run the suspended model yet "
+                "(atn_viz.dynamics.suspended has its equations)",
+                key="vehicle.suspension",
+            )
         self.vehicle = vehicle
         self.model = vehicle.model
         self.circle = Circle.of(guideway) if self.model == "planar" else None

@@ -74,11 +74,6 @@ class Vehicle:
                 raise InputError(
                     "expected six numbers γ1..γ6 between 0 and 1e4", key="arm_friction"
                 )
-        if self.suspension is not None and self.model == "planar":
-            raise InputError(
-                "the planar model is rigid; [vehicle.suspension] needs the general model",
-                key="model",
-            )
 
     @property
     def parameters(self) -> tuple[float, float, float, float, float, float, float, float]:

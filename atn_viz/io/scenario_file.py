@@ -16,7 +16,7 @@ from atn_viz.control.settings import (
     Profile,
 )
 from atn_viz.dynamics.forces import WindGust
-from atn_viz.dynamics.vehicle import MODELS, Vehicle
+from atn_viz.dynamics.vehicle import MODELS, SUSPENSION_RANGES, Suspension, Vehicle
 from atn_viz.errors import InputError
 from atn_viz.geometry.guideway import Guideway
 from atn_viz.io.fields import Fields, file_problem, parse_toml, read_input_text
@@ -128,9 +128,29 @@ def _vehicle(f: Fields | None, base: Vehicle | None = None, allow_model: bool = 
         values["model"] = f.take_str("model", defaults.model, MODELS)
     if f.has("arm_friction"):
         values["arm_friction"] = f.take_vector("arm_friction", 6)
+    if allow_model:
+        values["suspension"] = _suspension(f.take_table("suspension"))
+    else:  # a controller's model: the rigid one (docs/model.md, "Suspension")
+        if f.has("suspension"):
+            raise f.error("suspension", "the controller's model is rigid: no suspension here")
+        values["suspension"] = None
     f.done()
+    if values["suspension"] is not None and values.get("model") == "planar":
+        raise f.error("model", 'the planar model is rigid: [vehicle.suspension] needs "general"')
     try:
         return defaults.replace(**values)
+    except InputError as exc:
+        raise exc.located(f.source, f.prefix) from None
+
+
+def _suspension(f: Fields | None) -> Suspension | None:
+    """``[vehicle.suspension]``: each key optional, checked against its range."""
+    if f is None:
+        return None
+    values = {name: f.take_float(name, None) for name in SUSPENSION_RANGES}
+    f.done()
+    try:
+        return Suspension(**values)
     except InputError as exc:
         raise exc.located(f.source, f.prefix) from None
 
