@@ -5,11 +5,14 @@ MuJoCo knows nothing of atn-viz's equations: the bogie is a particle at the end 
 rotating arm (the circle), the cabin a particle hanging 0.75 m below it on a hinge along
 the tangent (the tilt), propulsion a motor on the arm's hinge (torque ``F_P r0``), the tilt
 torque a motor on the tilt hinge, arm damping the hinge's own damping. Its RK4 at a
-1 ms step.
+1 ms step. With the pitch joint (docs/model.md, "Suspension") the cabin hangs from a second
+hinge inside the tilt hinge, along the tilted arm's lateral axis, with MuJoCo's own joint
+stiffness and damping for the pitch spring.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -33,7 +36,18 @@ AGREE = 1e-6
 POINT = 1e-9
 
 
-def _mujoco_model(r0: float, l_c: float, m_b: float, m_c: float, g: float, c_c: float) -> str:
+def _mujoco_model(
+    r0: float, l_c: float, m_b: float, m_c: float, g: float, c_c: float, pitch: str = ""
+) -> str:
+    """The vehicle on its arm; ``pitch`` the pitch hinge's spring and damping attributes
+    (a hinge about the arm's lateral axis, −x at the bogie, between tilt hinge and cabin)."""
+    cabin = f'<inertial pos="0 0 {-l_c}" mass="{m_c}" diaginertia="{POINT} {POINT} {POINT}"/>'
+    if pitch:
+        cabin = f"""<inertial pos="0 0 0" mass="{POINT}" diaginertia="{POINT} {POINT} {POINT}"/>
+          <body name="hanger">
+            <joint name="pitch" type="hinge" axis="-1 0 0" {pitch}/>
+            {cabin}
+          </body>"""
     return f"""
 <mujoco>
   <option timestep="{STEP_S}" integrator="RK4" gravity="0 0 {-g}">
@@ -47,7 +61,7 @@ def _mujoco_model(r0: float, l_c: float, m_b: float, m_c: float, g: float, c_c: 
         <inertial pos="0 0 0" mass="{m_b}" diaginertia="{POINT} {POINT} {POINT}"/>
         <body name="cabin">
           <joint name="tilt" type="hinge" axis="0 1 0" damping="{c_c}"/>
-          <inertial pos="0 0 {-l_c}" mass="{m_c}" diaginertia="{POINT} {POINT} {POINT}"/>
+          {cabin}
         </body>
       </body>
     </body>
@@ -99,3 +113,113 @@ def test_mujoco_rides_the_circle_as_atn_viz_does(propulsion_N, tilt_torque_Nm, d
     assert np.max(np.abs(s - ours["s_m"])) < AGREE
     assert np.max(np.abs(q - ours["q_rad"])) < AGREE
     assert np.max(np.abs(q_dot - ours["q_dot_radps"])) < 10 * AGREE
+
+
+def _suspended_run(scenario, times):
+    """atn-viz's suspended model through scipy's DOP853 at the scenario's tolerances, from
+    the scenario's initial state (pitch at rest); states (10, n) at ``times``."""
+    from scipy.integrate import solve_ivp
+
+    from atn_viz.dynamics.suspended import suspended_accelerations
+    from atn_viz.geometry.stations import wrap_station
+    from atn_viz.geometry.track import Track
+
+    v, ini, ol = scenario.vehicle, scenario.initial, scenario.open_loop
+    track = Track.of(scenario.guideway)
+    p, susp = v.parameters, v.suspension.parameters
+
+    def rhs(t, y):
+        st = track.station(wrap_station(float(y[0]), track.length_m, track.closed))
+        acc = suspended_accelerations(
+            st.rows,
+            st.k,
+            st.dk,
+            y,
+            p,
+            susp,
+            None,
+            (0.0, 0.0, 0.0),
+            ol.propulsion_N,
+            ol.tilt_torque_Nm,
+            math.cos,
+            math.sin,
+        )
+        return [*y[5:], *acc]
+
+    y0 = [
+        ini.s_m,
+        ini.q_rad,
+        ini.q_rad,
+        0,
+        0,
+        ini.s_dot_mps,
+        ini.q_dot_radps,
+        ini.q_dot_radps,
+        0,
+        0,
+    ]
+    tol = scenario.solver
+    sol = solve_ivp(
+        rhs, (0.0, times[-1]), y0, method="DOP853", rtol=tol.rtol, atol=tol.atol, t_eval=times
+    )
+    assert sol.status == 0
+    return sol.y
+
+
+@pytest.mark.parametrize(
+    "propulsion_N, tilt_torque_Nm, damping_Nms, pitch_stiffness, pitch_damping",
+    [(0.0, 0.0, 0.0, 2000.0, 0.0), (250.0, 20.0, 30.0, 500.0, 40.0)],
+    ids=["study 1, pitch spring", "propelled, torqued, damped pitch"],
+)
+def test_mujoco_swings_the_pitch_hinge_as_atn_viz_does(
+    propulsion_N, tilt_torque_Nm, damping_Nms, pitch_stiffness, pitch_damping
+):
+    """The pitch joint with its spring (issue 24 part 4): study 1's open-loop run (its first
+    60 s) with an undamped pitch spring, and a propelled, torqued run with a damped one:
+    ``s``, ``q`` and the pitch angle agree within 1e-6 (m, rad) (measured: 1.7e-9 m,
+    2.8e-8 rad, 9.1e-9 rad with the pitch swinging 0.43 rad; 3.8e-10 m, 4.0e-10 rad,
+    1.4e-10 rad swinging 0.18 rad)."""
+    from atn_viz.dynamics.vehicle import Suspension
+
+    base, _ = load_scenario(STUDY_1)
+    susp = Suspension(pitch_stiffness_Nm_per_rad=pitch_stiffness, pitch_damping_Nms=pitch_damping)
+    v = base.vehicle.replace(model="general", arm_damping_Nms=damping_Nms, suspension=susp)
+    scenario = replace(
+        base,
+        duration_s=DURATION_S,
+        winds=(),
+        vehicle=v,
+        open_loop=OpenLoop(propulsion_N, tilt_torque_Nm),
+    )
+    times = np.arange(round(DURATION_S * scenario.output_rate_hz) + 1) / scenario.output_rate_hz
+    ours = _suspended_run(scenario, times)
+    r0 = 1.0 / abs(float(scenario.guideway.evaluate(np.array([0.0])).k_1pm[0, 2]))
+    pitch = f'stiffness="{pitch_stiffness}" damping="{pitch_damping}"'
+    model = mujoco.MjModel.from_xml_string(
+        _mujoco_model(
+            r0,
+            v.arm_length_m,
+            v.bogie_mass_kg,
+            v.cabin_mass_kg,
+            v.gravity_mps2,
+            damping_Nms,
+            pitch,
+        )
+    )
+    data = mujoco.MjData(model)
+    data.qvel[0] = scenario.initial.s_dot_mps / r0
+    data.ctrl[:] = (propulsion_N, tilt_torque_Nm)
+    per_sample = round(1.0 / (scenario.output_rate_hz * STEP_S))
+    theirs = [(data.qpos[0] * r0, data.qpos[1], data.qpos[2])]
+    for _ in range(len(times) - 1):
+        mujoco.mj_step(model, data, nstep=per_sample)
+        theirs.append((data.qpos[0] * r0, data.qpos[1], data.qpos[2]))
+    s, q, theta = np.array(theirs).T
+    assert data.time == pytest.approx(DURATION_S, abs=1e-9)
+    assert np.ptp(ours[3]) > 5e-3 and np.ptp(ours[1]) > 0.5  # the cabin pitches and swings
+    errors = (
+        np.max(np.abs(s - ours[0])),
+        np.max(np.abs(q - ours[1])),
+        np.max(np.abs(theta - ours[3])),
+    )
+    assert max(errors) < AGREE
