@@ -661,6 +661,7 @@ OUTPUT_OPTIONS: list[tuple[str, list[str], str, bool, bool]] = [
         False,
     ),
     ("convert OUT", ["convert", "{G}", "{T}"], ".xml", False, True),
+    ("fit OUT", ["fit", str(GUIDEWAYS / "table7_circle.csv"), "{T}"], ".toml", False, True),
     ("demo --out", ["demo", "--no-editor", "--out", "{T}"], "", True, False),
     ("demo --save", ["demo", "--no-editor", "--save", "{T}", "--out", "{D}"], ".rrd", False, False),
 ]
@@ -800,6 +801,7 @@ INPUT_COMMANDS = [
     ["sweep", "{I}", "--out", "{D}/x.csv"],
     ["operate", "{I}"],
     ["convert", "{I}", "{D}/x.xml"],
+    ["fit", "{I}", "{D}/x.toml"],
     ["compare", "{I}", "{I}", "--out", "{D}/x.rrd"],
 ]
 
@@ -983,6 +985,10 @@ COMMAND_OPTIONS: dict[str, tuple[list[str], dict[str, list[Any]]]] = {
         },
     ),
     "convert": (["{G}", "{D}/x.xml"], {"--alignment": _NAME}),
+    "fit": (
+        [str(GUIDEWAYS / "table7_circle.csv"), "{D}/x.toml"],
+        {"--tolerance-m": [*_NUM, "1e-3", "1e-12"], "--json": _FLAG},
+    ),
     "profile": (
         ["{GS}"],
         {

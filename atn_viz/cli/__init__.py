@@ -22,6 +22,7 @@ COMMANDS = (
     "demo",
     "validate",
     "convert",
+    "fit",
     "simulate",
     "reproduce",
     "sweep",
