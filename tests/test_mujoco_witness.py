@@ -120,7 +120,7 @@ def _suspended_run(scenario, times):
     the scenario's initial state (pitch at rest); states (10, n) at ``times``."""
     from scipy.integrate import solve_ivp
 
-    from atn_viz.dynamics.suspended import suspended_accelerations
+    from atn_viz.dynamics.suspended import state_rate, suspended_accelerations
     from atn_viz.geometry.stations import wrap_station
     from atn_viz.geometry.track import Track
 
@@ -144,20 +144,10 @@ def _suspended_run(scenario, times):
             math.cos,
             math.sin,
         )
-        return [*y[5:], *acc]
+        return state_rate(y, acc)
 
-    y0 = [
-        ini.s_m,
-        ini.q_rad,
-        ini.q_rad,
-        0,
-        0,
-        ini.s_dot_mps,
-        ini.q_dot_radps,
-        ini.q_dot_radps,
-        0,
-        0,
-    ]
+    y0 = [ini.s_m, ini.q_rad, ini.s_dot_mps, ini.q_dot_radps, ini.q_rad, 0, 0, ini.q_dot_radps]
+    y0 += [0, 0]
     tol = scenario.solver
     sol = solve_ivp(
         rhs, (0.0, times[-1]), y0, method="DOP853", rtol=tol.rtol, atol=tol.atol, t_eval=times
@@ -216,10 +206,10 @@ def test_mujoco_swings_the_pitch_hinge_as_atn_viz_does(
         theirs.append((data.qpos[0] * r0, data.qpos[1], data.qpos[2]))
     s, q, theta = np.array(theirs).T
     assert data.time == pytest.approx(DURATION_S, abs=1e-9)
-    assert np.ptp(ours[3]) > 5e-3 and np.ptp(ours[1]) > 0.5  # the cabin pitches and swings
+    assert np.ptp(ours[5]) > 5e-3 and np.ptp(ours[1]) > 0.5  # the cabin pitches and swings
     errors = (
         np.max(np.abs(s - ours[0])),
         np.max(np.abs(q - ours[1])),
-        np.max(np.abs(theta - ours[3])),
+        np.max(np.abs(theta - ours[5])),
     )
     assert max(errors) < AGREE

@@ -10,11 +10,18 @@ import numpy as np
 import pytest
 
 from atn_viz.dynamics.derivation import sympy_suspended_accelerations
-from atn_viz.dynamics.general import general_mass_forcing, solve_2x2, vehicle_mass_forcing
+from atn_viz.dynamics.general import (
+    cabin_kinematics,
+    general_mass_forcing,
+    solve_2x2,
+    vehicle_mass_forcing,
+)
 from atn_viz.dynamics.suspended import (
     rigid_projection,
     solve_arrow,
+    state_rate,
     suspended_accelerations,
+    suspended_cabin,
     suspended_energy,
     suspended_mass_forcing,
 )
@@ -157,11 +164,11 @@ def test_closed_form_and_sympy_agree_on_3d_guideways(guideway, name, dofs):
         y = [
             0.0,
             x["q"][i],
+            x["s_dot"][i],
+            x["q_dot"][i],
             x["phi"][i],
             x["theta"][i] * dofs[1],
             x["b"][i] * dofs[2],
-            x["s_dot"][i],
-            x["q_dot"][i],
             x["phi_dot"][i],
             x["theta_dot"][i] * dofs[1],
             x["b_dot"][i] * dofs[2],
@@ -263,7 +270,8 @@ RTOL = ATOL = 1e-10
 
 
 def _run(vehicle, g, y0, T, F_P=0.0, T_A=0.0, t_eval=None):
-    """Integrate the suspended (or, ``suspension=None``, the rigid) model; states (10, m)."""
+    """Integrate the suspended (or, ``suspension=None``, the rigid) model; states (10, m)
+    laid out as ``atn_viz.dynamics.suspended.STATE``."""
     from scipy.integrate import solve_ivp
 
     track = Track.of(g)
@@ -278,16 +286,16 @@ def _run(vehicle, g, y0, T, F_P=0.0, T_A=0.0, t_eval=None):
                 st.rows,
                 st.k,
                 st.dk,
-                y[5],
+                y[2],
                 math.cos(y[1]),
                 math.sin(y[1]),
-                y[6],
+                y[3],
                 p,
                 friction,
                 (0.0, 0.0, 0.0),
             )
             s_dd, q_dd = solve_2x2(mf, F_P, T_A)
-            return [y[5], y[6], y[6], 0, 0, s_dd, q_dd, q_dd, 0, 0]
+            return state_rate(y, (s_dd, q_dd, q_dd, 0.0, 0.0))
         acc = suspended_accelerations(
             st.rows,
             st.k,
@@ -302,7 +310,7 @@ def _run(vehicle, g, y0, T, F_P=0.0, T_A=0.0, t_eval=None):
             math.cos,
             math.sin,
         )
-        return [*y[5:], *acc]
+        return state_rate(y, acc)
 
     sol = solve_ivp(rhs, (0, T), y0, method="DOP853", rtol=RTOL, atol=ATOL, t_eval=t_eval)
     assert sol.status == 0
@@ -336,10 +344,10 @@ def test_energy_is_conserved_without_losses(guideway):
             hanger_stiffness_N_per_m=2e5,
         ),
     )
-    y0 = [0.0, 0.1, -0.1, 0.05, 0.01, 15.0, 0.0, 0.3, 0.0, 0.0]
+    y0 = [0.0, 0.1, 15.0, 0.0, -0.1, 0.05, 0.01, 0.3, 0.0, 0.0]
     _, y, track = _run(v, g, y0, 20.0, t_eval=np.linspace(0, 20, 201))
     E = _energy(v, track, y)
-    assert np.ptp(y[3]) > 0.05 and np.ptp(y[4]) > 1e-3 and np.ptp(y[1] - y[2]) > 0.05
+    assert np.ptp(y[5]) > 0.05 and np.ptp(y[6]) > 1e-3 and np.ptp(y[1] - y[4]) > 0.05
     assert np.max(np.abs(E - E[0])) / (0.5 * v.bogie_mass_kg * 15.0**2) < 1e-8
 
 
@@ -348,7 +356,7 @@ def test_stiff_joints_approach_the_rigid_run(guideway):
     (the joints' deflections go as 1/k), on the thesis circle under propulsion: the
     stiff limit is the rigid model (the errors in ``s`` and ``q`` over 10 s)."""
     g = guideway("circle_100m")
-    y0 = [0.0, 0.0, 0.0, 0.0, 0.0, 20.0, 0.0, 0.0, 0.0, 0.0]
+    y0 = [0.0, 0.0, 20.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     T = 10.0
     ts = np.linspace(0, T, 101)
     _, rigid, _ = _run(Vehicle(), g, y0, T, F_P=400.0, t_eval=ts)
@@ -381,7 +389,53 @@ def test_free_pitch_settles_at_atan_a_over_g(guideway):
     a = F_P / (v.bogie_mass_kg + v.cabin_mass_kg)
     _, y, _ = _run(v, g, [0.0] * 10, 8.0, F_P=F_P, t_eval=[8.0])
     assert y[0, -1] < 100.0  # still on the straight
-    assert y[3, -1] == pytest.approx(math.atan(a / v.gravity_mps2), abs=2e-4)
+    assert y[5, -1] == pytest.approx(math.atan(a / v.gravity_mps2), abs=2e-4)
+    # the settled cabin feels no fore-and-aft force, only sqrt(a² + g²) along its hanger
+    st = Track.of(g).station(float(y[0, -1]))
+    col = y[:, -1]
+    susp = v.suspension.parameters
+    acc = suspended_accelerations(
+        st.rows,
+        st.k,
+        st.dk,
+        col,
+        v.parameters,
+        susp,
+        None,
+        (0.0, 0.0, 0.0),
+        F_P,
+        0.0,
+        math.cos,
+        math.sin,
+    )
+    lateral, vertical, longitudinal, _ = suspended_cabin(
+        st.rows, st.k, st.dk, col, acc, v.arm_length_m, v.gravity_mps2, susp, math.cos, math.sin
+    )
+    assert abs(longitudinal) < 2e-3 and abs(lateral) < 1e-9
+    assert vertical == pytest.approx(math.hypot(a, v.gravity_mps2), abs=2e-3)
+
+
+def test_without_joints_the_cabin_feels_what_the_rigid_one_does(guideway):
+    g = guideway("banked_hills")
+    rng = np.random.default_rng(3)
+    n = 2000
+    fr = g.evaluate(rng.uniform(0, g.length_m, n))
+    rows, k, dk = _rows(fr)
+    x = _states(rng, n)
+    l_c, grav = 0.75, 9.8
+    y = [0 * x["q"], x["q"], x["s_dot"], x["q_dot"], *(0 * x["q"],) * 6]
+    s_dd, q_dd = rng.normal(0, 3, n), rng.normal(0, 3, n)
+    acc = (s_dd, q_dd, q_dd, 0 * s_dd, 0 * s_dd)
+    none = Suspension().parameters
+    lat, ver, lon, roll_rate = suspended_cabin(rows, k, dk, y, acc, l_c, grav, none, np.cos, np.sin)
+    kin = cabin_kinematics(rows, k, dk, x["s_dot"], np.cos(x["q"]), np.sin(x["q"]), x["q_dot"], l_c)
+    f = [s_dd * kin.P[i] + q_dd * l_c * kin.Ay[i] + kin.a_C0[i] for i in range(3)]
+    f[2] = f[2] + grav
+    size = 1 + np.abs(s_dd) + np.abs(q_dd) + x["s_dot"] ** 2 * 0.1 + x["q_dot"] ** 2
+    assert np.max(np.abs(lat - sum(f[i] * kin.Ay[i] for i in range(3))) / size) < EXACT
+    assert np.max(np.abs(ver - sum(f[i] * kin.Az[i] for i in range(3))) / size) < EXACT
+    assert np.max(np.abs(lon - sum(f[i] * rows[0][i] for i in range(3))) / size) < EXACT
+    assert np.max(np.abs(roll_rate - (x["q_dot"] + x["s_dot"] * k[0]))) < EXACT * 100
 
 
 def test_suspension_keys_are_checked():

@@ -279,13 +279,14 @@ def sympy_suspended_accelerations(
     constants: Any,
     dofs: tuple[bool, bool, bool],
 ) -> np.ndarray:
-    """``(s̈, q̈, φ̈, θ̈, b̈)`` from the derived equations at one state ``y = (s, q, φ, θ, b,
-    ṡ, q̇, φ̇, θ̇, ḃ)``; ``constants`` as :func:`derive_suspended`'s ``m_B … T_arm``,
-    ``W (3)``; ``dofs`` which of roll compliance, pitch and bounce are there. An absent
-    joint's rows and columns are projected out (without roll compliance ``q̇`` drives both
-    ``q`` and ``φ``, Kane's constrained equations), its acceleration zero (``q̈ = φ̈``)."""
+    """``(s̈, q̈, φ̈, θ̈, b̈)`` from the derived equations at one state ``y`` laid out as
+    ``atn_viz.dynamics.suspended.STATE``; ``constants`` as :func:`derive_suspended`'s
+    ``m_B … T_arm``, ``W (3)``; ``dofs`` which of roll compliance, pitch and bounce are
+    there. An absent joint's rows and columns are projected out (without roll compliance
+    ``q̇`` drives both ``q`` and ``φ``: Kane's constrained equations), its acceleration
+    zero (``q̈ = φ̈``)."""
     roll, pitch, bounce = dofs
-    _, q, phi, th, b, sd, qd, pd, td, bd = (float(x) for x in y)
+    _, q, sd, qd, phi, th, b, pd, td, bd = (float(x) for x in y)
     constants = list(constants)
     if not roll:  # the actuator is the arm: no rotor of its own
         phi, pd = q, qd

@@ -235,6 +235,20 @@ def solve_arrow(
     return s_dd, q_dd, phi_dd, th_dd, b_dd
 
 
+#: the suspended state: the rigid one's four first, then the joints' positions and rates
+STATE = ("s", "q", "s_dot", "q_dot", "phi", "theta", "b", "phi_dot", "theta_dot", "b_dot")
+
+
+def state_parts(y: Any, susp: tuple[float, ...]) -> tuple[Any, ...]:
+    """``(s, q, ṡ, q̇, φ, φ̇, θ, θ̇, b, ḃ)`` of a state laid out as :data:`STATE` (a row
+    per entry for many states); without roll compliance the arm's angle is ``q`` (``y``'s
+    ``φ`` entries are then ignored)."""
+    roll = susp[0] > 0.0
+    phi = y[4] if roll else y[1]
+    phi_dot = y[7] if roll else y[3]
+    return y[0], y[1], y[2], y[3], phi, phi_dot, y[5], y[8], y[6], y[9]
+
+
 def suspended_accelerations(
     rows: Rows,
     k: Vec,
@@ -249,16 +263,11 @@ def suspended_accelerations(
     cos: Any,
     sin: Any,
 ) -> tuple[Any, Any, Any, Any, Any]:
-    """``(s̈, q̈, φ̈, θ̈, b̈)`` of a vehicle at the state ``y = (s, q, φ, θ, b, ṡ, q̇, φ̇, θ̇,
-    ḃ)`` (numbers, or arrays of states); ``p`` is ``Vehicle.parameters``, ``cos, sin`` the
-    functions for ``y``'s kind (``math`` or ``numpy``). Without roll compliance the arm's
-    angle is ``q`` (``φ`` in ``y`` is then ignored)."""
+    """``(s̈, q̈, φ̈, θ̈, b̈)`` of a vehicle at the state ``y`` (:data:`STATE`; numbers, or
+    arrays of states); ``p`` is ``Vehicle.parameters``, ``cos, sin`` the functions for
+    ``y``'s kind (``math`` or ``numpy``)."""
     m_B, m_C, l_c, g = p[0], p[1], p[2], p[3]
-    q, q_dot = y[1], y[6]
-    roll = susp[0] > 0.0
-    phi = y[2] if roll else q
-    phi_dot = y[7] if roll else q_dot
-    theta, th_dot, b, b_dot, s_dot = y[3], y[8], y[4], y[9], y[5]
+    _, q, s_dot, q_dot, phi, phi_dot, theta, th_dot, b, b_dot = state_parts(y, susp)
     mf = suspended_mass_forcing(
         rows,
         k,
@@ -288,6 +297,11 @@ def suspended_accelerations(
     return solve_arrow(mf, F_P, T_A, susp)
 
 
+def state_rate(y: Any, acc: tuple[Any, Any, Any, Any, Any]) -> list[Any]:
+    """``dy/dt`` of a state laid out as :data:`STATE` from its accelerations."""
+    return [y[2], y[3], acc[0], acc[1], y[7], y[8], y[9], acc[2], acc[3], acc[4]]
+
+
 def rigid_projection(mf: ArrowMassForcing) -> tuple[Any, Any, Any, Any, Any]:
     """The arrow system projected on the rigid model's speeds ``u = C (ṡ, q̇)`` with
     ``C`` taking ``q̇`` to both ``q̇`` and ``φ̇`` and none to ``θ̇, ḃ``: ``Cᵀ M C`` and
@@ -314,16 +328,12 @@ def suspended_energy(
     cos: Any,
     sin: Any,
 ) -> Any:
-    """The mechanical energy at the state ``y`` (as :func:`suspended_accelerations`), J:
+    """The mechanical energy at the state ``y`` (:data:`STATE`), J:
     ``½ m_B ṡ² + ½ m_C |v_C|² + ½ J_A (q̇ + ṡ k_x)² + g (m_B z_B + m_C z_C)`` and the
     springs' ``½ k_r (q − φ)² + ½ k_p θ² + m_C g b + ½ k_h b²`` (the hanger's preload is
     the cabin's weight)."""
     m_B, m_C, l_c, g = p[0], p[1], p[2], p[3]
-    roll = susp[0] > 0.0
-    q, q_dot, s_dot = y[1], y[6], y[5]
-    phi = y[2] if roll else q
-    phi_dot = y[7] if roll else q_dot
-    theta, th_dot, b, b_dot = y[3], y[8], y[4], y[9]
+    _, q, s_dot, q_dot, phi, phi_dot, theta, th_dot, b, b_dot = state_parts(y, susp)
     kin = suspended_kinematics(
         rows,
         k,
@@ -351,3 +361,46 @@ def suspended_energy(
         + 0.5 * susp[5] * theta * theta
         + susp[7] * (m_C * g * b + 0.5 * susp[8] * b * b)
     )
+
+
+def suspended_cabin(
+    rows: Rows,
+    k: Vec,
+    dk: Vec,
+    y: Any,
+    acc: tuple[Any, Any, Any, Any, Any],
+    l_c: float,
+    g: float,
+    susp: tuple[float, ...],
+    cos: Any,
+    sin: Any,
+) -> tuple[Any, Any, Any, Any]:
+    """What the passenger feels at the state ``y`` (:data:`STATE`) with accelerations
+    ``acc``: the specific force ``a_C − g_vec`` along the cabin's own axes ``Ay, Hz, Hx``
+    (lateral, vertical, longitudinal, m/s²) and its roll rate in the world ``ω_H·Hx`` (rad/s)."""
+    _, _, s_dot, _, phi, phi_dot, theta, th_dot, b, b_dot = state_parts(y, susp)
+    kin = suspended_kinematics(
+        rows,
+        k,
+        dk,
+        s_dot,
+        cos(phi),
+        sin(phi),
+        phi_dot,
+        cos(theta),
+        sin(theta),
+        th_dot,
+        b,
+        b_dot,
+        l_c,
+    )
+    s_dd, _, phi_dd, th_dd, b_dd = acc
+    P_s, P_phi, P_th, P_b, a0 = kin.P_s, kin.P_phi, kin.P_theta, kin.P_b, kin.a_C0
+    f = (
+        s_dd * P_s[0] + phi_dd * P_phi[0] + th_dd * P_th[0] + b_dd * P_b[0] + a0[0],
+        s_dd * P_s[1] + phi_dd * P_phi[1] + th_dd * P_th[1] + b_dd * P_b[1] + a0[1],
+        s_dd * P_s[2] + phi_dd * P_phi[2] + th_dd * P_th[2] + b_dd * P_b[2] + a0[2] + g,
+    )
+    kN = world_vector(k, rows)
+    roll_rate = s_dot * dot(kN, kin.Hx) + phi_dot * cos(theta)
+    return dot(f, kin.Ay), dot(f, kin.Hz), dot(f, kin.Hx), roll_rate
