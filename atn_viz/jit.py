@@ -37,6 +37,7 @@ SOURCES = (
     "atn_viz.planning.kernel",
     "atn_viz.sim.codes",
     "atn_viz.sim.compiled",
+    "atn_viz.sim.samples",
     "atn_viz.sim.ride_comfort",
     "atn_viz.network.motion",
     "atn_viz.network.plans",
@@ -85,6 +86,7 @@ def _configure_numba() -> Any:
 
 numba = _configure_numba()
 _njit = numba.njit(cache=True, error_model="numpy")
+_njit_inline = numba.njit(cache=True, error_model="numpy", inline="always")
 
 #: every function compiled in this process, by name (helpers resolve to these)
 compiled: dict[str, Any] = {}
@@ -93,6 +95,16 @@ compiled: dict[str, Any] = {}
 def jit(func: Callable[..., Any]) -> Any:
     """``func`` compiled by numba (cached on disk), as a decorator."""
     dispatcher = _njit(func)
+    compiled.setdefault(func.__name__, dispatcher)
+    return dispatcher
+
+
+def inlined(func: Callable[..., Any]) -> Any:
+    """``func`` compiled by numba (cached on disk) and inlined where compiled code calls it
+    (numba's ``inline="always"``), as a decorator: for the small functions of an inner
+    loop that take a large tuple of arrays, which a call would pass field by field every
+    time (the simulator's right-hand side: DOP853 0.84 → 0.41 µs an evaluation)."""
+    dispatcher = _njit_inline(func)
     compiled.setdefault(func.__name__, dispatcher)
     return dispatcher
 

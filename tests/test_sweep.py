@@ -13,11 +13,22 @@ from pathlib import Path
 import pytest
 
 from atn_viz.cli import main
-from atn_viz.sim.sweep import completed_ids, load_sweep, run_sweep
+from atn_viz.sim.result import ROW_METRIC_KEYS, flat_metrics
+from atn_viz.sim.sweep import (
+    batch_size,
+    completed_ids,
+    load_sweep,
+    run_batch,
+    run_sweep,
+    scenario_for,
+)
 
 DATA = Path(__file__).parent / "data"
 ROOT = Path(__file__).resolve().parent.parent
 SWEEP = DATA / "sweep_small.toml"
+#: a sweep's rows against single runs of the same scenarios (the speed issue's bound; the
+#: batch runs the single run's code, so they agree to rounding)
+ROW_RTOL = 1e-6
 
 
 def _rows(path: Path) -> dict[int, dict[str, str]]:
@@ -90,6 +101,48 @@ def test_the_1000_run_sweep_on_two_workers_and_on_dask_gives_identical_rows(tmp_
         for lam in ("-2.0", "-8.0")
     }
     assert errors["-2.0"] > errors["-8.0"]
+
+
+def _assert_row_is_the_single_run(row, scenario, controller_guideway):
+    from atn_viz.sim.runner import Simulation
+
+    single = flat_metrics(Simulation(scenario, controller_guideway).run().metrics)
+    for key in ROW_METRIC_KEYS:
+        if key == "wall_s":
+            continue
+        got, want = row[key], single[key]
+        if isinstance(want, float):
+            assert float(got) == pytest.approx(want, rel=ROW_RTOL, abs=1e-12), key
+        else:  # the end reason, or an index the run has none of (blank in the CSV)
+            assert got == ("" if want is None else str(want)), key
+
+
+def test_batched_rows_are_single_runs(tmp_path):
+    """Two workers run tasks of several runs (batches); a sample of their rows equals
+    single runs of the same scenarios, and each run id carries its own parameters."""
+    sweep_file = tmp_path / "batched.toml"
+    sweep_file.write_text(
+        f'base = "{DATA / "short_controlled.toml"}"\n'
+        "[vary]\ngust_peak_N = {from = 0.0, to = 900.0, steps = 40}\n"
+        "tilt_poles = [-4.0, -8.0]\n"
+    )
+    sweep = load_sweep(sweep_file)
+    assert batch_size(sweep.size, 2) == 5  # 80 runs: 16 tasks of 5
+    out = tmp_path / "rows.csv"
+    assert run_sweep(sweep, out, workers=2) == 80
+    rows = _rows(out)
+    assert sorted(rows) == list(range(80))
+    params = dict(sweep.runs())
+    for i in range(0, 80, 9):
+        assert float(rows[i]["gust_peak_N"]) == params[i]["gust_peak_N"]
+        _assert_row_is_the_single_run(rows[i], *scenario_for(str(sweep.base), params[i]))
+    # a batch called as a task: its rows in order, the same as the pool's
+    batch = [(i, params[i]) for i in (3, 4, 5)]
+    direct = run_batch(str(sweep.base), batch)
+    assert [r["run_id"] for r in direct] == [3, 4, 5]
+    for r in direct:  # as the CSV writes them
+        cells = {k: "" if v is None else str(v) for k, v in r.items() if k != "wall_s"}
+        assert cells == rows[r["run_id"]]
 
 
 def test_interrupt_and_resume(tmp_path):

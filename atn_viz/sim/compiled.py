@@ -33,7 +33,9 @@ from atn_viz.dynamics import forces, general, planar
 from atn_viz.geometry import comfort, frames, stations, track
 from atn_viz.jit import compile_shared as _compile
 from atn_viz.jit import compiled as _compiled
+from atn_viz.jit import inlined as _inlined
 from atn_viz.jit import jit as _jit
+from atn_viz.sim import samples
 
 # what :func:`integrate` stopped on, and on which event: the runner's codes
 from atn_viz.sim.codes import DIVERGED, EVENT, FAILED, FINISHED, UPPER
@@ -66,6 +68,7 @@ for _f in (
     profile._ramp,
     profile.profile_reference,
     profile.table_reference,
+    samples.cabin_outputs,
 ):
     _compile(_f)
 
@@ -79,6 +82,7 @@ feedback_law = _compiled["feedback_law"]
 profile_reference = _compiled["profile_reference"]
 table_reference = _compiled["table_reference"]
 gust_magnitude = _compiled["gust_magnitude"]
+cabin_outputs = _compiled["cabin_outputs"]
 
 #: no arm friction: Makkar's μ with every γ zero is exactly zero
 NO_FRICTION = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -123,9 +127,14 @@ class Model(NamedTuple):
 
 
 # -- the right-hand side ----------------------------------------------------------------
-@_jit
-def _series(edges: Array, coef: Array, lo: int, hi: int, s: float, out: Array) -> None:
-    """All series of the piece holding ``s`` among pieces ``lo..hi`` (extended past them)."""
+#: the series a frame needs (θ, β, ρ and their derivatives); the position is the last three
+FRAME_SERIES = 9
+
+
+@_inlined
+def _series(edges: Array, coef: Array, lo: int, hi: int, s: float, out: Array, n: int) -> None:
+    """The first ``n`` series of the piece holding ``s`` among pieces ``lo..hi`` (extended
+    past them)."""
     a, b = lo + 1, hi + 1  # bisect_right(edges, s, lo + 1, hi + 1) − 1
     while a < b:
         mid = (a + b) // 2
@@ -136,23 +145,25 @@ def _series(edges: Array, coef: Array, lo: int, hi: int, s: float, out: Array) -
     i = min(max(a - 1, lo), hi)
     x = (2.0 * s - edges[i] - edges[i + 1]) / (edges[i + 1] - edges[i])
     c = coef[i]
-    n_series = c.shape[1]
-    for j in range(n_series):
+    for j in range(n):
         out[j] = c[0, j] + x * c[1, j]
     t0, t1, two_x = 1.0, x, 2.0 * x
     for d in range(2, c.shape[0]):
         t0, t1 = t1, two_x * t1 - t0
-        for j in range(n_series):
+        for j in range(n):
             out[j] += t1 * c[d, j]
 
 
-@_jit
-def _station(edges: Array, coef: Array, lo: int, hi: int, s: float, v: Array) -> Any:
-    _series(edges, coef, lo, hi, s, v)
+@_inlined
+def _station(
+    edges: Array, coef: Array, lo: int, hi: int, s: float, v: Array, n: int = FRAME_SERIES
+) -> Any:
+    """The frame at ``s`` (:func:`_series`); ``n = 12`` leaves the position in ``v[9:12]``."""
+    _series(edges, coef, lo, hi, s, v, n)
     return series_frame(v)
 
 
-@_jit
+@_inlined
 def evaluate(
     M: Model, t: float, y: Array, offset: float, stretch: int, v: Array
 ) -> tuple[float, float, float, float, float, float]:
@@ -161,14 +172,22 @@ def evaluate(
     ``stretch`` ≥ 0 evaluates within that stretch (the integrator); −1 anywhere (outputs).
     ``v`` is scratch space for one station's series.
     """
-    s, q, s_dot, q_dot = y[0], y[1], y[2], y[3]
-    local = s - offset
+    local = y[0] - offset
     if stretch >= 0:
         lo, hi = M.pieces[stretch, 0], M.pieces[stretch, 1]
     else:
         lo, hi = 0, M.coef.shape[0] - 1
         local = wrap_station(local, M.length_m, M.closed)
     rows, k, dk = _station(M.edges, M.coef, lo, hi, local, v)
+    return _evaluate_on(M, t, y, local, rows, k, dk, v)
+
+
+@_inlined
+def _evaluate_on(
+    M: Model, t: float, y: Array, local: float, rows: Any, k: Any, dk: Any, v: Array
+) -> tuple[float, float, float, float, float, float]:
+    """:func:`evaluate` with the plant's frame at ``local`` (the track's station) given."""
+    s, q, s_dot, q_dot = y[0], y[1], y[2], y[3]
     cq, sq = math.cos(q), math.sin(q)
     if M.controlled:
         if M.plan.shape[0] > 0:
@@ -223,7 +242,7 @@ def evaluate(
     return s_dd, q_dd, F_P, T_A, s_ref, q_ref
 
 
-@_jit
+@_inlined
 def _rhs(M: Model, t: float, y: Array, offset: float, stretch: int, v: Array, out: Array) -> None:
     s_dd, q_dd, _, _, _, _ = evaluate(M, t, y, offset, stretch, v)
     out[0], out[1], out[2], out[3] = y[2], y[3], s_dd, q_dd
@@ -242,6 +261,55 @@ def series_at(M: Model, t: Array, states: Array) -> Array:
         r = evaluate(M, t[i], y, 0.0, -1, v)
         for j in range(6):
             out[j, i] = r[j]
+    return out
+
+
+#: the rows of :func:`outputs_at`
+OUTPUTS = (
+    "s_ddot_mps2",
+    "q_ddot_radps2",
+    "F_P_N",
+    "T_A_Nm",
+    "s_ref_m",
+    "q_ref_rad",
+    "x_m",
+    "y_m",
+    "z_m",
+    "lateral_mps2",
+    "vertical_mps2",
+    "longitudinal_mps2",
+    "energy_J",
+    "horizontal_reaction_mps2",
+    "vertical_reaction_mps2",
+    "cabin_roll_rate_radps",
+)
+
+
+@_jit
+def outputs_at(M: Model, t: Array, states: Array) -> Array:
+    """Every sample's :data:`OUTPUTS` (``states`` (4, n), anywhere on the guideway): the
+    accelerations and inputs of :func:`evaluate` and the frame's position and
+    :func:`~atn_viz.sim.samples.cabin_outputs` at the same station, in one pass: (16, n)."""
+    n = t.shape[0]
+    out = np.empty((16, n))
+    v = np.empty(M.coef.shape[2])
+    y = np.empty(4)
+    last = M.coef.shape[0] - 1
+    vehicle = (M.plant[0], M.plant[1], M.plant[2], M.plant[3])
+    for i in range(n):
+        for j in range(4):
+            y[j] = states[j, i]
+        local = wrap_station(y[0], M.length_m, M.closed)
+        rows, k, dk = _station(M.edges, M.coef, 0, last, local, v, 12)
+        x_m, y_m, z_m = v[9], v[10], v[11]  # before the preview's station overwrites v
+        s_dd, q_dd, F_P, T_A, s_ref, q_ref = _evaluate_on(M, t[i], y, local, rows, k, dk, v)
+        cab = cabin_outputs(
+            rows, k, dk, z_m, y[2], math.cos(y[1]), math.sin(y[1]), y[3], s_dd, q_dd, vehicle
+        )
+        out[0, i], out[1, i], out[2, i], out[3, i] = s_dd, q_dd, F_P, T_A
+        out[4, i], out[5, i], out[6, i], out[7, i], out[8, i] = s_ref, q_ref, x_m, y_m, z_m
+        for j in range(7):
+            out[9 + j, i] = cab[j]
     return out
 
 
@@ -290,7 +358,7 @@ def _rms(x: Array) -> float:
     return math.sqrt(np.sum(x * x) / x.size)
 
 
-@_jit
+@_inlined
 def _stage(K: Array, a: Array, s: int, h: float, y: Array, out: Array) -> None:
     """``out = y + (K[:s].T @ a[:s]) h``."""
     for j in range(y.size):
@@ -556,15 +624,23 @@ class DenseSteps:
         self.ts, self.y_old, self.F = ts, y_old, F
 
     def __call__(self, t: Array) -> Array:
-        t = np.asarray(t, dtype=float)
-        i = np.clip(np.searchsorted(self.ts, t, side="left") - 1, 0, len(self.y_old) - 1)
-        x = ((t - self.ts[i]) / (self.ts[i + 1] - self.ts[i]))[:, None]
-        F = self.F[i]
-        acc = np.zeros((t.size, self.y_old.shape[1]))
-        for k in range(F.shape[1]):
-            acc += F[:, F.shape[1] - 1 - k]
-            acc *= x if k % 2 == 0 else 1.0 - x
-        return np.asarray((acc + self.y_old[i]).T)
+        t = np.ascontiguousarray(t, dtype=float).reshape(-1)
+        out = np.empty((self.y_old.shape[1], t.size))
+        dense_at(self.ts, self.y_old, self.F, t, out)
+        return out
+
+
+@_jit
+def dense_at(ts: Array, y_old: Array, F: Array, t: Array, out: Array) -> None:
+    """The steps' dense output at times ``t`` (each in the step holding it; before the
+    first or after the last, that step's polynomial extended) into ``out`` (4, n)."""
+    last = y_old.shape[0] - 1
+    col = np.empty(y_old.shape[1])
+    for m in range(t.size):
+        i = min(max(np.searchsorted(ts, t[m]) - 1, 0), last)  # side="left"
+        _dense(F[i], y_old[i], (t[m] - ts[i]) / (ts[i + 1] - ts[i]), col)
+        for j in range(col.size):
+            out[j, m] = col[j]
 
 
 def model_of(sim: Any) -> Model:

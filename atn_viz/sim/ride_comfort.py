@@ -90,9 +90,7 @@ def _filter(stages: list[tuple[Array, Array]], t: Array, a: Array) -> Array:
     stage's first-order-hold discretisation (exact for a signal linear between samples,
     as ``scipy.signal.lsim`` computes it, and well conditioned stage by stage) run as a
     compiled recursion; uneven samples are first interpolated to an even grid."""
-    dt = float(np.median(np.diff(t)))
-    even = np.allclose(np.diff(t), dt, rtol=1e-6, atol=1e-12)
-    grid = t if even else np.arange(t[0], t[-1] + 0.5 * dt, dt)
+    dt, even, grid = _sampling(t)
     y = np.array(a if even else np.interp(grid, t, a), dtype=float)
     run = _recursion()
     for num, den in stages:
@@ -101,6 +99,23 @@ def _filter(stages: list[tuple[Array, Array]], t: Array, a: Array) -> Array:
         run(numd, dend, y, out)
         y = out
     return np.asarray(y if even else np.interp(t, grid, y), dtype=float)
+
+
+#: the last times array :func:`_sampling` looked at and what it found (a run's seven
+#: filtered signals share one; the array is held, so its id is not reused)
+_LAST_SAMPLING: list[tuple[Array, tuple[float, bool, Array]]] = []
+
+
+def _sampling(t: Array) -> tuple[float, bool, Array]:
+    """``dt`` (the median step), whether ``t`` is even, and the even grid to filter on."""
+    if _LAST_SAMPLING and _LAST_SAMPLING[0][0] is t:
+        return _LAST_SAMPLING[0][1]
+    steps = np.diff(t)
+    dt = float(np.median(steps))
+    even = bool(np.allclose(steps, dt, rtol=1e-6, atol=1e-12))
+    found = (dt, even, t if even else np.arange(t[0], t[-1] + 0.5 * dt, dt))
+    _LAST_SAMPLING[:] = [(t, found)]
+    return found
 
 
 def iir(b: Array, a: Array, x: Array, out: Array) -> None:
@@ -269,6 +284,12 @@ def n_mv(t: Array, ax: Array, ay: Array, az: Array, block_s: float = 5.0) -> flo
     """EN 12299's mean comfort, standard method: ``6 √(a_XP95² + a_YP95² + a_ZP95²)`` with
     the 95th percentiles of 5 s r.m.s. values, Wd on x and y, Wb on z (``None`` for a run
     shorter than one block)."""
+    wd = WEIGHTINGS["Wd"]
+    return _n_mv(t, weighted(wd, t, ax), weighted(wd, t, ay), az, block_s)
+
+
+def _n_mv(t: Array, wx: Array, wy: Array, az: Array, block_s: float = 5.0) -> float | None:
+    """:func:`n_mv` with x and y already Wd-weighted (ISO 2631's ``a_wd`` are the same)."""
     blocks = int((t[-1] - t[0]) // block_s)
     if blocks < 1:
         return None
@@ -278,8 +299,7 @@ def n_mv(t: Array, ax: Array, ay: Array, az: Array, block_s: float = 5.0) -> flo
     hi = np.searchsorted(t, edges[1:], side="right")
     last = np.maximum(hi - 1, lo)
     span = t[last] - t[lo]
-    for w, a in ((WEIGHTINGS["Wd"], ax), (WEIGHTINGS["Wd"], ay), (WEIGHTINGS["Wb"], az)):
-        y = weighted(w, t, a)
+    for y in (wx, wy, weighted(WEIGHTINGS["Wb"], t, az)):
         # each block's r.m.s. (trapezoid, as :func:`rms`) from the running integral of y²
         energy = np.concatenate([[0.0], np.cumsum(0.5 * (y[1:] ** 2 + y[:-1] ** 2) * np.diff(t))])
         inside = np.maximum(energy[last] - energy[lo], 0.0)
@@ -376,10 +396,11 @@ def indices(
     rows = p_ct(t, ay, roll_radps, transitions)
     worst = {who: max((r[f"p_ct_{who}_pct"] for r in rows), default=None) for who in P_CT_CONSTANTS}
     iso, signals = iso2631(t, ax, ay, az)
+    wx, wy = signals["weighted_x_Wd_mps2"], signals["weighted_y_Wd_mps2"]
     return {
         "iso2631": iso,
         "en12299": {
-            "n_mv": n_mv(t, ax, ay, az),
+            "n_mv": _n_mv(t, wx, wy, az),
             "p_ct_standing_pct": worst["standing"],
             "p_ct_seated_pct": worst["seated"],
             "transitions": len(rows),

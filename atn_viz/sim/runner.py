@@ -20,10 +20,9 @@ from numpy.typing import NDArray
 
 from atn_viz.control.feedback import FeedbackLinearization, Inputs, OpenLoopInputs
 from atn_viz.dynamics.forces import total_wind_N, wind_series
-from atn_viz.dynamics.general import cabin_kinematics
 from atn_viz.dynamics.plant import Plant
 from atn_viz.errors import InputError
-from atn_viz.geometry.frames import Frames, Rows, Vec, dot
+from atn_viz.geometry.frames import Frames, Rows, Vec
 from atn_viz.geometry.stations import wrap_station, wrap_stations
 from atn_viz.geometry.track import Track
 from atn_viz.scenario import Scenario
@@ -38,6 +37,7 @@ from atn_viz.sim.codes import (
 )
 from atn_viz.sim.metrics import compute_metrics
 from atn_viz.sim.result import SimulationResult
+from atn_viz.sim.samples import cabin_outputs
 
 Array = NDArray[np.float64]
 
@@ -388,15 +388,17 @@ class Simulation:
         """Every output column at sample times ``t`` for states ``[s, q, ṡ, q̇]`` (4, n)."""
         scn, v = self.scenario, self.scenario.vehicle
         s, q, s_dot, q_dot = states
-        local = wrap_stations(s, self.track.length_m, self.track.closed)
-        position, rows, k, dk = self.track.components(local)
-        if self.engine == "compiled":
+        if self.engine == "compiled":  # one compiled pass over the samples
             from atn_viz.sim import compiled
 
             if self._model is None:
                 self._model = compiled.model_of(self)
-            s_dd, q_dd, F_P, T_A, s_ref, q_ref = compiled.series_at(self._model, t, states)
+            (s_dd, q_dd, F_P, T_A, s_ref, q_ref, x, y, z_B, *cabin) = compiled.outputs_at(
+                self._model, t, np.ascontiguousarray(states)
+            )
         else:
+            local = wrap_stations(s, self.track.length_m, self.track.closed)
+            position, rows, k, dk = self.track.components(local)
             model_frame = None
             if self.model_track is not None:
                 mt = self.model_track
@@ -409,22 +411,13 @@ class Simulation:
             wind_l = (wind[0], wind[1], wind[2])
             s_dd, q_dd = self.plant.accelerations(s, rows, k, dk, s_dot, q, q_dot, F_P, T_A, wind_l)
             s_dd, q_dd = np.asarray(s_dd, dtype=float), np.asarray(q_dd, dtype=float)
-        l_c, g = v.arm_length_m, v.gravity_mps2
-        kin = cabin_kinematics(rows, k, dk, s_dot, np.cos(q), np.sin(q), q_dot, l_c)
-        Ax = rows[0]
-        a_C = [s_dd * kin.P[i] + q_dd * l_c * kin.Ay[i] + kin.a_C0[i] for i in range(3)]
-        f = (a_C[0], a_C[1], a_C[2] + g)  # a_C − g_vec
-        v_C = [s_dot * kin.P[i] + l_c * q_dot * kin.Ay[i] for i in range(3)]
-        z_B = position[:, 2]
-        z_C = z_B - l_c * kin.Az[2]
-        energy = (
-            0.5 * v.bogie_mass_kg * s_dot**2
-            + 0.5 * v.cabin_mass_kg * (v_C[0] ** 2 + v_C[1] ** 2 + v_C[2] ** 2)
-            + g * (v.bogie_mass_kg * z_B + v.cabin_mass_kg * z_C)
-        )
-        kappa = np.abs(k[2])
-        aq = np.abs(np.sin(q))
-        centripetal = s_dot**2 * kappa * (1.0 + l_c * kappa * aq)
+            x, y, z_B = position[:, 0].copy(), position[:, 1].copy(), position[:, 2].copy()
+            numbers = (v.bogie_mass_kg, v.cabin_mass_kg, v.arm_length_m, v.gravity_mps2)
+            cabin = cabin_outputs(
+                rows, k, dk, z_B, s_dot, np.cos(q), np.sin(q), q_dot, s_dd, q_dd, numbers
+            )
+        lateral, vertical, longitudinal, energy, h_reaction, v_reaction, roll_rate = cabin
+        l_c = v.arm_length_m
         gradient = (lambda x: np.gradient(x, t)) if t.size > 2 else (lambda x: 0.0 * x)
         series = {
             "t_s": t,
@@ -440,21 +433,21 @@ class Simulation:
             "T_A_Nm": T_A,
             "P_bogie_W": F_P * s_dot,
             "P_tilt_W": T_A * q_dot,
-            "lateral_mps2": dot(f, kin.Ay),
-            "vertical_mps2": dot(f, kin.Az),
-            "longitudinal_mps2": dot(f, Ax),
+            "lateral_mps2": lateral,
+            "vertical_mps2": vertical,
+            "longitudinal_mps2": longitudinal,
             "energy_J": energy,
-            "x_m": position[:, 0].copy(),
-            "y_m": position[:, 1].copy(),
-            "z_m": z_B.copy(),
+            "x_m": x,
+            "y_m": y,
+            "z_m": z_B,
             "tilt_accel_mps2": l_c * q_dd,
             "tilt_jerk_mps3": l_c * gradient(q_dd),
-            "horizontal_reaction_mps2": -centripetal * np.cos(q) + g * aq,
-            "vertical_reaction_mps2": centripetal * aq + g * np.cos(q),
+            "horizontal_reaction_mps2": h_reaction,
+            "vertical_reaction_mps2": v_reaction,
         }
         series["tracking_error_m"] = series["s_ref_m"] - s
         # the cabin's roll velocity in the world: its tilt rate and the guideway's twist
-        series["cabin_roll_rate_radps"] = q_dot + s_dot * k[0]
+        series["cabin_roll_rate_radps"] = roll_rate
         # the reference speed (the plan, on a planned profile) beside what the vehicle did
         if scn.profile is not None:
             from atn_viz.control.profile import reference

@@ -307,6 +307,38 @@ def run_one(
     return row
 
 
+def run_batch(
+    base_path: str, runs: list[tuple[int, dict[str, Any]]], engine: str = "auto"
+) -> list[dict[str, Any]]:
+    """A batch of sweep runs as rows, in order: one task of a pool or of a Dask cluster.
+
+    The runs share what does not change between them: the base scenario (read once per
+    process), its guideway's tables (one :class:`~atn_viz.geometry.track.Track`, whose
+    arrays every run's compiled model reads), the compiled code and the guideway's curve
+    transitions; each run is integrated by the compiled engine and its row made from
+    the same outputs as a single run's (docs/scenarios.md, "Sweeps").
+    """
+    return [run_one(base_path, i, p, engine) for i, p in runs]
+
+
+def batch_size(runs: int, workers: int) -> int:
+    """Runs per task: at most :data:`BATCH_RUNS`, and at least eight tasks per worker so
+    that the workers finish together."""
+    return max(1, min(BATCH_RUNS, runs // (8 * max(1, workers))))
+
+
+#: the most runs one task carries (a 1,000-run sweep on 2 workers: 63 tasks, 16 runs each)
+BATCH_RUNS = 16
+
+
+def _batches(
+    todo: Iterator[tuple[int, dict[str, Any]]], size: int
+) -> Iterator[list[tuple[int, dict[str, Any]]]]:
+    """``todo`` in lists of ``size`` runs, drawn as they go."""
+    while batch := list(itertools.islice(todo, size)):
+        yield batch
+
+
 def _cell(v: Any) -> Any:
     if isinstance(v, list):
         return " ".join(f"{x:g}" for x in v)
@@ -452,36 +484,38 @@ def _run(
                 on_row(row)
 
         if client is not None:
-            _run_dask(client, base, todo, write, engine)
+            size = batch_size(total - len(done), _dask_workers(client))
+            _run_dask(client, base, _batches(todo, size), write, engine)
         elif workers <= 1:
             for i, p in todo:
                 write(run_one(base, i, p, engine))
         else:
-            _run_pool(workers, base, todo, write, engine)
+            size = batch_size(total - len(done), workers)
+            _run_pool(workers, base, _batches(todo, size), write, engine)
     return count
 
 
 def _run_pool(
     workers: int,
     base: str,
-    todo: Iterator[tuple[int, dict[str, Any]]],
+    batches: Iterator[list[tuple[int, dict[str, Any]]]],
     write: Callable[[dict[str, Any]], None],
     engine: str,
 ) -> None:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        pending = set()
-        it = iter(todo)
-        for i, p in itertools.islice(it, 4 * workers):
-            pending.add(pool.submit(run_one, base, i, p, engine))
+        pending = {
+            pool.submit(run_batch, base, b, engine) for b in itertools.islice(batches, 2 * workers)
+        }
         while pending:
             finished, pending = wait(pending, return_when=FIRST_COMPLETED)
             for fut in finished:
-                write(fut.result())
-                nxt = next(it, None)
+                for row in fut.result():
+                    write(row)
+                nxt = next(batches, None)
                 if nxt is not None:
-                    pending.add(pool.submit(run_one, base, nxt[0], nxt[1], engine))
+                    pending.add(pool.submit(run_batch, base, nxt, engine))
 
 
 def dask_client(address: str) -> Any:
@@ -501,18 +535,27 @@ def dask_client(address: str) -> Any:
         ) from None
 
 
+def _dask_workers(client: Any) -> int:
+    """How many worker threads the cluster has now (at least one)."""
+    try:
+        return max(1, sum(client.nthreads().values()))
+    except Exception:  # a scheduler that cannot say: batches as for one worker
+        return 1
+
+
 def _run_dask(
     client: Any,
     base: str,
-    todo: Iterator[tuple[int, dict[str, Any]]],
+    batches: Iterator[list[tuple[int, dict[str, Any]]]],
     write: Callable[[dict[str, Any]], None],
     engine: str,
 ) -> None:
     from dask.distributed import as_completed
 
-    futures = [client.submit(run_one, base, i, p, engine, pure=False) for i, p in todo]
+    futures = [client.submit(run_batch, base, b, engine, pure=False) for b in batches]
     for fut in as_completed(futures):
-        write(fut.result())
+        for row in fut.result():
+            write(row)
 
 
 def _to_parquet(journal: Path, out: Path) -> None:
