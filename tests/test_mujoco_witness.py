@@ -12,7 +12,6 @@ stiffness and damping for the pitch spring.
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -141,8 +140,6 @@ def _suspended_run(scenario, times):
             (0.0, 0.0, 0.0),
             ol.propulsion_N,
             ol.tilt_torque_Nm,
-            math.cos,
-            math.sin,
         )
         return state_rate(y, acc)
 

@@ -307,8 +307,6 @@ def _run(vehicle, g, y0, T, F_P=0.0, T_A=0.0, t_eval=None):
             (0.0, 0.0, 0.0),
             F_P,
             T_A,
-            math.cos,
-            math.sin,
         )
         return state_rate(y, acc)
 
@@ -323,9 +321,7 @@ def _energy(vehicle, track, y):
     out = []
     for col in y.T:
         st = track.station(wrap_station(float(col[0]), track.length_m, track.closed))
-        out.append(
-            suspended_energy(st.rows, st.k, st.dk, st.position[2], col, p, susp, math.cos, math.sin)
-        )
+        out.append(suspended_energy(st.rows, st.k, st.dk, st.position[2], col, p, susp))
     return np.array(out)
 
 
@@ -405,11 +401,9 @@ def test_free_pitch_settles_at_atan_a_over_g(guideway):
         (0.0, 0.0, 0.0),
         F_P,
         0.0,
-        math.cos,
-        math.sin,
     )
     lateral, vertical, longitudinal, _ = suspended_cabin(
-        st.rows, st.k, st.dk, col, acc, v.arm_length_m, v.gravity_mps2, susp, math.cos, math.sin
+        st.rows, st.k, st.dk, col, acc, v.arm_length_m, v.gravity_mps2, susp
     )
     assert abs(longitudinal) < 2e-3 and abs(lateral) < 1e-9
     assert vertical == pytest.approx(math.hypot(a, v.gravity_mps2), abs=2e-3)
@@ -427,7 +421,7 @@ def test_without_joints_the_cabin_feels_what_the_rigid_one_does(guideway):
     s_dd, q_dd = rng.normal(0, 3, n), rng.normal(0, 3, n)
     acc = (s_dd, q_dd, q_dd, 0 * s_dd, 0 * s_dd)
     none = Suspension().parameters
-    lat, ver, lon, roll_rate = suspended_cabin(rows, k, dk, y, acc, l_c, grav, none, np.cos, np.sin)
+    lat, ver, lon, roll_rate = suspended_cabin(rows, k, dk, y, acc, l_c, grav, none)
     kin = cabin_kinematics(rows, k, dk, x["s_dot"], np.cos(x["q"]), np.sin(x["q"]), x["q_dot"], l_c)
     f = [s_dd * kin.P[i] + q_dd * l_c * kin.Ay[i] + kin.a_C0[i] for i in range(3)]
     f[2] = f[2] + grav

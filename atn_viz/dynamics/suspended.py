@@ -15,6 +15,8 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
+import numpy as np
+
 from atn_viz.dynamics.general import vehicle_arm_torque, vehicle_resistance
 from atn_viz.geometry.frames import Rows, Vec, cross, dot, world_vector
 
@@ -260,12 +262,9 @@ def suspended_accelerations(
     wind_N: Vec,
     F_P: Any,
     T_A: Any,
-    cos: Any,
-    sin: Any,
 ) -> tuple[Any, Any, Any, Any, Any]:
     """``(s̈, q̈, φ̈, θ̈, b̈)`` of a vehicle at the state ``y`` (:data:`STATE`; numbers, or
-    arrays of states); ``p`` is ``Vehicle.parameters``, ``cos, sin`` the functions for
-    ``y``'s kind (``math`` or ``numpy``)."""
+    arrays of states); ``p`` is ``Vehicle.parameters``."""
     m_B, m_C, l_c, g = p[0], p[1], p[2], p[3]
     _, q, s_dot, q_dot, phi, phi_dot, theta, th_dot, b, b_dot = state_parts(y, susp)
     mf = suspended_mass_forcing(
@@ -276,12 +275,12 @@ def suspended_accelerations(
         q,
         q_dot,
         phi,
-        cos(phi),
-        sin(phi),
+        np.cos(phi),
+        np.sin(phi),
         phi_dot,
         theta,
-        cos(theta),
-        sin(theta),
+        np.cos(theta),
+        np.sin(theta),
         th_dot,
         b,
         b_dot,
@@ -325,8 +324,6 @@ def suspended_energy(
     y: Any,
     p: tuple[float, ...],
     susp: tuple[float, ...],
-    cos: Any,
-    sin: Any,
 ) -> Any:
     """The mechanical energy at the state ``y`` (:data:`STATE`), J:
     ``½ m_B ṡ² + ½ m_C |v_C|² + ½ J_A (q̇ + ṡ k_x)² + g (m_B z_B + m_C z_C)`` and the
@@ -339,11 +336,11 @@ def suspended_energy(
         k,
         dk,
         s_dot,
-        cos(phi),
-        sin(phi),
+        np.cos(phi),
+        np.sin(phi),
         phi_dot,
-        cos(theta),
-        sin(theta),
+        np.cos(theta),
+        np.sin(theta),
         th_dot,
         b,
         b_dot,
@@ -372,8 +369,6 @@ def suspended_cabin(
     l_c: float,
     g: float,
     susp: tuple[float, ...],
-    cos: Any,
-    sin: Any,
 ) -> tuple[Any, Any, Any, Any]:
     """What the passenger feels at the state ``y`` (:data:`STATE`) with accelerations
     ``acc``: the specific force ``a_C − g_vec`` along the cabin's own axes ``Ay, Hz, Hx``
@@ -384,11 +379,11 @@ def suspended_cabin(
         k,
         dk,
         s_dot,
-        cos(phi),
-        sin(phi),
+        np.cos(phi),
+        np.sin(phi),
         phi_dot,
-        cos(theta),
-        sin(theta),
+        np.cos(theta),
+        np.sin(theta),
         th_dot,
         b,
         b_dot,
@@ -402,5 +397,5 @@ def suspended_cabin(
         s_dd * P_s[2] + phi_dd * P_phi[2] + th_dd * P_th[2] + b_dd * P_b[2] + a0[2] + g,
     )
     kN = world_vector(k, rows)
-    roll_rate = s_dot * dot(kN, kin.Hx) + phi_dot * cos(theta)
+    roll_rate = s_dot * dot(kN, kin.Hx) + phi_dot * np.cos(theta)
     return dot(f, kin.Ay), dot(f, kin.Hz), dot(f, kin.Hx), roll_rate
