@@ -640,3 +640,60 @@ def test_a_working_vehicle_queues_on_the_siding_and_a_free_one_takes_only_a_bert
     assert room_at(fleet, holding(siding_room(fleet, st)), me, on_link) == (False, None)
     assert room_at(fleet, holding(len(berths) - 1), free, on_link) == (True, None)
     assert room_at(fleet, holding(len(berths)), free, on_link) == (False, None)
+
+
+def test_a_passenger_is_booked_on_the_vehicle_setting_down_beside_them(net):
+    """A passenger who comes to a station a vehicle is carrying someone to is served by
+    that vehicle once it has set down, not by a free one sent empty from further (and the
+    free one stays where it is)."""
+    from atn_viz.network.fleet import Fleet
+
+    op = Operation.of(net, 2, 900.0)
+    names = list(net.stations)
+    a, b = names[0], names[2]
+    ride = Fleet(net, op).planned_time_s(a, b)
+    dwell = net.stations[a].dwell_s
+    trips = [(a, b, 0.0), (b, a, dwell + ride - 20.0)]
+    log: list[dict] = []
+    ran: dict[float, list[float]] = {}
+    out = operate(
+        net,
+        op,
+        trips,
+        trip_log=log,
+        on_step=lambda t, vs, w: ran.update({t: [v.empty_m for v in vs]}),
+    )
+    assert out["trips_completed"] == 2
+    first, second = log
+    assert second["vehicle"] == first["vehicle"]
+    # it waits for the set-down (20 s away and the dwell), not the other's whole ride
+    assert second["wait_s"] == pytest.approx(20.0 + dwell, abs=5.0) and second["wait_s"] < ride
+    # until it is picked up the other only moves up a berth (before: sent, then recalled)
+    assert ran[second["pickup_s"]][1 - first["vehicle"]] < op.berth_spacing_m + 0.01
+
+
+def test_parked_vehicles_move_up_and_one_at_a_time_leaves_for_a_queue(net):
+    """A parked vehicle with free berths ahead of it moves up to the front-most; for a
+    working vehicle queued behind a full platform the front-most parked one leaves (before,
+    every parked one ahead of it), and none more while one is leaving."""
+    from atn_viz.network.fleet import Fleet, Vehicle
+    from atn_viz.network.stations import blocking, move_up
+
+    fleet = Fleet(net, Operation.of(net, 10, 60.0))
+    st = next(iter(fleet.stations.values()))
+    link = fleet.index[st.link]
+    berths = fleet.berths_m(st)
+    on_link = [[] for _ in fleet.names]
+    rear = Vehicle([link], berths[2], station=st.name)
+    on_link[link] = [0]
+    move_up(fleet, [rear], on_link, 0.0)
+    assert rear.target == (link, berths[0]) and rear.trip is None
+
+    vs = [Vehicle([link], x, station=st.name) for x in berths]  # a full platform, parked
+    queued = Vehicle([link], berths[-1] - 8.0, v=1.0, trip=0, idle=False, station=st.name)
+    queued.target = (link, berths[-1] - fleet.op.berth_spacing_m)
+    vs.append(queued)
+    on_link[link] = list(range(len(vs)))
+    assert blocking(fleet, vs, on_link) == [vs[0]]
+    vs[0].station, vs[0].target = "elsewhere", (link + 1, 0.0)  # sent away: leaving
+    assert blocking(fleet, vs, on_link) == []

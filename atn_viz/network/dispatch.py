@@ -52,7 +52,37 @@ class State:
 
     def free(self, t: float) -> list[int]:
         """Vehicles serving no trip (parked, circulating or moving empty)."""
-        return [i for i, v in enumerate(self.vs) if v.trip is None]
+        return [i for i, v in enumerate(self.vs) if v.trip is None and v.next_trip is None]
+
+    def inbound(self) -> list[int]:
+        """Carrying vehicles with no trip booked after theirs."""
+        return [i for i, v in enumerate(self.vs) if v.carrying and v.next_trip is None]
+
+    def ready_s(self, i: int, station: int, t: float) -> float:
+        """When vehicle ``i`` could take a passenger at station number ``station``, s from
+        ``t``: a free one its planned arrival (:meth:`Fleet.arrival_s`), a carrying one at
+        its own destination only, once it has set down there."""
+        me, fleet = self.vs[i], self.fleet
+        if not me.carrying:
+            return fleet.arrival_s(me, station, t)
+        assert me.trip is not None
+        name = fleet.station_names[station]
+        if self.demand[me.trip].destination != name:
+            return math.inf
+        return fleet.arrival_s(me, station, t) + fleet.stations[name].dwell_s
+
+    def book(self, i: int, k: int) -> None:
+        """Carrying vehicle ``i`` takes trip ``k`` once it has set down (its destination is
+        ``k``'s origin)."""
+        self.demand[k].vehicle = i
+        self.vs[i].next_trip = k
+
+    def take_up_bookings(self) -> None:
+        """A vehicle that has set down where its booked passenger waits serves it."""
+        for i, me in enumerate(self.vs):
+            if me.trip is None and me.next_trip is not None:
+                k, me.next_trip = me.next_trip, None
+                self.assign(i, k, self.demand[k].origin)
 
     def assign(self, i: int, k: int, st: str) -> None:
         me = self.vs[i]
@@ -66,8 +96,12 @@ class State:
 
     def release(self, i: int) -> None:
         """Vehicle ``i`` is no longer on its way to a pickup (another took it over): it
-        goes on to that station, free."""
+        goes on to that station, free (a carrying one: its booking goes)."""
         me = self.vs[i]
+        if me.next_trip is not None:
+            self.demand[me.next_trip].vehicle = None
+            me.next_trip = None
+            return
         if me.trip is not None:
             self.demand[me.trip].vehicle = None
         me.trip, me.idle = None, True
@@ -90,6 +124,7 @@ class Nearest:
 
     def step(self, state: State, t: float) -> None:
         fleet, vs = state.fleet, state.vs
+        state.take_up_bookings()
         free = set(state.free(t))
         newly = free - self._free
         self.revisit(state, t, newly, free)
@@ -101,28 +136,41 @@ class Nearest:
 
     def match(self, state: State, t: float, free: set[int]) -> None:
         """The waiting passengers no vehicle serves yet (each station's in the order they
-        came) and the free vehicles, paired soonest planned arrival first."""
-        fleet, vs = state.fleet, state.vs
+        came) and the vehicles that could serve them, paired soonest first: the free ones
+        by planned arrival, and those carrying a passenger to that station once they have
+        set down (:meth:`State.ready_s`; a passenger a vehicle sets down beside is served
+        by it rather than by one sent empty from further)."""
+        fleet = state.fleet
         pending = {
             st: [k for k in queue if state.demand[k].vehicle is None]
             for st, queue in state.waiting.items()
         }
         pending = {st: ks for st, ks in pending.items() if ks}
-        if not pending or not free:
+        if not pending:
+            return
+        inbound = set(state.inbound())
+        can = free | inbound
+        if not can:
             return
         pairs = sorted(
-            (fleet.arrival_s(vs[i], fleet.station_names.index(st), t), i, st)
+            (state.ready_s(i, fleet.station_names.index(st), t), i, st)
             for st in pending
-            for i in free
+            for i in can
         )
-        for _, i, st in pairs:
-            if i in free and pending[st]:
-                state.assign(i, pending[st].pop(0), st)
-                free.discard(i)
+        for when, i, st in pairs:
+            if i in can and pending[st] and math.isfinite(when):
+                k = pending[st].pop(0)
+                if i in inbound:
+                    state.book(i, k)
+                else:
+                    state.assign(i, k, st)
+                    free.discard(i)
+                can.discard(i)
 
     def revisit(self, state: State, t: float, newly: set[int], free: set[int]) -> None:
         """A vehicle that came free takes over a passenger whose vehicle, still on its way
-        empty, would arrive :data:`REVISIT_GAIN_S` later."""
+        (empty, or carrying another to that station), would be ready
+        :data:`REVISIT_GAIN_S` later."""
         if not newly:
             return
         fleet, vs = state.fleet, state.vs
@@ -131,16 +179,18 @@ class Nearest:
             for k in queue:
                 trip = state.demand[k]
                 cand = [i for i in newly if i in free]
-                if trip.vehicle is None or vs[trip.vehicle].carrying or not cand:
+                if trip.vehicle is None or not cand:
                     continue
-                mine = fleet.arrival_s(vs[trip.vehicle], k_st, t)
+                mine = state.ready_s(trip.vehicle, k_st, t)
                 best = min(cand, key=lambda i: (fleet.arrival_s(vs[i], k_st, t), i))
                 if fleet.arrival_s(vs[best], k_st, t) < mine - REVISIT_GAIN_S:
                     old = trip.vehicle
+                    booked = vs[old].next_trip == k
                     state.release(old)
                     state.assign(best, k, st)
                     free.discard(best)
-                    free.add(old)
+                    if not booked:
+                        free.add(old)
 
     def park_elsewhere(self, state: State, me: Vehicle) -> None:
         """A parked vehicle that must leave its berth (a working one needs it)."""

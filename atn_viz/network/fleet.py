@@ -92,6 +92,7 @@ class Vehicle:
     v: float = 0.0
     target: tuple[int, float] | None = None  # (link, x) it stops at
     trip: int | None = None  # the trip it is serving
+    next_trip: int | None = None  # carrying: the trip it serves next, at its destination
     carrying: bool = False
     dwell_until: float = -1.0
     idle: bool = True

@@ -46,6 +46,7 @@ from atn_viz.network.stations import (
     blocking,
     deciding,
     in_platform,
+    move_up,
     retarget,
     room_at,
     wave_off,
@@ -110,6 +111,7 @@ def operate(
         dispatcher.step(state, t)
         for me in blocking(fleet, vs, on_link):
             dispatcher.park_elsewhere(state, me)
+        move_up(fleet, vs, on_link, t)
         merges.tidy(vs)
         merges.now_s = t
         moving = [False] * n

@@ -148,22 +148,57 @@ def parked(me: Vehicle) -> bool:
 
 
 def blocking(fleet: Fleet, vs: list[Vehicle], on_link: list[list[int]]) -> list[Vehicle]:
-    """Parked vehicles at a station that hold up a working one: one behind them ready to
-    leave, or one queued behind the platform for a berth."""
+    """Parked vehicles at a station that hold up a working one: every one ahead of a
+    vehicle ready to leave, and, for one queued behind the platform for a berth, the
+    front-most (the rest move up behind it: :func:`move_up`; before, every parked vehicle
+    ahead of the queue was sent away, 170 of 233 pushed off a berth in the demo's hour at
+    70 % of the bound)."""
     out = []
     for link, st in fleet.station_of_link.items():
         here = sorted((vs[i] for i in on_link[link]), key=lambda v: -v.x)
         last_berth = fleet.berths_m(st)[-1]
+        queued = sum(  # working vehicles queued for a berth (a free one waits its turn)
+            w.station == st.name
+            and w.trip is not None
+            and w.target is not None
+            and w.x < last_berth - 1e-6
+            for w in here
+        )
+        leaving = sum(w.target is not None and w.station != st.name for w in here)
+        sent = queued <= leaving  # as many berths coming free as vehicles queued for one
         for k, v in enumerate(here):
             if not parked(v) or v.x > st.position_m + 1e-6:
                 continue
+            if not sent:
+                out.append(v)
+                sent = True
+                continue
             for w in here[k + 1 :]:
-                leaving = w.target is not None and w.station != st.name
-                queued = w.station == st.name and w.target is not None and w.x < last_berth - 1e-6
-                if leaving or queued:
+                if w.target is not None and w.station != st.name:  # leaving
                     out.append(v)
                     break
     return out
+
+
+def move_up(fleet: Fleet, vs: list[Vehicle], on_link: list[list[int]], t: float) -> None:
+    """A parked vehicle with a free berth ahead of it (nothing between) moves up to the
+    front-most one: the platform fills from the front and its rear berths come free for
+    the vehicles arriving."""
+    spacing = fleet.op.berth_spacing_m
+    for link, st in fleet.station_of_link.items():
+        here = sorted((vs[i] for i in on_link[link]), key=lambda v: -v.x)
+        limit = st.position_m  # the front-most place the next vehicle back may stop
+        for v in here:
+            if v.x > st.position_m + 1e-6:
+                continue  # beyond the platform, leaving
+            if parked(v) and in_platform(fleet, v) and v.dwell_until <= t:
+                b = next((b for b in fleet.berths_m(st) if b <= limit + AT_BERTH_M), v.x)
+                if b > v.x + AT_BERTH_M:
+                    v.target, v.to_go_m, v.plan = (link, b), b - v.x, None
+                    v.route_rev += 1
+                    limit = b - spacing
+                    continue
+            limit = v.x - spacing  # where it stands, or behind where it will
 
 
 def siding_room(fleet: Fleet, st: Station) -> int:
