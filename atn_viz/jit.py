@@ -31,6 +31,7 @@ SOURCES = (
     "atn_viz.geometry.comfort",
     "atn_viz.dynamics.forces",
     "atn_viz.dynamics.general",
+    "atn_viz.dynamics.suspended",
     "atn_viz.dynamics.planar",
     "atn_viz.control.profile",
     "atn_viz.control.feedback",

@@ -48,6 +48,7 @@ BUDGETS: dict[str, Budget] = {
     "rhs_eval": Budget(2.0, True),
     "controlled_circle_80s": Budget(0.06, True, target=0.01),
     "controlled_demo_80s": Budget(0.05, True, target=0.01),
+    "suspended_demo_80s": Budget(0.1, True),
     "compiled_start": Budget(1.5, False),
     "convert_landxml_25km": Budget(6.0, False, target=3.0),
     "validate_landxml_25km": Budget(2.0, False),
@@ -306,6 +307,33 @@ def controlled_circle_80s(repeats: int) -> Result:
 def controlled_demo_80s(repeats: int) -> Result:
     """The controlled demo-loop trip (the default run)."""
     return _controlled_80s("demo_controlled.toml", repeats)
+
+
+@benchmark("suspended_demo_80s")
+def suspended_demo_80s(repeats: int) -> Result:
+    """The default run with every passive joint (demo_suspended.toml), compiled, against
+    the rigid default run in the same process (issue 24: at most twice its time)."""
+    from atn_viz.sim.runner import Simulation, warm_up_compiled
+
+    scn, cg = _scenario("demo_suspended.toml")
+    rigid, rcg = _scenario("demo_controlled.toml")
+    warm_up_compiled()
+    runs: list[Any] = []
+    Simulation(scn, cg).run()
+
+    def run() -> None:
+        runs.append(Simulation(scn, cg).run())
+
+    value = median_time(run, max(repeats, 7))
+    assert runs[-1].engine == "compiled"
+    base = median_time(lambda: Simulation(rigid, rcg).run(), max(repeats, 7))
+    return result(
+        value,
+        "s",
+        base,
+        f"{runs[-1].rhs_evaluations} RHS evaluations; the rigid run {base * 1e3:.0f} ms: "
+        f"{value / base:.2f}× its time",
+    )
 
 
 @benchmark("compiled_start")

@@ -7,7 +7,8 @@ the tangent (the tilt), propulsion a motor on the arm's hinge (torque ``F_P r0``
 torque a motor on the tilt hinge, arm damping the hinge's own damping. Its RK4 at a
 1 ms step. With the pitch joint (docs/model.md, "Suspension") the cabin hangs from a second
 hinge inside the tilt hinge, along the tilted arm's lateral axis, with MuJoCo's own joint
-stiffness and damping for the pitch spring.
+stiffness and damping for the pitch spring, against atn-viz's suspended model run by the
+simulator (the compiled engine, DOP853 at rtol 1e-10).
 """
 
 from __future__ import annotations
@@ -114,45 +115,6 @@ def test_mujoco_rides_the_circle_as_atn_viz_does(propulsion_N, tilt_torque_Nm, d
     assert np.max(np.abs(q_dot - ours["q_dot_radps"])) < 10 * AGREE
 
 
-def _suspended_run(scenario, times):
-    """atn-viz's suspended model through scipy's DOP853 at the scenario's tolerances, from
-    the scenario's initial state (pitch at rest); states (10, n) at ``times``."""
-    from scipy.integrate import solve_ivp
-
-    from atn_viz.dynamics.suspended import state_rate, suspended_accelerations
-    from atn_viz.geometry.stations import wrap_station
-    from atn_viz.geometry.track import Track
-
-    v, ini, ol = scenario.vehicle, scenario.initial, scenario.open_loop
-    track = Track.of(scenario.guideway)
-    p, susp = v.parameters, v.suspension.parameters
-
-    def rhs(t, y):
-        st = track.station(wrap_station(float(y[0]), track.length_m, track.closed))
-        acc = suspended_accelerations(
-            st.rows,
-            st.k,
-            st.dk,
-            y,
-            p,
-            susp,
-            None,
-            (0.0, 0.0, 0.0),
-            ol.propulsion_N,
-            ol.tilt_torque_Nm,
-        )
-        return state_rate(y, acc)
-
-    y0 = [ini.s_m, ini.q_rad, ini.s_dot_mps, ini.q_dot_radps, ini.q_rad, 0, 0, ini.q_dot_radps]
-    y0 += [0, 0]
-    tol = scenario.solver
-    sol = solve_ivp(
-        rhs, (0.0, times[-1]), y0, method="DOP853", rtol=tol.rtol, atol=tol.atol, t_eval=times
-    )
-    assert sol.status == 0
-    return sol.y
-
-
 @pytest.mark.parametrize(
     "propulsion_N, tilt_torque_Nm, damping_Nms, pitch_stiffness, pitch_damping",
     [(0.0, 0.0, 0.0, 2000.0, 0.0), (250.0, 20.0, 30.0, 500.0, 40.0)],
@@ -178,8 +140,7 @@ def test_mujoco_swings_the_pitch_hinge_as_atn_viz_does(
         vehicle=v,
         open_loop=OpenLoop(propulsion_N, tilt_torque_Nm),
     )
-    times = np.arange(round(DURATION_S * scenario.output_rate_hz) + 1) / scenario.output_rate_hz
-    ours = _suspended_run(scenario, times)
+    ours = Simulation(scenario).run()
     r0 = 1.0 / abs(float(scenario.guideway.evaluate(np.array([0.0])).k_1pm[0, 2]))
     pitch = f'stiffness="{pitch_stiffness}" damping="{pitch_damping}"'
     model = mujoco.MjModel.from_xml_string(
@@ -198,15 +159,17 @@ def test_mujoco_swings_the_pitch_hinge_as_atn_viz_does(
     data.ctrl[:] = (propulsion_N, tilt_torque_Nm)
     per_sample = round(1.0 / (scenario.output_rate_hz * STEP_S))
     theirs = [(data.qpos[0] * r0, data.qpos[1], data.qpos[2])]
-    for _ in range(len(times) - 1):
+    for _ in range(len(ours.t_s) - 1):
         mujoco.mj_step(model, data, nstep=per_sample)
         theirs.append((data.qpos[0] * r0, data.qpos[1], data.qpos[2]))
     s, q, theta = np.array(theirs).T
     assert data.time == pytest.approx(DURATION_S, abs=1e-9)
-    assert np.ptp(ours[5]) > 5e-3 and np.ptp(ours[1]) > 0.5  # the cabin pitches and swings
+    assert (
+        np.ptp(ours["pitch_rad"]) > 5e-3 and np.ptp(ours["q_rad"]) > 0.5
+    )  # the cabin pitches and swings
     errors = (
-        np.max(np.abs(s - ours[0])),
-        np.max(np.abs(q - ours[1])),
-        np.max(np.abs(theta - ours[5])),
+        np.max(np.abs(s - ours["s_m"])),
+        np.max(np.abs(q - ours["q_rad"])),
+        np.max(np.abs(theta - ours["pitch_rad"])),
     )
     assert max(errors) < AGREE

@@ -5,11 +5,14 @@ hinge settles where a pendulum on an accelerating support does."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from atn_viz.dynamics.derivation import sympy_suspended_accelerations
+from atn_viz.dynamics.forces import WindGust
 from atn_viz.dynamics.general import (
     cabin_kinematics,
     general_mass_forcing,
@@ -29,6 +32,8 @@ from atn_viz.dynamics.vehicle import Suspension, Vehicle
 from atn_viz.errors import InputError
 from atn_viz.geometry.stations import wrap_station
 from atn_viz.geometry.track import Track
+from atn_viz.io.scenario_file import load_scenario
+from atn_viz.sim.runner import Simulation
 
 #: closed form against sympy, relative to the size of each equation's terms (the issue's)
 AGREEMENT = 1e-10
@@ -443,3 +448,121 @@ def test_suspension_keys_are_checked():
         Suspension(pitch_damping_Nms=float("nan"))
     s = Suspension(pitch_damping_Nms=5.0)
     assert s.pitch and not s.roll and not s.bounce and s.parameters[4:7] == (1.0, 0.0, 5.0)
+
+
+# -- the simulator: both engines, the CLI --------------------------------------------------
+SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+#: one right-hand side, relative, and one run's states: tests/test_compiled.py's bounds
+RHS_AGREEMENT = 1e-12
+RUN_AGREEMENT = 1e-6
+
+
+def _suspended_variants():
+    demo, cg = load_scenario(SCENARIOS / "demo_suspended.toml")  # every joint, controlled
+    pitch_only = replace(
+        demo,
+        vehicle=demo.vehicle.replace(
+            suspension=Suspension(pitch_damping_Nms=50.0),
+            arm_friction=(0.025, 100.0, 10.0, 0.025, 100.0, 0.0),
+        ),
+    )
+    hills, _ = load_scenario(SCENARIOS / "energy_banked_hills.toml")  # open loop, twist
+    bounce_roll = replace(
+        hills,
+        vehicle=hills.vehicle.replace(
+            suspension=Suspension(
+                roll_stiffness_Nm_per_rad=5e3,
+                actuator_inertia_kgm2=2.0,
+                hanger_stiffness_N_per_m=1e5,
+            )
+        ),
+        winds=(WindGust(400.0, 2.0, 9.0, (0.3, 1.0, 0.2)),),
+    )
+    return {
+        "demo_suspended": (demo, cg),
+        "pitch_only": (pitch_only, cg),
+        "bounce_roll": (bounce_roll, None),
+    }
+
+
+VARIANTS = _suspended_variants()
+
+
+@pytest.mark.parametrize("name", list(VARIANTS))
+def test_compiled_rhs_equals_the_reference_on_a_suspended_plant(name):
+    from atn_viz.sim import compiled
+
+    scn, cg = VARIANTS[name]
+    sim = Simulation(scn, cg, engine="compiled")
+    model = compiled.model_of(sim)
+    track = sim.track
+    rng = np.random.default_rng(17)
+    worst = 0.0
+    for _ in range(300):
+        stretch = int(rng.integers(len(track.stretch_pieces)))
+        a, b = track.boundaries[stretch], track.boundaries[stretch + 1]
+        y = np.array(
+            [
+                rng.uniform(a, b),
+                rng.uniform(-0.8, 0.8),
+                rng.uniform(-3.0, 25.0),
+                rng.uniform(-1.5, 1.5),
+                rng.uniform(-0.8, 0.8),
+                rng.uniform(-0.5, 0.5),
+                rng.uniform(-0.05, 0.05),
+                rng.uniform(-1.5, 1.5),
+                rng.uniform(-2, 2),
+                rng.uniform(-0.5, 0.5),
+            ]
+        )
+        t = rng.uniform(0.0, scn.duration_s)
+        reference = np.array(sim._rhs(stretch, 0.0)(t, y))
+        got = compiled.rhs_at(model, t, y, 0.0, stretch)
+        worst = max(
+            worst, float(np.max(np.abs(got - reference) / np.maximum(1.0, np.abs(reference))))
+        )
+    assert worst <= RHS_AGREEMENT
+
+
+def test_a_suspended_run_is_the_same_in_both_engines():
+    scn, cg = VARIANTS["demo_suspended"]
+    scn = replace(scn, duration_s=20.0)
+    fast = Simulation(scn, cg, engine="compiled").run()
+    slow = Simulation(scn, cg, engine="reference").run()
+    assert fast.engine == "compiled" and slow.engine == "reference"
+    for column in ("s_m", "q_rad", "pitch_rad", "bounce_m", "cabin_roll_rad"):
+        assert np.max(np.abs(fast[column] - slow[column])) < RUN_AGREEMENT, column
+    for column in ("lateral_mps2", "vertical_mps2", "longitudinal_mps2"):
+        assert np.max(np.abs(fast[column] - slow[column])) < 1e-4, column
+    # the joints move: the pitch under the ramp, the roll spring twisted by the tilt torque
+    assert np.ptp(fast["pitch_rad"]) > 0.02 and np.ptp(fast["bounce_m"]) > 1e-5
+    assert np.max(np.abs(fast["q_rad"] - fast["cabin_roll_rad"])) > 2e-4
+
+
+def test_the_sympy_plant_runs_the_suspension_too():
+    """The reference engine with ``model = "sympy"``: the KanesMethod equations integrate
+    to the closed form's run (0.5 s of the suspended demo, every joint)."""
+    scn, cg = VARIANTS["demo_suspended"]
+    scn = replace(scn, duration_s=0.5)
+    ours = Simulation(scn, cg, engine="reference").run()
+    sym = replace(scn, vehicle=scn.vehicle.replace(model="sympy"))
+    theirs = Simulation(sym, cg).run()
+    assert theirs.engine == "reference"
+    for column in ("s_m", "q_rad", "pitch_rad", "bounce_m", "cabin_roll_rad"):
+        assert np.max(np.abs(ours[column] - theirs[column])) < 1e-9, column
+
+
+def test_simulate_csv_carries_the_suspension(tmp_path, capsys):
+    from atn_viz.cli import main
+
+    out = tmp_path / "run.csv"
+    assert main(["simulate", str(SCENARIOS / "demo_suspended.toml"), "--csv", str(out)]) == 0
+    d = np.genfromtxt(out, delimiter=",", names=True)
+    names = list(d.dtype.names)
+    assert names[-4:] == ["pitch_rad", "pitch_dot_radps", "bounce_m", "cabin_roll_rad"]
+    assert np.ptp(d["pitch_rad"]) > 0.02 and np.max(np.abs(d["q_rad"] - d["cabin_roll_rad"])) > 1e-3
+    rigid = tmp_path / "rigid.csv"
+    assert main(["simulate", str(SCENARIOS / "demo_controlled.toml"), "--csv", str(rigid)]) == 0
+    r = np.genfromtxt(rigid, delimiter=",", names=True)
+    assert not r["pitch_rad"].any() and not r["bounce_m"].any()
+    assert np.array_equal(r["cabin_roll_rad"], r["q_rad"])

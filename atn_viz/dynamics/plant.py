@@ -19,8 +19,8 @@ from atn_viz.dynamics.general import (
     vehicle_resistance,
 )
 from atn_viz.dynamics.planar import Circle, planar_vehicle_mass_forcing
+from atn_viz.dynamics.suspended import STATE, suspended_accelerations
 from atn_viz.dynamics.vehicle import Vehicle
-from atn_viz.errors import InputError
 from atn_viz.geometry.frames import Rows, Vec, frame_rates
 from atn_viz.geometry.guideway import Guideway
 
@@ -40,17 +40,81 @@ class Plant:
     """
 
     def __init__(self, vehicle: Vehicle, guideway: Guideway, with_disturbances: bool = True):
-        if with_disturbances and vehicle.suspension is not None:
-            raise InputError(
-                "the simulator does not run the suspended model yet "
-                "(atn_viz.dynamics.suspended has its equations)",
-                key="vehicle.suspension",
-            )
         self.vehicle = vehicle
         self.model = vehicle.model
         self.circle = Circle.of(guideway) if self.model == "planar" else None
         self.friction = vehicle.arm_friction if with_disturbances else None
         self.parameters = vehicle.parameters
+        #: the joints' numbers (Suspension.parameters) of a suspended plant, else None: a
+        #: controller's model is rigid whatever the vehicle's suspension
+        self.suspension = (
+            vehicle.suspension.parameters
+            if with_disturbances and vehicle.suspension is not None
+            else None
+        )
+
+    @property
+    def state_size(self) -> int:
+        """4 (``s, q, ṡ, q̇``), or 10 for a suspended plant (:data:`suspended.STATE`)."""
+        return 4 if self.suspension is None else len(STATE)
+
+    def initial_state(self, s_m: float, s_dot: float, q: float, q_dot: float) -> list[float]:
+        """The state from the rigid one: the cabin's roll with the actuator, pitch and
+        bounce at rest (the joints' equilibrium at rest)."""
+        y = [s_m, q, s_dot, q_dot]
+        if self.suspension is not None:
+            y += [q, 0.0, 0.0, q_dot, 0.0, 0.0]
+        return y
+
+    def suspended_accelerations(
+        self, rows: Any, k: Any, dk: Any, y: Any, F_P: Any, T_A: Any, wind_N: Vec
+    ) -> tuple[Any, Any, Any, Any, Any]:
+        """``(s̈, q̈, φ̈, θ̈, b̈)`` of a suspended plant at a state ``y`` (:data:`STATE`,
+        floats) or at many (rows of arrays); the sympy model runs its own derivation."""
+        assert self.suspension is not None
+        susp = self.suspension
+        if self.model == "sympy":
+            return self._sympy_suspended(rows, k, dk, y, F_P, T_A, wind_N)
+        return suspended_accelerations(
+            rows, k, dk, y, self.parameters, susp, self.friction, wind_N, F_P, T_A
+        )
+
+    def _sympy_suspended(
+        self, rows: Any, k: Any, dk: Any, y: Any, F_P: Any, T_A: Any, wind_N: Any
+    ) -> tuple[Any, Any, Any, Any, Any]:
+        from atn_viz.dynamics.derivation import sympy_suspended_accelerations
+
+        assert self.suspension is not None
+        p, j = self.parameters, self.suspension
+        one = np.ndim(y[0]) == 0
+        n = 1 if one else len(y[0])
+        out = np.zeros((5, n))
+        for i in range(n):
+
+            def at(c: Any, i: int = i) -> float:
+                return float(c) if one else float(c[i])
+
+            col = [at(v) for v in y]
+            pick: Any = tuple(tuple(at(c) for c in r) for r in rows)
+            d1, d2 = frame_rates(
+                pick, (at(k[0]), at(k[1]), at(k[2])), (at(dk[0]), at(dk[1]), at(dk[2]))
+            )
+            phi_dot = col[7] if j[0] > 0 else col[3]
+            constants = [*p[:4], j[3], j[1], j[2], j[5], j[6], j[8], j[9]]
+            constants += [
+                float(np.broadcast_to(F_P, n)[i]),
+                float(np.broadcast_to(T_A, n)[i]),
+                float(self.resistance(col[2])),
+                float(self.arm_torque(phi_dot)),
+                *(float(np.broadcast_to(w, n)[i]) for w in wind_N),
+            ]
+            dofs = (j[0] > 0, j[4] > 0, j[7] > 0)
+            out[:, i] = sympy_suspended_accelerations(
+                np.array(pick), np.array(d1), np.array(d2), col, constants, dofs
+            )
+        if one:
+            return tuple(float(x) for x in out[:, 0])  # type: ignore[return-value]
+        return out[0], out[1], out[2], out[3], out[4]
 
     def resistance(self, s_dot: Any) -> Any:
         return vehicle_resistance(s_dot, self.parameters)

@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 # -- the shared equations, compiled from their own code ---------------------------------
 from atn_viz.control import feedback, profile
-from atn_viz.dynamics import forces, general, planar
+from atn_viz.dynamics import forces, general, planar, suspended
 from atn_viz.geometry import comfort, frames, stations, track
 from atn_viz.jit import compile_shared as _compile
 from atn_viz.jit import compiled as _compiled
@@ -59,6 +59,13 @@ for _f in (
     general.vehicle_arm_torque,
     general.vehicle_mass_forcing,
     general.solve_2x2,
+    suspended.suspended_kinematics,
+    suspended.suspended_mass_forcing,
+    suspended.solve_arrow,
+    suspended.state_parts,
+    suspended.suspended_accelerations,
+    suspended.suspended_cabin,
+    suspended.suspended_energy,
     planar.circle_axes,
     planar.planar_mass_forcing,
     planar.planar_vehicle_mass_forcing,
@@ -69,6 +76,7 @@ for _f in (
     profile.profile_reference,
     profile.table_reference,
     samples.cabin_outputs,
+    samples.suspended_cabin_outputs,
 ):
     _compile(_f)
 
@@ -83,6 +91,8 @@ profile_reference = _compiled["profile_reference"]
 table_reference = _compiled["table_reference"]
 gust_magnitude = _compiled["gust_magnitude"]
 cabin_outputs = _compiled["cabin_outputs"]
+suspended_accelerations = _compiled["suspended_accelerations"]
+suspended_cabin_outputs = _compiled["suspended_cabin_outputs"]
 
 #: no arm friction: Makkar's μ with every γ zero is exactly zero
 NO_FRICTION = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -108,6 +118,10 @@ class Model(NamedTuple):
     own_model_track: bool
     plant: tuple[float, ...]
     friction: tuple[float, ...]
+    #: a suspended plant (its state ``suspended.STATE``) and its joints' numbers
+    #: (``Suspension.parameters``; all zero for a rigid plant)
+    suspended: bool
+    suspension: tuple[float, ...]
     #: the planar model's circles (κ, phase at s = 0), used where ``*_planar``
     plant_planar: bool
     plant_circle: tuple[float, float]
@@ -166,8 +180,9 @@ def _station(
 @_inlined
 def evaluate(
     M: Model, t: float, y: Array, offset: float, stretch: int, v: Array
-) -> tuple[float, float, float, float, float, float]:
-    """``s̈, q̈, F_P, T_A, s_ref, q_ref`` at time ``t`` and state ``y``.
+) -> tuple[float, float, float, float, float, float, float, float, float]:
+    """``s̈, q̈, F_P, T_A, s_ref, q_ref, φ̈, θ̈, b̈`` at time ``t`` and state ``y`` (a rigid
+    plant's last three: ``q̈, 0, 0``).
 
     ``stretch`` ≥ 0 evaluates within that stretch (the integrator); −1 anywhere (outputs).
     ``v`` is scratch space for one station's series.
@@ -185,7 +200,7 @@ def evaluate(
 @_inlined
 def _evaluate_on(
     M: Model, t: float, y: Array, local: float, rows: Any, k: Any, dk: Any, v: Array
-) -> tuple[float, float, float, float, float, float]:
+) -> tuple[float, float, float, float, float, float, float, float, float]:
     """:func:`evaluate` with the plant's frame at ``local`` (the track's station) given."""
     s, q, s_dot, q_dot = y[0], y[1], y[2], y[3]
     cq, sq = math.cos(q), math.sin(q)
@@ -231,6 +246,11 @@ def _evaluate_on(
         m = gust_magnitude(t, w[0], w[1], w[2])
         wx, wy, wz = wx + m * w[3], wy + m * w[4], wz + m * w[5]
     wind = (wx, wy, wz)
+    if M.suspended:  # the controller above measured s and the actuator's q
+        a = suspended_accelerations(
+            rows, k, dk, y, M.plant, M.suspension, M.friction, wind, F_P, T_A
+        )
+        return a[0], a[1], F_P, T_A, s_ref, q_ref, a[2], a[3], a[4]
     if M.plant_planar:
         kappa, phase0 = M.plant_circle
         mf = planar_vehicle_mass_forcing(
@@ -239,24 +259,27 @@ def _evaluate_on(
     else:
         mf = vehicle_mass_forcing(rows, k, dk, s_dot, cq, sq, q_dot, M.plant, M.friction, wind)
     s_dd, q_dd = solve_2x2(mf, F_P, T_A)
-    return s_dd, q_dd, F_P, T_A, s_ref, q_ref
+    return s_dd, q_dd, F_P, T_A, s_ref, q_ref, q_dd, 0.0, 0.0
 
 
 @_inlined
 def _rhs(M: Model, t: float, y: Array, offset: float, stretch: int, v: Array, out: Array) -> None:
-    s_dd, q_dd, _, _, _, _ = evaluate(M, t, y, offset, stretch, v)
-    out[0], out[1], out[2], out[3] = y[2], y[3], s_dd, q_dd
+    r = evaluate(M, t, y, offset, stretch, v)
+    out[0], out[1], out[2], out[3] = y[2], y[3], r[0], r[1]
+    if M.suspended:  # suspended.state_rate
+        out[4], out[5], out[6], out[7], out[8], out[9] = y[7], y[8], y[9], r[6], r[7], r[8]
 
 
 @_jit
 def series_at(M: Model, t: Array, states: Array) -> Array:
-    """:func:`evaluate` at every sample (``states`` (4, n), anywhere on the guideway): (6, n)."""
+    """:func:`evaluate` at every sample (``states`` (4 or 10, n), anywhere on the
+    guideway): its first six, (6, n)."""
     n = t.shape[0]
     out = np.empty((6, n))
     v = np.empty(M.coef.shape[2])
-    y = np.empty(4)
+    y = np.empty(states.shape[0])
     for i in range(n):
-        for j in range(4):
+        for j in range(y.size):
             y[j] = states[j, i]
         r = evaluate(M, t[i], y, 0.0, -1, v)
         for j in range(6):
@@ -293,19 +316,24 @@ def outputs_at(M: Model, t: Array, states: Array) -> Array:
     n = t.shape[0]
     out = np.empty((16, n))
     v = np.empty(M.coef.shape[2])
-    y = np.empty(4)
+    y = np.empty(states.shape[0])
     last = M.coef.shape[0] - 1
     vehicle = (M.plant[0], M.plant[1], M.plant[2], M.plant[3])
     for i in range(n):
-        for j in range(4):
+        for j in range(y.size):
             y[j] = states[j, i]
         local = wrap_station(y[0], M.length_m, M.closed)
         rows, k, dk = _station(M.edges, M.coef, 0, last, local, v, 12)
         x_m, y_m, z_m = v[9], v[10], v[11]  # before the preview's station overwrites v
-        s_dd, q_dd, F_P, T_A, s_ref, q_ref = _evaluate_on(M, t[i], y, local, rows, k, dk, v)
-        cab = cabin_outputs(
-            rows, k, dk, z_m, y[2], math.cos(y[1]), math.sin(y[1]), y[3], s_dd, q_dd, vehicle
-        )
+        r = _evaluate_on(M, t[i], y, local, rows, k, dk, v)
+        s_dd, q_dd, F_P, T_A, s_ref, q_ref = r[0], r[1], r[2], r[3], r[4], r[5]
+        if M.suspended:
+            acc = (s_dd, q_dd, r[6], r[7], r[8])
+            cab = suspended_cabin_outputs(rows, k, dk, z_m, y, acc, M.plant, M.suspension)
+        else:
+            cab = cabin_outputs(
+                rows, k, dk, z_m, y[2], math.cos(y[1]), math.sin(y[1]), y[3], s_dd, q_dd, vehicle
+            )
         out[0, i], out[1, i], out[2, i], out[3, i] = s_dd, q_dd, F_P, T_A
         out[4, i], out[5, i], out[6, i], out[7, i], out[8, i] = s_ref, q_ref, x_m, y_m, z_m
         for j in range(7):
@@ -315,7 +343,7 @@ def outputs_at(M: Model, t: Array, states: Array) -> Array:
 
 def rhs_at(M: Model, t: float, y: Array, offset: float = 0.0, stretch: int = -1) -> Array:
     """The compiled right-hand side at one state (for tests and benchmarks)."""
-    out = np.empty(4)
+    out = np.empty(len(y))
     _rhs(M, t, np.asarray(y, dtype=float), offset, stretch, np.empty(M.coef.shape[2]), out)
     return out
 
@@ -679,6 +707,8 @@ def model_of(sim: Any) -> Model:
         own_model_track=sim.model_track is not None,
         plant=tuple(float(x) for x in plant.parameters),
         friction=tuple(float(x) for x in plant.friction) if plant.friction else NO_FRICTION,
+        suspended=plant.suspension is not None,
+        suspension=tuple(plant.suspension or (0.0,) * 10),
         plant_planar=plant.circle is not None,
         plant_circle=_circle(plant),
         model_planar=controlled and inputs.model.circle is not None,

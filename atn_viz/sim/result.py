@@ -36,6 +36,11 @@ CSV_COLUMNS = (
     "x_m",
     "y_m",
     "z_m",
+    # the suspension (docs/model.md, "Suspension"): rigid, 0 and the cabin rolls with q_rad
+    "pitch_rad",
+    "pitch_dot_radps",
+    "bounce_m",
+    "cabin_roll_rad",
 )
 
 #: metric keys of ``simulate --json`` (docs/formats.md), in order

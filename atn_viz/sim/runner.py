@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 from atn_viz.control.feedback import FeedbackLinearization, Inputs, OpenLoopInputs
 from atn_viz.dynamics.forces import total_wind_N, wind_series
 from atn_viz.dynamics.plant import Plant
+from atn_viz.dynamics.suspended import state_parts, state_rate
 from atn_viz.errors import InputError
 from atn_viz.geometry.frames import Frames, Rows, Vec
 from atn_viz.geometry.stations import wrap_station, wrap_stations
@@ -37,7 +38,7 @@ from atn_viz.sim.codes import (
 )
 from atn_viz.sim.metrics import compute_metrics
 from atn_viz.sim.result import SimulationResult
-from atn_viz.sim.samples import cabin_outputs
+from atn_viz.sim.samples import cabin_outputs, suspended_cabin_outputs
 
 Array = NDArray[np.float64]
 
@@ -46,7 +47,7 @@ Array = NDArray[np.float64]
 class _Segment:
     t0: float
     t1: float
-    sol: Any  # states (4, m) at times (m,) in [t0, t1]: an OdeSolution or DenseSteps
+    sol: Any  # states (4 or 10, m) at times (m,) in [t0, t1]: an OdeSolution or DenseSteps
 
 
 @dataclass
@@ -183,6 +184,10 @@ class Simulation:
                 mf = (m.rows, m.k, m.dk)
             F_P, T_A, _, _ = inputs(t, s, s_dot, q, q_dot, st.rows, st.k, st.dk, mf)
             wind = total_wind_N(winds, t) if winds else (0.0, 0.0, 0.0)
+            if plant.suspension is not None:  # the controller measures s and the actuator's q
+                x = [float(v) for v in y]
+                acc = plant.suspended_accelerations(st.rows, st.k, st.dk, x, F_P, T_A, wind)
+                return [float(v) for v in state_rate(x, acc)]
             s_dd, q_dd = plant.accelerations(
                 s, st.rows, st.k, st.dk, s_dot, q, q_dot, F_P, T_A, wind
             )
@@ -208,9 +213,8 @@ class Simulation:
         track = self.track
         last_stretch = len(track.stretch_pieces) - 1
         margin = track.hysteresis_m
-        y = np.array(
-            [scn.initial.s_m, scn.initial.q_rad, scn.initial.s_dot_mps, scn.initial.q_dot_radps]
-        )
+        ini = scn.initial
+        y = np.array(self.plant.initial_state(ini.s_m, ini.s_dot_mps, ini.q_rad, ini.q_dot_radps))
         t = t_final = 0.0
         segments: list[_Segment] = []
         end_reason = "duration"
@@ -356,7 +360,7 @@ class Simulation:
             times = times[(times >= window[0]) & (times < window[1])]
         elif segments and times.size and times[-1] < t_last - 1e-9:
             times = np.append(times, t_last)  # the final state of a run that ended early
-        states = np.zeros((4, times.size))
+        states = np.zeros((self.plant.state_size, times.size))
         for i, seg in enumerate(segments):
             last = i == len(segments) - 1
             sel = (times >= seg.t0) & ((times < seg.t1) | (last & (times <= seg.t1 + 1e-9)))
@@ -365,7 +369,8 @@ class Simulation:
         if not segments:
             times = np.array([0.0])
             y0 = scn.initial
-            states = np.array([[y0.s_m], [y0.q_rad], [y0.s_dot_mps], [y0.q_dot_radps]])
+            start = self.plant.initial_state(y0.s_m, y0.s_dot_mps, y0.q_rad, y0.q_dot_radps)
+            states = np.array(start)[:, None]
         series = self.derived_series(times, states)
         metrics = compute_metrics(series, end_reason)
         from atn_viz.sim.ride_comfort import WEIGHTED_SERIES, comfort
@@ -385,9 +390,11 @@ class Simulation:
         )
 
     def derived_series(self, t: Array, states: Array) -> dict[str, Array]:
-        """Every output column at sample times ``t`` for states ``[s, q, ṡ, q̇]`` (4, n)."""
+        """Every output column at sample times ``t`` for states ``[s, q, ṡ, q̇]`` (4, n), or a
+        suspended plant's (10, n) (:data:`~atn_viz.dynamics.suspended.STATE`)."""
         scn, v = self.scenario, self.scenario.vehicle
-        s, q, s_dot, q_dot = states
+        s, q, s_dot, q_dot = states[:4]
+        susp = self.plant.suspension
         if self.engine == "compiled":  # one compiled pass over the samples
             from atn_viz.sim import compiled
 
@@ -409,13 +416,22 @@ class Simulation:
             T_A = np.broadcast_to(T_A, t.shape).astype(float)
             wind = wind_series(scn.winds, t)
             wind_l = (wind[0], wind[1], wind[2])
-            s_dd, q_dd = self.plant.accelerations(s, rows, k, dk, s_dot, q, q_dot, F_P, T_A, wind_l)
-            s_dd, q_dd = np.asarray(s_dd, dtype=float), np.asarray(q_dd, dtype=float)
             x, y, z_B = position[:, 0].copy(), position[:, 1].copy(), position[:, 2].copy()
-            numbers = (v.bogie_mass_kg, v.cabin_mass_kg, v.arm_length_m, v.gravity_mps2)
-            cabin = cabin_outputs(
-                rows, k, dk, z_B, s_dot, np.cos(q), np.sin(q), q_dot, s_dd, q_dd, numbers
-            )
+            if susp is None:
+                s_dd, q_dd = self.plant.accelerations(
+                    s, rows, k, dk, s_dot, q, q_dot, F_P, T_A, wind_l
+                )
+                s_dd, q_dd = np.asarray(s_dd, dtype=float), np.asarray(q_dd, dtype=float)
+                numbers = (v.bogie_mass_kg, v.cabin_mass_kg, v.arm_length_m, v.gravity_mps2)
+                cabin = cabin_outputs(
+                    rows, k, dk, z_B, s_dot, np.cos(q), np.sin(q), q_dot, s_dd, q_dd, numbers
+                )
+            else:
+                acc = self.plant.suspended_accelerations(rows, k, dk, states, F_P, T_A, wind_l)
+                s_dd, q_dd = np.asarray(acc[0], dtype=float), np.asarray(acc[1], dtype=float)
+                cabin = suspended_cabin_outputs(
+                    rows, k, dk, z_B, states, acc, self.plant.parameters, susp
+                )
         lateral, vertical, longitudinal, energy, h_reaction, v_reaction, roll_rate = cabin
         l_c = v.arm_length_m
         gradient = (lambda x: np.gradient(x, t)) if t.size > 2 else (lambda x: 0.0 * x)
@@ -456,6 +472,15 @@ class Simulation:
         else:
             series["s_dot_ref_mps"] = np.full(t.shape, np.nan)
         series["tilt_error_rad"] = series["q_ref_rad"] - q
+        # the suspension's states (docs/model.md, "Suspension"); rigid: the cabin rolls with q
+        zero = np.zeros(t.shape)
+        parts = (s, q, s_dot, q_dot, q, q_dot, zero, zero, zero, zero)
+        if susp is not None:
+            parts = state_parts(states, susp)
+        series["pitch_rad"] = np.asarray(parts[6], dtype=float).copy()
+        series["pitch_dot_radps"] = np.asarray(parts[7], dtype=float).copy()
+        series["bounce_m"] = np.asarray(parts[8], dtype=float).copy()
+        series["cabin_roll_rad"] = np.asarray(parts[4], dtype=float).copy()
         return series
 
 

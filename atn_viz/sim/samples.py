@@ -8,7 +8,10 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from atn_viz.dynamics.general import cabin_kinematics
+from atn_viz.dynamics.suspended import state_parts, suspended_cabin, suspended_energy
 from atn_viz.geometry.frames import Rows, Vec, dot
 
 
@@ -63,3 +66,30 @@ def cabin_outputs(
         centripetal * aq + g * cos_q,
         q_dot + s_dot * k[0],
     )
+
+
+def suspended_cabin_outputs(
+    rows: Rows,
+    k: Vec,
+    dk: Vec,
+    z_B: Any,
+    y: Any,
+    acc: tuple[Any, Any, Any, Any, Any],
+    p: tuple[float, ...],
+    susp: tuple[float, ...],
+) -> tuple[Any, Any, Any, Any, Any, Any, Any]:
+    """:func:`cabin_outputs` of a suspended plant (docs/model.md, "Suspension") at states
+    ``y`` (``suspended.STATE``) with accelerations ``acc``: the specific force along the
+    cabin's own axes and its roll rate (:func:`~atn_viz.dynamics.suspended.suspended_cabin`),
+    the energy with the rotor and springs, the reactions with the cabin's roll ``φ``.
+    ``p`` is ``Vehicle.parameters``."""
+    _, _, s_dot, _, phi, phi_dot, _, _, _, _ = state_parts(y, susp)
+    vehicle = (p[0], p[1], p[2], p[3])
+    rigid = cabin_outputs(
+        rows, k, dk, z_B, s_dot, np.cos(phi), np.sin(phi), phi_dot, acc[0], acc[2], vehicle
+    )
+    lateral, vertical, longitudinal, roll_rate = suspended_cabin(
+        rows, k, dk, y, acc, p[2], p[3], susp
+    )
+    energy = suspended_energy(rows, k, dk, z_B, y, p, susp)
+    return lateral, vertical, longitudinal, energy, rigid[4], rigid[5], roll_rate
