@@ -613,12 +613,13 @@ def test_a_follower_answers_its_leader_braking_within_the_jerk_limit():
     assert min(ratios) >= 1.0
 
 
-def test_a_working_vehicle_queues_on_the_siding_and_a_free_one_takes_only_a_berth(net):
+def test_a_working_vehicle_queues_on_the_siding_and_a_free_one_leaves_it_room(net):
     """A siding takes its berths and a queue behind them back to QUEUE_CLEAR_M from its
     start for vehicles that work (before, two more: a carrying vehicle waved off by six
-    working ones rode a whole lap); a free vehicle enters only while a berth is free."""
+    working ones rode a whole lap); a free vehicle may stand in it but leaves
+    WORKING_RESERVE places to the working ones."""
     from atn_viz.network.fleet import Fleet, Vehicle
-    from atn_viz.network.stations import QUEUE_CLEAR_M, room_at, siding_room
+    from atn_viz.network.stations import QUEUE_CLEAR_M, WORKING_RESERVE, room_at, siding_room
 
     fleet = Fleet(net, Operation.of(net, 10, 60.0))
     st = next(iter(fleet.stations.values()))
@@ -638,8 +639,9 @@ def test_a_working_vehicle_queues_on_the_siding_and_a_free_one_takes_only_a_bert
     free = Vehicle([before, siding], fleet.length[before] - 100.0)
     assert room_at(fleet, holding(6), me, on_link) == (True, None)
     assert room_at(fleet, holding(siding_room(fleet, st)), me, on_link) == (False, None)
-    assert room_at(fleet, holding(len(berths) - 1), free, on_link) == (True, None)
-    assert room_at(fleet, holding(len(berths)), free, on_link) == (False, None)
+    room = siding_room(fleet, st)
+    assert room_at(fleet, holding(room - WORKING_RESERVE - 1), free, on_link) == (True, None)
+    assert room_at(fleet, holding(room - WORKING_RESERVE), free, on_link) == (False, None)
 
 
 def test_a_passenger_is_booked_on_the_vehicle_setting_down_beside_them(net):
@@ -697,3 +699,35 @@ def test_parked_vehicles_move_up_and_one_at_a_time_leaves_for_a_queue(net):
     assert blocking(fleet, vs, on_link) == [vs[0]]
     vs[0].station, vs[0].target = "elsewhere", (link + 1, 0.0)  # sent away: leaving
     assert blocking(fleet, vs, on_link) == []
+
+
+def test_a_vehicle_waiting_at_a_merge_goes_before_the_main_line_once_it_has_waited(net):
+    """At a merge's stop line beside a main line that always has a vehicle sooner, a
+    siding's vehicle is refused its slot while the main line's would reach the merge first,
+    until it has asked for STARVED_S; then it takes its place and the main line's slows
+    for it (before, it waited for ever: 200 s and more on the 20-station network)."""
+    from atn_viz.network.fleet import Fleet, Vehicle
+    from atn_viz.network.merges import STARVED_S, MergeControl
+
+    fleet = Fleet(net, Operation.of(net, 10, 60.0))
+    mc = MergeControl(fleet)
+    m, node = next(
+        (m, n)
+        for m, n in fleet.merges.items()
+        if any(fleet.index[x] in fleet.station_of_link for x in n.ins)
+    )
+    siding = next(fleet.index[x] for x in node.ins if fleet.index[x] in fleet.station_of_link)
+    main = next(fleet.index[x] for x in node.ins if fleet.index[x] != siding)
+    out = fleet.index[node.outs[0]]
+    me = Vehicle([siding, out], fleet.length[siding] - mc.zone_m, index=0)
+    them = Vehicle([main, out], fleet.length[main] - 150.0, v=15.0, index=1)
+    vs = [me, them]
+    mc.now_s = 100.0
+    d_me = mc.distance_to_merge(me, m)
+    d_them = mc.distance_to_merge(them, m)
+    assert mc.arrival_s(them, d_them, main) < mc.arrival_s(me, d_me, siding)
+    mc.requests[m][1] = (99.0, None, 0.0, d_them, main)
+    mc.requests[m][0] = (99.0, None, 0.0, d_me, siding)
+    assert mc._may_reserve(vs, 0, m, siding, d_me) is None
+    mc.requests[m][0] = (100.0 - STARVED_S, None, 0.0, d_me, siding)
+    assert mc._may_reserve(vs, 0, m, siding, d_me) == 0

@@ -30,7 +30,7 @@ import numpy as np
 
 from atn_viz.errors import InputError
 from atn_viz.network.fleet import Fleet, Trip, Vehicle
-from atn_viz.network.stations import in_platform, parked, send
+from atn_viz.network.stations import in_platform, parked, send, stored
 
 #: a free vehicle takes over a passenger if it would arrive this much sooner, s
 REVISIT_GAIN_S = 5.0
@@ -130,8 +130,12 @@ class Nearest:
         self.revisit(state, t, newly, free)
         self.match(state, t, free)
         self._free = set(state.free(t))
-        for me in vs:  # an idle vehicle not at a berth goes to park
-            if parked(me) and not in_platform(fleet, me) and me.dwell_until <= t:
+        for me in vs:  # an idle vehicle not at a berth (nor in a siding's queue) goes to park
+            if (
+                parked(me)
+                and not (in_platform(fleet, me) or stored(fleet, me))
+                and me.dwell_until <= t
+            ):
                 send(fleet, me, nearest_berth(fleet, vs, me, t))
 
     def match(self, state: State, t: float, free: set[int]) -> None:

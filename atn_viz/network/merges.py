@@ -37,6 +37,11 @@ RETRY_S = 0.5
 EASE_SHARE = 0.2
 #: two slots are the time headway at line speed and this much more apart, s
 SLOT_SPARE_S = 0.5
+#: a vehicle that has asked this long goes before the other branch's later vehicles, which
+#: make its gap by slowing (before, a siding's vehicle at its stop line could wait for ever
+#: behind a main line that always had one sooner: 200 s and more on the 20-station
+#: network), s
+STARVED_S = 10.0
 
 
 def _plan_time(plan: RoutePlan, d: float) -> float:
@@ -188,12 +193,18 @@ class MergeControl:
         """Where in merge ``m``'s order vehicle ``i`` may take its slot (``None``: not yet):
         after those that reach the merge sooner (its own branch's vehicles ahead always),
         where the one before it and the one after it are a time headway apart from it, or
-        can be by easing off upstream (:meth:`slack_s`), and where no one brakes at once."""
+        can be by easing off upstream (:meth:`slack_s`), and where no one brakes at once.
+        One that has asked for :data:`STARVED_S` waits no more for the other branch's
+        vehicles that would come sooner, nor for the one after it to be able to ease off
+        within its slack: that one slows for it, within the jerk and service limits."""
         me = vs[i]
         if not self._front(vs, i, m):
             return None  # its own leader, still before the merge, reserves first
         mine = self.arrival_s(me, d, lk)
+        starved = self.now_s - self.requests[m][i][0] >= STARVED_S
         for k in self.requests[m]:  # the zipper: the other branch first, if it is sooner
+            if starved:
+                break
             if k == i or m in vs[k].reserved:
                 continue
             other = next((x for x in vs[k].route if x in self._ins[m]), None)
@@ -227,8 +238,8 @@ class MergeControl:
                 return None
         if pos < len(order):  # and the one that will follow it
             j = order[pos]
-            if mine + headway - when[pos] > self.slack_s(vs[j], dist[pos]):
-                return None
+            if mine + headway - when[pos] > self.slack_s(vs[j], dist[pos]) and not starved:
+                return None  # (one that has waited long enough: the next slows for it)
             if not keeps_headway(self.fleet, vs[j], me, dist[pos] - d - L):
                 return None
         return pos

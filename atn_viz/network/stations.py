@@ -16,6 +16,8 @@ WAVE_OFF_DECIDE_M = 120.0
 #: vehicle standing nearer the diverge would stand beside the main line: the demo's beams
 #: are 2.5 m apart 33–34 m after each diverge)
 QUEUE_CLEAR_M = 40.0
+#: places of a siding a free vehicle leaves to the working ones (it may stand in the rest)
+WORKING_RESERVE = 3
 #: how near a berth's mark a standing vehicle is at that berth, m
 AT_BERTH_M = 1e-6
 
@@ -122,6 +124,8 @@ def arrive(
     if me.target is None or me.v > 0.0 or me.dwell_until > t or me.station is None:
         return
     if not in_platform(fleet, me):
+        if me.trip is None and stored(fleet, me):
+            me.target, me.idle, me.to_go_m = None, True, math.inf  # stands in the queue
         return
     st = fleet.stations[me.station]
     if me.trip is None:
@@ -147,31 +151,45 @@ def parked(me: Vehicle) -> bool:
     return me.idle and me.target is None and me.trip is None
 
 
+def stored(fleet: Fleet, me: Vehicle) -> bool:
+    """Whether the vehicle stands on its station's siding behind the platform (in the
+    queue, waiting for a berth)."""
+    if me.station is None or me.v > 0.0:
+        return False
+    st = fleet.stations[me.station]
+    return me.route[0] == fleet.index[st.link] and me.x < fleet.berths_m(st)[-1] - AT_BERTH_M
+
+
 def blocking(fleet: Fleet, vs: list[Vehicle], on_link: list[list[int]]) -> list[Vehicle]:
     """Parked vehicles at a station that hold up a working one: every one ahead of a
-    vehicle ready to leave, and, for one queued behind the platform for a berth, the
-    front-most (the rest move up behind it: :func:`move_up`; before, every parked vehicle
-    ahead of the queue was sent away, 170 of 233 pushed off a berth in the demo's hour at
-    70 % of the bound)."""
+    vehicle ready to leave, and, for those queued behind the platform for a berth, the
+    front-most parked ones, as many as must go for the rear-most of them to reach a berth
+    beyond those already leaving (the rest move up behind them: :func:`move_up`; before,
+    every parked vehicle ahead of the queue was sent away at every step, 170 of 233 pushed
+    off a berth in the demo's hour at 70 % of the bound)."""
     out = []
     for link, st in fleet.station_of_link.items():
         here = sorted((vs[i] for i in on_link[link]), key=lambda v: -v.x)
         last_berth = fleet.berths_m(st)[-1]
-        queued = sum(  # working vehicles queued for a berth (a free one waits its turn)
-            w.station == st.name
+        # the rear-most working vehicle queued for a berth (a free one waits its turn) needs
+        # every vehicle ahead of it but the berths less one to leave
+        queued = [
+            k
+            for k, w in enumerate(here)
+            if w.station == st.name
             and w.trip is not None
             and w.target is not None
             and w.x < last_berth - 1e-6
-            for w in here
-        )
+        ]
         leaving = sum(w.target is not None and w.station != st.name for w in here)
-        sent = queued <= leaving  # as many berths coming free as vehicles queued for one
+        staying = max(queued) - leaving if queued else 0  # ahead of it, not leaving
+        need = staying - (len(fleet.berths_m(st)) - 1)
         for k, v in enumerate(here):
             if not parked(v) or v.x > st.position_m + 1e-6:
                 continue
-            if not sent:
+            if need > 0:
                 out.append(v)
-                sent = True
+                need -= 1
                 continue
             for w in here[k + 1 :]:
                 if w.target is not None and w.station != st.name:  # leaving
@@ -181,9 +199,9 @@ def blocking(fleet: Fleet, vs: list[Vehicle], on_link: list[list[int]]) -> list[
 
 
 def move_up(fleet: Fleet, vs: list[Vehicle], on_link: list[list[int]], t: float) -> None:
-    """A parked vehicle with a free berth ahead of it (nothing between) moves up to the
-    front-most one: the platform fills from the front and its rear berths come free for
-    the vehicles arriving."""
+    """A parked (or stored) vehicle with room ahead of it (nothing between) moves up: to the
+    front-most free berth, or up the queue. The platform fills from the front and its rear
+    berths come free for the vehicles arriving."""
     spacing = fleet.op.berth_spacing_m
     for link, st in fleet.station_of_link.items():
         here = sorted((vs[i] for i in on_link[link]), key=lambda v: -v.x)
@@ -191,14 +209,17 @@ def move_up(fleet: Fleet, vs: list[Vehicle], on_link: list[list[int]], t: float)
         for v in here:
             if v.x > st.position_m + 1e-6:
                 continue  # beyond the platform, leaving
-            if parked(v) and in_platform(fleet, v) and v.dwell_until <= t:
-                b = next((b for b in fleet.berths_m(st) if b <= limit + AT_BERTH_M), v.x)
+            idle = parked(v) and v.station == st.name and v.v == 0.0 and v.dwell_until <= t
+            if idle and (in_platform(fleet, v) or stored(fleet, v)):
+                b = next((b for b in fleet.berths_m(st) if b <= limit + AT_BERTH_M), limit)
                 if b > v.x + AT_BERTH_M:
                     v.target, v.to_go_m, v.plan = (link, b), b - v.x, None
                     v.route_rev += 1
                     limit = b - spacing
                     continue
-            limit = v.x - spacing  # where it stands, or behind where it will
+            moving_up = v.trip is None and v.station == st.name and v.target is not None
+            # behind where it will stand (moving up), or where it is
+            limit = (v.target[1] if moving_up and v.target is not None else v.x) - spacing
 
 
 def siding_room(fleet: Fleet, st: Station) -> int:
@@ -216,11 +237,10 @@ def room_at(
     where it is full, a parked vehicle there that can leave to make room for one that is
     working. A working vehicle (carrying, or sent for a passenger) enters while the siding
     holds fewer than :func:`siding_room` (counting those already committed); a free one
-    only while there is a berth for it (the queue is kept for the working ones: one waved
-    off rides a whole lap)."""
+    leaves :data:`WORKING_RESERVE` of it to them (one waved off rides a whole lap)."""
     siding = me.route[1]
     st = fleet.station_of_link[siding]
-    room = siding_room(fleet, st) if me.trip is not None else len(fleet.berths_m(st))
+    room = siding_room(fleet, st) - (0 if me.trip is not None else WORKING_RESERVE)
     taken = [v for v in vs if v is not me and (v.route[0] == siding or v.committed == siding)]
     if len(taken) < room:
         return True, None
