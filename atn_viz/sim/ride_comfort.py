@@ -92,11 +92,14 @@ def _filter(stages: list[tuple[Array, Array]], t: Array, a: Array) -> Array:
     compiled recursion; uneven samples are first interpolated to an even grid."""
     dt, even, grid = _sampling(t)
     y = np.array(a if even else np.interp(grid, t, a), dtype=float)
-    run = _recursion()
-    for num, den in stages:
-        numd, dend = _discrete(tuple(num), tuple(den), dt)
+    discrete = [_discrete(tuple(num), tuple(den), dt) for num, den in stages]
+    if discrete:
+        size = max(d.size for _, d in discrete)
+        b, d = np.zeros((len(discrete), size)), np.zeros((len(discrete), size))
+        for j, (numd, dend) in enumerate(discrete):  # a shorter stage padded with zeros
+            b[j, : numd.size], d[j, : dend.size] = numd, dend
         out = np.empty_like(y)
-        run(numd, dend, y, out)
+        _recursion()(b, d, y, out)
         y = out
     return np.asarray(y if even else np.interp(t, grid, y), dtype=float)
 
@@ -119,17 +122,20 @@ def _sampling(t: Array) -> tuple[float, bool, Array]:
 
 
 def iir(b: Array, a: Array, x: Array, out: Array) -> None:
-    """``out = lfilter(b, a, x)`` from rest (direct form II transposed; ``len(b) == len(a)``,
-    ``a[0] == 1``): the recursion every weighting stage runs, plain Python that numba
-    compiles (:func:`_recursion`)."""
-    n = a.size
-    z = np.zeros(n)
+    """``out`` = the stages ``lfilter(b[j], a[j], ·)`` applied in turn to ``x``, from rest
+    (direct form II transposed; ``b, a`` shape (stages, n), ``a[j, 0] == 1``), sample by
+    sample, so each stage's recursion overlaps the next one's: the recursion every
+    weighting runs, plain Python that numba compiles (:func:`_recursion`)."""
+    stages, n = a.shape
+    z = np.zeros((stages, n))
     for k in range(x.size):
-        xk = x[k]
-        yk = b[0] * xk + z[0]
-        for i in range(n - 1):
-            z[i] = b[i + 1] * xk + z[i + 1] - a[i + 1] * yk
-        out[k] = yk
+        v = x[k]
+        for j in range(stages):
+            yk = b[j, 0] * v + z[j, 0]
+            for i in range(n - 1):
+                z[j, i] = b[j, i + 1] * v + z[j, i + 1] - a[j, i + 1] * yk
+            v = yk
+        out[k] = v
 
 
 @functools.cache
