@@ -73,17 +73,12 @@ def _mujoco_model(
 </mujoco>"""
 
 
-@pytest.mark.parametrize(
-    "propulsion_N, tilt_torque_Nm, damping_Nms",
-    [(0.0, 0.0, 0.0), (250.0, 20.0, 30.0)],
-    ids=["study 1, free", "propelled, torqued, damped"],
-)
-def test_mujoco_rides_the_circle_as_atn_viz_does(propulsion_N, tilt_torque_Nm, damping_Nms):
-    """Study 1's open-loop run (its first 60 s, before the gust) and a run driven by
-    constant propulsion and tilt torque with arm damping: ``s``, ``q`` and ``q̇`` agree
-    within 1e-6 (measured: about 4e-10 m, 5e-8 rad and 1e-9 rad)."""
+def _witness(propulsion_N, tilt_torque_Nm, damping_Nms, suspension=None):
+    """Study 1's first 60 s with these forces and arm damping (and a pitch hinge where
+    ``suspension`` has one), run by atn-viz and by MuJoCo: atn-viz's result and MuJoCo's
+    ``s``, ``q``, ``q̇`` and pitch (zero without the hinge) at its samples, (4, n)."""
     base, _ = load_scenario(STUDY_1)
-    v = base.vehicle.replace(model="general", arm_damping_Nms=damping_Nms)
+    v = base.vehicle.replace(model="general", arm_damping_Nms=damping_Nms, suspension=suspension)
     scenario = replace(
         base,
         duration_s=DURATION_S,
@@ -93,22 +88,50 @@ def test_mujoco_rides_the_circle_as_atn_viz_does(propulsion_N, tilt_torque_Nm, d
     )
     ours = Simulation(scenario).run()
     r0 = 1.0 / abs(float(scenario.guideway.evaluate(np.array([0.0])).k_1pm[0, 2]))
-
+    pitch = ""
+    if suspension is not None:
+        pitch = (
+            f'stiffness="{suspension.pitch_stiffness_Nm_per_rad}" '
+            f'damping="{suspension.pitch_damping_Nms}"'
+        )
     model = mujoco.MjModel.from_xml_string(
         _mujoco_model(
-            r0, v.arm_length_m, v.bogie_mass_kg, v.cabin_mass_kg, v.gravity_mps2, damping_Nms
+            r0,
+            v.arm_length_m,
+            v.bogie_mass_kg,
+            v.cabin_mass_kg,
+            v.gravity_mps2,
+            damping_Nms,
+            pitch,
         )
     )
     data = mujoco.MjData(model)
     data.qvel[0] = scenario.initial.s_dot_mps / r0
     data.ctrl[:] = (propulsion_N, tilt_torque_Nm)
     per_sample = round(1.0 / (scenario.output_rate_hz * STEP_S))
-    theirs = [(data.qpos[0] * r0, data.qpos[1], data.qvel[1])]
+
+    def now():
+        theta = data.qpos[2] if pitch else 0.0
+        return data.qpos[0] * r0, data.qpos[1], data.qvel[1], theta
+
+    theirs = [now()]
     for _ in range(len(ours.t_s) - 1):
         mujoco.mj_step(model, data, nstep=per_sample)
-        theirs.append((data.qpos[0] * r0, data.qpos[1], data.qvel[1]))
-    s, q, q_dot = np.array(theirs).T
+        theirs.append(now())
     assert data.time == pytest.approx(DURATION_S, abs=1e-9)
+    return ours, np.array(theirs).T
+
+
+@pytest.mark.parametrize(
+    "propulsion_N, tilt_torque_Nm, damping_Nms",
+    [(0.0, 0.0, 0.0), (250.0, 20.0, 30.0)],
+    ids=["study 1, free", "propelled, torqued, damped"],
+)
+def test_mujoco_rides_the_circle_as_atn_viz_does(propulsion_N, tilt_torque_Nm, damping_Nms):
+    """Study 1's open-loop run (its first 60 s, before the gust) and a run driven by
+    constant propulsion and tilt torque with arm damping: ``s``, ``q`` and ``q̇`` agree
+    within 1e-6 (measured: about 4e-10 m, 5e-8 rad and 1e-9 rad)."""
+    ours, (s, q, q_dot, _) = _witness(propulsion_N, tilt_torque_Nm, damping_Nms)
     assert np.ptp(ours["q_rad"]) > 0.5  # the cabin swings out and back: a real test
     assert np.max(np.abs(s - ours["s_m"])) < AGREE
     assert np.max(np.abs(q - ours["q_rad"])) < AGREE
@@ -130,43 +153,9 @@ def test_mujoco_swings_the_pitch_hinge_as_atn_viz_does(
     1.4e-10 rad swinging 0.18 rad)."""
     from atn_viz.dynamics.vehicle import Suspension
 
-    base, _ = load_scenario(STUDY_1)
     susp = Suspension(pitch_stiffness_Nm_per_rad=pitch_stiffness, pitch_damping_Nms=pitch_damping)
-    v = base.vehicle.replace(model="general", arm_damping_Nms=damping_Nms, suspension=susp)
-    scenario = replace(
-        base,
-        duration_s=DURATION_S,
-        winds=(),
-        vehicle=v,
-        open_loop=OpenLoop(propulsion_N, tilt_torque_Nm),
-    )
-    ours = Simulation(scenario).run()
-    r0 = 1.0 / abs(float(scenario.guideway.evaluate(np.array([0.0])).k_1pm[0, 2]))
-    pitch = f'stiffness="{pitch_stiffness}" damping="{pitch_damping}"'
-    model = mujoco.MjModel.from_xml_string(
-        _mujoco_model(
-            r0,
-            v.arm_length_m,
-            v.bogie_mass_kg,
-            v.cabin_mass_kg,
-            v.gravity_mps2,
-            damping_Nms,
-            pitch,
-        )
-    )
-    data = mujoco.MjData(model)
-    data.qvel[0] = scenario.initial.s_dot_mps / r0
-    data.ctrl[:] = (propulsion_N, tilt_torque_Nm)
-    per_sample = round(1.0 / (scenario.output_rate_hz * STEP_S))
-    theirs = [(data.qpos[0] * r0, data.qpos[1], data.qpos[2])]
-    for _ in range(len(ours.t_s) - 1):
-        mujoco.mj_step(model, data, nstep=per_sample)
-        theirs.append((data.qpos[0] * r0, data.qpos[1], data.qpos[2]))
-    s, q, theta = np.array(theirs).T
-    assert data.time == pytest.approx(DURATION_S, abs=1e-9)
-    assert (
-        np.ptp(ours["pitch_rad"]) > 5e-3 and np.ptp(ours["q_rad"]) > 0.5
-    )  # the cabin pitches and swings
+    ours, (s, q, _, theta) = _witness(propulsion_N, tilt_torque_Nm, damping_Nms, susp)
+    assert np.ptp(ours["pitch_rad"]) > 5e-3 and np.ptp(ours["q_rad"]) > 0.5  # a real swing
     errors = (
         np.max(np.abs(s - ours["s_m"])),
         np.max(np.abs(q - ours["q_rad"])),

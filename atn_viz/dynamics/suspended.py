@@ -316,22 +316,12 @@ def rigid_projection(mf: ArrowMassForcing) -> tuple[Any, Any, Any, Any, Any]:
     )
 
 
-def suspended_energy(
-    rows: Rows,
-    k: Vec,
-    dk: Vec,
-    z_B: Any,
-    y: Any,
-    p: tuple[float, ...],
-    susp: tuple[float, ...],
-) -> Any:
-    """The mechanical energy at the state ``y`` (:data:`STATE`), J:
-    ``½ m_B ṡ² + ½ m_C |v_C|² + ½ J_A (q̇ + ṡ k_x)² + g (m_B z_B + m_C z_C)`` and the
-    springs' ``½ k_r (q − φ)² + ½ k_p θ² + m_C g b + ½ k_h b²`` (the hanger's preload is
-    the cabin's weight)."""
-    m_B, m_C, l_c, g = p[0], p[1], p[2], p[3]
-    _, q, s_dot, q_dot, phi, phi_dot, theta, th_dot, b, b_dot = state_parts(y, susp)
-    kin = suspended_kinematics(
+def state_kinematics(
+    rows: Rows, k: Vec, dk: Vec, y: Any, l_c: float, susp: tuple[float, ...]
+) -> SuspendedKinematics:
+    """:func:`suspended_kinematics` at the state ``y`` (:data:`STATE`)."""
+    _, _, s_dot, _, phi, phi_dot, theta, th_dot, b, b_dot = state_parts(y, susp)
+    return suspended_kinematics(
         rows,
         k,
         dk,
@@ -346,6 +336,24 @@ def suspended_energy(
         b_dot,
         l_c,
     )
+
+
+def suspended_energy(
+    rows: Rows,
+    k: Vec,
+    dk: Vec,
+    z_B: Any,
+    y: Any,
+    p: tuple[float, ...],
+    susp: tuple[float, ...],
+) -> Any:
+    """The mechanical energy at the state ``y`` (:data:`STATE`), J:
+    ``½ m_B ṡ² + ½ m_C |v_C|² + ½ J_A (q̇ + ṡ k_x)² + g (m_B z_B + m_C z_C)`` and the
+    springs' ``½ k_r (q − φ)² + ½ k_p θ² + m_C g b + ½ k_h b²`` (the hanger's preload is
+    the cabin's weight)."""
+    m_B, m_C, l_c, g = p[0], p[1], p[2], p[3]
+    _, q, s_dot, q_dot, phi, _, theta, _, b, _ = state_parts(y, susp)
+    kin = state_kinematics(rows, k, dk, y, l_c, susp)
     v = kin.v_C
     z_C = z_B - (l_c + b) * kin.Hz[2]
     spin = q_dot + s_dot * k[0]
@@ -373,22 +381,8 @@ def suspended_cabin(
     """What the passenger feels at the state ``y`` (:data:`STATE`) with accelerations
     ``acc``: the specific force ``a_C − g_vec`` along the cabin's own axes ``Ay, Hz, Hx``
     (lateral, vertical, longitudinal, m/s²) and its roll rate in the world ``ω_H·Hx`` (rad/s)."""
-    _, _, s_dot, _, phi, phi_dot, theta, th_dot, b, b_dot = state_parts(y, susp)
-    kin = suspended_kinematics(
-        rows,
-        k,
-        dk,
-        s_dot,
-        np.cos(phi),
-        np.sin(phi),
-        phi_dot,
-        np.cos(theta),
-        np.sin(theta),
-        th_dot,
-        b,
-        b_dot,
-        l_c,
-    )
+    _, _, s_dot, _, _, phi_dot, theta, _, _, _ = state_parts(y, susp)
+    kin = state_kinematics(rows, k, dk, y, l_c, susp)
     s_dd, _, phi_dd, th_dd, b_dd = acc
     P_s, P_phi, P_th, P_b, a0 = kin.P_s, kin.P_phi, kin.P_theta, kin.P_b, kin.a_C0
     f = (

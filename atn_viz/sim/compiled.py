@@ -63,6 +63,7 @@ for _f in (
     suspended.suspended_mass_forcing,
     suspended.solve_arrow,
     suspended.state_parts,
+    suspended.state_kinematics,
     suspended.suspended_accelerations,
     suspended.suspended_cabin,
     suspended.suspended_energy,
