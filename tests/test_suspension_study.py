@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from atn_viz.io.scenario_file import load_scenario
@@ -66,3 +67,21 @@ def test_a_stiff_joint_holds_and_a_soft_one_is_seen(base):
     assert soft["max_lateral_mps2"] > 1.8 * rigid["max_lateral_mps2"]
     assert study._verdict(soft, rigid).startswith("degrades: ")
     assert "max_lateral_mps2" in study._verdict(soft, rigid)
+
+
+def test_the_study_and_its_figure(monkeypatch, tmp_path, base):
+    """The whole study on one frequency per joint: a row per joint and damping ratio, the
+    rigid run and the braking run, its table, and the figure drawn from them."""
+    from atn_viz.viz.suspension_figure import suspension_figure
+
+    for name in ("PITCH_HZ", "ROLL_HZ", "BOUNCE_HZ"):
+        monkeypatch.setattr(study, name, (5.0,))
+    data, table, runs = study.suspension_study()
+    assert [r["joint"] for r in data["rows"]] == ["pitch"] * 3 + ["roll"] * 3 + ["bounce"] * 3
+    assert all(r["verdict"] == "holds" for r in data["rows"])  # 5 Hz is stiff enough for all
+    assert table.count("\n") == len(data["rows"]) + 5 and "rigid" in table
+    rigid, braking = runs
+    assert not rigid["pitch_rad"].any() and np.ptp(braking["pitch_rad"]) > 0.1
+    hanging = study.hanging_pitch(braking, base[0].guideway, base[0].vehicle.gravity_mps2)
+    png = suspension_figure(data, braking, hanging, tmp_path / "suspension.png", "t")
+    assert png.stat().st_size > 20_000
