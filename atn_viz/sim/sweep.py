@@ -315,8 +315,9 @@ def run_batch(
     The runs share what does not change between them: the base scenario (read once per
     process), its guideway's tables (one :class:`~atn_viz.geometry.track.Track`, whose
     arrays every run's compiled model reads), the compiled code and the guideway's curve
-    transitions; each run is integrated by the compiled engine and its row made from
-    the same outputs as a single run's (docs/scenarios.md, "Sweeps").
+    transitions; each run is integrated by ``engine`` (the compiled one where it applies)
+    and its row made from the same outputs as a single run's (docs/scenarios.md,
+    "Batches").
     """
     return [run_one(base_path, i, p, engine) for i, p in runs]
 
