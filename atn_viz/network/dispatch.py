@@ -156,11 +156,14 @@ class Nearest:
         can = free | inbound
         if not can:
             return
-        pairs = sorted(
-            (state.ready_s(i, fleet.station_names.index(st), t), i, st)
-            for st in pending
-            for i in can
-        )
+        at = {st: fleet.station_names.index(st) for st in pending}
+        pairs = [(fleet.arrival_s(state.vs[i], at[st], t), i, st) for st in pending for i in free]
+        for i in inbound:  # at its own destination only
+            trip = state.vs[i].trip
+            st = state.demand[trip].destination if trip is not None else None
+            if st in pending:
+                pairs.append((state.ready_s(i, at[st], t), i, st))
+        pairs.sort()
         for when, i, st in pairs:
             if i in can and pending[st] and math.isfinite(when):
                 k = pending[st].pop(0)

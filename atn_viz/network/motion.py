@@ -360,22 +360,16 @@ def comfortable_accel(
         hi = lo
     if _keeps(hi, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a, True):
         return hi
+    headway = True  # the whole law, within the jerk limit
     if not _keeps(lo, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a, True):
         if _keeps(lo, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a, False):
             return lo
         if not _keeps(-decel, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a, False):
             return -decel
-        hi, lo = lo, -decel
-        for _ in range(BISECTIONS):
-            mid = 0.5 * (lo + hi)
-            if _keeps(mid, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a, False):
-                lo = mid
-            else:
-                hi = mid
-        return lo
+        hi, lo, headway = lo, -decel, False  # but the following gap, past the jerk limit
     for _ in range(BISECTIONS):
         mid = 0.5 * (lo + hi)
-        if _keeps(mid, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a, True):
+        if _keeps(mid, v, dt, decel, jerk, de, margin, stop_m, gaps, lead_v, lead_a, headway):
             lo = mid
         else:
             hi = mid
