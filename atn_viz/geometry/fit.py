@@ -26,6 +26,10 @@ Array = NDArray[np.float64]
 
 #: the largest distance of a point from the fitted alignment unless told (a survey's mm)
 DEFAULT_TOLERANCE_M = 1e-4
+#: the least squares' work in all, in layouts of the alignment: dense points off a designed
+#: alignment take a few hundred (the demo loop's 1,000 points every 2 m: ~450); sparse
+#: ones, whose pieces the curvature cannot show, would wander for minutes
+MAX_EVALUATIONS = 3000
 #: fewest points a fit is made from (a straight, an arc and a spiral need some each)
 MIN_POINTS = 6
 #: curvature below this is zero (a straight), and a joint's curvature jump smaller than this
@@ -101,6 +105,7 @@ def fit_points(
     closed: bool | None = None,
     tolerance_m: float = DEFAULT_TOLERANCE_M,
     source: str | None = None,
+    max_evaluations: int = MAX_EVALUATIONS,
 ) -> Fit:
     """Straights, arcs and clothoids (and a vertical profile) through surveyed points.
 
@@ -114,6 +119,9 @@ def fit_points(
     tolerance_m : float
         The segmentation is refined until every point lies this close to the alignment
         (or it can be refined no further: the result says how close they are).
+    max_evaluations : int
+        At most this many layouts of the alignment in all (the least squares' work): the
+        closest fit found by then is returned.
 
     Raises
     ------
@@ -145,21 +153,39 @@ def fit_points(
         )
     if closed is None:
         closed = _looks_closed(xy)
+    spacing_m = float(np.median(chords))
+    budget = [max_evaluations]
     best: tuple[float, Any] | None = None
     tol_k = _START_CURVATURE_TOL_1PM
     while True:
         try:
-            found = _fit_plan(xy, closed, tol_k, tolerance_m)
+            found = _fit_plan(xy, closed, tol_k, tolerance_m, budget)
+        except _OutOfBudget:
+            if best is None:
+                raise InputError(
+                    f"no alignment fits these points within {max_evaluations} layouts "
+                    "(too few points for the curves they sample?)",
+                    source,
+                ) from None
+            break
         except (ValueError, np.linalg.LinAlgError, InputError) as exc:
             if best is None and tol_k <= _LEAST_CURVATURE_TOL_1PM:
                 raise InputError(f"no alignment fits these points ({exc})", source) from None
             found = None
         if found is not None:
             worst = float(np.max(np.abs(found[3])))
+            # a finer segmentation that does not halve the distance finds only the points'
+            # own scatter (or too few points per piece): refining on costs without gaining
+            stalled = best is not None and worst > 0.5 * best[0]
+            # points a quarter of a spacing off: the pieces are wrong, not their lengths, and
+            # a finer cut of the same sparse points will not find them (docs/studies.md)
+            stalled = stalled or worst > 0.25 * spacing_m
             if best is None or worst < best[0]:
                 best = (worst, found)
-            if worst <= tolerance_m:
+            if worst <= tolerance_m or stalled:
                 break
+        elif best is not None:
+            break
         if tol_k <= _LEAST_CURVATURE_TOL_1PM:
             break
         tol_k = max(tol_k / 4.0, _LEAST_CURVATURE_TOL_1PM)
@@ -422,21 +448,26 @@ def _same_line(q: _Piece, p: _Piece, u: Array, kind: str, tol_k: float) -> bool:
 # --- plan: refinement --------------------------------------------------------------------
 
 
+class _OutOfBudget(Exception):
+    """The least squares used up ``max_evaluations``."""
+
+
 def _fit_plan(
-    xy: Array, closed: bool, tol_k: float, tolerance_m: float
+    xy: Array, closed: bool, tol_k: float, tolerance_m: float, budget: list[int]
 ) -> tuple[Array, float, list[Segment], Array, Array]:
     """Segment, refine, then merge neighbours the refinement made alike and refine again."""
     u_est, k_est = _discrete_curvature(xy, closed)
     u0 = u_est[: len(xy)]
     plan = _segment(u0, k_est, closed, tol_k)
-    found = _refine(xy, closed, plan, u0, tol_k)
+    found = _refine(xy, closed, plan, u0, tol_k, budget)
+    spacing_m = float(np.median(np.linalg.norm(np.diff(xy, axis=0), axis=1)))
     while True:
         merged = _merge_alike(found[2])
-        if merged is None:
-            return found
+        if merged is None or float(np.max(np.abs(found[3]))) > 0.25 * spacing_m:
+            return found  # nothing alike, or pieces too wrong for merging to mend
         scale = float(np.sum(merged.lengths)) / max(float(np.sum(plan.lengths)), 1e-9)
         try:
-            again = _refine(xy, closed, merged, found[4] * scale, tol_k)
+            again = _refine(xy, closed, merged, found[4] * scale, tol_k, budget)
         except (ValueError, InputError, np.linalg.LinAlgError):
             return found
         worst_before = float(np.max(np.abs(found[3])))
@@ -486,7 +517,7 @@ def _merge_alike(segments: list[Segment]) -> _Plan | None:
 
 
 def _refine(
-    xy: Array, closed: bool, plan: _Plan, u_start: Array, tol_k: float
+    xy: Array, closed: bool, plan: _Plan, u_start: Array, tol_k: float, budget: list[int]
 ) -> tuple[Array, float, list[Segment], Array, Array]:
     """Every length and curvature of ``plan`` by nonlinear least squares on the points'
     distances from the alignment (``u_start``: the points' stations to start from)."""
@@ -540,14 +571,25 @@ def _refine(
     inner = np.arange(len(xy)) if closed else np.arange(1, len(xy) - 1)
     weight = 1e3
 
+    chords = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+    # bounds on a step's trial values: twice the sharpest curvature the plan starts from
+    # (within the tightest radius), each piece at most twice its start, four spacings and
+    # a tenth of the whole (an arc put at a peak may have to grow from half a spacing)
+    k_start = max([abs(k) for k in (*plan.start_k, *plan.end_k)] + [0.0])
+    k_max = min(1.0 / limits.MIN_RADIUS_M, 2.0 * k_start + 1e-3)
+    reach = 4.0 * float(np.max(chords)) + 0.1 * float(np.sum(plan.lengths))
+    longest = [2.0 * L + reach for L in plan.lengths]
+
     def build(x: Array) -> HorizontalAlignment:
         lengths = x[3 : 3 + n_seg]
         ks = x[3 + n_seg :]
         segs = []
         for i, kind in enumerate(plan.kinds):
-            L = float(max(lengths[i], limits.MIN_LENGTH_M))
-            a = 0.0 if k_index[i][0] == -1 else float(ks[k_index[i][0]])
-            b = 0.0 if k_index[i][1] == -1 else float(ks[k_index[i][1]])
+            # a step of the least squares may try any value: held within the bounds above,
+            # an alignment stays cheap to lay out (a clothoid's cost grows with its turning)
+            L = float(np.clip(lengths[i], limits.MIN_LENGTH_M, longest[i]))
+            a = 0.0 if k_index[i][0] == -1 else float(np.clip(ks[k_index[i][0]], -k_max, k_max))
+            b = 0.0 if k_index[i][1] == -1 else float(np.clip(ks[k_index[i][1]], -k_max, k_max))
             if kind == "straight":
                 segs.append(Segment.straight(L))
             elif kind == "arc":
@@ -574,6 +616,9 @@ def _refine(
         return u, normal
 
     def residuals(x: Array) -> Array:
+        budget[0] -= 1
+        if budget[0] < 0:
+            raise _OutOfBudget
         h = build(x)
         scale = h.length_m / max(float(np.sum(plan.lengths)), 1e-9)
         _, normal = project(h, u_state[inner] * scale)
@@ -602,7 +647,7 @@ def _refine(
             xtol=1e-13,
             ftol=1e-13,
             gtol=1e-13,
-            max_nfev=30 * (len(x) + 1),
+            max_nfev=6 * (len(x) + 1),
         )
         x = sol.x
         h = build(x)
