@@ -66,7 +66,13 @@ def run(args: argparse.Namespace) -> int:
 
 def _study_outputs(study: Any, plots: Path | None, rrd_dir: Path | None) -> None:
     """A study's figure (controlled studies) and one recording per run, where asked for."""
-    if plots is not None and study.figure:
+    if plots is not None and study.figure == "granularity":
+        from atn_viz.viz.granularity_figure import granularity_figure
+
+        title = study.table.splitlines()[0]
+        png = plots / f"{study.figure}.png"
+        write(png, lambda p: granularity_figure(study.data, p, title), [], "--plots")
+    elif plots is not None and study.figure:
         from atn_viz.viz.plots import controlled_figure
 
         title = study.table.splitlines()[0]

@@ -21,6 +21,9 @@ Array = NDArray[np.float64]
 #: the thesis's 5th-order spline; 7 is offered for tables that need more accuracy
 SPLINE_DEGREE = 5
 SPLINE_DEGREES = (5, 7)
+#: what the library interpolates with: the files' degrees and the cubic the granularity
+#: study compares them with (its fourth derivative is zero, its third jumps at every knot)
+INTERPOLATION_DEGREES = (3, *SPLINE_DEGREES)
 
 
 class PointSpline:
@@ -46,9 +49,10 @@ class PointSpline:
             make_interp_spline,  # only tables need it: keep it off start-up
         )
 
-        if degree not in SPLINE_DEGREES:
+        if degree not in INTERPOLATION_DEGREES:
             raise InputError(
-                f"spline degree must be one of {SPLINE_DEGREES}, got {degree}", key="degree"
+                f"spline degree must be one of {INTERPOLATION_DEGREES}, got {degree}",
+                key="degree",
             )
         pts = np.asarray(points_m, dtype=float)
         if closed and len(pts) > 1 and np.linalg.norm(pts[-1] - pts[0]) < 1e-9:
@@ -91,8 +95,9 @@ class PointSpline:
             self.spline = make_interp_spline(t, pts, k=degree)
         self.knots = t
         self.closed = closed
-        self._derivs = [self.spline.derivative(k) for k in range(1, 5)]
+        self._derivs = [self.spline.derivative(k) for k in range(1, min(4, degree) + 1)]
 
     def derivatives(self, t: Array) -> list[Array]:
         """``[r, r', r'', r''', r'''']``, each shape (n, 3), at parameters ``t``."""
-        return [self.spline(t)] + [d(t) for d in self._derivs]
+        out = [self.spline(t)] + [d(t) for d in self._derivs]
+        return out + [np.zeros_like(out[0])] * (5 - len(out))  # beyond a cubic's degree

@@ -40,7 +40,8 @@ class Study:
     table: str
     results: list[SimulationResult] = field(default_factory=list)
     sources: list[tuple[SimulationResult, Scenario]] = field(default_factory=list)
-    #: the figure's file stem for a controlled study (thesis Figures 44–50), else ""
+    #: the figure's file stem: a controlled study's (thesis Figures 44–50), "granularity"
+    #: for the granularity study's, else ""
     figure: str = ""
 
     @property
@@ -374,6 +375,15 @@ def feedforward() -> Study:
     return study
 
 
+def granularity() -> Study:
+    """Beyond the thesis (its §7 open question): the guideways as point tables every
+    0.5 … 50 m through the quintic, a cubic and the fit, against the exact guideways."""
+    from atn_viz.sim.granularity import granularity_study
+
+    data, table = granularity_study()
+    return Study(data, table, figure="granularity")
+
+
 STUDIES: dict[str, Callable[..., Study]] = {
     "planar-comparison": planar_comparison,
     "frame-validation": frame_validation,
@@ -383,4 +393,5 @@ STUDIES: dict[str, Callable[..., Study]] = {
     "no-tilt-control": no_tilt_control,
     "general-controller": general_controller,
     "controlled-feedforward": feedforward,
+    "granularity": granularity,
 }
