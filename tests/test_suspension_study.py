@@ -83,5 +83,22 @@ def test_the_study_and_its_figure(monkeypatch, tmp_path, base):
     rigid, braking = runs
     assert not rigid["pitch_rad"].any() and np.ptp(braking["pitch_rad"]) > 0.1
     hanging = study.hanging_pitch(braking, base[0].guideway, base[0].vehicle.gravity_mps2)
-    png = suspension_figure(data, braking, hanging, tmp_path / "suspension.png", "t")
+    assert np.array_equal(braking["hanging_pitch_rad"], hanging)
+    png = suspension_figure(data, braking, tmp_path / "suspension.png", "t")
     assert png.stat().st_size > 20_000
+
+
+def test_reproduce_suspension_prints_its_table_and_draws_its_figure(monkeypatch, tmp_path, capsys):
+    from atn_viz.cli import main
+
+    for name in ("PITCH_HZ", "ROLL_HZ", "BOUNCE_HZ"):
+        monkeypatch.setattr(study, name, (2.0,))
+    assert main(["reproduce", "suspension", "--plots", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "== suspension ==" in out and "free pitch hinge" in out and out.count("\nroll ") == 3
+    assert (tmp_path / "suspension.png").stat().st_size > 20_000
+    assert main(["reproduce", "suspension", "--json"]) == 0
+    import json
+
+    data = json.loads(capsys.readouterr().out)["studies"]["suspension"]
+    assert len(data["rows"]) == 9 and data["braking"]["max_steady_deviation_rad"] < 1e-4

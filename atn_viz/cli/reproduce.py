@@ -72,6 +72,13 @@ def _study_outputs(study: Any, plots: Path | None, rrd_dir: Path | None) -> None
         title = study.table.splitlines()[0]
         png = plots / f"{study.figure}.png"
         write(png, lambda p: granularity_figure(study.data, p, title), [], "--plots")
+    elif plots is not None and study.figure == "suspension":
+        from atn_viz.viz.suspension_figure import suspension_figure
+
+        title = study.table.splitlines()[0]
+        png = plots / f"{study.figure}.png"
+        braking = study.results[1]
+        write(png, lambda p: suspension_figure(study.data, braking, p, title), [], "--plots")
     elif plots is not None and study.figure:
         from atn_viz.viz.plots import controlled_figure
 

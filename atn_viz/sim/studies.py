@@ -41,7 +41,7 @@ class Study:
     results: list[SimulationResult] = field(default_factory=list)
     sources: list[tuple[SimulationResult, Scenario]] = field(default_factory=list)
     #: the figure's file stem: a controlled study's (thesis Figures 44–50), "granularity"
-    #: for the granularity study's, else ""
+    #: or "suspension" for those studies', else ""
     figure: str = ""
 
     @property
@@ -384,6 +384,16 @@ def granularity() -> Study:
     return Study(data, table, figure="granularity")
 
 
+def suspension() -> Study:
+    """Beyond the thesis (its §7 open question): the planned demo ride with each passive
+    joint swept by frequency and damping, the rigid-model controller against the rigid
+    run, and a free pitch hinge under the plan's braking (docs/studies.md)."""
+    from atn_viz.sim.suspension_study import suspension_study
+
+    data, table, runs = suspension_study()
+    return Study(data, table, runs, figure="suspension")
+
+
 STUDIES: dict[str, Callable[..., Study]] = {
     "planar-comparison": planar_comparison,
     "frame-validation": frame_validation,
@@ -394,4 +404,5 @@ STUDIES: dict[str, Callable[..., Study]] = {
     "general-controller": general_controller,
     "controlled-feedforward": feedforward,
     "granularity": granularity,
+    "suspension": suspension,
 }

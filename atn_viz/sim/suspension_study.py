@@ -119,6 +119,7 @@ def braking_pitch(scn: Any, cg: Any) -> dict[str, Any]:
     run = np.convolve(calm.astype(float), np.ones(window), mode="full")[: calm.size]
     steady = (run >= window) & (a < -0.5)
     settled = hanging_pitch(r, scn.guideway, g)
+    r.series["hanging_pitch_rad"] = settled  # for the figure
     braking = a < -0.1
     hardest = int(np.argmin(a))
     return {
@@ -135,7 +136,8 @@ def braking_pitch(scn: Any, cg: Any) -> dict[str, Any]:
 
 
 def suspension_study() -> tuple[dict[str, Any], str, list[SimulationResult]]:
-    """The sweep's rows, its table, and the runs (the rigid one and the braking one first)."""
+    """The sweep's rows, its table, and the runs: the rigid one and the braking one (with
+    its free-hanging angle, series ``hanging_pitch_rad``)."""
     scn, cg = load_scenario(scenarios_dir() / BASE)
     rigid_run = Simulation(scn, cg).run()
     rigid = _judged(rigid_run)

@@ -21,14 +21,10 @@ PANELS = (
 
 
 def suspension_figure(
-    data: dict[str, Any],
-    braking: SimulationResult,
-    hanging_rad: np.ndarray,
-    path: Path,
-    title: str = "",
+    data: dict[str, Any], braking: SimulationResult, path: Path, title: str = ""
 ) -> Path:
     """``data`` from :func:`~atn_viz.sim.suspension_study.suspension_study`; ``braking`` its
-    free-pitch run and ``hanging_rad`` the free-hanging angle at its samples."""
+    free-pitch run, with the free-hanging angle as its series ``hanging_pitch_rad``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -38,7 +34,9 @@ def suspension_figure(
     ax = axes[0, 0]
     t = braking.t_s
     ax.plot(t, np.degrees(braking["pitch_rad"]), label="pitch θ")
-    ax.plot(t, np.degrees(hanging_rad), ":", label="free hanging atan2(f_B·Sx, f_B·Az)")
+    ax.plot(
+        t, np.degrees(braking["hanging_pitch_rad"]), ":", label="free hanging atan2(f_B·Sx, f_B·Az)"
+    )
     ax.set_ylabel("pitch [deg]")
     ax.set_xlabel("t [s]")
     twin = ax.twinx()
