@@ -272,6 +272,15 @@ def _rhs(M: Model, t: float, y: Array, offset: float, stretch: int, v: Array, ou
 
 
 @_jit
+def _rhs_once(
+    M: Model, t: float, y: Array, offset: float, stretch: int, v: Array, out: Array
+) -> None:
+    """:func:`_rhs` as a call of its own, for a leg's first two evaluations (its start and
+    the first step's probe): fewer inlined copies of the right-hand side to compile."""
+    _rhs(M, t, y, offset, stretch, v, out)
+
+
+@_jit
 def series_at(M: Model, t: Array, states: Array) -> Array:
     """:func:`evaluate` at every sample (``states`` (4 or 10, n), anywhere on the
     guideway): its first six, (6, n)."""
@@ -505,7 +514,7 @@ def integrate(
     f_new = np.empty(n)
     tmp = np.empty(n)
     scale = np.empty(n)
-    _rhs(M, t0, y, offset, stretch, v, f)
+    _rhs_once(M, t0, y, offset, stretch, v, f)
     nfev = 1
     # select_initial_step (scipy.integrate._ivp.common), max_step = inf, direction +1
     interval = abs(t_bound - t0)
@@ -514,7 +523,7 @@ def integrate(
     d0, d1 = _rms(y / scale), _rms(f / scale)
     h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
     h0 = min(h0, interval)
-    _rhs(M, t0 + h0, y + h0 * f, offset, stretch, v, tmp)
+    _rhs_once(M, t0 + h0, y + h0 * f, offset, stretch, v, tmp)
     nfev += 1
     d2 = _rms((tmp - f) / scale) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
@@ -557,12 +566,15 @@ def integrate(
             h_abs = abs(h)
             # rk_step
             K[0] = f
-            for s in range(1, _N_STAGES):
-                _stage(K, _A[s], s, h, y, tmp)
-                _rhs(M, t + _C[s] * h, tmp, offset, stretch, v, K[s])
-            _stage(K, _B, _N_STAGES, h, y, y_new)
-            _rhs(M, t + h, y_new, offset, stretch, v, f_new)
-            K[_N_STAGES] = f_new
+            for s in range(1, _N_STAGES + 1):  # one call site: one inlined copy to compile
+                if s < _N_STAGES:
+                    _stage(K, _A[s], s, h, y, tmp)
+                    point, t_s = tmp, t + _C[s] * h
+                else:  # the step's end and its slope (the next step's first stage)
+                    _stage(K, _B, _N_STAGES, h, y, y_new)
+                    point, t_s = y_new, t + h
+                _rhs(M, t_s, point, offset, stretch, v, K[s])
+            f_new[:] = K[_N_STAGES]
             nfev += _N_STAGES
             # DOP853._estimate_error_norm
             e5 = e3 = 0.0
