@@ -18,7 +18,7 @@ import rerun.chunk as rc
 from atn_viz.cli import main
 from atn_viz.io.scenario_file import load_scenario
 from atn_viz.sim.runner import Simulation
-from atn_viz.viz.recording import SERIES, write_recording_file
+from atn_viz.viz.recording import SCENE_RATE_HZ, SERIES, SUSPENSION_SERIES, write_recording_file
 
 sys.path.insert(0, str(Path(__file__).parent))
 from browser_support import (
@@ -95,8 +95,6 @@ def test_entities_and_series_read_back(demo):
         t = np.array(cols["sim_time"]) / 1e9
         np.testing.assert_allclose(t, result.t_s, atol=2e-9)
     # the vehicle's pose follows the bogie, one transform per tick of the scene's clock
-    from atn_viz.viz.recording import SCENE_RATE_HZ
-
     scene = np.arange(0, n, round(1.0 / (SCENE_RATE_HZ * (result.t_s[1] - result.t_s[0]))))
     tr = np.array([v[0] for v in data["/world/vehicle"]["Transform3D:translation"]])
     assert tr.shape == (scene.size, 3) and scene.size < n
@@ -104,6 +102,51 @@ def test_entities_and_series_read_back(demo):
     quat = np.array([v[0] for v in data["/world/vehicle/cabin"]["Transform3D:quaternion"]])
     q = 2 * np.arctan2(quat[:, 0], quat[:, 3])
     np.testing.assert_allclose(q, result["q_rad"][scene], atol=1e-6)
+    # a rigid run records no suspension: no pitch or bounce series, the body does not move
+    assert np.abs(quat[:, 1:3]).max() == 0
+    for entity, *_ in SUSPENSION_SERIES:
+        assert "/" + entity not in data, entity
+    assert not any(k.startswith("Transform3D") for k in data["/world/vehicle/cabin/body"])
+
+
+def test_suspended_run_records_pitch_bounce_and_cabin_roll(tmp_path):
+    """demo_suspended's first 20 s (it accelerates: the cabin swings back): the cabin's pose
+    is rolled by φ and pitched by θ, its body hangs b lower, and the plots gain the joints."""
+    from dataclasses import replace
+
+    scn, cg = load_scenario(SCENARIOS / "demo_suspended.toml")
+    scn = replace(scn, duration_s=20.0)
+    result = Simulation(scn, cg).run()
+    assert result.end_reason == "duration"
+    path = tmp_path / "suspended.rrd"
+    write_recording_file(result, scn, path)
+    data = _read(path)
+    for entity, key, scale, _, _, _ in SUSPENSION_SERIES:
+        values = np.array([v[0] for v in data["/" + entity]["Scalars:scalars"]])
+        np.testing.assert_allclose(values, result[key] * scale, rtol=0, atol=1e-9)
+    assert np.abs(result["pitch_rad"]).max() > 1e-3  # the swing is there to be seen
+    assert np.abs(result["bounce_m"]).max() > 1e-5
+    n = len(result.t_s)
+    scene = np.arange(0, n, round(1.0 / (SCENE_RATE_HZ * (result.t_s[1] - result.t_s[0]))))
+    quat = np.array([v[0] for v in data["/world/vehicle/cabin"]["Transform3D:quaternion"]])
+    assert quat.shape == (scene.size, 4)
+    phi = 2 * np.arctan2(quat[:, 0], quat[:, 3])
+    theta = 2 * np.arctan2(quat[:, 1], quat[:, 3])
+    np.testing.assert_allclose(phi, result["cabin_roll_rad"][scene], atol=1e-6)
+    np.testing.assert_allclose(theta, result["pitch_rad"][scene], atol=1e-6)
+    # roll compliance: the cabin's roll is not the actuator's
+    assert np.abs(result["cabin_roll_rad"] - result["q_rad"]).max() > 1e-5
+    body = np.array([v[0] for v in data["/world/vehicle/cabin/body"]["Transform3D:translation"]])
+    np.testing.assert_allclose(body[:, 2], -result["bounce_m"][scene], atol=1e-7)
+    arm = np.array([v[0] for v in data["/world/vehicle/cabin/arm"]["Transform3D:scale"]])
+    l_c = scn.vehicle.arm_length_m
+    np.testing.assert_allclose(arm[:, 2], 1 + result["bounce_m"][scene] / l_c, atol=1e-7)
+    assert (
+        subprocess.run(
+            ["rerun", "rrd", "verify", str(path)], capture_output=True, check=False
+        ).returncode
+        == 0
+    )
 
 
 def test_metrics_and_scenario_text(demo):

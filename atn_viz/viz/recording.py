@@ -2,7 +2,8 @@
 
 3D under ``world/`` (+z up): the guideway centreline and beam, station labels, the vehicle
 posed each sample (``world/vehicle`` follows the guideway frame, ``world/vehicle/cabin``
-swings by the tilt angle), force arrows and the reference position. Time series under
+swings by the tilt angle, and with a suspension by the cabin's own roll and pitch, its body
+moving down the hanger by the bounce), force arrows and the reference position. Time series under
 ``plots/`` on the ``sim_time`` timeline, the metrics and the scenario file as text under
 ``run/``, and a blueprint that opens on the 3D view following the vehicle. Everything
 time-varying goes in with ``send_columns``.
@@ -23,9 +24,10 @@ from atn_viz.io.mesh import BeamSection, beam_arrays, box_arrays, vertex_normals
 from atn_viz.io.stations import station_grid
 from atn_viz.scenario import Scenario
 from atn_viz.sim.result import SimulationResult, flat_metrics
+from atn_viz.viz.scene import cabin_quaternions_xyzw
 
 if TYPE_CHECKING:
-    pass
+    from atn_viz.dynamics.vehicle import Suspension
 
 Array = NDArray[np.float64]
 
@@ -58,6 +60,28 @@ SERIES: tuple[tuple[str, str, float, str, tuple[int, int, int]], ...] = (
     ("plots/energy/energy", "energy_J", 1e-3, "energy [kJ]", (127, 127, 127)),
 )
 
+_DEG = 180.0 / np.pi
+#: the suspension's series (docs/model.md, "Suspension"), as :data:`SERIES`, each recorded
+#: only when its joint is in the run's vehicle (named by :class:`Suspension`'s property)
+SUSPENSION_SERIES: tuple[tuple[str, str, float, str, tuple[int, int, int], str], ...] = (
+    ("plots/cabin/pitch", "pitch_rad", _DEG, "pitch θ [deg]", (214, 39, 40), "pitch"),
+    ("plots/cabin/pitch_dot", "pitch_dot_radps", _DEG, "θ̇ [deg/s]", (255, 127, 14), "pitch"),
+    ("plots/cabin/bounce", "bounce_m", 1e3, "bounce b [mm]", (148, 103, 189), "bounce"),
+    ("plots/cabin/roll", "cabin_roll_rad", _DEG, "cabin roll φ [deg]", (23, 190, 207), "roll"),
+)
+
+
+def series_of(suspension: Suspension | None) -> list[tuple[str, str, float, str, Any]]:
+    """Every time series a run with ``suspension`` records: :data:`SERIES`, then the
+    suspension's joints' (a rigid run: :data:`SERIES` alone)."""
+    extra = [
+        row[:5]
+        for row in SUSPENSION_SERIES
+        if suspension is not None and getattr(suspension, row[5])
+    ]
+    return [*SERIES, *extra]
+
+
 #: arrow lengths per unit: metres per newton for forces, per m/s² for the specific force
 FORCE_SCALE_M_PER_N = 1.0 / 200.0
 SPECIFIC_FORCE_SCALE = 0.25
@@ -66,11 +90,16 @@ SPECIFIC_FORCE_SCALE = 0.25
 SCENE_RATE_HZ = 50.0
 
 
-def blueprint(eye: tuple[Array, Array] | None = None, duration_s: float | None = None) -> Any:
+def blueprint(
+    eye: tuple[Array, Array] | None = None,
+    duration_s: float | None = None,
+    suspension: Suspension | None = None,
+) -> Any:
     """The 3D view large, plot panels beside it, the camera following the vehicle.
 
     ``eye`` is the camera's first ``(position, look_target)`` in world coordinates; the
     plots' time axes open on ``[0, duration_s]`` (the whole run), not around the cursor.
+    With a ``suspension`` the tilt's tabs gain its joints' series.
     """
     import rerun.blueprint as rrb
 
@@ -96,6 +125,7 @@ def blueprint(eye: tuple[Array, Array] | None = None, duration_s: float | None =
         rrb.Tabs(
             series("tilt q, q_ref [deg]", "plots/cabin", "q", "q_ref"),
             series("tilt rate", "plots/cabin", "q_dot"),
+            *_suspension_views(series, suspension),
         ),
         rrb.Tabs(
             series("passenger specific force", "plots/comfort", "lateral", "longitudinal"),
@@ -124,6 +154,20 @@ def blueprint(eye: tuple[Array, Array] | None = None, duration_s: float | None =
         rrb.TimePanel(state="expanded", timeline=TIMELINE, play_state="playing", loop_mode="all"),
         collapse_panels=True,
     )
+
+
+def _suspension_views(series: Any, suspension: Suspension | None) -> list[Any]:
+    """The suspension's plot tabs: pitch, bounce, the cabin's roll beside the actuator's."""
+    if suspension is None:
+        return []
+    views = []
+    if suspension.pitch:
+        views.append(series("pitch θ [deg]", "plots/cabin", "pitch", "pitch_dot"))
+    if suspension.bounce:
+        views.append(series("bounce [mm]", "plots/cabin", "bounce"))
+    if suspension.roll:
+        views.append(series("cabin roll φ, actuator q [deg]", "plots/cabin", "roll", "q"))
+    return views
 
 
 def log_result(rec: Any, result: SimulationResult, scenario: Scenario) -> None:
@@ -218,14 +262,31 @@ def log_samples(
         times,
         rr.Transform3D.columns(translation=fr.position_m, quaternion=quat_world),
     )
-    q = result["q_rad"][keep]
-    quat = np.column_stack([np.sin(q / 2), 0 * q, 0 * q, np.cos(q / 2)])  # xyzw, about Sx
+    # the cabin: rolled by φ about Sx, pitched by θ about Ay (rigid: φ = q, θ = 0), its body
+    # down the hanger by the bounce b (docs/model.md, "Suspension")
+    susp = scenario.vehicle.suspension
+    phi = result["cabin_roll_rad"][keep]
+    theta = result["pitch_rad"][keep]
+    quat = cabin_quaternions_xyzw(phi, theta)
     rec.send_columns("world/vehicle/cabin", times, rr.Transform3D.columns(quaternion=quat))
-    # arrows in world coordinates: propulsion at the bogie, wind and specific force at the cabin
     l_c = scenario.vehicle.arm_length_m
-    Ay = np.cos(q)[:, None] * fr.R[:, 1] + np.sin(q)[:, None] * fr.R[:, 2]
-    Az = -np.sin(q)[:, None] * fr.R[:, 1] + np.cos(q)[:, None] * fr.R[:, 2]
-    cabin = fr.position_m - l_c * Az
+    b = result["bounce_m"][keep]
+    if susp is not None and susp.bounce:
+        down = np.column_stack([0 * b, 0 * b, -b])
+        rec.send_columns(
+            "world/vehicle/cabin/body", times, rr.Transform3D.columns(translation=down)
+        )
+        stretch = np.column_stack([1 + 0 * b, 1 + 0 * b, (l_c + b) / l_c])
+        rec.send_columns("world/vehicle/cabin/arm", times, rr.Transform3D.columns(scale=stretch))
+    # arrows in world coordinates: propulsion at the bogie, wind and specific force at the
+    # cabin; the specific force along the cabin's own axes (Hx, Ay, Hz)
+    Ay = np.cos(phi)[:, None] * fr.R[:, 1] + np.sin(phi)[:, None] * fr.R[:, 2]
+    Az = -np.sin(phi)[:, None] * fr.R[:, 1] + np.cos(phi)[:, None] * fr.R[:, 2]
+    Hx, Hz = fr.R[:, 0], Az
+    if susp is not None and susp.pitch:
+        Hx = np.cos(theta)[:, None] * fr.R[:, 0] - np.sin(theta)[:, None] * Az
+        Hz = np.sin(theta)[:, None] * fr.R[:, 0] + np.cos(theta)[:, None] * Az
+    cabin = fr.position_m - (l_c + b)[:, None] * Hz
     propulsion = result["F_P_N"][keep, None] * fr.R[:, 0] * FORCE_SCALE_M_PER_N
     rec.send_columns(
         "world/forces/propulsion",
@@ -243,9 +304,9 @@ def log_samples(
         ),
     )
     f = (
-        result["longitudinal_mps2"][keep, None] * fr.R[:, 0]
+        result["longitudinal_mps2"][keep, None] * Hx
         + result["lateral_mps2"][keep, None] * Ay
-        + result["vertical_mps2"][keep, None] * Az
+        + result["vertical_mps2"][keep, None] * Hz
     )
     rec.send_columns(
         "world/forces/specific_force",
@@ -282,7 +343,7 @@ def log_samples(
             static=True,
         )
     times = [rr.TimeColumn(TIMELINE, duration=t_all)]
-    for path, key, scale, label, colour in SERIES:
+    for path, key, scale, label, colour in series_of(susp):
         values = result[key] * scale
         if not np.any(np.isfinite(values)):
             continue
@@ -332,7 +393,8 @@ def run_blueprint(scenario: Scenario, duration_s: float | None = None) -> Any:
     start = g.at(wrap_station(float(scenario.initial.s_m), g.length_m, g.closed))
     p0, R0 = start.position_m[0], start.R[0]
     eye = (p0 - 18.0 * R0[0] + 9.0 * R0[1] + 7.0 * R0[2], p0)  # behind, to the left, above
-    return blueprint(eye, scenario.duration_s if duration_s is None else duration_s)
+    duration = scenario.duration_s if duration_s is None else duration_s
+    return blueprint(eye, duration, scenario.vehicle.suspension)
 
 
 def write_recording(result: SimulationResult, scenario: Scenario, path: Path) -> None:
@@ -503,7 +565,10 @@ def compare_recordings(paths: list[Path], out: Path) -> list[str]:
         ]
         rec.send_chunks(moved)
         colour = RUN_COLOURS[i % len(RUN_COLOURS)]
-        for path_, _key, _scale, label, _colour in SERIES:
+        present = {str(c.entity_path) for c in chunks}
+        for path_, _key, _scale, label, _colour, *_joint in (*SERIES, *SUSPENSION_SERIES):
+            if f"/{path_}" not in present:
+                continue
             rec.log(
                 f"runs/{slug}/{path_}",
                 rr.SeriesLines(names=f"{label} · {slug}", colors=[colour], widths=1.5),

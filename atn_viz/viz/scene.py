@@ -115,3 +115,24 @@ def support_columns(guideway: Guideway, spacing_m: float = 30.0, ground_z_m: flo
     bottom[:, 2] = ground_z_m
     keep = top[:, 2] > ground_z_m + 0.5
     return np.stack([top[keep], bottom[keep]], axis=1)
+
+
+def cabin_quaternions_xyzw(roll_rad: Array, pitch_rad: Array) -> Array:
+    """The cabin's rotation in the vehicle (guideway) frame: rolled by ``φ`` about ``Sx``,
+    then pitched by ``θ`` about the rolled ``Ay`` (docs/model.md, "Suspension"; a rigid
+    cabin: ``φ = q``, ``θ = 0``).
+
+    Parameters
+    ----------
+    roll_rad, pitch_rad : ndarray, shape (n,)
+        The cabin's roll ``φ`` (``cabin_roll_rad``) and pitch ``θ`` (``pitch_rad``).
+
+    Returns
+    -------
+    ndarray, shape (n, 4)
+        Quaternions ``xyzw`` (scipy's order; viser takes ``wxyz``): the product of the roll
+        about ``x`` and the pitch about ``y``, exactly the roll alone where ``θ = 0``.
+    """
+    sr, cr = np.sin(np.asarray(roll_rad) / 2), np.cos(np.asarray(roll_rad) / 2)
+    sp, cp = np.sin(np.asarray(pitch_rad) / 2), np.cos(np.asarray(pitch_rad) / 2)
+    return np.column_stack([sr * cp, cr * sp, sr * sp, cr * cp])
