@@ -10,7 +10,6 @@ from __future__ import annotations
 import contextlib
 import io
 import ipaddress
-import math
 import re
 import shutil
 import tempfile
@@ -23,7 +22,7 @@ import numpy as np
 
 from atn_viz.control.settings import Controller, Profile
 from atn_viz.dynamics.forces import WindGust
-from atn_viz.dynamics.vehicle import Vehicle
+from atn_viz.dynamics.vehicle import Suspension, Vehicle
 from atn_viz.errors import InputError
 from atn_viz.geometry.criteria import Criteria
 from atn_viz.geometry.frames import quaternions_xyzw
@@ -44,6 +43,41 @@ from atn_viz.viz.editor_state import (
 
 BEAM_COLOUR = (175, 180, 190)
 PI_COLOUR_OK, PI_COLOUR_BAD = (30, 30, 30), (220, 40, 40)
+
+
+#: how far below the pivot the drawn cabin's centre hangs, m (its body, 1.6 m tall)
+CABIN_BODY_Z_M = 0.9
+
+#: the Simulate tab's suspension (docs/model.md, "Suspension"): each joint's checkbox (its
+#: name a :class:`Suspension` property, off by default: the rigid cabin) and its inputs
+#: ``(key, label, initial value)``, the initial values scenarios/demo_suspended.toml's
+SUSPENSION_JOINTS: tuple[tuple[str, str, tuple[tuple[str, str, float], ...]], ...] = (
+    (
+        "pitch",
+        "Pitch hinge",
+        (
+            ("pitch_stiffness_Nm_per_rad", "Pitch stiffness [N·m/rad]", 2000.0),
+            ("pitch_damping_Nms", "Pitch damping [N·m·s]", 200.0),
+        ),
+    ),
+    (
+        "roll",
+        "Roll compliance",
+        (
+            ("roll_stiffness_Nm_per_rad", "Roll stiffness [N·m/rad]", 2.0e4),
+            ("roll_damping_Nms", "Roll damping [N·m·s]", 200.0),
+            ("actuator_inertia_kgm2", "Actuator inertia [kg·m²]", 10.0),
+        ),
+    ),
+    (
+        "bounce",
+        "Sprung hanger",
+        (
+            ("hanger_stiffness_N_per_m", "Hanger stiffness [N/m]", 2.0e5),
+            ("hanger_damping_Ns_per_m", "Hanger damping [N·s/m]", 2000.0),
+        ),
+    ),
+)
 
 
 def _wxyz_from_rows(R: np.ndarray) -> np.ndarray:
@@ -232,6 +266,13 @@ class EditorApp:
                 "bogie_mass": gui.add_number("Bogie mass [kg]", 1400.0, min=1.0),
                 "cabin_mass": gui.add_number("Cabin mass [kg]", 100.0, min=1.0),
             }
+            with gui.add_folder("Suspension (none ticked: a rigid cabin)", expand_by_default=False):
+                self.susp_joints: dict[str, Any] = {}
+                self.susp_inputs: dict[str, Any] = {}
+                for joint, label, inputs in SUSPENSION_JOINTS:
+                    self.susp_joints[joint] = gui.add_checkbox(label, False)
+                    for key, name, initial in inputs:
+                        self.susp_inputs[key] = gui.add_number(name, initial, min=0.0)
             self.sim_btn = gui.add_button("Simulate")
             self.sim_btn.on_click(lambda _: self.simulate())
             self.progress = gui.add_progress_bar(0.0, visible=False)
@@ -476,8 +517,16 @@ class EditorApp:
         g = self.state.guideway
         assert g is not None
         v = {k: float(h.value) for k, h in self.sim_inputs.items()}
+        joints = self.suspension_values()
+        try:
+            suspension = Suspension(**joints) if joints else None
+        except InputError as exc:
+            raise exc.located(key_prefix="vehicle.suspension") from None
         vehicle = Vehicle(
-            bogie_mass_kg=v["bogie_mass"], cabin_mass_kg=v["cabin_mass"], model="general"
+            bogie_mass_kg=v["bogie_mass"],
+            cabin_mass_kg=v["cabin_mass"],
+            model="general",
+            suspension=suspension,
         )
         lam_q = v["tilt_pole"]
         controller = Controller(
@@ -503,11 +552,22 @@ class EditorApp:
             profile=profile,
             winds=winds,
             name=f"{g.name}: editor run {self.runs + 1}",
-            text=self._scenario_text(v),
+            text=self._scenario_text(v, joints),
         )
 
-    def _scenario_text(self, v: dict[str, float]) -> str:
+    def suspension_values(self) -> dict[str, float]:
+        """The ticked joints' ``[vehicle.suspension]`` keys and values (none: rigid)."""
+        return {
+            key: float(self.susp_inputs[key].value)
+            for joint, _, inputs in SUSPENSION_JOINTS
+            if self.susp_joints[joint].value
+            for key, _, _ in inputs
+        }
+
+    def _scenario_text(self, v: dict[str, float], suspension: dict[str, float]) -> str:
         lines = ["# the editor's Simulate tab"] + [f"# {k} = {x:g}" for k, x in v.items()]
+        if suspension:
+            lines += ["# [vehicle.suspension]"] + [f"# {k} = {x:g}" for k, x in suspension.items()]
         return "\n".join(lines)
 
     def simulate(self, wait: bool = False, scenario: Scenario | None = None) -> None:
@@ -690,19 +750,27 @@ class EditorApp:
         self.metrics_md.content = "\n".join(rows)
         import viser.uplot as up
 
-        data = (r.t_s, r["tracking_error_m"], np.degrees(r["q_rad"]), r["lateral_mps2"])
-        series = (
+        from atn_viz.viz.recording import SUSPENSION_SERIES
+
+        data = [r.t_s, r["tracking_error_m"], np.degrees(r["q_rad"]), r["lateral_mps2"]]
+        series = [
             up.Series(label="t [s]"),
             up.Series(label="tracking error [m]", stroke="#d62728"),
             up.Series(label="tilt [deg]", stroke="#1f77b4"),
             up.Series(label="lateral [m/s²]", stroke="#2ca02c"),
-        )
+        ]
+        # the suspension's joints, as the recording plots them (pitch, bounce, cabin roll)
+        susp = self.run_scenario.vehicle.suspension if self.run_scenario else None
+        for _path, key, scale, label, colour, joint in SUSPENSION_SERIES:
+            if susp is not None and getattr(susp, joint) and key != "pitch_dot_radps":
+                data.append(r[key] * scale)
+                series.append(up.Series(label=label, stroke="#{:02x}{:02x}{:02x}".format(*colour)))
         if self.run_plot is not None:
             self.run_plot.remove()
         with self.simulate_tab:
             self.run_plot = self.server.gui.add_uplot(
-                data,
-                series,
+                tuple(data),
+                tuple(series),
                 title="run",
                 aspect=1.6,
                 scales={"x": up.Scale(time=False)},
@@ -736,8 +804,13 @@ class EditorApp:
         fr = g.at(wrap_station(s, g.length_m, g.closed))
         self.vehicle_frame.position = fr.position_m[0]
         self.vehicle_frame.wxyz = _wxyz_from_rows(fr.R[0])
-        q = float(r["q_rad"][i])
-        self.cabin_frame.wxyz = np.array([math.cos(q / 2), math.sin(q / 2), 0.0, 0.0])
+        # the cabin's own roll φ and pitch θ, its body down the hanger by the bounce
+        # (docs/model.md, "Suspension"; a rigid cabin: φ = q, θ = b = 0)
+        x, y, z, w = scene_math.cabin_quaternions_xyzw(
+            r["cabin_roll_rad"][i : i + 1], r["pitch_rad"][i : i + 1]
+        )[0]
+        self.cabin_frame.wxyz = np.array([w, x, y, z])
+        self.cabin_body.position = (0.0, 0.0, -CABIN_BODY_Z_M - float(r["bounce_m"][i]))
         if abs(self.time_slider.value - r.t_s[i]) > 0.05:
             self.time_slider.value = float(r.t_s[i])
 
@@ -766,11 +839,11 @@ class EditorApp:
             position=(0.0, 0.0, 0.45),
         )
         self.cabin_frame = sc.add_frame("/vehicle/cabin", show_axes=False)
-        sc.add_box(
+        self.cabin_body = sc.add_box(
             "/vehicle/cabin/body",
             color=(40, 110, 200),
             dimensions=(2.2, 1.4, 1.6),
-            position=(0.0, 0.0, -0.9),
+            position=(0.0, 0.0, -CABIN_BODY_Z_M),
         )
         self.problem_marker = sc.add_icosphere(
             "/problem", radius=4.0, color=PI_COLOUR_BAD, visible=False

@@ -188,6 +188,56 @@ def test_simulate_and_play_back(app):
     assert abs(app.play_time - 3.0) < 1e-9
 
 
+def test_simulate_a_suspended_cabin_and_play_back_its_pitch_and_bounce(app):
+    """The Simulate tab's suspension: off by default (rigid), each joint ticked with its
+    values, the cabin posed by its own roll and pitch and hanging lower by the bounce."""
+    assert app.scenario().vehicle.suspension is None
+    app.sim_inputs["duration"].value = 12.0  # the start's acceleration swings the cabin back
+    for joint in ("pitch", "roll", "bounce"):
+        app.susp_joints[joint].value = True
+    app.susp_inputs["pitch_stiffness_Nm_per_rad"].value = 1500.0
+    app.susp_inputs["hanger_stiffness_N_per_m"].value = 2.0e4  # soft: a bounce to be seen
+    susp = app.scenario().vehicle.suspension
+    assert susp is not None and susp.pitch and susp.roll and susp.bounce
+    assert susp.pitch_stiffness_Nm_per_rad == 1500.0 and susp.actuator_inertia_kgm2 == 10.0
+    app.simulate(wait=True)
+    r = app.result
+    assert r is not None and r.end_reason == "duration", app.message
+    assert "pitch_stiffness_Nm_per_rad = 1500" in app.run_scenario.text
+    labels = [s["label"] for s in app.run_plot.series]
+    assert labels[-3:] == ["pitch θ [deg]", "bounce b [mm]", "cabin roll φ [deg]"]
+    np.testing.assert_allclose(app.run_plot.data[-3], np.degrees(r["pitch_rad"]))
+    i = int(np.argmax(np.abs(r["bounce_m"])))
+    app.time_slider.value = float(r.t_s[i])
+    theta, phi, b = r["pitch_rad"][i], r["cabin_roll_rad"][i], r["bounce_m"][i]
+    assert abs(theta) > 1e-3 and abs(b) > 1e-4
+    w, x, y, _z = app.cabin_frame.wxyz
+    assert abs(2 * np.arctan2(y, w) - theta) < 1e-9 and abs(2 * np.arctan2(x, w) - phi) < 1e-9
+    # viser sends a position only when it moves by more than np.allclose's tolerance
+    assert abs(app.cabin_body.position[2] - (-0.9 - b)) < 1e-5
+    # unticked again: the rigid cabin, as before
+    for joint in ("pitch", "roll", "bounce"):
+        app.susp_joints[joint].value = False
+    assert app.scenario().vehicle.suspension is None
+
+
+@pytest.mark.parametrize(
+    ("joint", "key", "value", "expect"),
+    [
+        ("roll", "roll_stiffness_Nm_per_rad", 0.0, "must be between 1 and 1e+08, got 0"),
+        ("bounce", "hanger_stiffness_N_per_m", 5.0, "must be between 10 and 1e+09, got 5"),
+        ("pitch", "pitch_damping_Nms", float("nan"), "must be between 0 and 1e+07, got nan"),
+    ],
+)
+def test_bad_suspension_values_are_one_line(app, joint, key, value, expect):
+    app.susp_joints[joint].value = True
+    app.susp_inputs[key].value = value
+    app.simulate(wait=True)
+    assert app.result is None
+    assert app.message == f"⚠ cannot simulate: vehicle.suspension.{key}: {expect}", app.message
+    assert "\n" not in app.status.content.strip().splitlines()[0]
+
+
 def test_csv_upload_opens_read_only(app):
     content = (GUIDEWAYS / "table7_circle.csv").read_bytes()
     app.load_upload("my survey.csv", content)
