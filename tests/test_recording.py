@@ -239,3 +239,40 @@ def test_web_viewer_shows_the_recording(demo, tmp_path):
         assert cabin > 500 and bogie > 50, (
             f"vehicle not visible: {cabin} cabin, {bogie} bogie pixels"
         )
+
+
+def _blueprint_names(path: Path) -> list[str]:
+    """Every view's name in a recording's blueprint."""
+    reader = rc.RrdReader(path)
+    names: list[str] = []
+    for chunk in reader.store(store=reader.blueprints()[0]).stream().to_chunks():
+        batch = chunk.to_record_batch()
+        for column, values in zip(batch.schema.names, batch.columns, strict=True):
+            if column.endswith(":display_name"):
+                names += [v for row in values.to_pylist() for v in (row or [])]
+    return names
+
+
+def test_a_suspended_run_beside_a_rigid_one(tmp_path):
+    """compare: the suspended run's series renamed for it, tabs for them; the rigid run none."""
+    from dataclasses import replace
+
+    from atn_viz.viz.recording import compare_recordings
+
+    paths = []
+    for name in ("demo_controlled", "demo_suspended"):
+        scn, cg = load_scenario(SCENARIOS / f"{name}.toml")
+        scn = replace(scn, duration_s=4.0)
+        paths.append(tmp_path / f"{name}.rrd")
+        write_recording_file(Simulation(scn, cg).run(), scn, paths[-1])
+    assert "pitch θ [deg]" in _blueprint_names(paths[1])
+    assert "pitch θ [deg]" not in _blueprint_names(paths[0])
+    out = tmp_path / "both.rrd"
+    compare_recordings(paths, out)
+    data = _read(out)
+    for entity, *_ in SUSPENSION_SERIES:
+        assert f"/runs/demo_suspended/{entity}" in data
+        assert f"/runs/demo_controlled/{entity}" not in data
+    names = data["/runs/demo_suspended/plots/cabin/pitch"]["SeriesLines:names"]
+    assert ["pitch θ [deg] · demo_suspended"] in names
+    assert "pitch θ [deg]" in _blueprint_names(out)

@@ -460,8 +460,14 @@ def run_slugs(names: list[str]) -> list[str]:
     return out
 
 
-def comparison_blueprint(slugs: list[str], duration_s: float) -> Any:
-    """Every run's vehicle in one 3D view; each plot overlays the runs, one colour each."""
+def comparison_blueprint(
+    slugs: list[str], duration_s: float, suspension_paths: tuple[str, ...] = ()
+) -> Any:
+    """Every run's vehicle in one 3D view; each plot overlays the runs, one colour each.
+
+    ``suspension_paths`` are the :data:`SUSPENSION_SERIES` paths some run records: each
+    overlaid in a tab beside the tilt's.
+    """
     import rerun.blueprint as rrb
 
     whole = rrb.TimeRange(
@@ -481,7 +487,13 @@ def comparison_blueprint(slugs: list[str], duration_s: float) -> Any:
         ),
         overlay("speed", "plots/bogie/s_dot"),
         rrb.Tabs(
-            overlay("tilt q [deg]", "plots/cabin/q"), overlay("tilt rate", "plots/cabin/q_dot")
+            overlay("tilt q [deg]", "plots/cabin/q"),
+            overlay("tilt rate", "plots/cabin/q_dot"),
+            *(
+                overlay(label, path)
+                for path, _key, _scale, label, _colour, _joint in SUSPENSION_SERIES
+                if path in suspension_paths
+            ),
         ),
         rrb.Tabs(
             overlay("lateral specific force", "plots/comfort/lateral"),
@@ -522,7 +534,9 @@ def write_comparison(runs: list[tuple[str, SimulationResult, Scenario]], path: P
     rec = rr.RecordingStream(APPLICATION_ID, send_properties=True)
     duration = max(float(r.t_s[-1]) for _, r, _ in runs)
     slugs = run_slugs([name for name, _, _ in runs])
-    rec.save(str(path), default_blueprint=comparison_blueprint(slugs, duration))
+    recorded = {row[0] for _, _, scn in runs for row in series_of(scn.vehicle.suspension)}
+    suspension = tuple(row[0] for row in SUSPENSION_SERIES if row[0] in recorded)
+    rec.save(str(path), default_blueprint=comparison_blueprint(slugs, duration, suspension))
     rec.send_recording_name(" vs ".join(name for name, _, _ in runs))
     log_comparison(rec, runs)
     rec.flush()
@@ -553,8 +567,10 @@ def compare_recordings(paths: list[Path], out: Path) -> list[str]:
             raise InputError("not an atn-viz run recording (it has no plots/)", str(path))
         stores.append(chunks)
         duration = max(duration, recording_duration_s(chunks))
+    present = {str(c.entity_path) for chunks in stores for c in chunks}
+    suspension = tuple(row[0] for row in SUSPENSION_SERIES if f"/{row[0]}" in present)
     rec = rr.RecordingStream(APPLICATION_ID, send_properties=True)
-    rec.save(str(out), default_blueprint=comparison_blueprint(slugs, duration))
+    rec.save(str(out), default_blueprint=comparison_blueprint(slugs, duration, suspension))
     rec.send_recording_name(" vs ".join(slugs))
     rec.log("runs", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     for i, (chunks, slug) in enumerate(zip(stores, slugs, strict=True)):
