@@ -120,6 +120,7 @@ class Fleet:
         self.names = list(net.links)
         self.index = {n: i for i, n in enumerate(self.names)}
         self.length = np.array([net.links[n].length_m for n in self.names])
+        self.length_m: list[float] = self.length.tolist()  # the same, for per-vehicle code
         self.succ = [[self.index[s] for s in net.successors(n)] for n in self.names]
         self.envelope = self._envelopes()
         #: time from each link's start to each of its envelope's samples, at the envelope
@@ -315,7 +316,7 @@ def distance_to(me: Vehicle, fleet: Fleet, link: int, x: float) -> float:
     for k, lk in enumerate(me.route):
         if lk == link and (k > 0 or x >= me.x - 1e-9):
             return d + x
-        d += fleet.length[lk]
+        d += fleet.length_m[lk]
     return math.inf
 
 

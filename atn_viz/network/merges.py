@@ -92,7 +92,7 @@ class MergeControl:
         at = 0.0
         last = len(me.route) - 1
         for k, lk in enumerate(me.route):
-            at += fleet.length[lk]
+            at += fleet.length_m[lk]
             m = fleet.merge_of_link.get(lk)
             if m is not None and not (k == last and me.target is not None and me.target[0] == lk):
                 return m, lk, float(at)
@@ -100,12 +100,19 @@ class MergeControl:
 
     def distance_to_merge(self, me: Vehicle, m: int) -> float:
         """Distance from the vehicle to merge ``m`` (negative once past it: on the out-link)."""
+        d = self._distance_on_route(me, m)
+        return -me.x if d is None else d
+
+    def _distance_on_route(self, me: Vehicle, m: int) -> float | None:
+        """Distance from the vehicle to merge ``m`` along its route (``None``: no in-link of
+        it on the route)."""
+        ins, length = self._ins[m], self.fleet.length_m
         d = -me.x
         for lk in me.route:
-            d += self.fleet.length[lk]
-            if lk in self._ins[m]:
+            d += length[lk]
+            if lk in ins:
                 return d
-        return -me.x
+        return None
 
     def arrival_s(self, me: Vehicle, d: float, lk: int) -> float:
         """When it would reach the merge ``d`` ahead unhindered, s from now: the later of
@@ -143,7 +150,8 @@ class MergeControl:
                 self.order[m] = [i for i in order if m in vs[i].reserved]
         for m, asked in self.requests.items():
             for i in list(asked):
-                if self.distance_to_merge(vs[i], m) <= 0 or not self._ins[m] & set(vs[i].route):
+                d = self._distance_on_route(vs[i], m)
+                if d is None or d <= 0:  # past it, or no longer on its way
                     del asked[i]
 
     def gap(self, vs: list[Vehicle], i: int, t: float) -> tuple[str, float, int, int]:

@@ -123,7 +123,7 @@ def operate(
             if me.dwell_until > t:
                 continue  # standing
             if me.target is None:  # parked: stands at its berth
-                if in_platform(fleet, me) or me.v == 0.0:
+                if me.v == 0.0 or in_platform(fleet, me):
                     continue
             if deciding(fleet, me):
                 ok, evict = room_at(fleet, vs, me, on_link)
@@ -163,7 +163,7 @@ def operate(
                 me.empty_m += ran
             if asked[i] >= 0 and v_before[i] > 0.0 and me.v == 0.0 and me.to_go_m > 0.01:
                 merges.stops[asked[i]] += 1  # brought to a stand before a merge
-            while me.x >= fleet.length[me.route[0]] - 1e-12 and len(me.route) > 1:
+            while me.x >= fleet.length_m[me.route[0]] - 1e-12 and len(me.route) > 1:
                 old = me.route.pop(0)
                 me.x -= fleet.length[old]
                 if me.committed == me.route[0]:
@@ -174,7 +174,7 @@ def operate(
                 merge = fleet.merge_of_link.get(old)
                 if merge is not None:
                     merges.passed(vs, i, merge, t + dt)
-            if me.x > fleet.length[me.route[0]]:
+            if me.x > fleet.length_m[me.route[0]]:
                 me.x = fleet.length[me.route[0]]
                 me.v = 0.0
             if me.carrying and me.trip is not None:

@@ -75,7 +75,11 @@ def in_platform(fleet: Fleet, me: Vehicle) -> bool:
     st = fleet.stations[me.station]
     if me.route[0] != fleet.index[st.link]:
         return False
-    return any(abs(me.x - b) <= AT_BERTH_M for b in fleet.berths_m(st))
+    x = me.x
+    for b in fleet.berths_m(st):
+        if abs(x - b) <= AT_BERTH_M:
+            return True
+    return False
 
 
 def retarget(fleet: Fleet, vs: list[Vehicle], on_link: list[list[int]], me: Vehicle) -> None:
@@ -257,7 +261,7 @@ def deciding(fleet: Fleet, me: Vehicle) -> bool:
     siding = me.route[1]
     if siding not in fleet.station_of_link:
         return False
-    return me.committed != siding and fleet.length[me.route[0]] - me.x <= WAVE_OFF_DECIDE_M
+    return me.committed != siding and fleet.length_m[me.route[0]] - me.x <= WAVE_OFF_DECIDE_M
 
 
 def wave_off(fleet: Fleet, me: Vehicle) -> None:
