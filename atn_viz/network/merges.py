@@ -75,12 +75,12 @@ class MergeControl:
     def next_merge(self, me: Vehicle) -> tuple[int, int, float] | None:
         """The next merge on the vehicle's way before its stop: (merge, in-link, distance to
         it), within the request range (where on its route that is: kept per route)."""
-        key = (me.route_rev, len(me.route))
+        rev, n = me.route_rev, len(me.route)
         found = self._next.get(me.index)
-        if found is None or found[0] != key:
-            found = (key, self._first_merge(me))
+        if found is None or found[0] != rev or found[1] != n:
+            found = (rev, n, self._first_merge(me))
             self._next[me.index] = found
-        first = found[1]
+        first = found[2]
         if first is None:
             return None
         m, lk, at = first

@@ -220,9 +220,11 @@ class _Kernel:
         self.gap = np.full(n, math.inf)
 
     def _pack_routes(self, vs: list[Vehicle]) -> None:
+        seen = self.seen
         for i, me in enumerate(vs):
             r = me.route
-            if self.seen[i] != (me.route_rev, len(r)):
+            rev, n = seen[i]
+            if rev != me.route_rev or n != len(r):
                 if len(r) > self.routes.shape[1]:
                     wider = np.zeros((len(vs), 2 * len(r)), dtype=np.int64)
                     wider[:, : self.routes.shape[1]] = self.routes
@@ -243,16 +245,32 @@ class _Kernel:
         """Move the fleet one step; returns each vehicle's leader (−1: none)."""
         self._pack_routes(vs)
         store = self.store
+        # one pass over the vehicles, one row of numbers each, then a column per field
+        x, v, a, ran, behind, to_go, target_x = np.array(
+            [
+                (
+                    me.x,
+                    me.v,
+                    me.a,
+                    me.ran_m,
+                    me.behind_m,
+                    me.to_go_m,
+                    me.target[1] if me.target is not None else 0.0,
+                )
+                for me in vs
+            ],
+            dtype=float,
+        ).T.copy()
         s = motion.FleetArrays(
             moving=np.array(moving),
-            x_m=np.array([me.x for me in vs]),
-            v_mps=np.array([me.v for me in vs]),
-            a_mps2=np.array([me.a for me in vs]),
-            ran_m=np.array([me.ran_m for me in vs]),
-            behind_m=np.array([me.behind_m for me in vs]),
-            to_go_m=np.array([me.to_go_m for me in vs]),
+            x_m=x,
+            v_mps=v,
+            a_mps2=a,
+            ran_m=ran,
+            behind_m=behind,
+            to_go_m=to_go,
             plan=np.array([store.of(me.plan) for me in vs], dtype=np.int64),
-            target_x_m=np.array([me.target[1] if me.target is not None else 0.0 for me in vs]),
+            target_x_m=target_x,
             stops_here=np.array([me.target is not None and len(me.route) == 1 for me in vs]),
             routes=self.routes,
             route_len=self.route_len,
