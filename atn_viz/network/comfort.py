@@ -41,7 +41,10 @@ class TripSamples:
         self.rows: dict[int, list[tuple[float, int, float, float]]] = {}
 
     def add(self, trip: int, t: float, link: int, x: float, v: float) -> None:
-        self.rows.setdefault(trip, []).append((t, link, x, v))
+        rows = self.rows.get(trip)
+        if rows is None:
+            rows = self.rows[trip] = []
+        rows.append((t, link, x, v))
 
 
 def trip_comfort(net: Network, names: list[str], samples: TripSamples) -> dict[int, dict[str, Any]]:

@@ -100,18 +100,18 @@ class MergeControl:
 
     def distance_to_merge(self, me: Vehicle, m: int) -> float:
         """Distance from the vehicle to merge ``m`` (negative once past it: on the out-link)."""
-        d = self._distance_on_route(me, m)
-        return -me.x if d is None else d
+        found = self._where(me, m)
+        return -me.x if found is None else found[0]
 
-    def _distance_on_route(self, me: Vehicle, m: int) -> float | None:
-        """Distance from the vehicle to merge ``m`` along its route (``None``: no in-link of
-        it on the route)."""
+    def _where(self, me: Vehicle, m: int) -> tuple[float, int] | None:
+        """Distance from the vehicle to merge ``m`` along its route and the in-link it comes
+        by (``None``: no in-link of it on the route)."""
         ins, length = self._ins[m], self.fleet.length_m
         d = -me.x
         for lk in me.route:
             d += length[lk]
             if lk in ins:
-                return d
+                return d, lk
         return None
 
     def arrival_s(self, me: Vehicle, d: float, lk: int) -> float:
@@ -150,8 +150,8 @@ class MergeControl:
                 self.order[m] = [i for i in order if m in vs[i].reserved]
         for m, asked in self.requests.items():
             for i in list(asked):
-                d = self._distance_on_route(vs[i], m)
-                if d is None or d <= 0:  # past it, or no longer on its way
+                found = self._where(vs[i], m)
+                if found is None or found[0] <= 0:  # no longer on its way, or past it
                     del asked[i]
 
     def gap(self, vs: list[Vehicle], i: int, t: float) -> tuple[str, float, int, int]:
@@ -195,7 +195,8 @@ class MergeControl:
         j = vs[i].leader
         if j < 0 or m in vs[j].reserved:
             return True
-        return self.distance_to_merge(vs[j], m) <= 0 or not self._ins[m] & set(vs[j].route)
+        found = self._where(vs[j], m)
+        return found is None or found[0] <= 0  # not on its way, or past it
 
     def _may_reserve(self, vs: list[Vehicle], i: int, m: int, lk: int, d: float) -> int | None:
         """Where in merge ``m``'s order vehicle ``i`` may take its slot (``None``: not yet):
@@ -215,15 +216,16 @@ class MergeControl:
                 break
             if k == i or m in vs[k].reserved:
                 continue
-            other = next((x for x in vs[k].route if x in self._ins[m]), None)
-            if other is None or other == lk or not self._front(vs, k, m):
+            found = self._where(vs[k], m)
+            if found is None or found[1] == lk or not self._front(vs, k, m):
                 continue
-            theirs = self.arrival_s(vs[k], self.distance_to_merge(vs[k], m), other)
+            theirs = self.arrival_s(vs[k], *found)
             if theirs < mine or (theirs == mine and k < i):
                 return None
         order = self.order[m]
-        dist = [self.distance_to_merge(vs[j], m) for j in order]
-        side = [next((x for x in vs[j].route if x in self._ins[m]), -1) for j in order]
+        where = [self._where(vs[j], m) for j in order]
+        dist = [-vs[j].x if w is None else w[0] for j, w in zip(order, where, strict=True)]
+        side = [-1 if w is None else w[1] for w in where]
         when = [self.arrival_s(vs[j], dj, sj) for j, dj, sj in zip(order, dist, side, strict=True)]
         pos = sum(1 for w in when if w <= mine)
         mine_ahead = [k for k in range(len(order)) if side[k] == lk and dist[k] < d]
