@@ -125,7 +125,7 @@ def operate(
             if me.target is None:  # parked: stands at its berth
                 if me.v == 0.0 or in_platform(fleet, me):
                     continue
-            if deciding(fleet, me):
+            if me.target is not None and len(me.route) > 1 and deciding(fleet, me):
                 ok, evict = room_at(fleet, vs, me, on_link)
                 if evict is not None:
                     dispatcher.park_elsewhere(state, evict)
@@ -133,7 +133,8 @@ def operate(
                     me.committed = me.route[1]
                 else:
                     wave_off(fleet, me)
-            retarget(fleet, vs, on_link, me)
+            if len(me.route) == 1:  # (retarget leaves any other as it is)
+                retarget(fleet, vs, on_link, me)
             kind, g, j, m = merges.gap(vs, i, t)
             if kind == "line":
                 line[i] = g
@@ -179,7 +180,8 @@ def operate(
                 me.v = 0.0
             if me.carrying and me.trip is not None:
                 samples.add(me.trip, t + dt, me.route[0], me.x, me.v)
-            arrive(fleet, me, demand, waiting, t + dt)
+            if me.target is not None and not me.v > 0.0:  # (arrive leaves any other)
+                arrive(fleet, me, demand, waiting, t + dt)
         if on_step is not None:
             on_step(t + dt, vs, waiting)
         if progress is not None and step % 400 == 0:
