@@ -29,3 +29,5 @@ FINITE_DIFFERENCE_FIRST = 1e-8
 FINITE_DIFFERENCE_SECOND = 1e-7
 #: s(u(s)) round trip of the arc-length map, metres.
 ROUND_TRIP_M = 1e-9
+#: `atn-viz fit`: every point this close to the fitted alignment unless told (a survey's mm).
+FIT_TOLERANCE_M = 1e-4

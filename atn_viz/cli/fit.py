@@ -19,7 +19,7 @@ MIN_TOLERANCE_M = 1e-9
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from atn_viz.geometry.fit import DEFAULT_TOLERANCE_M
+    from atn_viz.tolerances import FIT_TOLERANCE_M as DEFAULT_TOLERANCE_M
 
     p.add_argument("points", type=Path, metavar="POINTS.csv", help="x_m, y_m, z_m [, s_m]")
     p.add_argument("output", type=Path, metavar="OUT", help="the guideway file (.toml)")

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from atn_viz import limits
+from atn_viz import tolerances as tol
 from atn_viz.errors import InputError
 from atn_viz.geometry.guideway import AnalyticLayout, Guideway
 from atn_viz.geometry.horizontal import HorizontalAlignment, Segment
@@ -25,7 +26,7 @@ from atn_viz.geometry.vertical import Vertex, VerticalProfile
 Array = NDArray[np.float64]
 
 #: the largest distance of a point from the fitted alignment unless told (a survey's mm)
-DEFAULT_TOLERANCE_M = 1e-4
+DEFAULT_TOLERANCE_M = tol.FIT_TOLERANCE_M
 #: the least squares' work in all, in layouts of the alignment: dense points off a designed
 #: alignment take a few hundred (the demo loop's 1,000 points every 2 m: ~450); sparse
 #: ones, whose pieces the curvature cannot show, would wander for minutes
