@@ -107,25 +107,36 @@ def beam_arrays(
     if guideway.closed:
         s = s[s < guideway.length_m - 1e-9]
     fr = guideway.evaluate(s)
-    Sy, Sz = fr.R[:, 1], fr.R[:, 2]
+    vertices = beam_rings(fr.position_m, fr.R[:, 1], fr.R[:, 2], outline)
+    return vertices, beam_faces(len(s), outline, caps, guideway.closed)
+
+
+def beam_rings(position_m: Array, Sy: Array, Sz: Array, outline: Array) -> Array:
+    """The section's outline ``(m, 2)`` in ``(y, z)`` placed at each station: vertices
+    ``(n m, 3)``, station by station (``Sy``, ``Sz``: the frame's axes, shape (n, 3))."""
     rings = (
-        fr.position_m[:, None, :]
+        position_m[:, None, :]
         + outline[None, :, 0, None] * Sy[:, None, :]
         + outline[None, :, 1, None] * Sz[:, None, :]
     )
-    n, m = rings.shape[:2]
-    vertices = rings.reshape(-1, 3)
-    last = n if guideway.closed else n - 1
+    return rings.reshape(-1, 3)
+
+
+def beam_faces(n: int, outline: Array, caps: Array, closed: bool) -> NDArray[np.int64]:
+    """Triangles joining ``n`` rings of :func:`beam_rings` (the last to the first when
+    ``closed``, else capped at both ends)."""
+    m = len(outline)
+    last = n if closed else n - 1
     i = np.arange(last)[:, None]
     j = np.arange(m)[None, :]
     a, b = i * m, ((i + 1) % n) * m
     j2 = (j + 1) % m
     quads = np.stack([a + j, a + j2, b + j2, a + j, b + j2, b + j], axis=-1).reshape(-1, 3)
     parts = [quads]
-    if not guideway.closed:
+    if not closed:
         parts.append(caps[:, [0, 2, 1]])  # start cap faces backwards
         parts.append(caps + (n - 1) * m)
-    return vertices, np.concatenate(parts)
+    return np.concatenate(parts)
 
 
 def vertex_normals(vertices: Array, faces: NDArray[np.int64]) -> Array:
