@@ -27,13 +27,14 @@ from atn_viz.errors import InputError
 from atn_viz.geometry.criteria import Criteria
 from atn_viz.geometry.frames import quaternions_xyzw
 from atn_viz.geometry.stations import wrap_station
-from atn_viz.io.mesh import BeamSection, beam_mesh
+from atn_viz.io.mesh import beam_mesh
 from atn_viz.scenario import Initial, Scenario, Solver
 from atn_viz.sim.result import SimulationResult, flat_metrics, metric_label
 from atn_viz.sim.runner import Simulation, warm_up_compiled
 from atn_viz.site.model import Site
 from atn_viz.viz import scene as scene_math
 from atn_viz.viz import site_scene
+from atn_viz.viz.editor_scene import SceneArrays, SceneBuilder
 from atn_viz.viz.editor_state import (
     CRITERIA_KEYS,
     DRAG_VALIDATION_STEP_M,
@@ -44,6 +45,10 @@ from atn_viz.viz.editor_state import (
 BEAM_COLOUR = (175, 180, 190)
 PI_COLOUR_OK, PI_COLOUR_BAD = (30, 30, 30), (220, 40, 40)
 
+
+#: while a drag goes on, its validation (the Check tab, the site's columns) waits for a
+#: worker tick without a new move, or at most this long (s): the scene follows every move
+DRAG_VALIDATION_INTERVAL_S = 0.25
 
 #: how far below the pivot the drawn cabin's centre hangs, m (its body, 1.6 m tall)
 CABIN_BODY_Z_M = 0.9
@@ -127,6 +132,18 @@ class EditorApp:
         self.message = ""
         self._pending_move: tuple[int, tuple[float, float, float]] | None = None
         self._drawn_version = -1
+        self.scene_builder = SceneBuilder()
+        self.scene_arrays: SceneArrays | None = None
+        self._scene_drawn: Any = None  # the guideway, colouring and plan on screen
+        self._supports_drawn: Any = None
+        self._checks_drawn: Any = None  # the report the Check tab shows
+        self._ground_drawn: Any = None
+        self._beam_faces: tuple[Any, np.ndarray] | None = None
+        self._beam: Any = None  # the scene's handles, updated in place
+        self._centreline: Any = None
+        self._supports: Any = None
+        self._supports_n = 0
+        self._validated_at = 0.0
         self._camera_set = False
         self._pi_handles: list[Any] = []
         self._check_buttons: list[Any] = []
@@ -174,23 +191,41 @@ class EditorApp:
     def process_pending(self) -> None:
         """Apply the latest requested point move (the worker calls this; tests may too).
 
-        While a drag is on, validation samples every 1 m (joints always, both sides); when
-        it ends, the full 0.25 m validation runs.
+        While a drag is on, the scene follows every move and validation (every 1 m, joints
+        always, both sides) follows at the next call without a new move, or with one at
+        most every :data:`DRAG_VALIDATION_INTERVAL_S`; when the drag ends, the full 0.25 m
+        validation runs.
         """
         with self.lock:
             move, self._pending_move = self._pending_move, None
             released, self._drag_released = self._drag_released, False
+        st = self.state
         if move is not None:
             with self.lock:
-                self.state.validate_step_m = DRAG_VALIDATION_STEP_M if self.dragging else None
-                self.state.move_point(*move)
+                st.validate_step_m = DRAG_VALIDATION_STEP_M if self.dragging else None
+                st.defer_validation = self.dragging
+                try:
+                    st.move_point(*move)
+                finally:
+                    st.defer_validation = False
+                due = time.monotonic() - self._validated_at > DRAG_VALIDATION_INTERVAL_S
+                if st.report_stale and due:
+                    self._revalidate()
+                self.redraw()
+        elif st.report_stale and not released:
+            with self.lock:
+                self._revalidate()
                 self.redraw()
         if released:
             with self.lock:
-                self.state.end_gesture()  # the whole drag: one undo step, one autosave
-                self.state.validate_step_m = None
-                self.state.revalidate()
+                st.end_gesture()  # the whole drag: one undo step, one autosave
+                st.validate_step_m = None
+                self._revalidate()
                 self.redraw()
+
+    def _revalidate(self) -> None:
+        self.state.revalidate()
+        self._validated_at = time.monotonic()
 
     dragging = False
     _drag_released = False
@@ -861,13 +896,26 @@ class EditorApp:
         g = st.guideway
         if g is not None:
             crit = g.criteria if isinstance(g.criteria, Criteria) else Criteria()
-            sampled = scene_math.sample(g, crit, step_m=max(1.0, g.length_m / 4000.0))
-            self._draw_guideway(g, sampled)
+            drawn = (g, self.quantity, self.plan)
+            before = self._scene_drawn
+            if (
+                before is None
+                or before[0] is not g
+                or before[1] != drawn[1]
+                or before[2] is not drawn[2]
+            ):  # the guideway or its colouring changed (not only the checks)
+                self._scene_drawn = drawn
+                arrays = self.scene_builder.build(g, crit)
+                self.scene_arrays = arrays
+                self._draw_guideway(g, arrays)
+                self._draw_profile(arrays)
+            self._draw_supports(g)
             self._draw_points()
-            self._draw_checks()
-            self._draw_profile(sampled)
-            self._draw_site_profile()
-            self._draw_site_failures()
+            if self._checks_drawn is not st.report:  # the site's pieces go with its report
+                self._checks_drawn = st.report
+                self._draw_checks()
+                self._draw_site_profile()
+                self._draw_site_failures()
             self._sync_criteria()
         self._show_status()
         names = self._point_names()
@@ -880,62 +928,69 @@ class EditorApp:
         for h in (self.radius, self.spiral, self.vcurve, self.add_btn, self.del_btn):
             h.disabled = not editable
 
-    def _draw_guideway(self, g: Any, sampled: scene_math.Sampled) -> None:
+    def _draw_guideway(self, g: Any, arrays: SceneArrays) -> None:
+        """The beam, the coloured centreline and the ground from the scene's arrays."""
         sc = self.server.scene
-        mesh = beam_mesh(g, BeamSection(), step_m=max(1.0, g.length_m / 3000.0))
-        sc.add_mesh_simple(
-            "/guideway/beam",
-            np.asarray(mesh.vertices, dtype=np.float32),
-            np.asarray(mesh.faces, dtype=np.uint32),
-            color=BEAM_COLOUR,
-        )
-        p = sampled.frames.position_m + 1.2 * sampled.frames.R[:, 2]
+        vertices = np.asarray(arrays.beam_vertices(), dtype=np.float32)
+        key = (len(vertices), arrays.closed)
+        faces_changed = self._beam_faces is None or self._beam_faces[0] != key
+        if faces_changed:  # the triangles depend on the number of stations only
+            self._beam_faces = (key, np.asarray(arrays.beam_faces(), dtype=np.uint32))
+        assert self._beam_faces is not None
+        p = arrays.position_m + 1.2 * arrays.Sz
         if self.quantity in scene_math.PLAN_QUANTITIES:
             if self.plan is None or self._plan_version != self.state.version:
                 if self.dragging or not self.replan():
                     self.plan = None
             c = (
-                scene_math.plan_colours(self.plan, sampled.s_m, self.quantity)
+                scene_math.plan_colours(self.plan, arrays.s_m, self.quantity)
                 if self.plan is not None
-                else np.full((len(sampled.s_m), 3), scene_math.FREE_COLOUR, dtype=np.uint8)
+                else np.full((len(arrays.s_m), 3), scene_math.FREE_COLOUR, dtype=np.uint8)
             )
         elif self.quantity == "comfort margin":  # red where the margin runs out
-            c = scene_math.colours(-sampled.values[self.quantity], -1.0, 0.2)
+            c = scene_math.colours(-arrays.values[self.quantity], -1.0, 0.2)
         else:
-            c = scene_math.colours(sampled.values[self.quantity])
-        segs = np.stack([p[:-1], p[1:]], axis=1)
+            c = scene_math.colours(arrays.values[self.quantity])
+        segs = np.stack([p[:-1], p[1:]], axis=1).astype(np.float32)
         cols = np.stack([c[:-1], c[1:]], axis=1)
-        sc.add_line_segments("/guideway/centreline", segs.astype(np.float32), cols, thickness=0.5)
-        report = self.state.site_report
-        supports = (
-            site_scene.column_segments(report)
-            if report is not None
-            else scene_math.support_columns(g)
-        )
-        if len(supports):
-            sc.add_line_segments(
-                "/guideway/supports", supports.astype(np.float32), (120, 120, 120), thickness=0.35
-            )
-        lo_xy, hi_xy = (
-            sampled.frames.position_m[:, :2].min(0),
-            sampled.frames.position_m[:, :2].max(0),
-        )
+        # an update of the nodes on screen is one message a property (adding one again is
+        # four), and the client applies the beam's together
+        with self.server.atomic():
+            if self._beam is None:
+                self._beam = sc.add_mesh_simple(
+                    "/guideway/beam", vertices, self._beam_faces[1], color=BEAM_COLOUR
+                )
+            else:
+                self._beam.vertices = vertices
+                if faces_changed:
+                    self._beam.faces = self._beam_faces[1]
+            if self._centreline is None:
+                self._centreline = sc.add_line_segments(
+                    "/guideway/centreline", segs, cols, thickness=0.5
+                )
+            else:
+                self._centreline.points = segs
+                self._centreline.colors = cols
+        lo_xy, hi_xy = arrays.position_m[:, :2].min(0), arrays.position_m[:, :2].max(0)
         centre = 0.5 * (lo_xy + hi_xy)
         size = float(max(hi_xy - lo_xy)) + 200.0
         if g.site is None:
-            sc.add_grid(
-                "/ground",
-                width=size,
-                height=size,
-                position=(float(centre[0]), float(centre[1]), 0.0),
-                cell_size=10.0,
-                section_size=100.0,
-            )
+            ground = (float(centre[0]), float(centre[1]), size)
+            if self._ground_drawn != ground:
+                self._ground_drawn = ground
+                sc.add_grid(
+                    "/ground",
+                    width=size,
+                    height=size,
+                    position=(float(centre[0]), float(centre[1]), 0.0),
+                    cell_size=10.0,
+                    section_size=100.0,
+                )
         else:
             self._draw_site(g.site, lo_xy - 100.0, hi_xy + 100.0)
         if not self._camera_set:  # the first view: the whole guideway from the south-west, above
             self._camera_set = True
-            z = float(sampled.frames.position_m[:, 2].mean())
+            z = float(arrays.position_m[:, 2].mean())
             look = np.array([centre[0], centre[1], z])
             cam = self.server.initial_camera
             cam.look_at = look
@@ -943,6 +998,26 @@ class EditorApp:
             cam.up = (0.0, 0.0, 1.0)
             cam.far = 20.0 * size
             cam.near = 0.5
+
+    def _draw_supports(self, g: Any) -> None:
+        """The site's columns (as its report placed them), else one every 30 m."""
+        report, arrays = self.state.site_report, self.scene_arrays
+        key = report if report is not None else arrays
+        if self._supports_drawn is key or arrays is None:
+            return
+        self._supports_drawn = key
+        supports = (
+            site_scene.column_segments(report)
+            if report is not None
+            else scene_math.support_columns(arrays.s_m, arrays.position_m, g.length_m)
+        )
+        if len(supports) and self._supports is not None and len(supports) == self._supports_n:
+            self._supports.points = supports.astype(np.float32)
+        elif len(supports):
+            self._supports = self.server.scene.add_line_segments(
+                "/guideway/supports", supports.astype(np.float32), (120, 120, 120), thickness=0.35
+            )
+            self._supports_n = len(supports)
 
     def _draw_site(self, site: Any, xy_min: np.ndarray, xy_max: np.ndarray) -> None:
         """The terrain as a surface and the zones as outlines (docs/site.md, "The editor"):
@@ -1050,13 +1125,13 @@ class EditorApp:
             )
         return np.asarray(p)
 
-    def _draw_profile(self, sampled: scene_math.Sampled) -> None:
+    def _draw_profile(self, arrays: SceneArrays) -> None:
         import viser.uplot as up
 
-        data: tuple[Any, ...] = (sampled.s_m, sampled.values["curvature"])
+        data: tuple[Any, ...] = (arrays.s_m, arrays.values["curvature"])
         series = [up.Series(label="s [m]"), up.Series(label="curvature [1/km]", stroke="#1f77b4")]
-        if self.quantity in sampled.values and self.quantity != "curvature":  # once each
-            data = (*data, sampled.values[self.quantity])
+        if self.quantity in arrays.values and self.quantity != "curvature":  # once each
+            data = (*data, arrays.values[self.quantity])
             label = f"{self.quantity} [{scene_math.UNITS[self.quantity]}]"
             series.append(up.Series(label=label, stroke="#d62728"))
         if self.profile_plot is not None:
@@ -1122,6 +1197,8 @@ class EditorApp:
         if g is not None:
             passed = st.report.passed if st.report else None
             verdict = "all checks pass" if passed else "some checks fail (see Check)"
+            if st.report_stale:
+                verdict += " (checking the drag…)"
             ro = "" if st.editable else " — read-only layout (view, validate, simulate)"
             lines.append(f"**{g.name}**: {g.length_m:.1f} m, {len(st.points)} PIs, {verdict}{ro}")
         if st.problem is not None:

@@ -680,7 +680,8 @@ def _editor_loop(tmp: Path) -> Any:
 
 @benchmark("editor_pi_move")
 def editor_pi_move(repeats: int) -> Result:
-    """A PI dragged: geometry, validation and scene updated (20 PIs, ~5 km)."""
+    """A PI dragged: geometry and scene updated (20 PIs, ~5 km); the drag's validation
+    follows when the moves pause (or every 0.25 s while they keep coming), timed apart."""
     import tempfile
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -699,6 +700,12 @@ def editor_pi_move(repeats: int) -> Result:
             value = median_time(drag, max(repeats, 9))
             assert app.state.problem is None
 
+            def drag_and_check() -> None:
+                drag()
+                app.process_pending()  # no new move: the drag's validation follows
+
+            checked = median_time(drag_and_check, max(repeats, 9))
+
             def release() -> None:
                 app.end_drag()
                 app.process_pending()
@@ -715,8 +722,9 @@ def editor_pi_move(repeats: int) -> Result:
         value,
         "s",
         None,
-        f"{length:.0f} m loop; while dragging validation samples every 1 m (joints both "
-        f"sides); a move plus the full 0.25 m validation on release: {full * 1000:.0f} ms",
+        f"{length:.0f} m loop; a move and the validation that follows it (every 1 m, joints "
+        f"both sides): {checked * 1000:.0f} ms; a move plus the full 0.25 m validation on "
+        f"release: {full * 1000:.0f} ms",
     )
 
 
@@ -834,8 +842,9 @@ def loads_site_demo(repeats: int) -> Result:
 
 @benchmark("editor_pi_move_site")
 def editor_pi_move_site(repeats: int) -> Result:
-    """A PI of the demo loop on its site dragged: geometry, validation, the site's checks
-    (envelope, columns, zones) and the scene updated (docs/site.md, "The editor")."""
+    """A PI of the demo loop on its site dragged: geometry and the scene updated, the
+    drag's validation with the site's checks (envelope, columns, zones) timed apart
+    (docs/site.md, "The editor")."""
     import tempfile
 
     from apps.editor import EditorApp
@@ -856,10 +865,22 @@ def editor_pi_move_site(repeats: int) -> Result:
 
             drag()
             value = median_time(drag, max(repeats, 9))
+
+            def drag_and_check() -> None:
+                drag()
+                app.process_pending()  # no new move: the drag's validation follows
+
+            checked = median_time(drag_and_check, max(repeats, 9))
             assert app.state.problem is None and app.state.site_report is not None
         finally:
             app.stop()
-    return result(value, "s", None, "1961 m loop, 67 columns, 3 zones; the site checked at 1 m")
+    return result(
+        value,
+        "s",
+        None,
+        f"1961 m loop, 67 columns, 3 zones; a move and the validation that follows it (the "
+        f"site checked at 1 m): {checked * 1000:.0f} ms",
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

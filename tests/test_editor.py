@@ -513,3 +513,121 @@ def test_ride_the_plan_from_the_editor(app):
     assert app.result is not None and not app.result.failed, app.message
     assert app.run_scenario.profile.table[-1, 1] == pytest.approx(app.state.guideway.length_m)
     assert "comfort" in app.result.metrics
+
+
+# -- a drag's scene: only the blocks it moves, the same arrays as a fresh build -----------
+
+
+def _loop_design(tmp_path, n: int, closed: bool) -> EditorState:
+    """``n`` PIs round a 600 m circle (all of it closed, three quarters open), hilly."""
+    import math
+
+    span = 2 * math.pi if closed else 1.5 * math.pi
+    pts = [
+        {
+            "position_m": [
+                600 * math.cos(span * i / n),
+                600 * math.sin(span * i / n),
+                8 + 4 * math.sin(3 * span * i / n),
+            ],
+            "radius_m": 200.0,
+            "spiral_m": 30.0,
+            "vertical_curve_m": 40.0,
+        }
+        for i in range(n)
+    ]
+    doc = {"name": "ring", "closed": closed, "pi": pts, "criteria": {"design_speed_mps": 12.0}}
+    state = EditorState(doc, None, tmp_path, autosave_enabled=False)
+    assert state._rebuild()
+    return state
+
+
+@pytest.mark.parametrize("closed", [True, False])
+def test_a_drag_rebuilds_only_the_blocks_it_moves_and_matches_a_fresh_scene(tmp_path, closed):
+    """Each PI moved in turn (plan and height): the scene updated from the last one equals
+    the scene built from nothing, station by station, to the s ↔ u map's exactness."""
+    from atn_viz import tolerances as tol
+    from atn_viz.viz.editor_scene import PAST_JOINT_M, SceneBuilder
+
+    n = 12
+    state = _loop_design(tmp_path, n, closed)
+    builder = SceneBuilder()
+    first = builder.build(state.guideway, state.criteria())
+    first_blocks = range(n + 1 if closed else n - 1)
+    assert first.reused == 0 and first.evaluated == len(first_blocks)
+    rng = np.random.default_rng(7)
+    worst_m = worst_value = 0.0
+    for i in rng.permutation(n):
+        x, y, z = state.points[i]["position_m"]
+        dx, dy, dz = rng.normal(0.0, 4.0), rng.normal(0.0, 4.0), rng.normal(0.0, 0.5)
+        assert state.move_point(int(i), (x + dx, y + dy, z + dz)), state.problem
+        g, crit = state.guideway, state.criteria()
+        updated, fresh = builder.build(g, crit), SceneBuilder().build(g, crit)
+        # the moved PI's blocks only: the six whose PIs reach it, and a loop's two that meet
+        # at s = 0 when it is one of the three either side of PI 0
+        most = 8 if closed else 6
+        assert updated.evaluated <= most and updated.reused == len(first_blocks) - updated.evaluated
+        assert updated.s_m.shape == fresh.s_m.shape
+        for a, b in (
+            (updated.s_m, fresh.s_m),
+            (updated.position_m, fresh.position_m),
+            (updated.beam_vertices(), fresh.beam_vertices()),
+        ):
+            worst_m = max(worst_m, float(np.max(np.abs(a - b))))
+        for a, b in ((updated.Sy, fresh.Sy), (updated.Sz, fresh.Sz)):
+            assert np.max(np.abs(a - b)) < tol.ANALYTIC_FRAME_ERROR
+        for key, v in fresh.values.items():
+            scale = max(1.0, float(np.max(np.abs(v))))
+            worst_value = max(worst_value, float(np.max(np.abs(updated.values[key] - v))) / scale)
+        assert np.array_equal(updated.beam_faces(), fresh.beam_faces())
+        # a fresh build samples as the station grid does: every step, every joint, the end
+        s = fresh.s_m
+        assert np.max(np.diff(s)) <= fresh.step_m + 1e-9 and s[-1] == g.length_m
+        near = np.min(np.abs(g.joints_s_m[:, None] - s[None, :]), axis=1)
+        assert np.max(near) <= 2 * PAST_JOINT_M
+    print(f"updated vs fresh scene: {worst_m:.1e} m, values {worst_value:.1e} relative")
+    assert worst_m < tol.ARC_LENGTH_M and worst_value < 1e-9
+
+
+def test_a_banked_layout_is_one_block_rebuilt_each_time(tmp_path):
+    """Bank stations are distances from the start, which a drag moves: no reuse."""
+    from atn_viz.viz.editor_scene import SceneBuilder
+
+    shutil.copy(GUIDEWAYS / "banked_hills.toml", tmp_path / "banked_hills.toml")
+    state = EditorState.open(tmp_path / "banked_hills.toml")
+    builder = SceneBuilder()
+    builder.build(state.guideway, state.criteria())
+    x, y, z = state.points[1]["position_m"]
+    assert state.move_point(1, (x + 3.0, y, z)), state.problem
+    again = builder.build(state.guideway, state.criteria())
+    fresh = SceneBuilder().build(state.guideway, state.criteria())
+    assert (again.reused, again.evaluated) == (0, 1)
+    assert np.array_equal(again.position_m, fresh.position_m)
+
+
+def test_a_drag_draws_at_once_and_validates_when_the_moves_pause(app):
+    """The scene follows the move; the Check tab follows at the next tick without one."""
+    import time
+
+    from atn_viz.geometry.validation import validate
+    from atn_viz.viz.editor_scene import SceneBuilder
+    from atn_viz.viz.editor_state import DRAG_VALIDATION_STEP_M
+
+    app.begin_drag()
+    before = app.state.report
+    app.request_move(1, (452.0, -40.0, 8.0))
+    app._validated_at = time.monotonic()  # one just ran: this move's waits for a pause
+    app.process_pending()
+    assert app.state.report_stale and app.state.report is before
+    assert "checking the drag" in app.status.content
+    fresh = SceneBuilder().build(app.state.guideway, app.state.criteria())
+    assert np.allclose(app._beam.vertices, fresh.beam_vertices(), atol=1e-4)  # float32
+    assert np.allclose(app._centreline.points[:, 0], fresh.position_m[:-1] + 1.2 * fresh.Sz[:-1])
+    app.process_pending()  # no new move: the drag's validation follows
+    assert not app.state.report_stale and app.state.report is not before
+    expect = validate(app.state.guideway, step_m=DRAG_VALIDATION_STEP_M)
+    got = {c.name: c.value for c in app.state.report.checks}
+    assert all(got[c.name] == c.value for c in expect.checks)
+    app.end_drag()
+    app.process_pending()
+    assert app.state.validate_step_m is None and app.state.report.passed

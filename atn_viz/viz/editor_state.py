@@ -85,6 +85,11 @@ class EditorState:
     notes: list[str] = field(default_factory=list)
     #: the site's checks of the guideway on screen (docs/site.md), ``None`` without a site
     site_report: Any = None
+    #: set by the app while a point is dragged: a rebuild leaves validation for later
+    #: (:meth:`revalidate`), and :attr:`report` is the last guideway's until then
+    defer_validation: bool = False
+    #: the report (and site report) belong to an earlier guideway than the one on screen
+    report_stale: bool = False
 
     # -- construction -------------------------------------------------------------------
     @classmethod
@@ -140,7 +145,10 @@ class EditorState:
             return False
         self.guideway = g
         self.problem = None
-        self.report = self._validate(g)
+        if self.defer_validation:
+            self.report_stale = True
+        else:
+            self.report, self.report_stale = self._validate(g), False
         self.version += 1
         return True
 
@@ -163,7 +171,7 @@ class EditorState:
     def revalidate(self) -> None:
         """Validate the guideway on screen again at the current step (after a drag ends)."""
         if self.guideway is not None:
-            self.report = self._validate(self.guideway)
+            self.report, self.report_stale = self._validate(self.guideway), False
             self.version += 1
 
     def begin_gesture(self) -> None:

@@ -32,13 +32,19 @@ class Sampled:
 
 
 def sample(guideway: Guideway, criteria: Criteria, step_m: float = 2.0) -> Sampled:
-    """Stations every ``step_m`` (and at joints) with curvature, tilt, jerk and comfort margin.
+    """Stations every ``step_m`` (and at joints) with curvature, tilt, jerk and comfort margin
+    (:func:`values_at`)."""
+    s = station_grid(guideway, step_m)
+    fr = guideway.evaluate(s)
+    return Sampled(s, fr, values_at(fr, criteria))
+
+
+def values_at(fr: Frames, criteria: Criteria) -> dict[str, Array]:
+    """Every quantity of :data:`QUANTITIES` at the frames' stations, shape (n,) each.
 
     The comfort margin is ``min over limits of (1 − value / limit)``: 1 on a level straight,
     0 at a limit, negative beyond it.
     """
-    s = station_grid(guideway, step_m)
-    fr = guideway.evaluate(s)
     v = criteria.design_speed_mps or 12.0
     g = criteria.gravity_mps2
     q_ref = tilt_setpoint(fr, v, g)
@@ -58,13 +64,12 @@ def sample(guideway: Guideway, criteria: Criteria, step_m: float = 2.0) -> Sampl
             v * v * np.abs(fr.k_1pm[:, 1]) / criteria.max_vertical_accel_mps2,
         ]
     )
-    values = {
+    return {
         "curvature": fr.curvature_1pm * 1000.0,
         "required tilt": np.degrees(np.abs(q_ref)),
         "lateral jerk": jerk,
         "comfort margin": 1.0 - ratios.max(axis=0),
     }
-    return Sampled(s, fr, values)
 
 
 #: what the centreline can be coloured by from the speed planner's plan (the Plan tab)
@@ -106,10 +111,18 @@ def colours(values: Array, lo: float | None = None, hi: float | None = None) -> 
     return ((1 - f) * stops[i] + f * stops[i + 1]).astype(np.uint8)
 
 
-def support_columns(guideway: Guideway, spacing_m: float = 30.0, ground_z_m: float = 0.0) -> Array:
-    """Segments ``(n, 2, 3)`` from the beam down to the ground, every ``spacing_m``."""
-    s = np.arange(0.0, guideway.length_m, spacing_m)
-    p = guideway.evaluate(s).position_m
+def support_columns(
+    s_m: Array, position_m: Array, length_m: float, spacing_m: float = 30.0, ground_z_m: float = 0.0
+) -> Array:
+    """Segments ``(n, 2, 3)`` from the beam down to the ground, every ``spacing_m``.
+
+    Placed on the drawn centreline: ``position_m`` (shape (k, 3)) at stations ``s_m``
+    (increasing, from 0 to ``length_m``), interpolated between them (within ``h²/8R`` of
+    the guideway for stations ``h`` apart on a curve of radius ``R``: 0.7 mm at 1.25 m on
+    300 m).
+    """
+    s = np.arange(0.0, length_m, spacing_m)
+    p = np.column_stack([np.interp(s, s_m, position_m[:, k]) for k in range(3)])
     top = p + np.array([0.0, 0.0, 1.15])  # the beam's top surface
     bottom = top.copy()
     bottom[:, 2] = ground_z_m
