@@ -6,6 +6,7 @@ Turns a list of PIs into a horizontal segment chain and the vertical tangent pol
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass, field, replace
@@ -90,11 +91,14 @@ class PiSolution:
     curves: list[CurveAtPoint] = field(default_factory=list)
 
 
+@functools.lru_cache(maxsize=4096)
 def spiral_end(length_m: float, radius_m: float, kind: str = "clothoid") -> tuple[float, float]:
     """Local end point ``(Xs, Ys)`` of a spiral from curvature 0 to ``1/radius_m``.
 
     Every shape turns the heading by ``Ls / 2R`` (docs/geometry.md), so only the end point
-    depends on the kind.
+    depends on the kind. Remembered: the editor lays every curve again at each move of a
+    dragged point, and only the moved point's neighbours' deflections change, not their
+    spirals.
     """
     if length_m == 0:
         return 0.0, 0.0
