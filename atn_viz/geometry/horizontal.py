@@ -161,15 +161,36 @@ class HorizontalAlignment:
                 sums_y.append(sum_y)
                 self._panel_h[i], self._panel_count[i], self._panel_start[i] = h, panels, total
                 total += panels + 1
-            p = self._evaluate_in(np.array([L]), np.array([i]), sums_x, sums_y)
-            self.x0[i + 1], self.y0[i + 1] = p[0][0], p[1][0]
-            self.theta0[i + 1] = p[2][0]
+            if seg.shape == "linear":  # what _evaluate_in does at t = L, without its sorting
+                self._lay_linear(i, L, sums_x, sums_y)
+            else:
+                p = self._evaluate_in(np.array([L]), np.array([i]), sums_x, sums_y)
+                self.x0[i + 1], self.y0[i + 1] = p[0][0], p[1][0]
+                self.theta0[i + 1] = p[2][0]
         self._sum_x = np.concatenate(sums_x) if sums_x else np.zeros(0)
         self._sum_y = np.concatenate(sums_y) if sums_y else np.zeros(0)
         self.length_m = float(self.u0[-1])
         # the curvature at the very end, for evaluation at u = L
         self.kappa0[-1] = segments[-1].end_curvature_1pm
         self.c[-1] = 0.0
+
+    def _lay_linear(self, i: int, L: float, sums_x: list[Array], sums_y: list[Array]) -> None:
+        """The end of straight, arc or clothoid ``i`` (length ``L``) as the start of the
+        next: the same operations as :meth:`_evaluate_in` on the one station ``L``."""
+        t = np.array([L])
+        at = slice(i, i + 1)
+        th0, k0, c = self.theta0[at], self.kappa0[at], self.c[at]
+        theta = th0 + k0 * t + 0.5 * c * t * t
+        if c[0] == 0.0:  # straight or arc: the chord
+            half = 0.5 * k0 * t
+            chord = t * np.sinc(half / np.pi)
+            mid = th0 + half
+            dx, dy = chord * np.cos(mid), chord * np.sin(mid)
+        else:
+            dx, dy = self._clothoid_offsets(t, np.array([i]), sums_x[-1], sums_y[-1], 0)
+        self.x0[i + 1] = (self.x0[at] + dx)[0]
+        self.y0[i + 1] = (self.y0[at] + dy)[0]
+        self.theta0[i + 1] = theta[0]
 
     @property
     def joints_m(self) -> Array:
@@ -267,20 +288,26 @@ class HorizontalAlignment:
         return x, y, theta
 
     def _clothoid_offsets(
-        self, t: Array, i: NDArray[np.intp], sum_x: Array, sum_y: Array
+        self,
+        t: Array,
+        i: NDArray[np.intp],
+        sum_x: Array,
+        sum_y: Array,
+        start: NDArray[np.intp] | int | None = None,
     ) -> tuple[Array, Array]:
         """``∫_0^t exp(i θ(v)) dv`` on clothoid pieces ``i`` (``θ = θ0 + κ0 v + c v²/2``):
         the piece's whole panels summed (``sum_*``), plus the partial panel by 10-point
         Gauss–Legendre, all stations at once. As exact as the Fresnel integrals to the last
         digits, without their loss of digits far from the clothoid's origin (and without
-        ``scipy.special`` on every command's start-up path)."""
+        ``scipy.special`` on every command's start-up path). ``start``: where the pieces'
+        sums begin in ``sum_*`` (default, the whole chain's: each piece's own offset)."""
         h = self._panel_h[i]
         j = np.minimum((t / h).astype(np.intp), self._panel_count[i])
         th0, k0, c = self.theta0[i][:, None], self.kappa0[i][:, None], self.c[i][:, None]
         rx, ry = _gauss_of(
             j * h, t, lambda v: th0 + k0 * v + 0.5 * c * v * v, (_CLOTHOID_X, _CLOTHOID_W)
         )
-        base = self._panel_start[i] + j
+        base = (self._panel_start[i] if start is None else start) + j
         return sum_x[base] + rx, sum_y[base] + ry
 
 
