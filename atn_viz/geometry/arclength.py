@@ -24,11 +24,29 @@ _FIT_CACHE: dict[Any, tuple[float, Array, Array, float]] = {}
 _FIT_CACHE_SIZE = 20000
 
 
+#: each degree's Chebyshev points and Vandermonde matrix, as ``chebinterpolate`` builds them
+_NODES: dict[int, tuple[Array, Any]] = {}
+
+
+def _interpolate(f: Callable[[Array], Array], deg: int) -> Array:
+    """``numpy.polynomial.chebyshev.chebinterpolate(f, deg)``, its points and matrix kept
+    between calls (the same arrays, so the same numbers: only the building is saved)."""
+    if deg not in _NODES:
+        x = cheb.chebpts1(deg + 1)
+        _NODES[deg] = (x, cheb.chebvander(x, deg))
+    x, m = _NODES[deg]
+    order = deg + 1
+    c = np.dot(m.T, f(x))
+    c[0] /= order
+    c[1:] /= 0.5 * order
+    return np.asarray(c)
+
+
 def _adaptive_cheb(f: Callable[[Array], Array]) -> Array:
     """Chebyshev coefficients of ``f`` on [-1, 1]; degree doubles until the tail is negligible."""
     deg = 8
     while True:
-        coef = cheb.chebinterpolate(f, deg)  # type: ignore[type-var]
+        coef = _interpolate(f, deg)
         scale = max(float(np.max(np.abs(coef))), 1e-300)
         if np.max(np.abs(coef[-3:])) <= 1e-15 * scale or deg >= _MAX_DEGREE:
             return np.asarray(coef, dtype=float)
