@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import io
 import ipaddress
+import math
 import re
 import shutil
 import tempfile
@@ -285,6 +286,7 @@ class EditorApp:
             self.checks_md = gui.add_markdown("")
             self.checks_folder = gui.add_folder("Failing checks: click to show")
             self.profile_plot: Any = None
+            self._profile_labels: tuple[Any, ...] = ()
         self.simulate_tab = tabs.add_tab("Simulate")
         with self.simulate_tab:
             self.sim_inputs = {
@@ -972,8 +974,10 @@ class EditorApp:
                 self._centreline.points = segs
                 self._centreline.colors = cols
         lo_xy, hi_xy = arrays.position_m[:, :2].min(0), arrays.position_m[:, :2].max(0)
-        centre = 0.5 * (lo_xy + hi_xy)
-        size = float(max(hi_xy - lo_xy)) + 200.0
+        # the grid's centre on its 100 m sections and its size in whole 200 m: its lines
+        # stay where they are while a drag moves the guideway's extent a little
+        centre = 100.0 * np.round(0.5 * (lo_xy + hi_xy) / 100.0)
+        size = 200.0 * math.ceil((float(max(hi_xy - lo_xy)) + 200.0) / 200.0)
         if g.site is None:
             ground = (float(centre[0]), float(centre[1]), size)
             if self._ground_drawn != ground:
@@ -1076,7 +1080,9 @@ class EditorApp:
             )
             if label.text != text:
                 label.text = text
-            dot.color = PI_COLOUR_BAD if i == bad else PI_COLOUR_OK
+            colour = PI_COLOUR_BAD if i == bad else PI_COLOUR_OK
+            if tuple(dot.color) != colour:
+                dot.color = colour
         if bad is not None and bad < len(pts):
             self.problem_marker.position = np.asarray(pts[bad]["position_m"], dtype=float)
             self.problem_marker.visible = True
@@ -1134,6 +1140,11 @@ class EditorApp:
             data = (*data, arrays.values[self.quantity])
             label = f"{self.quantity} [{scene_math.UNITS[self.quantity]}]"
             series.append(up.Series(label=label, stroke="#d62728"))
+        labels = tuple(s["label"] for s in series)
+        if self.profile_plot is not None and labels == self._profile_labels:
+            self.profile_plot.data = data  # the same series: their data, one message
+            return
+        self._profile_labels = labels
         if self.profile_plot is not None:
             self.profile_plot.remove()
         with self.check_tab:
