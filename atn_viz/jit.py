@@ -35,6 +35,7 @@ SOURCES = (
     "atn_viz.dynamics.planar",
     "atn_viz.control.profile",
     "atn_viz.control.feedback",
+    "atn_viz.control.sampling",
     "atn_viz.planning.kernel",
     "atn_viz.sim.codes",
     "atn_viz.sim.compiled",
@@ -77,7 +78,38 @@ def cache_dir() -> Path:
     return folder
 
 
+def _blas_alone() -> None:
+    """numba's first compile or cache load (``numba.np.arraymath``) looks for BLAS by
+    importing ``scipy.linalg.cython_blas``, which imports all of ``scipy.linalg`` first
+    (0.2–0.3 s, a fifth of a command's start-up); that extension (the BLAS function
+    pointers numba's ``np.dot`` calls) is loaded here by itself, under its own name, so
+    numba's import finds it. Where it cannot be, numba imports it its own way."""
+    name = "scipy.linalg.cython_blas"
+    if name in sys.modules or "scipy.linalg" in sys.modules:
+        return
+    try:
+        import importlib.machinery
+
+        import scipy
+
+        folder = Path(scipy.__file__).parent / "linalg"
+        found = [
+            folder / f"cython_blas{suffix}"
+            for suffix in importlib.machinery.EXTENSION_SUFFIXES
+            if (folder / f"cython_blas{suffix}").is_file()
+        ]
+        spec = importlib.util.spec_from_file_location(name, found[0]) if found else None
+        if spec is None or spec.loader is None:
+            return
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    except Exception:  # any failure: numba imports scipy.linalg itself
+        sys.modules.pop(name, None)
+
+
 def _configure_numba() -> Any:
+    _blas_alone()
     import numba
 
     if "NUMBA_CACHE_DIR" not in os.environ:

@@ -8,13 +8,22 @@ import math
 from dataclasses import dataclass, field
 
 from atn_viz import limits
-from atn_viz.control.settings import Controller, OpenLoop, PlannedProfile, Profile
+from atn_viz.control.settings import (
+    Actuators,
+    Controller,
+    OpenLoop,
+    PlannedProfile,
+    Profile,
+    Sensors,
+)
 from atn_viz.dynamics.forces import WindGust
 from atn_viz.dynamics.vehicle import Vehicle
 from atn_viz.errors import InputError
 from atn_viz.geometry.guideway import Guideway
 
 SOLVER_METHODS = ("DOP853", "RK45", "Radau", "LSODA")
+#: the most samples a sampled controller takes in one run (each draws its noise up front)
+MAX_CONTROLLER_SAMPLES = 4 * limits.MAX_OUTPUT_SAMPLES
 
 
 @dataclass(frozen=True)
@@ -56,6 +65,9 @@ class Scenario:
     profile: Profile | PlannedProfile | None = None
     winds: tuple[WindGust, ...] = ()
     solver: Solver = field(default_factory=Solver)
+    #: the sampled controller's sensors and actuators (need ``controller.rate_hz``)
+    sensors: Sensors | None = None
+    actuators: Actuators | None = None
     name: str = "scenario"
     source: str = ""
     text: str = ""
@@ -111,3 +123,25 @@ class Scenario:
                     src,
                     "profile.distance_m",
                 )
+        c = self.controller
+        rate = None if c is None else c.rate_hz
+        for key, part in (("sensors", self.sensors), ("actuators", self.actuators)):
+            if part is not None and rate is None:
+                raise InputError(
+                    "needs a sampled controller: [controller] kind = "
+                    '"feedback_linearization" with rate_hz',
+                    src,
+                    key,
+                )
+        if rate is not None and self.duration_s * rate > MAX_CONTROLLER_SAMPLES:
+            raise InputError(
+                f"{self.duration_s * rate:.3g} controller samples is more than "
+                f"{MAX_CONTROLLER_SAMPLES:,}; lower rate_hz or duration_s",
+                src,
+                "controller.rate_hz",
+            )
+
+    @property
+    def sampled(self) -> bool:
+        """Whether the controller is sampled (``[controller] rate_hz``)."""
+        return self.controller is not None and self.controller.rate_hz is not None

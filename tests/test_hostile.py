@@ -429,6 +429,7 @@ SHIPPED_SCENARIOS = _shipped(
         "demo_open_loop.toml",
         "controlled_planar_4.toml",
         "general_controller_4.toml",
+        "demo_sampled.toml",
     ],
     _fix_scenario,
 )

@@ -109,6 +109,23 @@ class FeedbackLinearization:
         dk: Vec,
         model_frame: Any = None,
     ) -> tuple[Any, Any, Any, Any]:
+        F_P, T_A, s_ref, q_ref, _mf = self.command(t, s, s_dot, q, q_dot, rows, k, dk, model_frame)
+        return F_P, T_A, s_ref, q_ref
+
+    def command(
+        self,
+        t: Any,
+        s: Any,
+        s_dot: Any,
+        q: Any,
+        q_dot: Any,
+        rows: Rows,
+        k: Vec,
+        dk: Vec,
+        model_frame: Any = None,
+    ) -> tuple[Any, Any, Any, Any, MassForcing]:
+        """``F_P, T_A, s_ref, q_ref`` and the controller's model ``M̂, f̂`` at the state (the
+        sampled controller predicts with the model: docs/model.md)."""
         s_ref, v_ref, a_ref = reference(self.profile, t)
         s_ref = s_ref + self.s0
         m_rows, m_k, m_dk = model_frame if model_frame is not None else (rows, k, dk)
@@ -133,7 +150,7 @@ class FeedbackLinearization:
             self.gains,
             self.settings.feedforward,
         )
-        return F_P, T_A, s_ref, q_ref
+        return F_P, T_A, s_ref, q_ref, mf
 
 
 def feedback_law(

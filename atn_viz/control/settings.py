@@ -15,6 +15,14 @@ from atn_viz.errors import InputError
 
 CONTROLLER_KINDS = ("feedback_linearization", "open_loop")
 CONTROLLER_MODELS = ("planar", "general")
+#: ``[sensors] estimator``: the controller uses the measurements as they are, or a
+#: steady-state Kalman filter per channel (docs/model.md, "Sampled-data control")
+ESTIMATORS = ("none", "kalman")
+#: ``[sensors]`` noise keys: the CSV column each measures, and the largest standard deviation
+SENSOR_NOISE = {"s_m": 10.0, "s_dot_mps": 10.0, "q_rad": 1.0, "q_dot_radps": 10.0}
+#: the fastest controller rate (Hz) and the longest latency (s)
+MAX_RATE_HZ = 10_000.0
+MAX_DELAY_S = 1.0
 #: ``[profile] kind``: the thesis's ramp–cruise–ramp, or the speed planner's plan
 PROFILE_KINDS = ("ramp", "planned")
 
@@ -127,8 +135,27 @@ class Controller:
     #: beyond the thesis: aim the tilt at the setpoint this far ahead (s + ṡ t_p); 0 is
     #: the thesis's setpoint at the bogie. 2/λ_q cancels the tilt loop's lag on spirals.
     tilt_preview_s: float = 0.0
+    #: sampled-data control: the inputs are computed at ``rate_hz`` and held (zero-order
+    #: hold); ``None`` is the continuous controller. ``delay_s``: each input is applied
+    #: this long after the sample it was computed from (docs/model.md)
+    rate_hz: float | None = None
+    delay_s: float = 0.0
 
     def __post_init__(self) -> None:
+        if self.rate_hz is not None and not (
+            math.isfinite(self.rate_hz) and 0.0 < self.rate_hz <= MAX_RATE_HZ
+        ):
+            raise InputError(
+                f"must be in (0, {MAX_RATE_HZ:g}] Hz, got {self.rate_hz:g}", key="rate_hz"
+            )
+        if not (math.isfinite(self.delay_s) and 0.0 <= self.delay_s <= MAX_DELAY_S):
+            raise InputError(
+                f"must be between 0 and {MAX_DELAY_S:g} s, got {self.delay_s:g}", key="delay_s"
+            )
+        if self.delay_s and self.rate_hz is None:
+            raise InputError(
+                "needs rate_hz (the continuous controller has no latency)", key="delay_s"
+            )
         if self.model not in CONTROLLER_MODELS:
             raise InputError(
                 f"expected one of {CONTROLLER_MODELS}, got {self.model!r}", key="model"
@@ -151,3 +178,90 @@ class Controller:
     @property
     def tilt_lambda(self) -> float | None:
         return _double_pole(self.tilt_poles, "tilt_poles")
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """``[sensors]``: what the sampled controller measures (docs/model.md, "Sampled-data
+    control"). Each noise is the standard deviation of white Gaussian noise added to the
+    quantity of that CSV column at every sample; ``seed`` draws them (same seed, same run).
+
+    ``disturbance_accel_mps2`` and ``disturbance_tilt_accel_radps2`` are the Kalman filter's
+    process noise: the standard deviation of the accelerations its model does not know
+    (wind, friction, the model's mismatch), per channel.
+    """
+
+    s_m: float = 0.0
+    s_dot_mps: float = 0.0
+    q_rad: float = 0.0
+    q_dot_radps: float = 0.0
+    seed: int = 0
+    estimator: str = "none"
+    disturbance_accel_mps2: float = 0.1
+    disturbance_tilt_accel_radps2: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name, top in SENSOR_NOISE.items():
+            v = getattr(self, name)
+            if not (math.isfinite(v) and 0.0 <= v <= top):
+                raise InputError(f"must be between 0 and {top:g}, got {v:g}", key=name)
+        if (
+            isinstance(self.seed, bool)
+            or not isinstance(self.seed, int)
+            or not (0 <= self.seed < 2**63)
+        ):
+            raise InputError(f"must be an integer ≥ 0, got {self.seed!r}", key="seed")
+        if self.estimator not in ESTIMATORS:
+            raise InputError(
+                f"expected one of {ESTIMATORS}, got {self.estimator!r}", key="estimator"
+            )
+        for name, top in (
+            ("disturbance_accel_mps2", 100.0),
+            ("disturbance_tilt_accel_radps2", 1000.0),
+        ):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and 0.0 < v <= top):
+                raise InputError(f"must be in (0, {top:g}], got {v:g}", key=name)
+
+    @property
+    def noise(self) -> tuple[float, float, float, float]:
+        """The standard deviations of ``s, ṡ, q, q̇`` (m, m/s, rad, rad/s)."""
+        return (self.s_m, self.s_dot_mps, self.q_rad, self.q_dot_radps)
+
+
+@dataclass(frozen=True)
+class Actuators:
+    """``[actuators]``: what the motors can give. Each command of the sampled controller is
+    first slewed (its step from the previous one at most ``rate / rate_hz``), then saturated
+    (at most ``±max``); ``None``: no limit."""
+
+    max_propulsion_N: float | None = None
+    max_tilt_torque_Nm: float | None = None
+    max_propulsion_rate_Nps: float | None = None
+    max_tilt_torque_rate_Nmps: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in (
+            "max_propulsion_N",
+            "max_tilt_torque_Nm",
+            "max_propulsion_rate_Nps",
+            "max_tilt_torque_rate_Nmps",
+        ):
+            v = getattr(self, name)
+            if v is not None and not (math.isfinite(v) and 0.0 < v <= 1e9):
+                raise InputError(f"must be in (0, 1e9], got {v:g}", key=name)
+
+    def limits(self, rate_hz: float) -> tuple[float, float, float, float]:
+        """``(max F_P, max T_A, max step of F_P, max step of T_A)`` per sample; ``inf``
+        where there is no limit."""
+        inf = math.inf
+
+        def get(v: float | None, scale: float = 1.0) -> float:
+            return inf if v is None else v / scale
+
+        return (
+            get(self.max_propulsion_N),
+            get(self.max_tilt_torque_Nm),
+            get(self.max_propulsion_rate_Nps, rate_hz),
+            get(self.max_tilt_torque_rate_Nmps, rate_hz),
+        )

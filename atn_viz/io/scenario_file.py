@@ -9,11 +9,15 @@ from atn_viz import limits
 from atn_viz.control.settings import (
     CONTROLLER_KINDS,
     CONTROLLER_MODELS,
+    ESTIMATORS,
     PROFILE_KINDS,
+    SENSOR_NOISE,
+    Actuators,
     Controller,
     OpenLoop,
     PlannedProfile,
     Profile,
+    Sensors,
 )
 from atn_viz.dynamics.forces import WindGust
 from atn_viz.dynamics.vehicle import MODELS, SUSPENSION_RANGES, Suspension, Vehicle
@@ -155,6 +159,47 @@ def _suspension(f: Fields | None) -> Suspension | None:
         raise exc.located(f.source, f.prefix) from None
 
 
+def _sensors(f: Fields | None) -> Sensors | None:
+    """``[sensors]``: a noise per measured column, the seed, the estimator."""
+    if f is None:
+        return None
+    values: dict[str, Any] = {
+        name: f.take_float(name, 0.0, nonnegative=True, maximum=top)
+        for name, top in SENSOR_NOISE.items()
+    }
+    seed = f.take_float("seed", 0, nonnegative=True, maximum=2.0**53)
+    if seed != int(seed):
+        raise f.error("seed", f"expected an integer, got {seed:g}")
+    values["seed"] = int(seed)
+    values["estimator"] = f.take_str("estimator", "none", ESTIMATORS)
+    for name in ("disturbance_accel_mps2", "disturbance_tilt_accel_radps2"):
+        if f.has(name):
+            values[name] = f.take_float(name, positive=True)
+    f.done()
+    try:
+        return Sensors(**values)
+    except InputError as exc:
+        raise exc.located(f.source, f.prefix) from None
+
+
+def _actuators(f: Fields | None) -> Actuators | None:
+    """``[actuators]``: force and torque limits and their rate limits, each optional."""
+    if f is None:
+        return None
+    names = (
+        "max_propulsion_N",
+        "max_tilt_torque_Nm",
+        "max_propulsion_rate_Nps",
+        "max_tilt_torque_rate_Nmps",
+    )
+    values = {name: f.take_float(name, None, positive=True) for name in names}
+    f.done()
+    try:
+        return Actuators(**values)
+    except InputError as exc:
+        raise exc.located(f.source, f.prefix) from None
+
+
 def scenario_from_dict(
     data: dict[str, Any], source: str = "<scenario>", base: Path | None = None, text: str = ""
 ) -> tuple[Scenario, Guideway | None]:
@@ -182,7 +227,15 @@ def scenario_from_dict(
     if ctrl is not None:
         kind = ctrl.take_str("kind", "feedback_linearization", CONTROLLER_KINDS)
         if kind == "open_loop":
-            for key in ("feedforward", "bogie_poles", "tilt_poles", "model", "vehicle"):
+            for key in (
+                "feedforward",
+                "bogie_poles",
+                "tilt_poles",
+                "model",
+                "vehicle",
+                "rate_hz",
+                "delay_s",
+            ):
                 if ctrl.has(key):
                     raise ctrl.error(
                         key, 'only for kind = "feedback_linearization", not "open_loop"'
@@ -193,6 +246,8 @@ def scenario_from_dict(
             tilt = ctrl.take_vector("tilt_poles", 2) if ctrl.has("tilt_poles") else None
             ff = ctrl.take_bool("feedforward", False)
             preview = ctrl.take_float("tilt_preview_s", 0.0, nonnegative=True)
+            rate_hz = ctrl.take_float("rate_hz", None, positive=True)
+            delay = ctrl.take_float("delay_s", 0.0, nonnegative=True)
             cv = ctrl.take_table("vehicle")
             model_vehicle = _vehicle(cv, vehicle, allow_model=False) if cv is not None else None
             if ctrl.has("guideway"):
@@ -206,6 +261,8 @@ def scenario_from_dict(
                     ff,
                     model_vehicle,
                     preview,
+                    rate_hz,
+                    delay,
                 )
             except InputError as exc:
                 raise exc.located(source, "controller") from None
@@ -272,6 +329,8 @@ def scenario_from_dict(
         except InputError as exc:
             raise exc.located(source, "solver") from None
         sv.done()
+    sensors = _sensors(top.take_table("sensors"))
+    actuators = _actuators(top.take_table("actuators"))
     top.done()
     if duration is None:
         if not isinstance(profile, PlannedProfile):
@@ -288,6 +347,8 @@ def scenario_from_dict(
         profile=profile,
         winds=tuple(winds),
         solver=solver,
+        sensors=sensors,
+        actuators=actuators,
         name=name,
         source=source,
         text=text,

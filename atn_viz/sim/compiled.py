@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 # -- the shared equations, compiled from their own code ---------------------------------
-from atn_viz.control import feedback, profile
+from atn_viz.control import feedback, profile, sampling
 from atn_viz.dynamics import forces, general, planar, suspended
 from atn_viz.geometry import comfort, frames, stations, track
 from atn_viz.jit import compile_shared as _compile
@@ -78,6 +78,13 @@ for _f in (
     profile.table_reference,
     samples.cabin_outputs,
     samples.suspended_cabin_outputs,
+    sampling.estimate_predict,
+    sampling.estimate_correct,
+    sampling.actuators_limit,
+    sampling.sensors_read,
+    sampling.sample_begin,
+    sampling.sample_end,
+    sampling.sample_apply,
 ):
     _compile(_f)
 
@@ -94,6 +101,9 @@ gust_magnitude = _compiled["gust_magnitude"]
 cabin_outputs = _compiled["cabin_outputs"]
 suspended_accelerations = _compiled["suspended_accelerations"]
 suspended_cabin_outputs = _compiled["suspended_cabin_outputs"]
+sample_begin = _compiled["sample_begin"]
+sample_end = _compiled["sample_end"]
+sample_apply = _compiled["sample_apply"]
 
 #: no arm friction: Makkar's μ with every γ zero is exactly zero
 NO_FRICTION = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -139,6 +149,8 @@ class Model(NamedTuple):
     model: tuple[float, ...]
     open_loop: tuple[float, float]
     winds: Array  # (n, 6): peak, start, end, direction
+    #: the sampled controller's held inputs: ``[mode, F_P, T_A]`` (:func:`_evaluate_on`)
+    held: Array
 
 
 # -- the right-hand side ----------------------------------------------------------------
@@ -199,44 +211,79 @@ def evaluate(
 
 
 @_inlined
+def _control(
+    M: Model,
+    t: float,
+    s: float,
+    s_dot: float,
+    q: float,
+    q_dot: float,
+    cq: float,
+    sq: float,
+    local: float,
+    rows: Any,
+    k: Any,
+    dk: Any,
+    v: Array,
+) -> Any:
+    """The feedback law's ``F_P, T_A, s_ref, q_ref`` and the controller's model ``mf`` at
+    state ``s, ṡ, q, q̇`` (``cq, sq`` = cos q, sin q; the plant's frame at ``local``
+    given), for a controlled run."""
+    if M.plan.shape[0] > 0:
+        s_ref, v_ref, a_ref = table_reference(M.plan, t)
+    else:
+        v0, T, D, t0 = M.profile
+        s_ref, v_ref, a_ref = profile_reference(v0, T, D, t0, t)
+    s_ref = s_ref + M.s0_m
+    g_model = M.model[3]
+    last = M.m_coef.shape[0] - 1
+    if M.own_model_track:
+        x = wrap_station(local, M.m_length_m, M.m_closed)
+        m_rows, m_k, m_dk = _station(M.m_edges, M.m_coef, 0, last, x, v)
+    else:
+        m_rows, m_k, m_dk = rows, k, dk
+    if M.preview_s > 0.0:
+        x = wrap_station(s + s_dot * M.preview_s, M.m_length_m, M.m_closed)
+        p_rows, p_k, _ = _station(M.m_edges, M.m_coef, 0, last, x, v)
+        q_ref = tilt_setpoint(p_rows, p_k, s_dot, g_model)
+    else:
+        q_ref = tilt_setpoint(m_rows, m_k, s_dot, g_model)
+    if M.model_planar:
+        kappa, phase0 = M.model_circle
+        mf = planar_vehicle_mass_forcing(
+            kappa, phase0, s, s_dot, q, q_dot, M.model, NO_FRICTION, (0.0, 0.0, 0.0)
+        )
+    else:
+        mf = vehicle_mass_forcing(
+            m_rows, m_k, m_dk, s_dot, cq, sq, q_dot, M.model, NO_FRICTION, (0.0, 0.0, 0.0)
+        )
+    F_P, T_A = feedback_law(
+        mf, s, s_dot, q, q_dot, s_ref, v_ref, a_ref, q_ref, M.gains, M.feedforward
+    )
+    return F_P, T_A, s_ref, q_ref, mf
+
+
+@_inlined
 def _evaluate_on(
     M: Model, t: float, y: Array, local: float, rows: Any, k: Any, dk: Any, v: Array
 ) -> tuple[float, float, float, float, float, float, float, float, float]:
-    """:func:`evaluate` with the plant's frame at ``local`` (the track's station) given."""
+    """:func:`evaluate` with the plant's frame at ``local`` (the track's station) given.
+
+    ``M.held[0]``: 0 the continuous controller; 1 the sampled controller's held inputs
+    ``M.held[1:3]`` (the integrator: no law evaluated, no references); 2 those inputs
+    with the references at this state (the outputs)."""
     s, q, s_dot, q_dot = y[0], y[1], y[2], y[3]
     cq, sq = math.cos(q), math.sin(q)
-    if M.controlled:
-        if M.plan.shape[0] > 0:
-            s_ref, v_ref, a_ref = table_reference(M.plan, t)
-        else:
-            v0, T, D, t0 = M.profile
-            s_ref, v_ref, a_ref = profile_reference(v0, T, D, t0, t)
-        s_ref = s_ref + M.s0_m
-        g_model = M.model[3]
-        last = M.m_coef.shape[0] - 1
-        if M.own_model_track:
-            x = wrap_station(local, M.m_length_m, M.m_closed)
-            m_rows, m_k, m_dk = _station(M.m_edges, M.m_coef, 0, last, x, v)
-        else:
-            m_rows, m_k, m_dk = rows, k, dk
-        if M.preview_s > 0.0:
-            x = wrap_station(s + s_dot * M.preview_s, M.m_length_m, M.m_closed)
-            p_rows, p_k, _ = _station(M.m_edges, M.m_coef, 0, last, x, v)
-            q_ref = tilt_setpoint(p_rows, p_k, s_dot, g_model)
-        else:
-            q_ref = tilt_setpoint(m_rows, m_k, s_dot, g_model)
-        if M.model_planar:
-            kappa, phase0 = M.model_circle
-            mf = planar_vehicle_mass_forcing(
-                kappa, phase0, s, s_dot, q, q_dot, M.model, NO_FRICTION, (0.0, 0.0, 0.0)
-            )
-        else:
-            mf = vehicle_mass_forcing(
-                m_rows, m_k, m_dk, s_dot, cq, sq, q_dot, M.model, NO_FRICTION, (0.0, 0.0, 0.0)
-            )
-        F_P, T_A = feedback_law(
-            mf, s, s_dot, q, q_dot, s_ref, v_ref, a_ref, q_ref, M.gains, M.feedforward
+    mode = M.held[0]
+    if mode == 1.0:
+        F_P, T_A = M.held[1], M.held[2]
+        s_ref = q_ref = math.nan
+    elif M.controlled:
+        F_P, T_A, s_ref, q_ref, _mf = _control(
+            M, t, s, s_dot, q, q_dot, cq, sq, local, rows, k, dk, v
         )
+        if mode == 2.0:
+            F_P, T_A = M.held[1], M.held[2]
     else:
         F_P, T_A = M.open_loop
         s_ref = math.nan
@@ -319,11 +366,14 @@ OUTPUTS = (
 
 
 @_jit
-def outputs_at(M: Model, t: Array, states: Array) -> Array:
+def outputs_at(M: Model, t: Array, states: Array, applied: Array) -> Array:
     """Every sample's :data:`OUTPUTS` (``states`` (4, n), anywhere on the guideway): the
     accelerations and inputs of :func:`evaluate` and the frame's position and
-    :func:`~atn_viz.sim.samples.cabin_outputs` at the same station, in one pass: (16, n)."""
+    :func:`~atn_viz.sim.samples.cabin_outputs` at the same station, in one pass: (16, n).
+    ``applied`` (2, n): a sampled controller's inputs at those times; (2, 0): continuous."""
     n = t.shape[0]
+    sampled = applied.shape[1] > 0
+    M.held[0] = 2.0 if sampled else 0.0
     out = np.empty((16, n))
     v = np.empty(M.coef.shape[2])
     y = np.empty(states.shape[0])
@@ -335,6 +385,8 @@ def outputs_at(M: Model, t: Array, states: Array) -> Array:
         local = wrap_station(y[0], M.length_m, M.closed)
         rows, k, dk = _station(M.edges, M.coef, 0, last, local, v, 12)
         x_m, y_m, z_m = v[9], v[10], v[11]  # before the preview's station overwrites v
+        if sampled:
+            M.held[1], M.held[2] = applied[0, i], applied[1, i]
         r = _evaluate_on(M, t[i], y, local, rows, k, dk, v)
         s_dd, q_dd, F_P, T_A, s_ref, q_ref = r[0], r[1], r[2], r[3], r[4], r[5]
         if M.suspended:
@@ -348,6 +400,7 @@ def outputs_at(M: Model, t: Array, states: Array) -> Array:
         out[4, i], out[5, i], out[6, i], out[7, i], out[8, i] = s_ref, q_ref, x_m, y_m, z_m
         for j in range(7):
             out[9 + j, i] = cab[j]
+    M.held[0] = 0.0
     return out
 
 
@@ -658,6 +711,111 @@ def integrate(
     return status, event, t_end, y_end, ts[: steps + 1], y_olds[:steps], Fs[:steps], nfev
 
 
+@_jit
+def sampled_leg(
+    M: Model,
+    t0: float,
+    t_bound: float,
+    y0: Array,
+    rtol: float,
+    atol: float,
+    offset: float,
+    stretch: int,
+    lo: float,
+    hi: float,
+    limits: tuple[float, float],
+    B: Array,
+    noise: Array,
+    K: Array,
+    lim: Array,
+    S: Array,
+    x: Array,
+    cmds: Array,
+    seen: Array,
+    est: Array,
+) -> tuple[int, int, float, Array, Array, Array, Array, int]:
+    """:func:`integrate` under the sampled controller (docs/model.md, "Sampled-data
+    control"): from breakpoint to breakpoint ``B`` (rows ``t, kind, k``:
+    :func:`~atn_viz.control.sampling.breakpoints`) with the applied inputs held, at each
+    the sample taken (sensors, estimator, law, actuators) or an input applied, until
+    ``t_bound`` or an event. ``S, x, cmds, seen, est`` carry the controller's state from one
+    call to the next and what it saw. Returns what :func:`integrate` does, its steps joined."""
+    n = y0.size
+    v = np.empty(M.coef.shape[2])
+    last = M.coef.shape[0] - 1
+    y = y0.copy()
+    t = t0
+    nfev = 0
+    cap = 1024
+    ts = np.empty(cap + 1)
+    y_olds = np.empty((cap, n))
+    Fs = np.empty((cap, 7, n))
+    ts[0] = t0
+    steps = 0
+    status, event, t_end = FINISHED, -1, t_bound
+    y_end = y.copy()
+    nb = B.shape[0]
+    while True:
+        i = int(S[sampling.NEXT])
+        while i < nb and B[i, 0] <= t:
+            k = int(B[i, 2])
+            if B[i, 1] == sampling.SAMPLE:
+                sample_begin(S, x, seen[k], y, B[i, 0], k, noise, K)
+                for j in range(4):
+                    est[k, j] = x[j]
+                local = wrap_station(x[0], M.length_m, M.closed)
+                rows, kk, dk = _station(M.edges, M.coef, 0, last, local, v)
+                F, T, _s_ref, _q_ref, mf = _control(
+                    M,
+                    B[i, 0],
+                    x[0],
+                    x[1],
+                    x[2],
+                    x[3],
+                    math.cos(x[2]),
+                    math.sin(x[2]),
+                    local,
+                    rows,
+                    kk,
+                    dk,
+                    v,
+                )
+                sample_end(S, cmds, k, mf, F, T, lim)
+            else:
+                sample_apply(S, x, cmds, k, B[i, 0])
+            i += 1
+        S[sampling.NEXT] = i
+        t_next = min(B[i, 0], t_bound) if i < nb else t_bound
+        M.held[0], M.held[1], M.held[2] = 1.0, S[sampling.F_APPLIED], S[sampling.T_APPLIED]
+        st, ev, te, ye, ts1, yo1, F1, nf = integrate(
+            M, t, t_next, y, rtol, atol, offset, stretch, lo, hi, limits
+        )
+        M.held[0] = 0.0
+        nfev += nf
+        m = yo1.shape[0]
+        if steps + m > cap:
+            while steps + m > cap:
+                cap *= 2
+            ts2, y2, F2 = np.empty(cap + 1), np.empty((cap, n)), np.empty((cap, 7, n))
+            ts2[: steps + 1], y2[:steps], F2[:steps] = ts[: steps + 1], y_olds[:steps], Fs[:steps]
+            ts, y_olds, Fs = ts2, y2, F2
+        ts[steps + 1 : steps + m + 1] = ts1[1:]
+        y_olds[steps : steps + m] = yo1
+        Fs[steps : steps + m] = F1
+        steps += m
+        if st != FINISHED:
+            status, event, t_end = st, ev, te
+            y_end[:] = ye
+            break
+        y[:] = ye
+        t = te
+        if t >= t_bound:
+            y_end[:] = y
+            t_end = t
+            break
+    return status, event, t_end, y_end, ts[: steps + 1], y_olds[:steps], Fs[:steps], nfev
+
+
 class DenseSteps:
     """A compiled run's dense output: states ``(4, m)`` at times ``(m,)``, as ``OdeSolution``."""
 
@@ -741,6 +899,7 @@ def model_of(sim: Any) -> Model:
         model=tuple(float(x) for x in model),
         open_loop=open_loop,
         winds=winds,
+        held=np.zeros(3),
     )
 
 

@@ -14,6 +14,20 @@ from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 
+#: what the controller saw (docs/model.md, "Sampled-data control"): a sampled controller's
+#: sensor readings and estimates, each held from its sample to the next; the continuous
+#: controller's are the state itself; open loop: NaN
+VIEW_COLUMNS = (
+    "measured_s_m",
+    "measured_s_dot_mps",
+    "measured_q_rad",
+    "measured_q_dot_radps",
+    "estimated_s_m",
+    "estimated_s_dot_mps",
+    "estimated_q_rad",
+    "estimated_q_dot_radps",
+)
+
 #: ``simulate --csv`` columns (docs/formats.md), in order
 CSV_COLUMNS = (
     "t_s",
@@ -41,6 +55,7 @@ CSV_COLUMNS = (
     "pitch_dot_radps",
     "bounce_m",
     "cabin_roll_rad",
+    *VIEW_COLUMNS,
 )
 
 #: metric keys of ``simulate --json`` (docs/formats.md), in order

@@ -18,7 +18,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from atn_viz.control import sampling
 from atn_viz.control.feedback import FeedbackLinearization, Inputs, OpenLoopInputs
+from atn_viz.control.settings import Actuators, Sensors
 from atn_viz.dynamics.forces import total_wind_N, wind_series
 from atn_viz.dynamics.plant import Plant
 from atn_viz.dynamics.suspended import state_parts, state_rate
@@ -60,6 +62,76 @@ class _Leg:
     y_end: Array
     sol: Any
     message: str
+
+
+class _Pieces:
+    """Dense outputs of consecutive integrations (a sampled run's, one per held input) as
+    one: states at times ``t`` (each in the piece holding it)."""
+
+    def __init__(self, pieces: list[tuple[float, float, Any]]):
+        self.starts = np.array([p[0] for p in pieces])
+        self.sols = [p[2] for p in pieces]
+
+    def __call__(self, t: Array) -> Array:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        which = np.clip(np.searchsorted(self.starts, t, side="right") - 1, 0, len(self.sols) - 1)
+        out: Array | None = None
+        for i in np.unique(which):
+            sel = which == i
+            part = np.asarray(self.sols[i](t[sel]))
+            if out is None:
+                out = np.empty((part.shape[0], t.size))
+            out[:, sel] = part
+        assert out is not None
+        return out
+
+
+@dataclass
+class _Sampler:
+    """The sampled controller of one run (docs/model.md, "Sampled-data control"): its
+    breakpoints, the noise drawn for every sample, the estimator's gains, the actuators'
+    limits per sample, and its state (``S``, the estimate ``x``) with what it kept: each
+    sample's inputs and expected accelerations (``cmds``), readings and estimates."""
+
+    t_samples: Array  # (n,)
+    B: Array  # (m, 3)
+    noise: Array  # (n, 4)
+    K: Array  # (4, 2)
+    lim: Array  # (4,)
+    S: Array
+    x: Array  # (4,)
+    cmds: Array  # (n, 4)
+    seen: Array  # (n, 4)
+    est: Array  # (n, 4)
+
+    def applied_at(self, t: Array) -> tuple[Array, Array]:
+        """The inputs applied at times ``t`` (the applications made so far)."""
+        return sampling.applied_at(self.B[: int(self.S[sampling.NEXT])], self.cmds, t)
+
+    @classmethod
+    def of(cls, scenario: Scenario) -> _Sampler:
+        c = scenario.controller
+        assert c is not None and c.rate_hz is not None
+        rate, T = c.rate_hz, scenario.duration_s
+        n = math.floor(T * rate + 1e-9) + 1
+        sensors = scenario.sensors or Sensors()
+        rng = np.random.default_rng(sensors.seed)
+        noise = rng.standard_normal((n, 4)) * np.array(sensors.noise)
+        disturbance = (sensors.disturbance_accel_mps2, sensors.disturbance_tilt_accel_radps2)
+        K = sampling.kalman_gains(rate, sensors.noise, disturbance, sensors.estimator == "kalman")
+        lim = np.array((scenario.actuators or Actuators()).limits(rate))
+        return cls(
+            t_samples=np.arange(n) / rate,
+            B=sampling.breakpoints(rate, c.delay_s, T),
+            noise=noise,
+            K=K,
+            lim=lim,
+            S=sampling.new_state(),
+            x=np.zeros(4),
+            cmds=np.zeros((n, 4)),
+            seen=np.full((n, 4), np.nan),
+            est=np.full((n, 4), np.nan),
+        )
 
 
 ENGINES = ("auto", "compiled", "reference")
@@ -163,9 +235,14 @@ class Simulation:
             assert scenario.open_loop is not None
             self.inputs = OpenLoopInputs(scenario.open_loop, scenario.vehicle.gravity_mps2)
         self.evaluations = 0
+        self.sampler: _Sampler | None = None  # a sampled controller's, made by each run
 
     # -- the right-hand side ------------------------------------------------------------
-    def _rhs(self, stretch: int | None, lap_offset: float) -> Callable[[float, Array], list[float]]:
+    def _rhs(
+        self, stretch: int | None, lap_offset: float, held: tuple[float, float] | None = None
+    ) -> Callable[[float, Array], list[float]]:
+        """The plant's right-hand side under the controller (``held``: a sampled
+        controller's inputs, held over the integration)."""
         track, plant, inputs, winds = self.track, self.plant, self.inputs, self.scenario.winds
         model_track = self.model_track
         L, closed = track.length_m, track.closed
@@ -182,7 +259,10 @@ class Simulation:
                 mt = model_track
                 m = mt.station(wrap_station(local, mt.length_m, mt.closed))
                 mf = (m.rows, m.k, m.dk)
-            F_P, T_A, _, _ = inputs(t, s, s_dot, q, q_dot, st.rows, st.k, st.dk, mf)
+            if held is None:
+                F_P, T_A, _, _ = inputs(t, s, s_dot, q, q_dot, st.rows, st.k, st.dk, mf)
+            else:
+                F_P, T_A = held
             wind = total_wind_N(winds, t) if winds else (0.0, 0.0, 0.0)
             if plant.suspension is not None:  # the controller measures s and the actuator's q
                 x = [float(v) for v in y]
@@ -221,6 +301,8 @@ class Simulation:
         stops = 0
         stalls = 0
         chunk = max(STREAM_MIN_CHUNK_S, T / STREAM_CHUNKS)
+        self.sampler = _Sampler.of(scn) if scn.sampled else None
+        leg_of = self._leg if self.sampler is None else self._sampled_leg
         sent = 0.0  # samples before this time went to on_samples
         while t < T:
             # a stretch is left only ``margin`` past its ends, so a state on a joint (at
@@ -228,7 +310,7 @@ class Simulation:
             at = track.locate(float(y[0]), forward=y[2] >= 0.0)
             lo, hi = at.lo_m - margin, at.hi_m + margin
             t_stop = T if on_samples is None else min(T, t + chunk)
-            leg = self._leg(t, t_stop, y, at.stretch, at.offset_m, lo, hi)
+            leg = leg_of(t, t_stop, y, at.stretch, at.offset_m, lo, hi)
             t_end = leg.t_end
             t_final = t_end
             if t_end > t:
@@ -304,11 +386,21 @@ class Simulation:
         return _Leg(status, event, t_end, y_end, compiled.DenseSteps(ts, y_old, F), message)
 
     def _leg(
-        self, t: float, T: float, y: Array, stretch: int | None, offset: float, lo: float, hi: float
+        self,
+        t: float,
+        T: float,
+        y: Array,
+        stretch: int | None,
+        offset: float,
+        lo: float,
+        hi: float,
+        held: tuple[float, float] | None = None,
     ) -> _Leg:
-        """Integrate from ``t`` towards ``T`` on one stretch (or anywhere, ``stretch=None``)."""
+        """Integrate from ``t`` towards ``T`` on one stretch (or anywhere, ``stretch=None``);
+        ``held``: a sampled controller's inputs (the reference path; the compiled engine
+        holds them in :meth:`_sampled_leg`)."""
         solver = self.scenario.solver
-        if self.engine == "compiled":
+        if self.engine == "compiled" and held is None:
             try:
                 return self._compiled_leg(t, T, y, stretch, offset, lo, hi)
             except Exception as exc:
@@ -329,7 +421,7 @@ class Simulation:
         from scipy.integrate import solve_ivp  # the reference path only: ~0.3 s to import
 
         sol = solve_ivp(
-            self._rhs(stretch, offset),
+            self._rhs(stretch, offset, held),
             (t, T),
             y,
             method=solver.method,
@@ -343,6 +435,103 @@ class Simulation:
             event = next(i for i, te in enumerate(sol.t_events) if te.size)
         status = {0: FINISHED, 1: EVENT}.get(sol.status, FAILED)
         return _Leg(status, event, float(sol.t[-1]), sol.y[:, -1], sol.sol, sol.message)
+
+    def _sampled_leg(
+        self, t: float, T: float, y: Array, stretch: int | None, offset: float, lo: float, hi: float
+    ) -> _Leg:
+        """:meth:`_leg` under the sampled controller: breakpoint to breakpoint with the
+        inputs held, the samples taken and inputs applied at each (the compiled engine:
+        all of it in :func:`~atn_viz.sim.compiled.sampled_leg`)."""
+        sp = self.sampler
+        assert sp is not None
+        if self.engine == "compiled":
+            try:
+                return self._compiled_sampled_leg(t, T, y, stretch, offset, lo, hi)
+            except Exception as exc:
+                from numba.core.errors import NumbaError
+
+                if not (self._auto and isinstance(exc, NumbaError)):
+                    raise
+                warnings.warn(
+                    f"the compiled engine failed ({type(exc).__name__}); "
+                    "running the reference Python path",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
+                self.engine = "reference"
+        S, B, x = sp.S, sp.B, sp.x
+        pieces: list[tuple[float, float, Any]] = []
+        while True:
+            i = int(S[sampling.NEXT])
+            while i < B.shape[0] and B[i, 0] <= t:
+                k = int(B[i, 2])
+                if B[i, 1] == sampling.SAMPLE:
+                    sampling.sample_begin(S, x, sp.seen[k], y, B[i, 0], k, sp.noise, sp.K)
+                    sp.est[k] = x
+                    F, T_A, mf = self._command(float(B[i, 0]), x)
+                    sampling.sample_end(S, sp.cmds, k, mf, F, T_A, sp.lim)
+                else:
+                    sampling.sample_apply(S, x, sp.cmds, k, B[i, 0])
+                i += 1
+            S[sampling.NEXT] = i
+            t_next = min(float(B[i, 0]), T) if i < B.shape[0] else T
+            held = (float(S[sampling.F_APPLIED]), float(S[sampling.T_APPLIED]))
+            leg = self._leg(t, t_next, y, stretch, offset, lo, hi, held)
+            pieces.append((t, leg.t_end, leg.sol))
+            if leg.status != FINISHED or leg.t_end >= T:
+                return _Leg(
+                    leg.status, leg.event, leg.t_end, leg.y_end, _Pieces(pieces), leg.message
+                )
+            t, y = leg.t_end, leg.y_end
+
+    def _command(self, t: float, x: Array) -> tuple[float, float, Any]:
+        """The feedback law at the estimate ``x = [s, ṡ, q, q̇]``, on the frames there."""
+        assert isinstance(self.inputs, FeedbackLinearization)
+        s, s_dot, q, q_dot = (float(v) for v in x)
+        tr = self.track
+        st = tr.station(wrap_station(s, tr.length_m, tr.closed))
+        mf = None
+        if self.model_track is not None:
+            mt = self.model_track
+            m = mt.station(wrap_station(s, mt.length_m, mt.closed))
+            mf = (m.rows, m.k, m.dk)
+        F_P, T_A, _, _, model = self.inputs.command(t, s, s_dot, q, q_dot, st.rows, st.k, st.dk, mf)
+        return float(F_P), float(T_A), model
+
+    def _compiled_sampled_leg(
+        self, t: float, T: float, y: Array, stretch: int | None, offset: float, lo: float, hi: float
+    ) -> _Leg:
+        from atn_viz.sim import compiled
+
+        sp, solver = self.sampler, self.scenario.solver
+        assert sp is not None
+        if self._model is None:
+            self._model = compiled.model_of(self)
+        status, event, t_end, y_end, ts, y_old, F, nfev = compiled.sampled_leg(
+            self._model,
+            t,
+            T,
+            y,
+            solver.rtol,
+            solver.atol,
+            offset,
+            -1 if stretch is None else stretch,
+            lo,
+            hi,
+            (MAX_SPEED_MPS, MAX_TILT_RATE_RADPS),
+            sp.B,
+            sp.noise,
+            sp.K,
+            sp.lim,
+            sp.S,
+            sp.x,
+            sp.cmds,
+            sp.seen,
+            sp.est,
+        )
+        self.evaluations += nfev
+        message = "Required step size is less than spacing between numbers."
+        return _Leg(status, event, t_end, y_end, compiled.DenseSteps(ts, y_old, F), message)
 
     # -- outputs ----------------------------------------------------------------------
     def _outputs(
@@ -400,8 +589,11 @@ class Simulation:
 
             if self._model is None:
                 self._model = compiled.model_of(self)
+            applied = np.zeros((2, 0))
+            if self.sampler is not None:
+                applied = np.ascontiguousarray(self.sampler.applied_at(t))
             (s_dd, q_dd, F_P, T_A, s_ref, q_ref, x, y, z_B, *cabin) = compiled.outputs_at(
-                self._model, t, np.ascontiguousarray(states)
+                self._model, t, np.ascontiguousarray(states), applied
             )
         else:
             local = wrap_stations(s, self.track.length_m, self.track.closed)
@@ -414,6 +606,8 @@ class Simulation:
             F_P, T_A, s_ref, q_ref = self.inputs(t, s, s_dot, q, q_dot, rows, k, dk, model_frame)
             F_P = np.broadcast_to(F_P, t.shape).astype(float)
             T_A = np.broadcast_to(T_A, t.shape).astype(float)
+            if self.sampler is not None:  # the held inputs, not the law at the true state
+                F_P, T_A = self.sampler.applied_at(t)
             wind = wind_series(scn.winds, t)
             wind_l = (wind[0], wind[1], wind[2])
             x, y, z_B = position[:, 0].copy(), position[:, 1].copy(), position[:, 2].copy()
@@ -481,7 +675,35 @@ class Simulation:
         series["pitch_dot_radps"] = np.asarray(parts[7], dtype=float).copy()
         series["bounce_m"] = np.asarray(parts[8], dtype=float).copy()
         series["cabin_roll_rad"] = np.asarray(parts[4], dtype=float).copy()
+        series.update(self.controller_view(t, series))
         return series
+
+    def controller_view(self, t: Array, series: dict[str, Array]) -> dict[str, Array]:
+        """What the controller measured and estimated (:data:`~atn_viz.sim.result.VIEW_COLUMNS`)
+        at times ``t``: a sampled controller's readings and estimates held from each sample
+        to the next; the continuous controller's are the state itself; open loop: NaN."""
+        names = ("s_m", "s_dot_mps", "q_rad", "q_dot_radps")
+        out: dict[str, Array] = {}
+        sp = self.sampler
+        for which, values in (
+            ("measured", None if sp is None else sp.seen),
+            ("estimated", None if sp is None else sp.est),
+        ):
+            if sp is not None and values is not None:
+                taken = int(
+                    np.count_nonzero(sp.B[: int(sp.S[sampling.NEXT]), 1] == sampling.SAMPLE)
+                )
+                held = sampling.held_view(sp.t_samples[:taken], values[:taken], t)
+                for j, name in enumerate(names):
+                    out[f"{which}_{name}"] = held[:, j].copy()
+            else:
+                for name in names:
+                    out[f"{which}_{name}"] = (
+                        series[name].copy()
+                        if self.scenario.controller is not None
+                        else np.full(t.shape, np.nan)
+                    )
+        return out
 
 
 class _Lookup:
