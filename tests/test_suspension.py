@@ -560,7 +560,8 @@ def test_simulate_csv_carries_the_suspension(tmp_path, capsys):
     assert main(["simulate", str(SCENARIOS / "demo_suspended.toml"), "--csv", str(out)]) == 0
     d = np.genfromtxt(out, delimiter=",", names=True)
     names = list(d.dtype.names)
-    assert names[-4:] == ["pitch_rad", "pitch_dot_radps", "bounce_m", "cabin_roll_rad"]
+    at = names.index("z_m") + 1  # after the position, before what the controller saw
+    assert names[at : at + 4] == ["pitch_rad", "pitch_dot_radps", "bounce_m", "cabin_roll_rad"]
     assert np.ptp(d["pitch_rad"]) > 0.02 and np.max(np.abs(d["q_rad"] - d["cabin_roll_rad"])) > 1e-3
     rigid = tmp_path / "rigid.csv"
     assert main(["simulate", str(SCENARIOS / "demo_controlled.toml"), "--csv", str(rigid)]) == 0
