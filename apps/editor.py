@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from atn_viz.control.settings import Controller, Profile
+from atn_viz.control.settings import ESTIMATORS, Controller, Profile, Sensors
 from atn_viz.dynamics.forces import WindGust
 from atn_viz.dynamics.vehicle import Suspension, Vehicle
 from atn_viz.errors import InputError
@@ -83,6 +83,29 @@ SUSPENSION_JOINTS: tuple[tuple[str, str, tuple[tuple[str, str, float], ...]], ..
             ("hanger_damping_Ns_per_m", "Hanger damping [N·s/m]", 2000.0),
         ),
     ),
+)
+
+
+#: the Simulate tab's sampled controller (docs/model.md, "Sampled-data control"; unticked,
+#: the default, is the continuous controller): ``[controller]`` and ``[sensors]`` inputs
+#: ``(key, label, initial value)``, the initial values scenarios/demo_sampled.toml's
+CONTROLLER_INPUTS: tuple[tuple[str, str, float], ...] = (
+    ("rate_hz", "Rate [Hz]", 100.0),
+    ("delay_s", "Delay [s]", 0.005),
+)
+SENSOR_INPUTS: tuple[tuple[str, str, float], ...] = (
+    ("s_m", "Noise on s [m]", 0.001),
+    ("s_dot_mps", "Noise on ds/dt [m/s]", 0.01),
+    ("q_rad", "Noise on q [rad]", 0.0005),
+    ("q_dot_radps", "Noise on dq/dt [rad/s]", 0.005),
+)
+#: the run plot's series of what the controller saw, for a sampled run: (column, the true
+#: column it is read against, label, colour); plotted as the difference, in mm or mrad
+VIEW_SERIES: tuple[tuple[str, str, str, str], ...] = (
+    ("measured_s_m", "s_m", "s measured − true [mm]", "#8c564b"),
+    ("estimated_s_m", "s_m", "s estimated − true [mm]", "#e377c2"),
+    ("measured_q_rad", "q_rad", "q measured − true [mrad]", "#7f7f7f"),
+    ("estimated_q_rad", "q_rad", "q estimated − true [mrad]", "#bcbd22"),
 )
 
 
@@ -310,6 +333,18 @@ class EditorApp:
                     self.susp_joints[joint] = gui.add_checkbox(label, False)
                     for key, name, initial in inputs:
                         self.susp_inputs[key] = gui.add_number(name, initial, min=0.0)
+            with gui.add_folder("Controller (unticked: continuous)", expand_by_default=False):
+                self.ctrl_sampled = gui.add_checkbox("Sampled (digital) controller", False)
+                self.ctrl_inputs: dict[str, Any] = {
+                    key: gui.add_number(name, initial, min=0.0)
+                    for key, name, initial in CONTROLLER_INPUTS
+                }
+                self.sensor_inputs: dict[str, Any] = {
+                    key: gui.add_number(name, initial, min=0.0)
+                    for key, name, initial in SENSOR_INPUTS
+                }
+                self.sensor_seed = gui.add_number("Noise seed", 1, min=0, step=1)
+                self.estimator = gui.add_dropdown("Estimator", ESTIMATORS, initial_value="kalman")
             self.sim_btn = gui.add_button("Simulate")
             self.sim_btn.on_click(lambda _: self.simulate())
             self.progress = gui.add_progress_bar(0.0, visible=False)
@@ -566,13 +601,23 @@ class EditorApp:
             suspension=suspension,
         )
         lam_q = v["tilt_pole"]
-        controller = Controller(
-            model="general",
-            bogie_poles=(-v["bogie_pole"], -v["bogie_pole"]),
-            tilt_poles=(-lam_q, -lam_q),
-            feedforward=True,
-            tilt_preview_s=min(2.0 / lam_q, 10.0),
-        )
+        sampled, sensed = self.controller_values()
+        try:
+            controller = Controller(
+                model="general",
+                bogie_poles=(-v["bogie_pole"], -v["bogie_pole"]),
+                tilt_poles=(-lam_q, -lam_q),
+                feedforward=True,
+                tilt_preview_s=min(2.0 / lam_q, 10.0),
+                rate_hz=sampled.get("rate_hz"),
+                delay_s=sampled.get("delay_s", 0.0),
+            )
+        except InputError as exc:
+            raise exc.located(key_prefix="controller") from None
+        try:
+            sensors = Sensors(**sensed) if sensed else None  # type: ignore[arg-type]
+        except InputError as exc:
+            raise exc.located(key_prefix="sensors") from None
         distance = v["distance"] if g.closed else min(v["distance"], g.length_m - 1e-6)
         profile = Profile(v["accel"], v["cruise"], distance, v["dwell"])
         winds: tuple[WindGust, ...] = ()
@@ -588,9 +633,22 @@ class EditorApp:
             controller=controller,
             profile=profile,
             winds=winds,
+            sensors=sensors,
             name=f"{g.name}: editor run {self.runs + 1}",
-            text=self._scenario_text(v, joints),
+            text=self._scenario_text(v, joints, sampled, sensed),
         )
+
+    def controller_values(self) -> tuple[dict[str, float], dict[str, object]]:
+        """The sampled controller's ``[controller]`` and ``[sensors]`` keys and values (both
+        empty when unticked: the continuous controller)."""
+        if not self.ctrl_sampled.value:
+            return {}, {}
+        sampled = {key: float(h.value) for key, h in self.ctrl_inputs.items()}
+        sensed: dict[str, object] = {k: float(h.value) for k, h in self.sensor_inputs.items()}
+        seed = float(self.sensor_seed.value)
+        sensed["seed"] = int(seed) if seed.is_integer() else seed  # Sensors refuses a fraction
+        sensed["estimator"] = str(self.estimator.value)
+        return sampled, sensed
 
     def suspension_values(self) -> dict[str, float]:
         """The ticked joints' ``[vehicle.suspension]`` keys and values (none: rigid)."""
@@ -601,10 +659,23 @@ class EditorApp:
             for key, _, _ in inputs
         }
 
-    def _scenario_text(self, v: dict[str, float], suspension: dict[str, float]) -> str:
+    def _scenario_text(
+        self,
+        v: dict[str, float],
+        suspension: dict[str, float],
+        sampled: dict[str, float] | None = None,
+        sensed: dict[str, object] | None = None,
+    ) -> str:
         lines = ["# the editor's Simulate tab"] + [f"# {k} = {x:g}" for k, x in v.items()]
         if suspension:
             lines += ["# [vehicle.suspension]"] + [f"# {k} = {x:g}" for k, x in suspension.items()]
+        if sampled:
+            lines += ["# [controller]"] + [f"# {k} = {x:g}" for k, x in sampled.items()]
+        if sensed:
+            lines += ["# [sensors]"] + [
+                f'# {k} = "{x}"' if isinstance(x, str) else f"# {k} = {x:g}"
+                for k, x in sensed.items()
+            ]
         return "\n".join(lines)
 
     def simulate(self, wait: bool = False, scenario: Scenario | None = None) -> None:
@@ -802,6 +873,11 @@ class EditorApp:
             if susp is not None and getattr(susp, joint) and key != "pitch_dot_radps":
                 data.append(r[key] * scale)
                 series.append(up.Series(label=label, stroke="#{:02x}{:02x}{:02x}".format(*colour)))
+        # a sampled controller: what it read and believed against what happened
+        if self.run_scenario is not None and self.run_scenario.sampled:
+            for key, true, label, stroke in VIEW_SERIES:
+                data.append(1000.0 * (r[key] - r[true]))
+                series.append(up.Series(label=label, stroke=stroke))
         if self.run_plot is not None:
             self.run_plot.remove()
         with self.simulate_tab:
@@ -815,6 +891,7 @@ class EditorApp:
             )
         self.rrd_btn.visible = True
         self.vehicle_frame.visible = True
+        self.estimate_frame.visible = self.run_scenario is not None and self.run_scenario.sampled
         self._pose(0.0)
 
     def advance(self, dt: float) -> None:
@@ -848,6 +925,12 @@ class EditorApp:
         )[0]
         self.cabin_frame.wxyz = np.array([w, x, y, z])
         self.cabin_body.position = (0.0, 0.0, -CABIN_BODY_Z_M - float(r["bounce_m"][i]))
+        if scn.sampled:  # the controller's estimate: its s along the guideway, its tilt q
+            est = g.at(wrap_station(float(r["estimated_s_m"][i]), g.length_m, g.closed))
+            self.estimate_frame.position = est.position_m[0]
+            self.estimate_frame.wxyz = _wxyz_from_rows(est.R[0])
+            q = float(r["estimated_q_rad"][i])
+            self.estimate_cabin_frame.wxyz = np.array([np.cos(q / 2), np.sin(q / 2), 0.0, 0.0])
         if abs(self.time_slider.value - r.t_s[i]) > 0.05:
             self.time_slider.value = float(r.t_s[i])
 
@@ -881,6 +964,16 @@ class EditorApp:
             color=(40, 110, 200),
             dimensions=(2.2, 1.4, 1.6),
             position=(0.0, 0.0, -CABIN_BODY_Z_M),
+        )
+        # where the sampled controller believes the cabin is (its estimate of s and q)
+        self.estimate_frame = sc.add_frame("/estimate", show_axes=False, visible=False)
+        self.estimate_cabin_frame = sc.add_frame("/estimate/cabin", show_axes=False)
+        self.estimate_cabin = sc.add_box(
+            "/estimate/cabin/body",
+            color=(250, 200, 60),
+            dimensions=(2.2, 1.4, 1.6),
+            position=(0.0, 0.0, -CABIN_BODY_Z_M),
+            opacity=0.35,
         )
         self.problem_marker = sc.add_icosphere(
             "/problem", radius=4.0, color=PI_COLOUR_BAD, visible=False

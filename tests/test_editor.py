@@ -631,3 +631,78 @@ def test_a_drag_draws_at_once_and_validates_when_the_moves_pause(app):
     app.end_drag()
     app.process_pending()
     assert app.state.validate_step_m is None and app.state.report.passed
+
+
+# -- the sampled controller in the Simulate tab (docs/model.md, "Sampled-data control") ---
+
+
+def test_a_sampled_controller_from_the_simulate_tab_and_what_it_saw(app):
+    """The Controller folder: unticked, the continuous controller (as before); ticked, the
+    rate, delay, sensor noise and estimator as ``[controller]`` and ``[sensors]`` say them;
+    the run plot gains what the controller read and estimated against what happened, and
+    the playback shows its estimate as a ghost cabin."""
+    from apps.editor import VIEW_SERIES
+
+    scn = app.scenario()
+    assert scn.controller.rate_hz is None and scn.sensors is None and not scn.sampled
+    app.sim_inputs["duration"].value = 12.0
+    app.ctrl_sampled.value = True
+    app.ctrl_inputs["rate_hz"].value = 50.0
+    sigma_m = 0.02  # 2 cm on s: well above what the hold adds between outputs
+    app.sensor_inputs["s_m"].value = sigma_m
+    scn = app.scenario()
+    assert scn.sampled and scn.controller.rate_hz == 50.0 and scn.controller.delay_s == 0.005
+    assert scn.sensors.s_m == sigma_m and scn.sensors.q_rad == 0.0005
+    assert scn.sensors.seed == 1 and scn.sensors.estimator == "kalman"
+    app.simulate(wait=True)
+    r = app.result
+    assert r is not None and r.end_reason == "duration", app.message
+    assert "# rate_hz = 50" in app.run_scenario.text
+    assert '# estimator = "kalman"' in app.run_scenario.text
+    labels = [s["label"] for s in app.run_plot.series]
+    assert labels[-4:] == [label for _, _, label, _ in VIEW_SERIES]
+    np.testing.assert_allclose(app.run_plot.data[-4], 1000.0 * (r["measured_s_m"] - r["s_m"]))
+    # each reading is s at its sample plus the sensor's noise: the readings spread by σ,
+    # the Kalman filter's estimates far less
+    t_k = np.floor(r.t_s * 50.0 + 1e-9) / 50.0
+    s_k = np.interp(t_k, r.t_s, r["s_m"])
+    spread = float(np.std(r["measured_s_m"] - s_k))
+    estimate = float(np.std(r["estimated_s_m"] - s_k))
+    print(
+        f"readings spread {1000 * spread:.2f} mm (σ {1000 * sigma_m:g} mm), "
+        f"estimates {1000 * estimate:.2f} mm"
+    )
+    assert abs(spread / sigma_m - 1.0) < 0.1 and estimate < 0.5 * spread
+    # the playback's ghost: the estimated s along the guideway, tilted by the estimated q
+    assert app.estimate_frame.visible
+    app.time_slider.value = 6.0
+    i = int(np.clip(np.searchsorted(r.t_s, 6.0), 0, len(r.t_s) - 1))
+    expected = app.state.guideway.at(float(r["estimated_s_m"][i])).position_m[0]
+    assert np.allclose(app.estimate_frame.position, expected, atol=1e-5)
+    w, x, _, _ = app.estimate_cabin_frame.wxyz
+    assert abs(2 * np.arctan2(x, w) - r["estimated_q_rad"][i]) < 1e-5
+    # unticked again: the continuous controller, and a continuous run shows no ghost
+    app.ctrl_sampled.value = False
+    assert app.scenario().sensors is None and app.scenario().controller.rate_hz is None
+    app.sim_inputs["duration"].value = 2.0
+    app.simulate(wait=True)
+    assert not app.run_scenario.sampled and not app.estimate_frame.visible
+    assert len(app.run_plot.series) == 4
+
+
+@pytest.mark.parametrize(
+    ("name", "key", "value", "expect"),
+    [
+        ("rate_hz", "controller.rate_hz", 20000.0, "must be in (0, 10000] Hz, got 20000"),
+        ("delay_s", "controller.delay_s", 2.0, "must be between 0 and 1 s, got 2"),
+        ("q_rad", "sensors.q_rad", 2.0, "must be between 0 and 1, got 2"),
+        ("seed", "sensors.seed", -3, "must be an integer ≥ 0, got -3"),
+    ],
+)
+def test_bad_controller_values_are_one_line(app, name, key, value, expect):
+    app.ctrl_sampled.value = True
+    inputs = {**app.ctrl_inputs, **app.sensor_inputs, "seed": app.sensor_seed}
+    inputs[name].value = value
+    app.simulate(wait=True)
+    assert app.result is None
+    assert app.message == f"⚠ cannot simulate: {key}: {expect}", app.message
