@@ -49,6 +49,7 @@ BUDGETS: dict[str, Budget] = {
     "controlled_circle_80s": Budget(0.06, True, target=0.01),
     "controlled_demo_80s": Budget(0.05, True, target=0.01),
     "suspended_demo_80s": Budget(0.1, True),
+    "sampled_demo_80s": Budget(0.5, True),
     "compiled_start": Budget(1.5, False),
     "convert_landxml_25km": Budget(6.0, False, target=3.0),
     "validate_landxml_25km": Budget(2.0, False),
@@ -333,6 +334,34 @@ def suspended_demo_80s(repeats: int) -> Result:
         base,
         f"{runs[-1].rhs_evaluations} RHS evaluations; the rigid run {base * 1e3:.0f} ms: "
         f"{value / base:.2f}× its time",
+    )
+
+
+@benchmark("sampled_demo_80s")
+def sampled_demo_80s(repeats: int) -> Result:
+    """The default run under the sampled controller (demo_sampled.toml: 100 Hz, 5 ms
+    delay, noise, Kalman, limits), compiled, against the continuous default run."""
+    from atn_viz.sim.runner import Simulation, warm_up_compiled
+
+    scn, cg = _scenario("demo_sampled.toml")
+    cont, ccg = _scenario("demo_controlled.toml")
+    warm_up_compiled()
+    runs: list[Any] = []
+    Simulation(scn, cg).run()
+
+    def run() -> None:
+        runs.append(Simulation(scn, cg).run())
+
+    value = median_time(run, max(repeats, 5))
+    assert runs[-1].engine == "compiled"
+    base = median_time(lambda: Simulation(cont, ccg).run(), max(repeats, 5))
+    return result(
+        value,
+        "s",
+        base,
+        f"{runs[-1].rhs_evaluations} RHS evaluations over 8,000 samples and 8,000 "
+        f"applications (a DOP853 step or more between breakpoints); the continuous run "
+        f"{base * 1e3:.0f} ms",
     )
 
 
