@@ -259,3 +259,38 @@ def test_bad_keys_name_file_and_key(extra, key):
     with pytest.raises(InputError) as err:
         scenario_from_dict(doc, "bad.toml", SCENARIOS)
     assert err.value.key == key and err.value.source == "bad.toml"
+
+
+def test_the_recording_shows_what_the_controller_saw_beside_what_happened(tmp_path):
+    """demo_sampled's first 5 s: the readings and estimates recorded in the plots beside
+    the true series (a continuous run records none of them)."""
+    pytest.importorskip("rerun")
+    import rerun.chunk as rc
+
+    from atn_viz.viz.recording import CONTROLLER_SERIES, write_recording_file
+
+    def entities(path: Path) -> dict[str, list[float]]:
+        out: dict[str, list[float]] = {}
+        for chunk in rc.RrdReader(path).store().stream().to_chunks():
+            batch = chunk.to_record_batch()
+            if "Scalars:scalars" in batch.schema.names:
+                column = batch.column(batch.schema.names.index("Scalars:scalars"))
+                out.setdefault(chunk.entity_path, []).extend(v[0] for v in column.to_pylist())
+        return out
+
+    scn, cg = load_scenario(SCENARIOS / "demo_sampled.toml")
+    scn = replace(scn, duration_s=5.0)
+    r = Simulation(scn, cg).run()
+    path = tmp_path / "sampled.rrd"
+    write_recording_file(r, scn, path)
+    data = entities(path)
+    for entity, key, scale, _, _ in CONTROLLER_SERIES:
+        np.testing.assert_allclose(data["/" + entity], r[key] * scale, rtol=0, atol=1e-9)
+    # the reading is off the truth by the sensors' noise, the estimate by less
+    read = np.std(r["measured_s_m"] - r["s_m"])
+    est = np.std(r["estimated_s_m"] - r["s_m"])
+    assert 0.5e-3 < read < 2e-3 and est < read
+    cont, ccg = _demo(2.0)
+    plain = tmp_path / "continuous.rrd"
+    write_recording_file(Simulation(cont, ccg).run(), cont, plain)
+    assert not any("/" + e in entities(plain) for e, *_ in CONTROLLER_SERIES)

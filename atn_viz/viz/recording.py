@@ -71,15 +71,50 @@ SUSPENSION_SERIES: tuple[tuple[str, str, float, str, tuple[int, int, int], str],
 )
 
 
-def series_of(suspension: Suspension | None) -> list[tuple[str, str, float, str, Any]]:
+#: what a sampled controller saw (docs/model.md, "Sampled-data control"), as :data:`SERIES`,
+#: beside the true series in the same plots; recorded only for a sampled controller
+CONTROLLER_SERIES: tuple[tuple[str, str, float, str, tuple[int, int, int]], ...] = (
+    ("plots/bogie/s_measured", "measured_s_m", 1.0, "s measured [m]", (255, 152, 150)),
+    ("plots/bogie/s_estimated", "estimated_s_m", 1.0, "s estimated [m]", (23, 190, 207)),
+    ("plots/bogie/s_dot_measured", "measured_s_dot_mps", 1.0, "ṡ measured [m/s]", (255, 152, 150)),
+    (
+        "plots/bogie/s_dot_estimated",
+        "estimated_s_dot_mps",
+        1.0,
+        "ṡ estimated [m/s]",
+        (23, 190, 207),
+    ),
+    ("plots/cabin/q_measured", "measured_q_rad", _DEG, "q measured [deg]", (255, 152, 150)),
+    ("plots/cabin/q_estimated", "estimated_q_rad", _DEG, "q estimated [deg]", (23, 190, 207)),
+    (
+        "plots/cabin/q_dot_measured",
+        "measured_q_dot_radps",
+        _DEG,
+        "q̇ measured [deg/s]",
+        (255, 152, 150),
+    ),
+    (
+        "plots/cabin/q_dot_estimated",
+        "estimated_q_dot_radps",
+        _DEG,
+        "q̇ estimated [deg/s]",
+        (23, 190, 207),
+    ),
+)
+
+
+def series_of(
+    suspension: Suspension | None, sampled: bool = False
+) -> list[tuple[str, str, float, str, Any]]:
     """Every time series a run with ``suspension`` records: :data:`SERIES`, then the
-    suspension's joints' (a rigid run: :data:`SERIES` alone)."""
+    suspension's joints' (a rigid run: :data:`SERIES` alone), then a sampled controller's
+    readings and estimates (:data:`CONTROLLER_SERIES`)."""
     extra = [
         row[:5]
         for row in SUSPENSION_SERIES
         if suspension is not None and getattr(suspension, row[5])
     ]
-    return [*SERIES, *extra]
+    return [*SERIES, *extra, *(CONTROLLER_SERIES if sampled else ())]
 
 
 #: arrow lengths per unit: metres per newton for forces, per m/s² for the specific force
@@ -94,12 +129,15 @@ def blueprint(
     eye: tuple[Array, Array] | None = None,
     duration_s: float | None = None,
     suspension: Suspension | None = None,
+    sampled: bool = False,
 ) -> Any:
     """The 3D view large, plot panels beside it, the camera following the vehicle.
 
     ``eye`` is the camera's first ``(position, look_target)`` in world coordinates; the
     plots' time axes open on ``[0, duration_s]`` (the whole run), not around the cursor.
-    With a ``suspension`` the tilt's tabs gain its joints' series.
+    With a ``suspension`` the tilt's tabs gain its joints' series; ``sampled``: the
+    position, speed, tilt and tilt-rate plots show what the controller measured and
+    estimated beside the true series.
     """
     import rerun.blueprint as rrb
 
@@ -116,15 +154,25 @@ def blueprint(
             origin=origin, name=name, contents=[f"+ $origin/{n}" for n in names], axis_x=axis
         )
 
+    seen = ("_measured", "_estimated") if sampled else ()
+
+    def beside(name: str) -> tuple[str, ...]:
+        return (name, *(name + w for w in seen))
+
     plots = rrb.Vertical(
         rrb.Tabs(
-            series("position s, s_ref", "plots/bogie", "s", "s_ref"),
+            series("position s, s_ref", "plots/bogie", *beside("s"), "s_ref"),
             series("tracking error", "plots/bogie", "tracking_error"),
+            *(
+                [series("speed: true, measured, estimated", "plots/bogie", *beside("s_dot"))]
+                if sampled
+                else []
+            ),
         ),
         series("speed, acceleration, jerk", "plots/bogie", "s_dot", "s_dot_ref", "s_ddot", "jerk"),
         rrb.Tabs(
-            series("tilt q, q_ref [deg]", "plots/cabin", "q", "q_ref"),
-            series("tilt rate", "plots/cabin", "q_dot"),
+            series("tilt q, q_ref [deg]", "plots/cabin", *beside("q"), "q_ref"),
+            series("tilt rate", "plots/cabin", *beside("q_dot")),
             *_suspension_views(series, suspension),
         ),
         rrb.Tabs(
@@ -343,7 +391,7 @@ def log_samples(
             static=True,
         )
     times = [rr.TimeColumn(TIMELINE, duration=t_all)]
-    for path, key, scale, label, colour in series_of(susp):
+    for path, key, scale, label, colour in series_of(susp, scenario.sampled):
         values = result[key] * scale
         if not np.any(np.isfinite(values)):
             continue
@@ -394,7 +442,7 @@ def run_blueprint(scenario: Scenario, duration_s: float | None = None) -> Any:
     p0, R0 = start.position_m[0], start.R[0]
     eye = (p0 - 18.0 * R0[0] + 9.0 * R0[1] + 7.0 * R0[2], p0)  # behind, to the left, above
     duration = scenario.duration_s if duration_s is None else duration_s
-    return blueprint(eye, duration, scenario.vehicle.suspension)
+    return blueprint(eye, duration, scenario.vehicle.suspension, scenario.sampled)
 
 
 def write_recording(result: SimulationResult, scenario: Scenario, path: Path) -> None:
