@@ -278,3 +278,30 @@ def test_short_legs_start_and_stop_jerk_limited(args, capsys):
     assert main(full) == 0
     out = json.loads(capsys.readouterr().out)
     assert max(out["worst_ratio"].values()) <= 1 + 1e-6
+
+
+@pytest.mark.parametrize("name", ["demo_loop", "s_curve", "banked_hills", "euler_spiral"])
+@pytest.mark.parametrize("tight", [False, True])
+def test_the_lowest_ceiling_is_the_lowest_of_every_ceiling(name, tight):
+    """``kernel.lowest_ceiling`` (what the single cruise speed needs, without every ceiling
+    at every station) is bit for bit the lowest of the six ``kernel.ceiling`` arrays."""
+    from dataclasses import replace
+
+    from atn_viz.planning import kernel
+    from atn_viz.planning.speed import (
+        CEILING_ITERATIONS,
+        CEILING_SCAN,
+        leg_stations,
+        limit_values,
+    )
+
+    g = load_guideway(GUIDEWAYS / f"{name}.toml")
+    c = g.criteria or Criteria()
+    if tight:  # every limit nearer: the tilt and roll rate bind, some stations at low speed
+        c = replace(c, max_tilt_deg=4.0, max_roll_rate_degps=2.0, max_lateral_jerk_mps3=0.2)
+    L = limit_values(c)
+    _, _, C = leg_stations(g, 0.0, 0.0, g.length_m)
+    every = [kernel.ceiling(C, L, k, CEILING_SCAN, CEILING_ITERATIONS) for k in range(6)]
+    lowest = min(float(np.min(x)) for x in every)
+    assert kernel.lowest_ceiling(C, L, CEILING_SCAN, CEILING_ITERATIONS) == lowest
+    assert lowest < L[9] ** 2  # some limit holds the speed below line speed somewhere

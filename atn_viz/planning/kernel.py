@@ -160,6 +160,57 @@ def ceiling(C: Array, L: Array, which: int, scan: int, iterations: int) -> Array
 
 
 @jit
+def lowest_ceiling(C: Array, L: Array, scan: int, iterations: int) -> float:
+    """The lowest of :func:`ceiling` over every station and every limit of
+    :data:`CEILINGS` (``which = k ≥ 0``), the same number with less work: at each station
+    the six limits are scanned together (one :func:`speed_ratios` a speed serves the first
+    four), the scan stops once no limit still in it can come out below the lowest found so
+    far (the scan and the bisection only raise a limit's value), and only a limit below
+    it is bisected, as :func:`ceiling` bisects it."""
+    n = C.shape[0]
+    m = len(CEILINGS)
+    r = np.empty(4)
+    lo, hi = np.empty(m), np.empty(m)
+    scanning = np.empty(m, dtype=np.bool_)
+    v_top = L[9]
+    best = v_top
+    for i in range(n):
+        lo[:] = 0.0
+        hi[:] = v_top
+        scanning[:] = True
+        for k in range(1, scan + 1):
+            live = False
+            for w in range(m):
+                live = live or (scanning[w] and lo[w] < best)
+            if not live:
+                break
+            v = v_top * k / scan
+            x = v * v
+            speed_ratios(C, i, x, L, r)
+            for w in range(m):
+                if scanning[w]:
+                    ok = r[w] <= 1.0 if w <= 3 else _feasible_one(C, i, x, L, r, w)
+                    if ok:
+                        lo[w] = v
+                    else:
+                        hi[w] = v
+                        scanning[w] = False
+        for w in range(m):
+            if lo[w] >= best:
+                continue
+            a, b = lo[w], hi[w]
+            if a < b:
+                for _ in range(iterations):
+                    mid = 0.5 * (a + b)
+                    if _feasible_one(C, i, mid * mid, L, r, w):
+                        a = mid
+                    else:
+                        b = mid
+            best = min(best, a)
+    return best * best
+
+
+@jit
 def _feasible_one(C: Array, i: int, x: float, L: Array, r: Array, which: int) -> bool:
     if which < 0:
         return feasible(C, i, x, L, r, True)

@@ -297,7 +297,11 @@ class Plan:
         cosine ramps of docs/model.md (peak acceleration within ``max_accel``/``max_decel``,
         peak jerk ``π a / T`` within ``max_jerk``); its trip time."""
         c = self.criteria
-        v = min(float(np.min(ceiling)) for ceiling in self.ceilings().values())
+        L = limit_values(c)
+        x = min(
+            kernel.lowest_ceiling(leg.C, L, CEILING_SCAN, CEILING_ITERATIONS) for leg in self.legs
+        )
+        v = float(np.sqrt(x))  # the lowest of every ceiling(), without computing them all
         a = min(c.max_accel_mps2, c.max_decel_mps2, math.sqrt(2.0 * c.max_jerk_mps3 * v / math.pi))
         ramp = 2.0 * v / a
         time = 0.0
