@@ -533,7 +533,7 @@ def test_dispatch_policies_are_chosen_by_name(net, capsys):
     from atn_viz.errors import InputError
     from atn_viz.network.dispatch import POLICIES, policy
 
-    assert set(POLICIES) == {"nearest", "dtp"}
+    assert set(POLICIES) == {"nearest", "dtp", "sv"}
     with pytest.raises(InputError, match="dispatch"):
         policy("fastest")
     names = list(net.stations)

@@ -40,7 +40,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--dispatch",
         default="nearest",
         metavar="POLICY",
-        help="dispatch policy: nearest or dtp (docs/network.md, default nearest)",
+        help="dispatch policy: nearest, dtp or sv (docs/network.md, default nearest)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--csv", type=Path, help="write one row per trip")

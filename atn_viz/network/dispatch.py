@@ -2,7 +2,8 @@
 where the empty vehicles go. Each is a small object behind one interface
 (:class:`Policy`), chosen by name (``operate --dispatch NAME``, :data:`POLICIES`).
 
-Both policies here assign by *planned arrival time*: a waiting passenger gets the free
+Every policy (the two here, ``sv`` in :mod:`atn_viz.network.sampling_voting`) assigns by
+*planned arrival time*: a waiting passenger gets the free
 vehicle that would stand at its station's berth soonest (at the links' speed envelopes,
 after any dwell it is in), and the assignment is revisited every step: a vehicle that
 becomes free and would arrive :data:`REVISIT_GAIN_S` sooner than the one on its way takes
@@ -19,6 +20,7 @@ the passenger over (the other becomes free again). They differ in the empty vehi
   passengers, up to its berths; free vehicles beyond a station's target are matched to the
   stations short of theirs at the least total planned arrival time (an assignment problem,
   scipy's ``linear_sum_assignment``: the transportation problem's integral optimum).
+- ``sv``: Sampling and Voting (the same paper), :mod:`atn_viz.network.sampling_voting`.
 """
 
 from __future__ import annotations
@@ -295,14 +297,23 @@ def nearest_berth(
     )
 
 
-#: the dispatch policies by name (``operate --dispatch NAME``)
-POLICIES: dict[str, type[Nearest]] = {"nearest": Nearest, "dtp": TransportationProblem}
+#: the dispatch policies by name (``operate --dispatch NAME``): where each one's class is
+#: (``module:Class``; a policy of its own file is imported only when chosen)
+POLICIES: dict[str, str] = {
+    "nearest": "atn_viz.network.dispatch:Nearest",
+    "dtp": "atn_viz.network.dispatch:TransportationProblem",
+    "sv": "atn_viz.network.sampling_voting:SamplingVoting",
+}
 
 
 def policy(name: str) -> Nearest:
     """The policy called ``name``; an unknown name is the input error naming ``--dispatch``."""
+    import importlib
+
     if name not in POLICIES:
         raise InputError(
             f"no dispatch policy {name[:40]!r} (one of {', '.join(POLICIES)})", key="--dispatch"
         )
-    return POLICIES[name]()
+    module, cls = POLICIES[name].split(":")
+    made: Nearest = getattr(importlib.import_module(module), cls)()
+    return made

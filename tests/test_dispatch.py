@@ -1,0 +1,93 @@
+"""Dispatch policies (atn_viz/network/dispatch.py, atn_viz/network/sampling_voting.py):
+each one chosen by name, the Sampling-and-Voting pieces on a tiny network of three
+stations, determinism, and each proactive policy against ``nearest`` where the requests
+all come from one station."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from atn_viz.network.dispatch import POLICIES, policy
+from atn_viz.network.file import load_network
+from atn_viz.network.operate import Operation, operate
+from atn_viz.network.sampling_voting import SamplingVoting, first_use, sample_requests
+
+GUIDEWAYS = Path(__file__).resolve().parent.parent / "guideways"
+
+#: three stations on a one-way loop, A -> B 60 s, B -> C 60 s, C -> A 60 s
+T3 = np.array([[0.0, 60.0, 120.0], [120.0, 0.0, 60.0], [60.0, 120.0, 0.0]])
+DWELL3 = np.array([30.0, 30.0, 30.0])
+
+
+@pytest.fixture(scope="module")
+def net():
+    return load_network(GUIDEWAYS / "network_demo.toml")
+
+
+def test_every_policy_is_made_by_its_name():
+    assert set(POLICIES) == {"nearest", "dtp", "sv"}
+    for name in POLICIES:
+        assert policy(name).name == name
+    assert isinstance(policy("sv"), SamplingVoting)
+
+
+def test_first_use_serves_each_request_by_the_soonest_vehicle():
+    """Two vehicles at A (one free now, one in 50 s), one at C; requests at B at 0 s and
+    at A at 10 s. B's is picked up soonest by the one free at A now (60 s, against 110 s
+    and C's 120 s); A's by the one free there in 50 s (50 s, against C's 60 s and the
+    first one, back from C at 60 + 30 + 60 + 30 + 60 = 240 s)."""
+    where = np.array([0, 0, 2])
+    when = np.array([0.0, 50.0, 0.0])
+    first = first_use(where, when, [[(0.0, 1, 2), (10.0, 0, 1)]], T3, DWELL3)
+    assert first.tolist() == [[1, 0, -1]]
+    # a third request at B at 20 s: C's vehicle (120 s), against the first one (free at C
+    # at 180 s, then 120 s to B) and the second (free at B at 50 + 30 + 60 + 30 = 170 s)
+    three = [(0.0, 1, 2), (10.0, 0, 1), (20.0, 1, 0)]
+    first = first_use(where, when, [three], T3, DWELL3)
+    assert first.tolist() == [[1, 0, 1]]
+    # samples served side by side are each served as if alone (one empty, one shorter)
+    first = first_use(where, when, [three, [], three[:1]], T3, DWELL3)
+    assert first.tolist() == [[1, 0, 1], [-1, -1, -1], [1, -1, -1]]
+
+
+def test_sampled_requests_follow_the_rates():
+    """Poisson at the pairs' rates: 2,000 s of 0.05 /s from A to B and 0.01 /s from C to A
+    gives about 100 and 20 (within 4 standard deviations), in time order, no others."""
+    rate = np.zeros((3, 3))
+    rate[0, 1], rate[2, 0] = 0.05, 0.01
+    reqs = sample_requests(np.random.default_rng(3), rate, 2000.0)
+    times = [r[0] for r in reqs]
+    assert times == sorted(times) and 0.0 <= times[0] and times[-1] <= 2000.0
+    pairs = [(o, d) for _, o, d in reqs]
+    assert set(pairs) <= {(0, 1), (2, 0)}
+    ab, ca = pairs.count((0, 1)), pairs.count((2, 0))
+    print(f"A->B {ab} (expected 100), C->A {ca} (expected 20)")
+    assert abs(ab - 100) <= 4 * 10 and abs(ca - 20) <= 4 * np.sqrt(20)
+
+
+def test_sv_is_deterministic(net):
+    names = list(net.stations)
+    trips = [(names[k % 4], names[(k + 1 + k % 3) % 4], 20.0 * k) for k in range(30)]
+    runs = [operate(net, Operation.of(net, 12, 700.0, "sv"), trips) for _ in range(2)]
+    for out in runs:
+        out.pop("wall_s")
+    assert runs[0] == runs[1]
+    assert runs[0]["trips_completed"] > 20
+
+
+@pytest.mark.parametrize("name", ["dtp", "sv"])
+def test_a_proactive_policy_beats_nearest_where_requests_come_from_one_station(net, name):
+    """Every request from one station (30 in 450 s, to the other three in turn): a
+    proactive policy sends vehicles there before they are asked for."""
+    names = list(net.stations)
+    trips = [(names[0], names[1 + k % 3], 15.0 * k) for k in range(30)]
+    waits = {}
+    for p in ("nearest", name):
+        out = operate(net, Operation.of(net, 12, 900.0, p), trips)
+        assert out["dispatch"] == p and out["min_gap_ratio"] >= 1.0
+        waits[p] = out["wait_time_mean_s"]
+    print(f"mean wait: nearest {waits['nearest']:.1f} s, {name} {waits[name]:.1f} s")
+    assert waits[name] < waits["nearest"]
