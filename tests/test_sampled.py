@@ -294,3 +294,33 @@ def test_the_recording_shows_what_the_controller_saw_beside_what_happened(tmp_pa
     plain = tmp_path / "continuous.rrd"
     write_recording_file(Simulation(cont, ccg).run(), cont, plain)
     assert not any("/" + e in entities(plain) for e, *_ in CONTROLLER_SERIES)
+
+
+def test_the_study_on_a_reduced_grid(tmp_path):
+    """``reproduce sampled``'s study on 5 s of study 4 at [−12, −12], two rates and two
+    noise levels: a 1 kHz controller keeps the continuous run's Table 16 within 10 %, a
+    10 Hz one does not (its held steps show as jerk), nor 10× encoder noise; the table,
+    the JSON-able data and the figure."""
+    import json
+
+    from atn_viz.sim.sampled_study import HOLDS, sampled_study
+    from atn_viz.viz.sampled_figure import sampled_figure
+
+    data, table, runs = sampled_study(
+        ("controlled_planar_12.toml",), (10.0, 1000.0), (0.01, 10.0), duration_s=5.0
+    )
+    st = data["studies"][0]
+    slow, fast = st["rates"]
+    assert fast["worse"] == [] and "max_bogie_jerk_mps3" in slow["worse"]
+    assert st["slowest_rate_hz"] == 1000.0
+    base = st["continuous"]
+    # the fast rate is the continuous run to well within the 10 % (a first-order hold error)
+    assert abs(fast["max_tracking_error_m"] / base["max_tracking_error_m"] - 1) < 1e-3
+    noisy = [r for r in st["noise"] if r["noise_level"] == 10.0]
+    assert all(r["worse"] for r in noisy)
+    raw, kalman = (next(r for r in noisy if r["estimator"] == e) for e in ("none", "kalman"))
+    assert kalman["max_bogie_jerk_mps3"] < raw["max_bogie_jerk_mps3"]  # the filter smooths
+    assert f"within {100 * HOLDS:g} %" in table and "1000 Hz" in table
+    json.dumps(data)
+    png = sampled_figure(data, runs, tmp_path / "sampled.png", "test")
+    assert png.stat().st_size > 10_000

@@ -79,6 +79,12 @@ def _study_outputs(study: Any, plots: Path | None, rrd_dir: Path | None) -> None
         png = plots / f"{study.figure}.png"
         braking = study.results[1]
         write(png, lambda p: suspension_figure(study.data, braking, p, title), [], "--plots")
+    elif plots is not None and study.figure == "sampled":
+        from atn_viz.viz.sampled_figure import sampled_figure
+
+        title = study.table.splitlines()[0]
+        png = plots / f"{study.figure}.png"
+        write(png, lambda p: sampled_figure(study.data, study.results, p, title), [], "--plots")
     elif plots is not None and study.figure:
         from atn_viz.viz.plots import controlled_figure
 

@@ -40,8 +40,8 @@ class Study:
     table: str
     results: list[SimulationResult] = field(default_factory=list)
     sources: list[tuple[SimulationResult, Scenario]] = field(default_factory=list)
-    #: the figure's file stem: a controlled study's (thesis Figures 44–50), "granularity"
-    #: or "suspension" for those studies', else ""
+    #: the figure's file stem: a controlled study's (thesis Figures 44–50), "granularity",
+    #: "suspension" or "sampled" for those studies', else ""
     figure: str = ""
 
     @property
@@ -394,6 +394,15 @@ def suspension() -> Study:
     return Study(data, table, runs, figure="suspension")
 
 
+def sampled() -> Study:
+    """Beyond the thesis (its §7 open question): study 4 (Table 16) under the sampled
+    controller, its rate and its sensors' noise swept (docs/studies.md)."""
+    from atn_viz.sim.sampled_study import sampled_study
+
+    data, table, runs = sampled_study()
+    return Study(data, table, runs, figure="sampled")
+
+
 STUDIES: dict[str, Callable[..., Study]] = {
     "planar-comparison": planar_comparison,
     "frame-validation": frame_validation,
@@ -405,4 +414,5 @@ STUDIES: dict[str, Callable[..., Study]] = {
     "controlled-feedforward": feedforward,
     "granularity": granularity,
     "suspension": suspension,
+    "sampled": sampled,
 }
