@@ -74,7 +74,7 @@ def disturbance_levels(scn: Any) -> tuple[float, float]:
 def _judged(r: SimulationResult) -> dict[str, Any]:
     comfort = r.metrics.get("comfort") or {}
     iso, en = comfort.get("iso2631") or {}, comfort.get("en12299") or {}
-    row = {k: float(r.metrics[k]) for k in JUDGED[:11]}
+    row: dict[str, Any] = {k: float(r.metrics[k]) for k in JUDGED[:11]}
     row.update(
         {
             "end_reason": r.end_reason,
@@ -156,7 +156,10 @@ def sampled_study(
             for level in levels:
                 noise = tuple(level * x for x in ENCODER_NOISE)
                 sensors = Sensors(
-                    *noise,
+                    s_m=noise[0],
+                    s_dot_mps=noise[1],
+                    q_rad=noise[2],
+                    q_dot_radps=noise[3],
                     seed=SEED,
                     estimator=est,
                     disturbance_accel_mps2=d_s,
