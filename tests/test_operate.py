@@ -84,8 +84,9 @@ def test_the_compiled_motion_loop_runs_the_reference_run(net):
 
 def test_a_lone_vehicle_runs_its_planned_profile(net):
     """Unobstructed, a carrying vehicle's speed is the plan's where it is, its acceleration
-    and jerk keep the planner's limits (to the step's discretisation), and it arrives when
-    the plan does (the unobstructed time)."""
+    and jerk keep the limits (its acceleration ramps within each step, so its jerk is
+    exactly within the limit, the final stop at the berth too), and it arrives when the
+    plan does (the unobstructed time, within two steps)."""
     from atn_viz.network.plans import END_M, END_STEP_M, TABLE_DT_S
 
     def planned_speed(p, d):  # the plan's speed where it has run d (its own tables)
@@ -113,10 +114,13 @@ def test_a_lone_vehicle_runs_its_planned_profile(net):
     assert out["trips_completed"] == 1
     v, planned, a = np.array(seen).T
     assert len(v) > 100
-    assert np.max(np.abs(v - planned)) < 0.05
-    assert np.max(a) <= op.accel_mps2 * 1.05 and np.min(a) >= -op.decel_mps2 * 1.05
-    assert np.max(np.abs(np.diff(a))) / DT_S <= op.jerk_mps3 * 1.15
-    assert abs(log[0]["ride_s"] - log[0]["unobstructed_s"]) <= DT_S + 1e-9
+    # within 0.3 m/s: the plan's own jerk reaches 1.1x the limit over a step (the planner's
+    # grid), which the vehicle, held to the limit, follows a little late
+    assert np.max(np.abs(v - planned)) < 0.3
+    assert np.max(a) <= op.accel_mps2 + 1e-9 and np.min(a) >= -op.decel_mps2 - 1e-9
+    assert np.max(np.abs(np.diff(a))) / DT_S <= op.jerk_mps3 + 1e-9
+    assert log[0]["max_jerk_mps3"] <= op.jerk_mps3 + 1e-9
+    assert abs(log[0]["ride_s"] - log[0]["unobstructed_s"]) <= 2 * DT_S + 1e-9
 
 
 def test_without_plans_the_fleet_rides_the_envelopes_and_keeps_its_gaps(monkeypatch):
@@ -549,10 +553,11 @@ def test_dispatch_policies_are_chosen_by_name(net, capsys):
 
 def test_a_follower_answers_its_leader_braking_within_the_jerk_limit():
     """A vehicle following at line speed as close as the comfortable law lets it answers
-    its leader's jerk-limited service stop within the service rate and the jerk limit
-    until it is nearly at rest (the following gap is made good jerk-limited, not by a
-    jolt: before, 1.08 m/s³), and keeps the brick-wall gap. (Its last step into rest is
-    not held to the jerk limit: docs/network.md.)"""
+    its leader's jerk-limited service stop within the service rate and the jerk limit all
+    the way to rest (both ramp their accelerations within each step, atn_viz/network/
+    motion.py ``ramp``: before, 1.08 m/s³ on the way and the last step into rest a jolt),
+    stands smoothly (braking less than a tenth of a step's jerk when it stops) and keeps
+    the brick-wall gap."""
     from atn_viz.network import motion
 
     op = Operation()
@@ -563,54 +568,42 @@ def test_a_follower_answers_its_leader_braking_within_the_jerk_limit():
     for _ in range(40):
         mid = 0.5 * (lo + hi)
         ok = motion._keeps(
-            0.0,
-            v_line,
-            dt,
-            d,
-            j,
-            de,
-            m,
-            math.inf,
-            np.array([mid]),
-            np.array([v_line]),
-            np.array([0.0]),
-            True,
-        )
+            0.0, 0.0, v_line, dt, d, j, de, m, math.inf, np.array([mid, math.inf, math.inf]),
+            np.array([v_line, 0.0, 0.0]), np.zeros(3), True,
+        )  # fmt: skip
         lo, hi = (lo, mid) if ok else (mid, hi)
     gap = hi
     lv, la, fv, fa = v_line, 0.0, v_line, 0.0
-    jerks, ratios = [], []
+    jerks, ratios, standing = [], [], []
     for step in range(800):
-        if step >= 20:  # the leader: cruising 5 s, then a jerk-limited service stop
-            la = max(la - j * dt, -d) if lv > la * la / (2 * j) else min(la + j * dt, 0.0)
+        la1 = la  # the leader: cruising 5 s, then a jerk-limited service stop
+        if step >= 20:
+            la1 = max(la - j * dt, -d) if lv > la * la / (2 * j) else min(la + j * dt, 0.0)
         want = (v_line - fv) / dt
+        gaps = np.array([gap, math.inf, math.inf])
         a = motion.comfortable_accel(
-            want,
-            fa,
-            fv,
-            dt,
-            op.accel_mps2,
-            d,
-            j,
-            de,
-            m,
-            math.inf,
-            np.array([gap, math.inf]),
-            np.array([lv, 0.0]),
-            np.array([la, 0.0]),
-        )
-        a = max(min(a, motion.safe_accel(fv, gap, dt, de, m + de * dt * dt / 8)), -de)
-        lv1, fv1 = max(lv + la * dt, 0.0), max(fv + a * dt, 0.0)
-        gap += 0.5 * (lv + lv1) * dt - 0.5 * (fv + fv1) * dt
-        if fv1 > 0.5:
-            jerks.append((a - fa) / dt)
+            want, fa, fv, dt, op.accel_mps2, d, j, de, m, math.inf, gaps,
+            np.array([lv, 0.0, 0.0]), np.array([la, 0.0, 0.0]),
+        )  # fmt: skip
+        cap = motion.safe_ramp(fv, fa, gap, dt, de, m + de * dt * dt / 8)
+        assert cap >= a  # the brick-wall cap never has to brake for it
+        lv1, ldx, la1 = motion.ramp(lv, la, la1, dt)
+        fv1, fdx, a_stand = motion.ramp(fv, fa, a, dt)
+        if fv1 <= 0.0:
+            standing.append(a_stand)
+            a = 0.0
+        gap += ldx - fdx
+        jerks.append((a - fa) / dt)
         ratios.append(gap / (fv1**2 / (2 * de) + m))
-        lv, fv, fa = lv1, fv1, a
+        lv, la, fv, fa = lv1, (0.0 if lv1 <= 0.0 else la1), fv1, a
         if lv == 0.0 and fv == 0.0:
             break
     assert lv == 0.0 and fv == 0.0
     assert max(abs(x) for x in jerks) <= j + 1e-9
+    assert min(standing) >= -motion.STAND_JOLT * j * dt
     assert min(ratios) >= 1.0
+    print(f"max |jerk| {max(abs(x) for x in jerks):.4f} m/s³ (limit {j}), smallest gap ratio "
+          f"{min(ratios):.3f}")  # fmt: skip
 
 
 def test_a_working_vehicle_queues_on_the_siding_and_a_free_one_leaves_it_room(net):

@@ -174,6 +174,8 @@ class MergeControl:
                 if pos is None:
                     self._retry[i] = t + RETRY_S
             if pos is None:
+                if me.v <= 0.0:  # standing (at its berth): it waits there for its slot
+                    return "line", 0.0, -1, m
                 return "line", max(d - self.zone_m, 0.0), -1, m
             self._retry.pop(i, None)
             me.reserved[m] = pos
@@ -231,8 +233,9 @@ class MergeControl:
         mine_ahead = [k for k in range(len(order)) if side[k] == lk and dist[k] < d]
         if mine_ahead:
             pos = max(pos, mine_ahead[-1] + 1)
-        if any(side[k] == lk and dist[k] > d for k in range(pos)):
-            return None  # it would pass one of its own branch that is behind it
+        behind = [k for k in range(pos) if side[k] == lk and dist[k] > d]
+        if behind:  # one of its own branch behind it holds a slot (it got it while this one
+            pos = behind[0]  # was parked, or elsewhere): this one goes before it, as it must
         op = self.fleet.op
         L = op.vehicle_length_m
         headway = (
@@ -284,6 +287,7 @@ def keeps_headway(fleet: Fleet, me: Vehicle, leader: Vehicle, gap: float) -> boo
     gaps = np.array([gap])
     return motion._keeps(
         lo,
+        me.a,
         me.v,
         DT_S,
         op.decel_mps2,
