@@ -189,3 +189,19 @@ def test_validate_and_export_import_only_what_they_use(tmp_path):
         modules = _imported_by(*argv)
         heavy = sorted(m for m in modules if any(m == h or m.startswith(h + ".") for h in HEAVY))
         assert heavy == [], argv
+
+
+def test_simulate_loads_numba_without_scipy_linalg_and_records_from_a_second_process(tmp_path):
+    """``simulate --rrd --csv``: numba finds BLAS without ``scipy.linalg`` being imported
+    (atn_viz.jit), and the recording is written by a forked child (atn_viz.cli.background),
+    so the command's own process never imports rerun; both files are written."""
+    scenarios = Path(atn_viz.__file__).resolve().parent.parent / "scenarios"
+    rrd, csv = tmp_path / "run.rrd", tmp_path / "run.csv"
+    modules = _imported_by(
+        "simulate", str(scenarios / "demo_controlled.toml"), "--rrd", str(rrd), "--csv", str(csv)
+    )
+    assert "numba" in modules and "atn_viz.sim.compiled" in modules
+    assert "scipy.linalg" not in modules
+    assert not any(m == "rerun" or m.startswith("rerun.") for m in modules)
+    assert rrd.stat().st_size > 1_000_000 and csv.read_text().count("\n") == 8002
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv", "run.rrd"]

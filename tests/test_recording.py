@@ -276,3 +276,37 @@ def test_a_suspended_run_beside_a_rigid_one(tmp_path):
     names = data["/runs/demo_suspended/plots/cabin/pitch"]["SeriesLines:names"]
     assert ["pitch θ [deg] · demo_suspended"] in names
     assert "pitch θ [deg]" in _blueprint_names(out)
+
+
+@pytest.mark.parametrize("scenario", ["demo_controlled.toml", "diverge.toml"])
+def test_the_command_records_from_a_second_process_as_it_would_itself(tmp_path, scenario):
+    """``atn-viz simulate --rrd`` in a fresh process writes the recording from a forked
+    child (atn_viz.cli.background); read back, it holds what the command's own process
+    writes (rerun already imported: no fork), but for the wall time in the metrics text and
+    the recording's start time. A failed run (exit 3) is recorded the same way."""
+    path = (SCENARIOS if scenario.startswith("demo") else DATA) / scenario
+    code = 3 if scenario == "diverge.toml" else 0
+    forked, own = tmp_path / "forked.rrd", tmp_path / "own.rrd"
+    cli = [sys.executable, "-m", "atn_viz.cli", "simulate", str(path), "--rrd"]
+    assert subprocess.run([*cli, str(forked)], capture_output=True).returncode == code
+    here = (
+        "import sys, rerun; from atn_viz.cli import main; "
+        f"sys.exit(main(['simulate', {str(path)!r}, '--rrd', {str(own)!r}]))"
+    )
+    assert subprocess.run([sys.executable, "-c", here], capture_output=True).returncode == code
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["forked.rrd", "own.rrd"]
+    a, b = _read(forked), _read(own)
+    assert sorted(a) == sorted(b)
+    differ = {
+        (entity, column)
+        for entity in a
+        for column in a[entity]
+        if "RowId" not in column and a[entity][column] != b[entity].get(column)
+    }
+    assert differ <= {
+        ("/__properties", "RecordingInfo:start_time"),
+        ("/run/metrics", "TextDocument:text"),
+    }
+    lines_a, lines_b = (x["/run/metrics"]["TextDocument:text"][0][0].split("\n") for x in (a, b))
+    assert len(lines_a) == len(lines_b) > 20
+    assert [x for x in lines_a if "wall_s" not in x] == [x for x in lines_b if "wall_s" not in x]

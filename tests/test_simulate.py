@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from atn_viz.cli import main
+from atn_viz.errors import InputError
 from atn_viz.io.scenario_file import load_scenario
 from atn_viz.sim.result import CSV_COLUMNS, METRIC_KEYS
 from atn_viz.sim.runner import Simulation, simulate
@@ -152,3 +153,40 @@ def test_bad_scenario_gives_one_clear_line(path, capsys, tmp_path):
 
 def test_there_are_many_bad_scenarios():
     assert len(BAD_CASES) >= 20
+
+
+def test_a_background_writer_writes_reports_bad_output_and_gives_way(tmp_path):
+    """The forked writer of ``simulate --rrd`` (atn_viz.cli.background): it writes what it
+    is sent; bad output comes back as the same one-line error; any other failure, or a
+    command stopped before sending, leaves the writing to the command itself."""
+    from atn_viz.cli.background import Background
+
+    target = tmp_path / "out.txt"
+
+    def write(text):
+        target.write_text(text)
+
+    job = Background(lambda: None, write)
+    job.send("x" * 1_000_000)  # more than a pipe holds while the child prepares
+    assert job.wait() is True and target.read_text() == "x" * 1_000_000
+
+    def refuse(_):
+        raise InputError("cannot write: disk full", str(target), "--rrd")
+
+    job = Background(lambda: None, refuse)
+    job.send(1)
+    with pytest.raises(InputError) as exc:
+        job.wait()
+    assert exc.value.one_line() == f"{target}: --rrd: cannot write: disk full"
+
+    def crash(_):
+        raise RuntimeError("a bug")
+
+    job = Background(lambda: None, crash)
+    job.send(1)
+    assert job.wait() is False
+
+    target.unlink()
+    job = Background(lambda: None, write)
+    job.cancel()  # nothing sent: the child goes without writing
+    assert not target.exists()

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from atn_viz.cli import background
 from atn_viz.cli.common import (
     EXIT_OK,
     EXIT_RUN_FAILED,
@@ -54,13 +55,30 @@ def run(args: argparse.Namespace) -> int:
         return _simulate_several(args, loaded, where)
     scenario, controller_guideway = loaded[0]
     live = live_viewers(where, scenario.name)
-    result = run_streamed(scenario, controller_guideway, args.engine, live)
-    if args.csv is not None:
-        write(args.csv, lambda p: result.to_csv(p), inputs, "--csv")
-        print(f"wrote {args.csv} ({len(result.t_s)} samples)", file=sys.stderr)
-    if where.file is not None:
-        write_run_recording(where.file, result, scenario, inputs, "--rrd")
-        print(f"wrote {where.file}", file=sys.stderr)
+    record = where.file
+    # the recording written beside the run by a second process (atn_viz.cli.background)
+    writer = (
+        background.start(
+            _load_rerun, lambda r: write_run_recording(record, r, scenario, inputs, "--rrd")
+        )
+        if record is not None and live is None and (not record.exists() or record.is_file())
+        else None
+    )
+    try:
+        result = run_streamed(scenario, controller_guideway, args.engine, live)
+        if writer is not None:
+            writer.send(result)
+        if args.csv is not None:
+            write(args.csv, lambda p: result.to_csv(p), inputs, "--csv")
+            print(f"wrote {args.csv} ({len(result.t_s)} samples)", file=sys.stderr)
+        if record is not None:
+            done, writer = writer is not None and writer.wait(), None
+            if not done:
+                write_run_recording(record, result, scenario, inputs, "--rrd")
+            print(f"wrote {record}", file=sys.stderr)
+    finally:
+        if writer is not None:
+            writer.cancel()
     if args.json:
         print(to_json({"scenario": scenario.name, **result.metrics}))
     else:
@@ -77,6 +95,13 @@ def run(args: argparse.Namespace) -> int:
         print(f"atn-viz: run failed: {printable(result.end_reason)}", file=sys.stderr)
         return EXIT_RUN_FAILED
     return EXIT_OK
+
+
+def _load_rerun() -> None:
+    """What the recording's writer imports while the run is computed."""
+    import rerun  # noqa: F401
+
+    import atn_viz.viz.recording  # noqa: F401
 
 
 def _simulate_several(args: argparse.Namespace, loaded: list[Any], where: Any) -> int:
