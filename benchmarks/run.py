@@ -166,11 +166,19 @@ def simulate_demo_cli(repeats: int) -> Result:
 
     scenario = str(ROOT / "scenarios" / "demo_controlled.toml")
     with tempfile.TemporaryDirectory() as tmp:
-        run = _cli("simulate", scenario, "--csv", f"{tmp}/run.csv", "--rrd", f"{tmp}/run.rrd")
-        run()  # the compiled engine in the disk cache
-        value = median_time(run, repeats)
-        base = median_time(_cli("simulate", scenario), repeats)
-    return result(value, "s", base, "baseline: the same run without CSV and recording")
+        out = ("--csv", f"{tmp}/run.csv", "--rrd", f"{tmp}/run.rrd")
+        run = _cli("simulate", scenario, *out, pycache=f"{tmp}/pycache")
+        run()  # the compiled engine in the disk cache, the bytecode in its own
+        value, cpu = _cpu_per_run(run, repeats)
+        base = median_time(_cli("simulate", scenario, pycache=f"{tmp}/pycache"), repeats)
+    return result(
+        value,
+        "s",
+        base,
+        f"CPU {cpu:.2f} s a run, both processes (the recording is written by a second one "
+        "beside the run); "
+        "baseline: the same run without CSV and recording",
+    )
 
 
 def _scenario(name: str) -> Any:
@@ -462,14 +470,41 @@ def _long_files(tmp: Path) -> tuple[Path, Path]:
     return toml, xml
 
 
-def _cli(*args: str, check: bool = True) -> Callable[[], None]:
-    """A run of ``atn-viz ARGS`` in a fresh interpreter (``check``: exit 0 expected)."""
+def _cli(*args: str, check: bool = True, pycache: str | None = None) -> Callable[[], None]:
+    """A run of ``atn-viz ARGS`` in a fresh interpreter (``check``: exit 0 expected).
+
+    ``pycache``: the interpreter keeps its bytecode in that folder (written on the first
+    run, read after), as an installed package has it, whatever ``PYTHONDONTWRITEBYTECODE``
+    says here (where it is set, every module of atn_viz is compiled from source at each
+    start: 0.15-0.2 s of ``simulate``)."""
+    import os
+
     cmd = [sys.executable, "-m", "atn_viz.cli", *args]
+    env = None
+    if pycache is not None:
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        env["PYTHONPYCACHEPREFIX"] = pycache
 
     def run() -> None:
-        subprocess.run(cmd, check=check, capture_output=True)
+        subprocess.run(cmd, check=check, capture_output=True, env=env)
 
     return run
+
+
+def _children_cpu_s() -> float:
+    """CPU time of the finished child processes so far (user + system), s."""
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _cpu_per_run(run: Callable[[], None], repeats: int) -> tuple[float, float]:
+    """Median wall time of ``run`` and its mean CPU time a run (the process and the
+    children it waited for): on a loaded machine the CPU time says more than the wall."""
+    cpu0 = _children_cpu_s()
+    value = median_time(run, repeats)
+    return value, (_children_cpu_s() - cpu0) / repeats
 
 
 @benchmark("convert_landxml_25km")
@@ -571,10 +606,12 @@ def plan_25km_cli(repeats: int) -> Result:
     with tempfile.TemporaryDirectory() as tmp:
         toml = Path(tmp) / "long_line.toml"
         toml.write_text(long_alignment_toml())
-        run = _cli("plan", str(toml))
+        run = _cli("plan", str(toml), pycache=f"{tmp}/pycache")
         run()
-        value = median_time(run, repeats)
-    return result(value, "s", None, "from rest to rest over the whole line, 1 m grid")
+        value, cpu = _cpu_per_run(run, repeats)
+    return result(
+        value, "s", None, f"CPU {cpu:.2f} s a run; from rest to rest over the whole line, 1 m grid"
+    )
 
 
 @benchmark("operate_40")
