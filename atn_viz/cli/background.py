@@ -2,8 +2,8 @@
 is written by a forked child that imports rerun (~0.5 s) on the other core while this
 process loads the compiled engine and runs, then writes the file from the run it is sent.
 
-Only where that is safe: ``os.fork`` exists, neither rerun nor numba is loaded yet (their
-threads and locks would not survive a fork), and no live viewer is asked for. Anywhere else
+Only where that is safe: on Linux, neither rerun nor numba loaded yet (their threads and
+locks would not survive a fork), and no live viewer asked for. Anywhere else
 (and if the child fails for any reason but bad output) the output is written here, as before.
 """
 
@@ -19,8 +19,14 @@ from atn_viz.errors import InputError
 
 
 def can_fork() -> bool:
-    """Whether a child may be forked now (nothing loaded that a fork would break)."""
-    return hasattr(os, "fork") and not any(m in sys.modules for m in ("rerun", "numba"))
+    """Whether a child may be forked now: on Linux (elsewhere numpy's BLAS, Accelerate on
+    macOS, is not safe to use on both sides of a fork), with nothing loaded that a fork
+    would break."""
+    return (
+        sys.platform.startswith("linux")
+        and hasattr(os, "fork")
+        and not any(m in sys.modules for m in ("rerun", "numba"))
+    )
 
 
 class Background:
