@@ -91,3 +91,27 @@ def test_a_proactive_policy_beats_nearest_where_requests_come_from_one_station(n
         waits[p] = out["wait_time_mean_s"]
     print(f"mean wait: nearest {waits['nearest']:.1f} s, {name} {waits[name]:.1f} s")
     assert waits[name] < waits["nearest"]
+
+
+def test_a_vehicle_sent_to_a_siding_gives_up_its_place_at_the_merge_past_it(net):
+    """Before the demo's diverge d1 (loop_6 into loop_1 or siding_1; both meet again at m1),
+    a vehicle on its way through m1 by loop_1 holds a place in m1's order. Sent to North
+    Gate (on siding_1, before m1) it no longer passes m1 and gives the place up (it kept it
+    while its route touched one of m1's branches, and the vehicle behind it in the order
+    was handed a gap below the brick-wall gap: ratio 0.56 on the 20-station network); sent
+    to Library, further on by loop_1 through m1, it keeps it."""
+    from atn_viz.network.fleet import Fleet, Vehicle
+    from atn_viz.network.stations import send
+
+    fleet = Fleet(net, Operation.of(net, 1, 60.0))
+    ix = fleet.index
+    m1 = next(m for m, node in fleet.merges.items() if node.name == "m1")
+    for station, keeps in (("North Gate", False), ("Library", True)):
+        me = Vehicle([ix["loop_6"], ix["loop_1"], ix["loop_2"]], 1.0, index=0)
+        me.reserved = {m1: 0}
+        send(fleet, me, station)
+        assert me.route[:2] == [
+            ix["loop_6"],
+            ix["siding_1" if station == "North Gate" else "loop_1"],
+        ]
+        assert (m1 in me.reserved) is keeps

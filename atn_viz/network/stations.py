@@ -4,6 +4,7 @@ wave-off only when nothing else can make it)."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 from atn_viz.network.fleet import Fleet, Trip, Vehicle, distance_to
@@ -29,6 +30,7 @@ def send(fleet: Fleet, me: Vehicle, st: str) -> None:
     station = fleet.stations[st]
     link = fleet.index[station.link]
     at_berth = in_platform(fleet, me) and me.station != st
+    old_route = list(me.route)
     keep = me.route[: committed_links(fleet, me)]
     if keep[-1] == link and (len(keep) > 1 or fleet.can_stop(me, station.position_m)):
         me.route = keep
@@ -42,7 +44,7 @@ def send(fleet: Fleet, me: Vehicle, st: str) -> None:
     me.target = (link, station.position_m)
     me.to_go_m = distance_to(me, fleet, *me.target)
     me.station = st
-    give_up_slots(fleet, me)
+    give_up_slots(fleet, me, old_route)
 
 
 def committed_links(fleet: Fleet, me: Vehicle) -> int:
@@ -59,13 +61,28 @@ def committed_links(fleet: Fleet, me: Vehicle) -> int:
     return k
 
 
-def give_up_slots(fleet: Fleet, me: Vehicle) -> None:
+def give_up_slots(fleet: Fleet, me: Vehicle, old_route: list[int] | None = None) -> None:
     """After a change of route: the merge slots no longer on the vehicle's way go (the
-    merge control reads ``reserved``; :mod:`atn_viz.network.merges` drops them)."""
+    merge control reads ``reserved``; :mod:`atn_viz.network.merges` drops them). A slot
+    stays only where the new route passes through the merge by the branch the old one
+    did (before, one kept while its route touched a branch: a vehicle sent to a station on
+    the siding before a merge kept its place there in the main line's order, and the one
+    behind it in the order was handed a gap that fell below the brick-wall gap at once)."""
     for m in list(me.reserved):
-        ins = {fleet.index[n] for n in fleet.merges[m].ins}
-        if not ins & set(me.route):
+        through = _through(fleet, m, me.route)
+        if through is None or (old_route is not None and through != _through(fleet, m, old_route)):
             del me.reserved[m]
+
+
+def _through(fleet: Fleet, m: int, route: list[int]) -> int | None:
+    """The in-link by which ``route`` passes through merge ``m`` (``None``: it does not)."""
+    node = fleet.merges[m]
+    ins = {fleet.index[n] for n in node.ins}
+    outs = {fleet.index[n] for n in node.outs}
+    for a, b in itertools.pairwise(route):
+        if a in ins and b in outs:
+            return a
+    return None
 
 
 def in_platform(fleet: Fleet, me: Vehicle) -> bool:
@@ -271,9 +288,10 @@ def wave_off(fleet: Fleet, me: Vehicle) -> None:
     if other is None or committed_links(fleet, me) > 1:
         me.committed = siding  # too late to take the other branch
         return
+    old_route = list(me.route)
     me.route = [me.route[0], *fleet.route(other, siding)]
     me.route_rev += 1
     me.plan = None
     assert me.target is not None
     me.to_go_m = distance_to(me, fleet, *me.target)
-    give_up_slots(fleet, me)
+    give_up_slots(fleet, me, old_route)
