@@ -270,9 +270,37 @@ def scenario_documents(draw: st.DrawFn) -> dict[str, Any]:
                     "feedforward": value(st.booleans()),
                     "tilt_preview_s": number(0, 1),
                     "guideway": _guideway_path(),
+                    "rate_hz": number(10, 200),
+                    "delay_s": number(0, 0.02),
                 }
             )
         )
+        if draw(st.booleans()):
+            doc["sensors"] = draw(
+                table(
+                    {
+                        "s_m": number(0, 0.01),
+                        "s_dot_mps": number(0, 0.05),
+                        "q_rad": number(0, 0.005),
+                        "q_dot_radps": number(0, 0.05),
+                        "seed": value(st.integers(0, 10)),
+                        "estimator": value(st.sampled_from(["none", "kalman"])),
+                        "disturbance_accel_mps2": number(0.01, 1),
+                        "disturbance_tilt_accel_radps2": number(0.1, 10),
+                    }
+                )
+            )
+        if draw(st.booleans()):
+            doc["actuators"] = draw(
+                table(
+                    {
+                        "max_propulsion_N": number(100, 5000),
+                        "max_tilt_torque_Nm": number(10, 500),
+                        "max_propulsion_rate_Nps": number(1e3, 1e5),
+                        "max_tilt_torque_rate_Nmps": number(1e2, 1e4),
+                    }
+                )
+            )
         doc["profile"] = draw(
             table(
                 {
