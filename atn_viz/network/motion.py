@@ -454,6 +454,9 @@ def _brick_wall_ahead(
     faster than the leader and not speeding up (at most :data:`LOOK_STEPS`): the cap below
     the law then never has to brake for it."""
     al = min(al, 0.0)
+    top = v + max(a, 0.0) * LOOK_STEPS * dt  # (no faster than this within the look)
+    if gap - top * LOOK_STEPS * dt >= top * top / (2 * de) + margin + de * dt * dt / 8:
+        return True  # far enough behind whatever the leader does
     for _ in range(LOOK_STEPS):
         if a <= 0.0 and v <= vl:
             return True
