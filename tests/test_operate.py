@@ -724,3 +724,25 @@ def test_a_vehicle_waiting_at_a_merge_goes_before_the_main_line_once_it_has_wait
     assert mc._may_reserve(vs, 0, m, siding, d_me) is None
     mc.requests[m][0] = (100.0 - STARVED_S, None, 0.0, d_me, siding)
     assert mc._may_reserve(vs, 0, m, siding, d_me) == 0
+
+
+def test_every_trip_rides_within_the_jerk_and_service_limits(net):
+    """Each trip's worst change of acceleration (``max_jerk_mps3``, from leaving its origin's
+    berth to standing at its destination's, the final stop and the departure included) and
+    hardest braking keep the comfort limits on the demo at 70 % of its bound (20 minutes of
+    40 vehicles at 422 trips an hour): the ramped steps, the law's look ahead and smooth
+    standing (before, 87 % of trips came to rest still braking, 2.07 m/s³ the median)."""
+    from atn_viz.network.demand import random_trips
+
+    op = Operation.of(net, 40, 1200.0)
+    log: list[dict] = []
+    out = operate(net, op, random_trips(net, 422.0, 1200.0, 3), trip_log=log)
+    done = [r for r in log if r["dropoff_s"] is not None]
+    assert len(done) > 80
+    jerk = max(r["max_jerk_mps3"] for r in done)
+    decel = max(r["max_decel_mps2"] for r in done)
+    print(f"{len(done)} trips: worst jerk {jerk:.6f} m/s³ (limit {op.jerk_mps3}), worst "
+          f"braking {decel:.6f} m/s² (limit {op.decel_mps2})")  # fmt: skip
+    assert jerk <= op.jerk_mps3 + 1e-6
+    assert decel <= op.decel_mps2 + 1e-9
+    assert out["emergency_brakings"] == 0 and out["min_gap_ratio"] >= 1.0

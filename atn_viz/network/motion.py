@@ -449,11 +449,12 @@ def _brick_wall_ahead(
     margin: float,
 ) -> bool:
     """Whether a vehicle at speed ``v`` and acceleration ``a``, ``gap`` behind a leader at
-    ``vl`` (speeding up at no more than ``al``), keeps the brick-wall gap at every step to
-    come while it brakes as hard as the jerk and service limits allow, until it is no
+    ``vl`` (which may brake at the service rate from now on: ``al`` is not counted), keeps
+    the brick-wall gap at every step to come while it brakes as hard as the jerk and service
+    limits allow, until it is no
     faster than the leader and not speeding up (at most :data:`LOOK_STEPS`): the cap below
     the law then never has to brake for it."""
-    al = min(al, 0.0)
+    al = -decel  # it may brake at the service rate from now on (as the law's stops have it)
     top = v + max(a, 0.0) * LOOK_STEPS * dt  # (no faster than this within the look)
     if gap - top * LOOK_STEPS * dt >= top * top / (2 * de) + margin + de * dt * dt / 8:
         return True  # far enough behind whatever the leader does
