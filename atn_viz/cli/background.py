@@ -77,7 +77,8 @@ class Background:
         if self._sender is not None:
             self._sender.join()
         try:
-            status = pickle.loads(data) if data else ("failed",)
+            # (an anonymous pipe from this process's own fork: nothing else can write to it)
+            status = pickle.loads(data) if data else ("failed",)  # nosec B301
         except Exception:  # a torn message: write it here
             status = ("failed",)
         if status[0] == "input":
@@ -116,7 +117,8 @@ def _child(
         with os.fdopen(inbox, "rb") as pipe:
             data = pipe.read()
         if data:  # nothing sent: the command stopped first
-            write(pickle.loads(data))
+            # (the parent's own anonymous pipe: nothing else can write to it)
+            write(pickle.loads(data))  # nosec B301
             status = ("ok",)
         else:
             status = ("cancelled",)
