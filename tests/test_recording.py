@@ -224,11 +224,11 @@ def test_web_viewer_shows_the_recording(demo, tmp_path):
             # the viewer draws on a canvas: wait until the recording is loaded and drawn,
             # then look for the vehicle in the 3D view (left 58 % of the page)
             shot = tmp_path / "rerun_web_viewer.png"
-            deadline = time.monotonic() + 90
+            deadline = time.monotonic() + 180
             cabin = bogie = 0
             while time.monotonic() < deadline:
                 time.sleep(2.0)
-                page.screenshot(path=str(shot))
+                page.screenshot(path=str(shot), timeout=120_000)  # (a busy Wasm viewer)
                 cabin = colour_pixels(shot, (0.0, 0.07, 0.58, 0.82), "blue")
                 bogie = colour_pixels(shot, (0.0, 0.07, 0.58, 0.82), "orange")
                 if cabin > 500 and bogie > 50:

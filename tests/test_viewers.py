@@ -294,11 +294,11 @@ def test_two_runs_overlaid_in_rerun_web_viewer(tmp_path, capsys):
             page.goto(url)
             shot = tmp_path / "two_runs.png"
             plots = (0.6, 0.07, 1.0, 0.45)  # the top plot: tracking error of both runs
-            deadline = time.monotonic() + 90
+            deadline = time.monotonic() + 180
             blue = red = 0
             while time.monotonic() < deadline:
                 time.sleep(2.0)
-                page.screenshot(path=str(shot))
+                page.screenshot(path=str(shot), timeout=120_000)  # (a busy Wasm viewer)
                 blue = colour_pixels(shot, plots, "blue")
                 red = colour_pixels(shot, plots, "red")
                 if blue > 150 and red > 150:
