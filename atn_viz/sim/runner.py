@@ -360,6 +360,20 @@ class Simulation:
         result.metrics["wall_s"] = time.perf_counter() - wall0
         return result
 
+    def _fall_back(self, exc: Exception) -> None:
+        """After the compiled engine raised ``exc``: re-raise it unless the engine was chosen
+        automatically and numba failed, else warn and run the reference path from now on."""
+        from numba.core.errors import NumbaError
+
+        if not (self._auto and isinstance(exc, NumbaError)):
+            raise exc
+        warnings.warn(
+            f"the compiled engine failed ({type(exc).__name__}); running the reference Python path",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+        self.engine = "reference"
+
     def _compiled_leg(
         self, t: float, T: float, y: Array, stretch: int | None, offset: float, lo: float, hi: float
     ) -> _Leg:
@@ -404,17 +418,7 @@ class Simulation:
             try:
                 return self._compiled_leg(t, T, y, stretch, offset, lo, hi)
             except Exception as exc:
-                from numba.core.errors import NumbaError
-
-                if not (self._auto and isinstance(exc, NumbaError)):
-                    raise
-                warnings.warn(
-                    f"the compiled engine failed ({type(exc).__name__}); "
-                    "running the reference Python path",
-                    RuntimeWarning,
-                    stacklevel=2,
-                )
-                self.engine = "reference"
+                self._fall_back(exc)
         events: list[Callable[[float, Array], float]] = [_diverged]
         if stretch is not None:
             events += [_crossing(hi, +1), _crossing(lo, -1)]
@@ -448,17 +452,7 @@ class Simulation:
             try:
                 return self._compiled_sampled_leg(t, T, y, stretch, offset, lo, hi)
             except Exception as exc:
-                from numba.core.errors import NumbaError
-
-                if not (self._auto and isinstance(exc, NumbaError)):
-                    raise
-                warnings.warn(
-                    f"the compiled engine failed ({type(exc).__name__}); "
-                    "running the reference Python path",
-                    RuntimeWarning,
-                    stacklevel=2,
-                )
-                self.engine = "reference"
+                self._fall_back(exc)
         S, B, x = sp.S, sp.B, sp.x
         pieces: list[tuple[float, float, Any]] = []
         while True:

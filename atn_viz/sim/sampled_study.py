@@ -18,7 +18,7 @@ import numpy as np
 from atn_viz.control.settings import Sensors
 from atn_viz.io.scenario_file import load_scenario
 from atn_viz.resources import scenarios_dir
-from atn_viz.sim.result import SimulationResult
+from atn_viz.sim.result import METRIC_KEYS, SimulationResult
 from atn_viz.sim.runner import Simulation
 
 #: Table 16's runs swept: the thesis's middle and fastest bogie poles (the fastest asks most
@@ -28,23 +28,9 @@ BASES = ("controlled_planar_4.toml", "controlled_planar_12.toml")
 #: fraction worse than the continuous run's (issue 24: "within 10 %")
 HOLDS = 0.10
 #: what a run is judged by: Table 16's rows, the tilt error and the comfort indices
-JUDGED = (
-    "max_bogie_accel_mps2",
-    "max_bogie_jerk_mps3",
-    "max_tilt_accel_mps2",
-    "max_tilt_jerk_mps3",
-    "max_bogie_power_kW",
-    "max_tilt_power_kW",
-    "max_tracking_error_m",
-    "max_horizontal_reaction_mps2",
-    "max_vertical_reaction_mps2",
-    "max_lateral_mps2",
-    "max_vertical_mps2",
-    "max_tilt_error_rad",
-    "n_mv",
-    "awd_y_mps2",
-    "awk_z_mps2",
-)
+#: (the metrics of ``simulate --json`` that are maxima: Table 16's rows, :data:`METRIC_KEYS`)
+TABLE_16 = tuple(k for k in METRIC_KEYS if k.startswith("max_"))
+JUDGED = (*TABLE_16, "max_tilt_error_rad", "n_mv", "awd_y_mps2", "awk_z_mps2")
 #: the swept controller rates (Hz), with exact sensors and no delay
 RATES_HZ = (10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0)
 #: the noise sweep's rate (Hz) and its levels, multiples of :data:`ENCODER_NOISE`
@@ -74,7 +60,7 @@ def disturbance_levels(scn: Any) -> tuple[float, float]:
 def _judged(r: SimulationResult) -> dict[str, Any]:
     comfort = r.metrics.get("comfort") or {}
     iso, en = comfort.get("iso2631") or {}, comfort.get("en12299") or {}
-    row: dict[str, Any] = {k: float(r.metrics[k]) for k in JUDGED[:11]}
+    row: dict[str, Any] = {k: float(r.metrics[k]) for k in TABLE_16}
     row.update(
         {
             "end_reason": r.end_reason,
