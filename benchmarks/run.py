@@ -124,18 +124,8 @@ def frames_1e6(repeats: int) -> Result:
 @benchmark("validate_demo_cli")
 def validate_demo_cli(repeats: int) -> Result:
     """``atn-viz validate`` on the demo loop, wall time including interpreter start-up."""
-    cmd = [sys.executable, "-m", "atn_viz.cli", "validate", str(GUIDEWAYS / "demo_loop.toml")]
-
-    def run() -> None:
-        subprocess.run(cmd, check=True, capture_output=True)
-
-    value = median_time(run, repeats)
-    base = median_time(
-        lambda: subprocess.run(
-            [sys.executable, "-c", "import numpy, scipy"], check=True, capture_output=True
-        ),
-        repeats,
-    )
+    value = median_time(_cli("validate", str(GUIDEWAYS / "demo_loop.toml")), repeats)
+    base = median_time(_process([sys.executable, "-c", "import numpy, scipy"]), repeats)
     return result(
         value,
         "s",
@@ -167,10 +157,10 @@ def simulate_demo_cli(repeats: int) -> Result:
     scenario = str(ROOT / "scenarios" / "demo_controlled.toml")
     with tempfile.TemporaryDirectory() as tmp:
         out = ("--csv", f"{tmp}/run.csv", "--rrd", f"{tmp}/run.rrd")
-        run = _cli("simulate", scenario, *out, pycache=f"{tmp}/pycache")
+        run = _cli("simulate", scenario, *out)
         run()  # the compiled engine in the disk cache, the bytecode in its own
         value, cpu = _cpu_per_run(run, repeats)
-        base = median_time(_cli("simulate", scenario, pycache=f"{tmp}/pycache"), repeats)
+        base = median_time(_cli("simulate", scenario), repeats)
     return result(
         value,
         "s",
@@ -376,7 +366,6 @@ def sampled_demo_80s(repeats: int) -> Result:
 @benchmark("compiled_start")
 def compiled_start(repeats: int) -> Result:
     """The compiled engine's start-up in a fresh process: with the disk cache, and cold."""
-    import os
     import tempfile
 
     code = (
@@ -385,7 +374,7 @@ def compiled_start(repeats: int) -> Result:
     )
 
     def start(cache: str) -> float:
-        env = {**os.environ, "ATN_VIZ_CACHE_DIR": cache}
+        env = _child_env(ATN_VIZ_CACHE_DIR=cache)
         out = subprocess.run(
             [sys.executable, "-c", code], check=True, capture_output=True, text=True, env=env
         )
@@ -462,28 +451,39 @@ def _long_files(tmp: Path) -> tuple[Path, Path]:
     """The long line as TOML and as LandXML (written by ``atn-viz convert``)."""
     toml, xml = tmp / "long_line.toml", tmp / "long_line.xml"
     toml.write_text(long_alignment_toml())
-    subprocess.run(
-        [sys.executable, "-m", "atn_viz.cli", "convert", str(toml), str(xml)],
-        check=True,
-        capture_output=True,
-    )
+    _cli("convert", str(toml), str(xml))()
     return toml, xml
 
 
-def _cli(*args: str, check: bool = True, pycache: str | None = None) -> Callable[[], None]:
-    """A run of ``atn-viz ARGS`` in a fresh interpreter (``check``: exit 0 expected).
+_PYCACHE: list[str] = []
 
-    ``pycache``: the interpreter keeps its bytecode in that folder (written on the first
-    run, read after), as an installed package has it, whatever ``PYTHONDONTWRITEBYTECODE``
-    says here (where it is set, every module of atn_viz is compiled from source at each
-    start: 0.15-0.2 s of ``simulate``)."""
+
+def _child_env(**extra: str) -> dict[str, str]:
+    """The environment of a whole-process benchmark's interpreter: it keeps its bytecode in
+    one folder for the whole run (written on the first start, read after), as an installed
+    package has it, whatever ``PYTHONDONTWRITEBYTECODE`` says here (where it is set, every
+    module of atn_viz is compiled from source at each start: 0.15-0.2 s of ``validate``)."""
+    import atexit
     import os
+    import shutil
+    import tempfile
 
-    cmd = [sys.executable, "-m", "atn_viz.cli", *args]
-    env = None
-    if pycache is not None:
-        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-        env["PYTHONPYCACHEPREFIX"] = pycache
+    if not _PYCACHE:
+        _PYCACHE.append(tempfile.mkdtemp(prefix="atn-viz-bench-pycache-"))
+        atexit.register(shutil.rmtree, _PYCACHE[0], True)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["PYTHONPYCACHEPREFIX"] = _PYCACHE[0]
+    return {**env, **extra}
+
+
+def _cli(*args: str, check: bool = True) -> Callable[[], None]:
+    """A run of ``atn-viz ARGS`` in a fresh interpreter (``check``: exit 0 expected)."""
+    return _process([sys.executable, "-m", "atn_viz.cli", *args], check)
+
+
+def _process(cmd: list[str], check: bool = True) -> Callable[[], None]:
+    """A run of ``cmd`` (a Python interpreter) in :func:`_child_env`."""
+    env = _child_env()
 
     def run() -> None:
         subprocess.run(cmd, check=check, capture_output=True, env=env)
@@ -523,8 +523,9 @@ def convert_landxml_25km(repeats: int) -> Result:
             "ifc._represent = lambda f, a, _: al.create_representation(f, a); "
             "from atn_viz.cli import main; sys.exit(main(sys.argv[1:]))"
         )
-        cmd = [sys.executable, "-c", code, "convert", str(xml), out]
-        base = median_time(lambda: subprocess.run(cmd, check=True, capture_output=True), repeats)
+        base = median_time(
+            _process([sys.executable, "-c", code, "convert", str(xml), out]), repeats
+        )
     return result(
         value,
         "s",
@@ -606,7 +607,7 @@ def plan_25km_cli(repeats: int) -> Result:
     with tempfile.TemporaryDirectory() as tmp:
         toml = Path(tmp) / "long_line.toml"
         toml.write_text(long_alignment_toml())
-        run = _cli("plan", str(toml), pycache=f"{tmp}/pycache")
+        run = _cli("plan", str(toml))
         run()
         value, cpu = _cpu_per_run(run, repeats)
     return result(
