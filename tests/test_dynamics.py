@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from dynamics_support import frame_rows, random_inputs
 
 from atn_viz.dynamics.derivation import sympy_accelerations
 from atn_viz.dynamics.forces import WindGust, arm_friction_torque, davis_resistance
@@ -16,34 +17,8 @@ from atn_viz.dynamics.planar import Circle, planar_mass_forcing
 AGREEMENT = 1e-12
 
 
-def _random_inputs(rng, n):
-    return dict(
-        s_dot=rng.uniform(-60, 60, n),
-        q=rng.uniform(-1.4, 1.4, n),
-        q_dot=rng.uniform(-5, 5, n),
-        m_B=rng.uniform(300, 3000, n),
-        m_C=rng.uniform(50, 800, n),
-        l_c=rng.uniform(0.3, 2.5, n),
-        g=rng.uniform(9.7, 9.9, n),
-        F_P=rng.uniform(-3000, 3000, n),
-        T_A=rng.uniform(-2000, 2000, n),
-        F_R=rng.uniform(-500, 500, n),
-        T_arm=rng.uniform(-300, 300, n),
-        wind=rng.uniform(-800, 800, (3, n)),
-    )
-
-
-def _rows(fr):
-    R = fr.R
-    return (
-        [[R[:, i, j] for j in range(3)] for i in range(3)],
-        [fr.k_1pm[:, i] for i in range(3)],
-        [fr.dk_ds_1pm2[:, i] for i in range(3)],
-    )
-
-
 def _general(fr, p):
-    rows, k, dk = _rows(fr)
+    rows, k, dk = frame_rows(fr)
     mf = general_mass_forcing(
         rows,
         k,
@@ -96,7 +71,7 @@ def test_planar_general_sympy_agree_on_the_circle(guideway):
     n = 3000
     s = rng.uniform(0, g.length_m, n)
     fr = g.evaluate(s)
-    p = _random_inputs(rng, n)
+    p = random_inputs(rng, n)
     (sdd_g, qdd_g), mf = _general(fr, p)
     circle = Circle.of(g)
     mp = planar_mass_forcing(
@@ -131,7 +106,7 @@ def test_general_and_sympy_agree_on_3d_guideways(guideway, name):
     n = 1200
     fr = g.evaluate(rng.uniform(0, g.length_m, n))
     assert np.abs(fr.k_1pm[:, 0]).max() > 0  # twist present where it should be tested
-    p = _random_inputs(rng, n)
+    p = random_inputs(rng, n)
     (sdd_g, qdd_g), mf = _general(fr, p)
     sc1, sc2 = _scale(mf, p)
     for i in range(n):
@@ -144,7 +119,7 @@ def test_mass_matrix_coupling_is_the_twist(guideway):
     """M12 = m_C l_c² k_x: zero on the circle, non-zero where the frame twists."""
     g = guideway("banked_hills")
     fr = g.evaluate(np.linspace(0, g.length_m, 500))
-    rows, k, dk = _rows(fr)
+    rows, k, dk = frame_rows(fr)
     one = np.ones(500)
     mf = general_mass_forcing(
         rows,

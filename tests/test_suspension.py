@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from dynamics_support import frame_rows, random_inputs
 
 from atn_viz.dynamics.derivation import sympy_suspended_accelerations
 from atn_viz.dynamics.forces import WindGust
@@ -66,41 +67,8 @@ def _suspension(roll: bool, pitch: bool, bounce: bool, rng, n):
     )
 
 
-def _states(rng, n):
-    q = rng.uniform(-1.4, 1.4, n)
-    return dict(
-        s_dot=rng.uniform(-60, 60, n),
-        q=q,
-        q_dot=rng.uniform(-5, 5, n),
-        phi=q + rng.uniform(-0.3, 0.3, n),
-        phi_dot=rng.uniform(-5, 5, n),
-        theta=rng.uniform(-0.8, 0.8, n),
-        theta_dot=rng.uniform(-4, 4, n),
-        b=rng.uniform(-0.2, 0.2, n),
-        b_dot=rng.uniform(-2, 2, n),
-        m_B=rng.uniform(300, 3000, n),
-        m_C=rng.uniform(50, 800, n),
-        l_c=rng.uniform(0.3, 2.5, n),
-        g=rng.uniform(9.7, 9.9, n),
-        F_P=rng.uniform(-3000, 3000, n),
-        T_A=rng.uniform(-2000, 2000, n),
-        F_R=rng.uniform(-500, 500, n),
-        T_arm=rng.uniform(-300, 300, n),
-        wind=rng.uniform(-800, 800, (3, n)),
-    )
-
-
-def _rows(fr):
-    R = fr.R
-    return (
-        [[R[:, i, j] for j in range(3)] for i in range(3)],
-        [fr.k_1pm[:, i] for i in range(3)],
-        [fr.dk_ds_1pm2[:, i] for i in range(3)],
-    )
-
-
 def _closed_form(fr, x, susp, roll):
-    rows, k, dk = _rows(fr)
+    rows, k, dk = frame_rows(fr)
     phi = x["phi"] if roll else x["q"]
     phi_dot = x["phi_dot"] if roll else x["q_dot"]
     theta = x["theta"] * (susp[4] > 0)
@@ -161,7 +129,7 @@ def test_closed_form_and_sympy_agree_on_3d_guideways(guideway, name, dofs):
     n = 150
     fr = g.evaluate(rng.uniform(0, g.length_m, n))
     assert np.abs(fr.k_1pm[:, 0]).max() > 0 and np.abs(fr.dk_ds_1pm2).max() > 0
-    x = _states(rng, n)
+    x = random_inputs(rng, n, suspended=True)
     susp = _suspension(*dofs, rng, n)
     acc, mf = _closed_form(fr, x, susp, dofs[0])
     scale = _scale(mf, acc)
@@ -222,11 +190,11 @@ def test_without_joints_it_is_the_rigid_model(guideway, name):
     rng = np.random.default_rng(5)
     n = 4000
     fr = g.evaluate(rng.uniform(0, g.length_m, n))
-    x = _states(rng, n)
+    x = random_inputs(rng, n, suspended=True)
     none = Suspension().parameters
     assert none == (0.0,) * 10
     acc, mf = _closed_form(fr, x, none, False)
-    rows, k, dk = _rows(fr)
+    rows, k, dk = frame_rows(fr)
     sd, q, qd, m_B, m_C, l_c, gr, F_R, T_arm, w = _rigid_inputs(x)
     rigid = general_mass_forcing(
         rows, k, dk, sd, np.cos(q), np.sin(q), qd, m_B, m_C, l_c, gr, F_R, T_arm, w
@@ -246,7 +214,7 @@ def test_rigid_motion_projects_onto_the_rigid_model(guideway):
     rng = np.random.default_rng(9)
     n = 4000
     fr = g.evaluate(rng.uniform(0, g.length_m, n))
-    x = _states(rng, n)
+    x = random_inputs(rng, n, suspended=True)
     x.update(
         phi=x["q"],
         phi_dot=x["q_dot"],
@@ -258,7 +226,7 @@ def test_rigid_motion_projects_onto_the_rigid_model(guideway):
     susp = _suspension(True, True, True, rng, n)
     _, mf = _closed_form(fr, x, susp, True)
     M11, M12, M22, f1, f2 = rigid_projection(mf)
-    rows, k, dk = _rows(fr)
+    rows, k, dk = frame_rows(fr)
     r = general_mass_forcing(
         rows, k, dk, *_rigid_inputs(x)[:1], np.cos(x["q"]), np.sin(x["q"]), *_rigid_inputs(x)[2:]
     )
@@ -420,8 +388,8 @@ def test_without_joints_the_cabin_feels_what_the_rigid_one_does(guideway):
     rng = np.random.default_rng(3)
     n = 2000
     fr = g.evaluate(rng.uniform(0, g.length_m, n))
-    rows, k, dk = _rows(fr)
-    x = _states(rng, n)
+    rows, k, dk = frame_rows(fr)
+    x = random_inputs(rng, n, suspended=True)
     l_c, grav = 0.75, 9.8
     y = [0 * x["q"], x["q"], x["s_dot"], x["q_dot"], *(0 * x["q"],) * 6]
     s_dd, q_dd = rng.normal(0, 3, n), rng.normal(0, 3, n)
