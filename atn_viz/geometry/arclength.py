@@ -28,31 +28,6 @@ _FIT_CACHE_SIZE = 20000
 _NODES: dict[int, tuple[Array, Any]] = {}
 
 
-def _interpolate(f: Callable[[Array], Array], deg: int) -> Array:
-    """``numpy.polynomial.chebyshev.chebinterpolate(f, deg)``, its points and matrix kept
-    between calls (the same arrays, so the same numbers: only the building is saved)."""
-    if deg not in _NODES:
-        x = cheb.chebpts1(deg + 1)
-        _NODES[deg] = (x, cheb.chebvander(x, deg))
-    x, m = _NODES[deg]
-    order = deg + 1
-    c = np.dot(m.T, f(x))
-    c[0] /= order
-    c[1:] /= 0.5 * order
-    return np.asarray(c)
-
-
-def _adaptive_cheb(f: Callable[[Array], Array]) -> Array:
-    """Chebyshev coefficients of ``f`` on [-1, 1]; degree doubles until the tail is negligible."""
-    deg = 8
-    while True:
-        coef = _interpolate(f, deg)
-        scale = max(float(np.max(np.abs(coef))), 1e-300)
-        if np.max(np.abs(coef[-3:])) <= 1e-15 * scale or deg >= _MAX_DEGREE:
-            return np.asarray(coef, dtype=float)
-        deg *= 2
-
-
 class ArcLengthMap:
     """Piecewise ``s(p)`` and its inverse.
 
@@ -69,78 +44,36 @@ class ArcLengthMap:
         m = len(self.edges) - 1
         self.s_edges = np.zeros(m + 1)
         self.constant_speed = np.zeros(m)  # > 0 where the piece has constant speed
+        fits: list[_Fit | None] = [None] * m
+        todo: list[int] = []
+        piece_keys: list[Any] = [None] * m
+        for i in range(m):
+            if keys is not None:
+                piece_keys[i] = (keys[i], float(self.edges[i + 1] - self.edges[i]))
+                fits[i] = _FIT_CACHE.get(piece_keys[i])
+            if fits[i] is None:
+                todo.append(i)
+        # the pieces not remembered, fitted together (a batch shares each step's work)
+        for at in range(0, len(todo), _BATCH_PIECES):
+            batch = todo[at : at + _BATCH_PIECES]
+            for i, fitted in zip(batch, _fit_pieces(self.edges, batch, speed), strict=True):
+                fits[i] = fitted
+                if piece_keys[i] is not None:
+                    if len(_FIT_CACHE) > _FIT_CACHE_SIZE:
+                        _FIT_CACHE.clear()
+                    _FIT_CACHE[piece_keys[i]] = fitted
         self._forward: list[Array] = []
         self._inverse: list[Array] = []
-        for i in range(m):
-            a, b = self.edges[i], self.edges[i + 1]
-            key = None if keys is None else (keys[i], float(b - a))
-            if key is not None and key in _FIT_CACHE:
-                const, forward, inverse, length = _FIT_CACHE[key]
-                self.constant_speed[i] = const
-                self.s_edges[i + 1] = self.s_edges[i] + length
-                self._forward.append(forward)
-                self._inverse.append(inverse)
-                continue
-            n_before = len(self._forward)
-            self._fit_piece(i, a, b, speed)
-            if key is not None and len(self._forward) > n_before:
-                if len(_FIT_CACHE) > _FIT_CACHE_SIZE:
-                    _FIT_CACHE.clear()
-                _FIT_CACHE[key] = (
-                    self.constant_speed[i],
-                    self._forward[i],
-                    self._inverse[i],
-                    float(self.s_edges[i + 1] - self.s_edges[i]),
-                )
+        for i, fit in enumerate(fits):
+            assert fit is not None
+            const, forward, inverse, length = fit
+            self.constant_speed[i] = const
+            self.s_edges[i + 1] = self.s_edges[i] + length
+            self._forward.append(forward)
+            self._inverse.append(inverse)
         self.length = float(self.s_edges[-1])
         self._forward_T = _stacked(self._forward)
         self._inverse_T = _stacked(self._inverse)
-
-    def _fit_piece(self, i: int, a: float, b: float, speed: Speed) -> None:
-        """Fit piece ``i`` on ``[a, b]``: its forward series, inverse series and end station."""
-        half = 0.5 * (b - a)
-        idx = np.full(1, i, dtype=np.intp)
-
-        def f(x: Array, a: float = a, half: float = half, i: int = i) -> Array:
-            return speed(a + (x + 1.0) * half, np.full(x.shape, i, dtype=np.intp))
-
-        coef = _adaptive_cheb(f)
-        if np.all(np.abs(coef[1:]) <= 1e-15 * abs(coef[0])):
-            v = float(speed(np.array([0.5 * (a + b)]), idx)[0])
-            self.constant_speed[i] = v
-            self.s_edges[i + 1] = self.s_edges[i] + v * (b - a)
-            self._forward.append(np.zeros(0))
-            self._inverse.append(np.zeros(0))
-            return
-        integral = np.asarray(cheb.chebint(coef, lbnd=-1.0) * half, dtype=float)  # s − s_a in x
-        self._forward.append(integral)
-        length = float(cheb.chebval(1.0, integral))
-        self.s_edges[i + 1] = self.s_edges[i] + length
-        self._inverse.append(self._build_inverse(integral, coef, half, length))
-
-    @staticmethod
-    def _build_inverse(integral: Array, coef: Array, half: float, length: float) -> Array:
-        """Chebyshev series of x(σ), σ ∈ [-1, 1] ↦ s − s_a = (σ + 1) length / 2, by Newton."""
-
-        n_int, n_coef = len(integral), len(coef)
-        degree = max(n_int, n_coef) - 1
-
-        def newton_step(x: Array, target: Array) -> Array:
-            # one table of T_k(x) serves both series (a third of chebval's work, twice)
-            T = cheb.chebvander(x, degree)
-            return (T[:, :n_int] @ integral - target) / (T[:, :n_coef] @ coef * half)
-
-        def x_of_sigma(sigma: Array) -> Array:
-            target = 0.5 * (sigma + 1.0) * length
-            x = sigma.copy()
-            for _ in range(30):  # Newton: quadratic, so one more step after 1e-13 is exact
-                step = newton_step(x, target)
-                x = np.clip(x - step, -1.0, 1.0)
-                if np.max(np.abs(step)) < 1e-13:
-                    return np.clip(x - newton_step(x, target), -1.0, 1.0)
-            return x
-
-        return _adaptive_cheb(x_of_sigma)
 
     def piece_of_p(self, p: Array, side: str = "right") -> NDArray[np.intp]:
         idx = np.searchsorted(self.edges, p, side=side) - 1  # type: ignore[call-overload]
@@ -179,6 +112,133 @@ class ArcLengthMap:
             x = _clenshaw(sigma, self._inverse_T, c)
             out[curved] = a[curved] + (x + 1.0) * 0.5 * (b[curved] - a[curved])
         return out, idx
+
+
+#: a fit: (constant speed or 0, forward series, inverse series, length)
+_Fit = tuple[float, Array, Array, float]
+#: pieces fitted in one batch (bounds the Chebyshev tables: at most 129 x 129 a piece)
+_BATCH_PIECES = 64
+
+
+def _adaptive_batch(f: Callable[[Array, list[int]], Array], count: int) -> list[Array]:
+    """Chebyshev coefficients on [-1, 1] of ``count`` functions at once, each one's degree
+    doubling from 8 until its own tail is negligible: ``f(x, which)`` returns functions
+    ``which`` at the points ``x``, shape ``(len(which), len(x))``. Each degree's points and
+    matrix are ``numpy.polynomial.chebyshev.chebinterpolate``'s, kept between calls, and
+    its steps are applied to each function's own values (the same coefficients as
+    ``chebinterpolate`` function by function)."""
+    out: list[Array | None] = [None] * count
+    pending = list(range(count))
+    deg = 8
+    while pending:
+        if deg not in _NODES:
+            x = cheb.chebpts1(deg + 1)
+            _NODES[deg] = (x, cheb.chebvander(x, deg))
+        x, mat = _NODES[deg]
+        order = deg + 1
+        values = f(x, pending)
+        left = []
+        for row, j in enumerate(pending):
+            c = np.dot(mat.T, values[row])
+            c[0] /= order
+            c[1:] /= 0.5 * order
+            scale = max(float(np.max(np.abs(c))), 1e-300)
+            if np.max(np.abs(c[-3:])) <= 1e-15 * scale or deg >= _MAX_DEGREE:
+                out[j] = np.asarray(c, dtype=float)
+            else:
+                left.append(j)
+        pending = left
+        deg *= 2
+    return [c for c in out if c is not None]
+
+
+def _fit_pieces(edges: Array, pieces: list[int], speed: Speed) -> list[_Fit]:
+    """Fit ``pieces`` of the map on ``edges``: each one's forward series ``s − s_a`` in
+    ``x ∈ [-1, 1]``, inverse series ``x(σ)`` and length, or its constant speed.
+
+    The speed at every piece's points is one call, and the inverse's Newton steps share
+    one Chebyshev table; each piece's numbers are those of fitting it alone.
+    """
+    a = np.array([edges[i] for i in pieces])
+    half = 0.5 * (np.array([edges[i + 1] for i in pieces]) - a)
+    piece = np.array(pieces, dtype=np.intp)
+
+    def speeds(x: Array, which: list[int]) -> Array:
+        w = np.array(which, dtype=np.intp)
+        p = a[w][:, None] + (x[None, :] + 1.0) * half[w][:, None]
+        idx = np.repeat(piece[w], len(x))
+        return np.asarray(speed(p.ravel(), idx), dtype=float).reshape(len(w), len(x))
+
+    coefs = _adaptive_batch(speeds, len(pieces))
+    fits: list[_Fit | None] = [None] * len(pieces)
+    curved: list[int] = []
+    integrals: list[Array] = []
+    lengths: list[float] = []
+    for j, coef in enumerate(coefs):
+        if np.all(np.abs(coef[1:]) <= 1e-15 * abs(coef[0])):
+            b = edges[pieces[j] + 1]
+            mid = np.array([0.5 * (edges[pieces[j]] + b)])
+            v = float(speed(mid, piece[j : j + 1])[0])
+            fits[j] = (v, np.zeros(0), np.zeros(0), v * (b - edges[pieces[j]]))
+            continue
+        integral = np.asarray(cheb.chebint(coef, lbnd=-1.0) * half[j], dtype=float)
+        curved.append(j)
+        integrals.append(integral)
+        lengths.append(float(cheb.chebval(1.0, integral)))
+    inverses = _inverse_batch(
+        integrals, [coefs[j] for j in curved], [float(half[j]) for j in curved], lengths
+    )
+    for j, integral, inverse, length in zip(curved, integrals, inverses, lengths, strict=True):
+        fits[j] = (0.0, integral, inverse, length)
+    return [f for f in fits if f is not None]
+
+
+def _inverse_batch(
+    integrals: list[Array], coefs: list[Array], halves: list[float], lengths: list[float]
+) -> list[Array]:
+    """Chebyshev series of ``x(σ)``, ``σ ∈ [-1, 1] ↦ s − s_a = (σ + 1) length / 2``, for
+    each piece (its forward series ``integral``, speed series ``coef``, half width), by
+    Newton from ``x = σ`` at each of the degrees :func:`_adaptive_batch` tries."""
+    count = len(integrals)
+    if count == 0:
+        return []
+    n_int = [len(c) for c in integrals]
+    n_coef = [len(c) for c in coefs]
+    degree = max(max(n_int), max(n_coef)) - 1
+
+    def x_of_sigma(sigma: Array, which: list[int]) -> Array:
+        n = len(sigma)
+        target = [0.5 * (sigma + 1.0) * lengths[j] for j in which]
+        x = np.tile(sigma, (len(which), 1))
+        done = np.zeros(len(which), dtype=bool)
+        for _ in range(30):  # Newton: quadratic, so one more step after 1e-13 is exact
+            rows = np.flatnonzero(~done)
+            if rows.size == 0:
+                break
+            # one table of T_k(x) serves both series of every piece still iterating
+            T = cheb.chebvander(x[rows].ravel(), degree)
+            for k, r in enumerate(rows):
+                j = which[r]
+                Tj = T[k * n : (k + 1) * n]
+                step = (Tj[:, : n_int[j]] @ integrals[j] - target[r]) / (
+                    Tj[:, : n_coef[j]] @ coefs[j] * halves[j]
+                )
+                x[r] = np.clip(x[r] - step, -1.0, 1.0)
+                if np.max(np.abs(step)) < 1e-13:
+                    done[r] = True
+            final = rows[done[rows]]
+            if final.size:  # the one more step, for the pieces that just converged
+                T = cheb.chebvander(x[final].ravel(), degree)
+                for k, r in enumerate(final):
+                    j = which[r]
+                    Tj = T[k * n : (k + 1) * n]
+                    step = (Tj[:, : n_int[j]] @ integrals[j] - target[r]) / (
+                        Tj[:, : n_coef[j]] @ coefs[j] * halves[j]
+                    )
+                    x[r] = np.clip(x[r] - step, -1.0, 1.0)
+        return x
+
+    return _adaptive_batch(x_of_sigma, count)
 
 
 def _stacked(series: list[Array]) -> Array:
