@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import shutil
 import tomllib
 from pathlib import Path
@@ -587,6 +588,36 @@ def test_a_drag_rebuilds_only_the_blocks_it_moves_and_matches_a_fresh_scene(tmp_
         assert np.max(near) <= 2 * PAST_JOINT_M
     print(f"updated vs fresh scene: {worst_m:.1e} m, values {worst_value:.1e} relative")
     assert worst_m < tol.ARC_LENGTH_M and worst_value < 1e-9
+
+
+def test_a_drag_builds_on_the_last_guideway_and_its_end_builds_afresh(tmp_path):
+    """While a drag is on, each move's guideway is built on the one before (its stations
+    and frames a fresh build's to ~1e-12 m); when it ends, the guideway is built afresh."""
+    from atn_viz import tolerances as tol
+    from atn_viz.io.guideway_file import guideway_from_dict
+
+    state = _loop_design(tmp_path, 12, True)
+    state.begin_gesture()
+    state.defer_validation = True  # as the app sets it while a point is dragged
+    worst_m = worst_R = 0.0
+    for step in range(1, 9):
+        x, y, z = state.points[5]["position_m"]
+        assert state.move_point(5, (x + 0.5 * step, y - 0.3 * step, z + 0.05 * step))
+        assert state._built_on_previous and state.report_stale
+        fresh = guideway_from_dict(copy.deepcopy(state.doc))
+        s = np.concatenate([np.linspace(0.0, fresh.length_m, 2001), fresh.joints_s_m])
+        a, b = state.guideway.evaluate(s), fresh.evaluate(s)
+        worst_m = max(worst_m, float(np.max(np.abs(a.position_m - b.position_m))))
+        worst_m = max(worst_m, float(np.max(np.abs(state.guideway.joints_s_m - fresh.joints_s_m))))
+        worst_R = max(worst_R, float(np.max(np.abs(a.R - b.R))))
+    state.defer_validation = False
+    state.end_gesture()
+    assert not state._built_on_previous
+    fresh = guideway_from_dict(copy.deepcopy(state.doc))
+    s = np.linspace(0.0, fresh.length_m, 2001)
+    assert np.array_equal(state.guideway.evaluate(s).position_m, fresh.evaluate(s).position_m)
+    print(f"a drag's guideway vs fresh builds: {worst_m:.1e} m, frames {worst_R:.1e}")
+    assert worst_m <= tol.ARC_LENGTH_M and worst_R <= tol.ANALYTIC_FRAME_ERROR
 
 
 def test_a_banked_layout_is_one_block_rebuilt_each_time(tmp_path):

@@ -120,10 +120,20 @@ class HorizontalAlignment:
     heading_rad : float
         Direction of travel at the start, counter-clockwise from +x.
     segments : list of Segment
+    previous : HorizontalAlignment, optional
+        A chain this one is an edit of (the editor's guideway before a drag's move): the
+        pieces both begin with, from the same start, are taken as it laid them; the pieces
+        both end with are its own moved rigidly to where the changed ones end (the same
+        pieces from another start). So a move lays only the pieces it changed; the chain
+        equals one laid afresh to rounding (tests/test_geometry_incremental.py).
     """
 
     def __init__(
-        self, start_xy_m: tuple[float, float], heading_rad: float, segments: list[Segment]
+        self,
+        start_xy_m: tuple[float, float],
+        heading_rad: float,
+        segments: list[Segment],
+        previous: HorizontalAlignment | None = None,
     ):
         if not segments:
             raise InputError("at least one segment is needed", key="segments")
@@ -143,6 +153,8 @@ class HorizontalAlignment:
         }
         self.x0[0], self.y0[0] = start_xy_m
         self.theta0[0] = heading_rad
+        for i, seg in enumerate(segments):
+            self.u0[i + 1] = self.u0[i] + seg.length_m
         # each clothoid's panels (the heading turns < 0.5 rad over one), integrated once:
         # a station costs its partial panel only (see :meth:`_clothoid_offsets`)
         self._panel_h = np.ones(n + 1)
@@ -150,29 +162,95 @@ class HorizontalAlignment:
         self._panel_start = np.zeros(n + 1, dtype=np.intp)
         sums_x: list[Array] = []
         sums_y: list[Array] = []
-        total = 0
-        for i, seg in enumerate(segments):
-            L = seg.length_m
-            self.u0[i + 1] = self.u0[i] + L
-            if self.c[i] != 0.0 and seg.shape == "linear":
-                th0, k0, c = float(self.theta0[i]), float(self.kappa0[i]), float(self.c[i])
-                h, panels, sum_x, sum_y = clothoid_panels(L, th0, k0, c)
-                sums_x.append(sum_x)
-                sums_y.append(sum_y)
-                self._panel_h[i], self._panel_count[i], self._panel_start[i] = h, panels, total
-                total += panels + 1
-            if seg.shape == "linear":  # what _evaluate_in does at t = L, without its sorting
-                self._lay_linear(i, L, sums_x, sums_y)
-            else:
-                p = self._evaluate_in(np.array([L]), np.array([i]), sums_x, sums_y)
-                self.x0[i + 1], self.y0[i + 1] = p[0][0], p[1][0]
-                self.theta0[i + 1] = p[2][0]
+        self._sums_laid = 0
+        laid = 0
+        for i, j, count in _shared_runs(previous.segments if previous else [], self.segments):
+            for k in range(laid, i):
+                self._lay(k, sums_x, sums_y)
+            assert previous is not None
+            self._reuse_run(i, previous, j, count, sums_x, sums_y)
+            laid = i + count
+        for k in range(laid, n):
+            self._lay(k, sums_x, sums_y)
         self._sum_x = np.concatenate(sums_x) if sums_x else np.zeros(0)
         self._sum_y = np.concatenate(sums_y) if sums_y else np.zeros(0)
         self.length_m = float(self.u0[-1])
         # the curvature at the very end, for evaluation at u = L
         self.kappa0[-1] = segments[-1].end_curvature_1pm
         self.c[-1] = 0.0
+
+    def _lay(self, i: int, sums_x: list[Array], sums_y: list[Array]) -> None:
+        """Piece ``i`` laid from the end of piece ``i - 1``: its clothoid panels (if it is
+        one) appended to ``sums_*``, the start of piece ``i + 1`` set."""
+        seg = self.segments[i]
+        L = seg.length_m
+        if self.c[i] != 0.0 and seg.shape == "linear":
+            th0, k0, c = float(self.theta0[i]), float(self.kappa0[i]), float(self.c[i])
+            h, panels, sum_x, sum_y = clothoid_panels(L, th0, k0, c)
+            self._add_panels(i, h, panels, sum_x, sum_y, sums_x, sums_y)
+        if seg.shape == "linear":  # what _evaluate_in does at t = L, without its sorting
+            self._lay_linear(i, L, sums_x, sums_y)
+        else:
+            p = self._evaluate_in(np.array([L]), np.array([i]), sums_x, sums_y)
+            self.x0[i + 1], self.y0[i + 1] = p[0][0], p[1][0]
+            self.theta0[i + 1] = p[2][0]
+
+    def _add_panels(
+        self,
+        i: int,
+        h: float,
+        panels: int,
+        sum_x: Array,
+        sum_y: Array,
+        sums_x: list[Array],
+        sums_y: list[Array],
+    ) -> None:
+        self._panel_h[i], self._panel_count[i] = h, panels
+        self._panel_start[i] = self._sums_laid
+        self._sums_laid += panels + 1
+        sums_x.append(sum_x)
+        sums_y.append(sum_y)
+
+    def _reuse_run(
+        self,
+        i: int,
+        previous: HorizontalAlignment,
+        j: int,
+        count: int,
+        sums_x: list[Array],
+        sums_y: list[Array],
+    ) -> None:
+        """Pieces ``i … i + count − 1`` are ``previous``'s pieces ``j …``, laid from this
+        chain's start of piece ``i``: as they were where that is their old start, else the
+        old ones turned about their old start and moved to the new one (the same pieces
+        from another start are the old ones moved rigidly; the clothoid panel sums turn
+        with them)."""
+        new, old = slice(i + 1, i + count + 1), slice(j + 1, j + count + 1)
+        if (self.x0[i], self.y0[i], self.theta0[i]) == (
+            previous.x0[j],
+            previous.y0[j],
+            previous.theta0[j],
+        ):
+            turn = None
+            self.x0[new], self.y0[new] = previous.x0[old], previous.y0[old]
+            self.theta0[new] = previous.theta0[old]
+        else:
+            turn = float(self.theta0[i] - previous.theta0[j])
+            c, s = math.cos(turn), math.sin(turn)
+            dx, dy = previous.x0[old] - previous.x0[j], previous.y0[old] - previous.y0[j]
+            self.x0[new] = self.x0[i] + (c * dx - s * dy)
+            self.y0[new] = self.y0[i] + (s * dx + c * dy)
+            self.theta0[new] = self.theta0[i] + (previous.theta0[old] - previous.theta0[j])
+        for k in range(count):
+            panels = int(previous._panel_count[j + k])
+            if not panels:
+                continue
+            at = slice(previous._panel_start[j + k], previous._panel_start[j + k] + panels + 1)
+            sum_x, sum_y = previous._sum_x[at], previous._sum_y[at]
+            if turn is not None:
+                sum_x, sum_y = c * sum_x - s * sum_y, s * sum_x + c * sum_y
+            h = float(previous._panel_h[j + k])
+            self._add_panels(i + k, h, panels, sum_x, sum_y, sums_x, sums_y)
 
     def _lay_linear(self, i: int, L: float, sums_x: list[Array], sums_y: list[Array]) -> None:
         """The end of straight, arc or clothoid ``i`` (length ``L``) as the start of the
@@ -309,6 +387,32 @@ class HorizontalAlignment:
         )
         base = (self._panel_start[i] if start is None else start) + j
         return sum_x[base] + rx, sum_y[base] + ry
+
+
+def _shared_runs(old: list[Segment], new: list[Segment]) -> list[tuple[int, int, int]]:
+    """Runs of pieces two chains share, ``(start in new, start in old, count)`` in order:
+    of two chains of as many pieces, every run of equal pieces at the same places; else
+    the pieces both begin with and, of the rest, those both end with."""
+    n, m = len(new), len(old)
+    if n == m:
+        runs: list[tuple[int, int, int]] = []
+        k = 0
+        while k < n:
+            if old[k] != new[k]:
+                k += 1
+                continue
+            start = k
+            while k < n and old[k] == new[k]:
+                k += 1
+            runs.append((start, start, k - start))
+        return runs
+    head = 0
+    while head < min(n, m) and old[head] == new[head]:
+        head += 1
+    tail = 0
+    while tail < min(n, m) - head and old[m - 1 - tail] == new[n - 1 - tail]:
+        tail += 1
+    return [r for r in ((0, 0, head), (n - tail, m - tail, tail)) if r[2]]
 
 
 def clothoid_panels(

@@ -119,6 +119,7 @@ def guideway_from_dict(
     source: str = "<guideway>",
     base_dir: Path | None = None,
     allowed_files: frozenset[Path] | None = None,
+    previous: Guideway | None = None,
 ) -> Guideway:
     """Build a guideway from a parsed document.
 
@@ -129,10 +130,14 @@ def guideway_from_dict(
     allowed_files : frozenset of Path, optional
         For documents from elsewhere (an upload): the only files a reference may name
         (resolved paths); ``None`` allows any, as for the operator's own files.
+    previous : Guideway, optional
+        A guideway this document is an edit of (the editor's, before a move): the pieces of
+        its horizontal chain the edit leaves alone are taken from it, not laid again
+        (:class:`HorizontalAlignment`'s ``previous``).
     """
     top = Fields(data, source)
     try:
-        return _build(top, source, base_dir or Path.cwd(), allowed_files)
+        return _build(top, source, base_dir or Path.cwd(), allowed_files, previous)
     except InputError as exc:
         if exc.source:
             raise
@@ -140,7 +145,11 @@ def guideway_from_dict(
 
 
 def _build(
-    top: Fields, source: str, base_dir: Path, allowed_files: frozenset[Path] | None
+    top: Fields,
+    source: str,
+    base_dir: Path,
+    allowed_files: frozenset[Path] | None,
+    previous: Guideway | None = None,
 ) -> Guideway:
     name = top.take_str("name", Path(source).stem)
     closed = top.take_bool("closed", False)
@@ -174,8 +183,12 @@ def _build(
             solution = solve_points(points, closed)
         except InputError as exc:
             raise exc.located(source) from None
+        before = previous.layout if previous is not None else None
         horizontal = HorizontalAlignment(
-            solution.start_xy_m, solution.heading_rad, solution.segments
+            solution.start_xy_m,
+            solution.heading_rad,
+            solution.segments,
+            before.horizontal if isinstance(before, AnalyticLayout) else None,
         )
         _check_route_meets_points(top, horizontal, points, closed)
         profile = VerticalProfile(solution.vertices, curve_kind)

@@ -133,17 +133,25 @@ class EditorState:
         return self.workdir / ("atn-viz-design" + AUTOSAVE_SUFFIX)
 
     # -- rebuilding ---------------------------------------------------------------------
-    def _rebuild(self) -> bool:
-        """Build the guideway from the document; keep the last valid one on failure."""
+    def _rebuild(self, fresh: bool = False) -> bool:
+        """Build the guideway from the document; keep the last valid one on failure.
+
+        While a drag is on (:attr:`defer_validation`) the guideway on screen is handed to
+        the build, which lays again only the horizontal pieces the move changed (equal to a
+        fresh build to rounding, ~1e-12 m); the drag's end builds it afresh
+        (:meth:`end_gesture`), so rounding does not add up over drags.
+        """
+        previous = self.guideway if self.defer_validation and not fresh else None
         try:
             g = guideway_from_dict(
-                copy.deepcopy(self.doc), self.source, self.base_dir, self.allowed_files
+                copy.deepcopy(self.doc), self.source, self.base_dir, self.allowed_files, previous
             )
         except InputError as exc:
             self.problem = Problem(exc.one_line(), _point_index(exc))
             self.version += 1
             return False
         self.guideway = g
+        self._built_on_previous = previous is not None
         self.problem = None
         if self.defer_validation:
             self.report_stale = True
@@ -179,14 +187,22 @@ class EditorState:
         self._gesture, self._gesture_pushed = True, False
 
     def end_gesture(self) -> None:
-        """The drag ended: autosave what it changed, once."""
+        """The drag ended: autosave what it changed, once; a guideway built on the one
+        before it is built afresh (validation left to :meth:`revalidate`, which follows)."""
         changed = self._gesture and self._gesture_pushed
         self._gesture = self._gesture_pushed = False
         if changed:
             self.autosave()
+        if self._built_on_previous:
+            deferred, self.defer_validation = self.defer_validation, True
+            try:
+                self._rebuild(fresh=True)
+            finally:
+                self.defer_validation = deferred
 
     _gesture = False
     _gesture_pushed = False
+    _built_on_previous = False
 
     def _edit(self, change: Any) -> bool:
         """Apply ``change(doc)`` to a copy, push undo, rebuild, autosave (within a gesture:
