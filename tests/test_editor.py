@@ -564,9 +564,10 @@ def test_a_drag_rebuilds_only_the_blocks_it_moves_and_matches_a_fresh_scene(tmp_
         assert state.move_point(int(i), (x + dx, y + dy, z + dz)), state.problem
         g, crit = state.guideway, state.criteria()
         updated, fresh = builder.build(g, crit), SceneBuilder().build(g, crit)
-        # the moved PI's blocks only: the six whose PIs reach it, and a loop's two that meet
-        # at s = 0 when it is one of the three either side of PI 0
-        most = 8 if closed else 6
+        # the moved PI's blocks only: the six whose PIs reach it (PIs two before to three
+        # after); of a loop's two that meet at s = 0 (PIs n - 2 … 2 and n - 3 … 1), those
+        # that reach it, in place of the ones that wrap past the start
+        most = 7 if closed else 6
         assert updated.evaluated <= most and updated.reused == len(first_blocks) - updated.evaluated
         assert updated.s_m.shape == fresh.s_m.shape
         for a, b in (

@@ -177,7 +177,13 @@ def _blocks(g: Guideway, criteria: Criteria, step_m: float) -> tuple[Array, list
     keys: list[Any] = []
     for k in range(nb):
         if g.closed:  # block k runs from PI k - 1 to PI k; the first and last meet at s = 0
-            lo, hi = (k - 1 - BEFORE, k + AFTER - 1) if 0 < k < nb - 1 else (-3, 3)
+            if 0 < k < nb - 1:
+                lo, hi = k - 1 - BEFORE, k + AFTER - 1
+            else:  # s = 0 is halfway along the leg from PI n - 1 to PI 0, and the start's
+                # elevation is interpolated over it: the curves at PIs n - 1 and 0 place both
+                # (PIs n - 2 … 1); the first block's vertical curve at PI 0 reaches PI 2 by
+                # its grade on, the last's at PI n - 1 PI n - 3 by its grade in
+                lo, hi = (-2, 2) if k == 0 else (-3, 1)
             window = tuple(pts[j % n] for j in range(lo, hi + 1))
         else:  # block k runs from PI k to PI k + 1
             window = pts[max(0, k - BEFORE) : min(n, k + AFTER + 1)]

@@ -213,7 +213,7 @@ class EditorState:
             )
             self.version += 1
             return False
-        before = copy.deepcopy(self.doc)
+        before = self.doc  # never changed in place once replaced: the undo stack keeps it
         new = copy.deepcopy(self.doc)
         change(new)
         if new == before:
