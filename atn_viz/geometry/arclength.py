@@ -137,17 +137,15 @@ def _adaptive_batch(f: Callable[[Array, list[int]], Array], count: int) -> list[
         x, mat = _NODES[deg]
         order = deg + 1
         values = f(x, pending)
-        left = []
+        coef = np.array([np.dot(mat.T, v) for v in values])
+        coef[:, 0] /= order
+        coef[:, 1:] /= 0.5 * order
+        scale = np.maximum(np.abs(coef).max(axis=1), 1e-300)
+        small = np.abs(coef[:, -3:]).max(axis=1) <= 1e-15 * scale
         for row, j in enumerate(pending):
-            c = np.dot(mat.T, values[row])
-            c[0] /= order
-            c[1:] /= 0.5 * order
-            scale = max(float(np.max(np.abs(c))), 1e-300)
-            if np.max(np.abs(c[-3:])) <= 1e-15 * scale or deg >= _MAX_DEGREE:
-                out[j] = np.asarray(c, dtype=float)
-            else:
-                left.append(j)
-        pending = left
+            if small[row] or deg >= _MAX_DEGREE:
+                out[j] = coef[row]
+        pending = [j for row, j in enumerate(pending) if not (small[row] or deg >= _MAX_DEGREE)]
         deg *= 2
     return [c for c in out if c is not None]
 
@@ -208,34 +206,32 @@ def _inverse_batch(
 
     def x_of_sigma(sigma: Array, which: list[int]) -> Array:
         n = len(sigma)
-        target = [0.5 * (sigma + 1.0) * lengths[j] for j in which]
+        target = 0.5 * (sigma + 1.0)[None, :] * np.array([lengths[j] for j in which])[:, None]
+        half = np.array([halves[j] for j in which])[:, None]
         x = np.tile(sigma, (len(which), 1))
-        done = np.zeros(len(which), dtype=bool)
+
+        def newton_step(rows: NDArray[np.intp]) -> Array:
+            # one table of T_k(x) serves both series of every piece in ``rows``
+            T = cheb.chebvander(x[rows].ravel(), degree)
+            s_minus_sa = np.empty((len(rows), n))
+            ds_dx = np.empty((len(rows), n))
+            for k, r in enumerate(rows):
+                j, Tj = which[r], T[k * n : (k + 1) * n]
+                s_minus_sa[k] = Tj[:, : n_int[j]] @ integrals[j]
+                ds_dx[k] = Tj[:, : n_coef[j]] @ coefs[j]
+            return np.asarray((s_minus_sa - target[rows]) / (ds_dx * half[rows]))
+
+        rows = np.arange(len(which))
         for _ in range(30):  # Newton: quadratic, so one more step after 1e-13 is exact
-            rows = np.flatnonzero(~done)
+            step = newton_step(rows)
+            x[rows] = np.clip(x[rows] - step, -1.0, 1.0)
+            converged = np.abs(step).max(axis=1) < 1e-13
+            final = rows[converged]
+            if final.size:  # the one more step, for the pieces that just converged
+                x[final] = np.clip(x[final] - newton_step(final), -1.0, 1.0)
+            rows = rows[~converged]
             if rows.size == 0:
                 break
-            # one table of T_k(x) serves both series of every piece still iterating
-            T = cheb.chebvander(x[rows].ravel(), degree)
-            for k, r in enumerate(rows):
-                j = which[r]
-                Tj = T[k * n : (k + 1) * n]
-                step = (Tj[:, : n_int[j]] @ integrals[j] - target[r]) / (
-                    Tj[:, : n_coef[j]] @ coefs[j] * halves[j]
-                )
-                x[r] = np.clip(x[r] - step, -1.0, 1.0)
-                if np.max(np.abs(step)) < 1e-13:
-                    done[r] = True
-            final = rows[done[rows]]
-            if final.size:  # the one more step, for the pieces that just converged
-                T = cheb.chebvander(x[final].ravel(), degree)
-                for k, r in enumerate(final):
-                    j = which[r]
-                    Tj = T[k * n : (k + 1) * n]
-                    step = (Tj[:, : n_int[j]] @ integrals[j] - target[r]) / (
-                        Tj[:, : n_coef[j]] @ coefs[j] * halves[j]
-                    )
-                    x[r] = np.clip(x[r] - step, -1.0, 1.0)
         return x
 
     return _adaptive_batch(x_of_sigma, count)
