@@ -120,11 +120,18 @@ def test_the_weighting_filters_are_scipys_to_rounding(monkeypatch):
     for w in WEIGHTINGS.values():
         ours, ref = rc._filter(rc.sections(w), t, x), scipy_filter(rc.sections(w), t, x)
         assert np.max(np.abs(ours - ref)) <= 1e-10 * np.max(np.abs(ref)), w.name
+    # side by side in one bank (more signals than its lanes): each signal as filtered alone
+    jobs = [(rc.sections(w), x * (1 + i)) for i, w in enumerate(WEIGHTINGS.values())] * 3
+    for (stages, a), y in zip(jobs, rc._filter_bank(jobs, t), strict=True):
+        assert np.array_equal(y, rc._filter(stages, t, a))
 
     scenario, cg = load_scenario(ROOT / "scenarios" / "demo_controlled.toml")
     series = Simulation(scenario, cg).run().series
     ours = rc.comfort(series, scenario.guideway)[0]
-    monkeypatch.setattr(rc, "_filter", scipy_filter)
+    # every filtered signal of a run's indices goes through the bank (seven side by side)
+    monkeypatch.setattr(
+        rc, "_filter_bank", lambda jobs, t: [scipy_filter(st, t, a) for st, a in jobs]
+    )
     ref = rc.comfort(series, scenario.guideway)[0]
     for part in ("iso2631", "en12299"):
         for key, value in ref[part].items():

@@ -86,22 +86,41 @@ def gain(w: Weighting, f_hz: Any) -> Any:
 
 
 def _filter(stages: list[tuple[Array, Array]], t: Array, a: Array) -> Array:
-    """The analogue stages applied in turn to ``a`` sampled at ``t``, from rest: each
-    stage's first-order-hold discretisation (exact for a signal linear between samples,
-    as ``scipy.signal.lsim`` computes it, and well conditioned stage by stage) run as a
-    compiled recursion; uneven samples are first interpolated to an even grid."""
+    """The analogue stages applied in turn to ``a`` sampled at ``t``, from rest
+    (:func:`_filter_bank` with one signal)."""
+    return _filter_bank([(stages, a)], t)[0]
+
+
+def _filter_bank(jobs: list[tuple[list[tuple[Array, Array]], Array]], t: Array) -> list[Array]:
+    """Each job's analogue stages applied in turn to its signal sampled at ``t``, from rest:
+    each stage's first-order-hold discretisation (exact for a signal linear between
+    samples, as ``scipy.signal.lsim`` computes it, and well conditioned stage by stage),
+    the signals' recursions run side by side, :data:`LANES` to a compiled call
+    (:func:`iir_bank`); uneven samples are first interpolated to an even grid."""
     dt, even, grid = _sampling(t)
-    y = np.array(a if even else np.interp(grid, t, a), dtype=float)
-    discrete = [_discrete(tuple(num), tuple(den), dt) for num, den in stages]
-    if discrete:
-        size = max(d.size for _, d in discrete)
-        b, d = np.zeros((len(discrete), size)), np.zeros((len(discrete), size))
-        for j, (numd, dend) in enumerate(discrete):  # a shorter stage padded with zeros
-            b[j, : numd.size], d[j, : dend.size] = numd, dend
-        out = np.empty_like(y)
-        _recursion()(b, d, y, out)
-        y = out
-    return np.asarray(y if even else np.interp(t, grid, y), dtype=float)
+    discrete = [[_discrete(tuple(num), tuple(den), dt) for num, den in st] for st, _ in jobs]
+    stages = max(1, max((len(d) for d in discrete), default=1))
+    out: list[Array] = []
+    for first in range(0, len(jobs), LANES):
+        group = range(first, min(first + LANES, len(jobs)))
+        # a lane with fewer stages (or none in use) passes the rest unchanged
+        # (b = a = [1, 0, 0]: y = v exactly); a first-order stage is padded with zeros
+        b, d = np.zeros((stages, 3, LANES)), np.zeros((stages, 3, LANES))
+        b[:, 0, :] = d[:, 0, :] = 1.0
+        x = np.zeros((grid.size, LANES))
+        for lane, i in enumerate(group):
+            a = jobs[i][1]
+            x[:, lane] = a if even else np.interp(grid, t, a)
+            for j, (numd, dend) in enumerate(discrete[i]):
+                if dend.size > 3:
+                    raise ValueError("the filter bank runs stages of at most second order")
+                b[j, :, lane] = d[j, :, lane] = 0.0
+                b[j, : numd.size, lane], d[j, : dend.size, lane] = numd, dend
+        y = np.empty_like(x)
+        _recursion()(b, d, x, y)
+        for lane in range(len(group)):
+            out.append(np.array(y[:, lane] if even else np.interp(t, grid, y[:, lane])))
+    return out
 
 
 #: the last times array :func:`_sampling` looked at and what it found (a run's seven
@@ -121,31 +140,43 @@ def _sampling(t: Array) -> tuple[float, bool, Array]:
     return found
 
 
-def iir(b: Array, a: Array, x: Array, out: Array) -> None:
-    """``out`` = the stages ``lfilter(b[j], a[j], ·)`` applied in turn to ``x``, from rest
-    (direct form II transposed; ``b, a`` shape (stages, n), ``a[j, 0] == 1``), sample by
-    sample, so each stage's recursion overlaps the next one's: the recursion every
-    weighting runs, plain Python that numba compiles (:func:`_recursion`)."""
-    stages, n = a.shape
-    z = np.zeros((stages, n))
-    for k in range(x.size):
-        v = x[k]
+#: the signals :func:`iir_bank` filters side by side (a run's comfort indices need seven)
+LANES = 8
+
+
+def iir_bank(b: Array, a: Array, x: Array, out: Array) -> None:
+    """``out[:, m]`` = the second-order stages ``lfilter(b[j, :, m], a[j, :, m], ·)``
+    applied in turn to ``x[:, m]``, from rest, for each of the :data:`LANES` signals ``m``
+    (direct form II transposed; ``b, a`` shape (stages, 3, LANES), ``a[j, 0, m] == 1``;
+    ``x, out`` (samples, LANES)), sample by sample, so each stage's recursion overlaps the
+    next one's and the signals' run side by side (compiled: in vector registers): the
+    recursion every weighting runs, plain Python that numba compiles (:func:`_recursion`)."""
+    stages = a.shape[0]
+    z0, z1 = np.zeros((stages, LANES)), np.zeros((stages, LANES))
+    v = np.empty(LANES)
+    for k in range(x.shape[0]):
+        for m in range(LANES):
+            v[m] = x[k, m]
         for j in range(stages):
-            yk = b[j, 0] * v + z[j, 0]
-            for i in range(n - 1):
-                z[j, i] = b[j, i + 1] * v + z[j, i + 1] - a[j, i + 1] * yk
-            v = yk
-        out[k] = v
+            for m in range(LANES):
+                vm = v[m]
+                yk = b[j, 0, m] * vm + z0[j, m]
+                z0[j, m] = b[j, 1, m] * vm + z1[j, m] - a[j, 1, m] * yk
+                # a second-order stage's z[2] is always 0.0; added, as lfilter adds it
+                z1[j, m] = b[j, 2, m] * vm + 0.0 - a[j, 2, m] * yk
+                v[m] = yk
+        for m in range(LANES):
+            out[k, m] = v[m]
 
 
 @functools.cache
 def _recursion() -> Any:
-    """:func:`iir` compiled (the interpreter's where numba is missing)."""
+    """:func:`iir_bank` compiled (the interpreter's where numba is missing)."""
     try:
         from atn_viz.jit import compile_shared
     except ImportError:
-        return iir
-    return compile_shared(iir)
+        return iir_bank
+    return compile_shared(iir_bank)
 
 
 def _expm(M: Array) -> Array:
@@ -225,10 +256,18 @@ def iso2631(t: Array, ax: Array, ay: Array, az: Array) -> tuple[dict[str, float]
     """ISO 2631-1: weighted r.m.s. (Wd on x and y, Wk on z), the largest 1 s running
     r.m.s. (MTVV) lateral, the vibration dose value VDV_z and the motion sickness dose
     value MSDV_z (Wf on z); and the weighted signals."""
-    wx = weighted(WEIGHTINGS["Wd"], t, ax)
-    wy = weighted(WEIGHTINGS["Wd"], t, ay)
-    wz = weighted(WEIGHTINGS["Wk"], t, az)
-    wf = weighted(WEIGHTINGS["Wf"], t, az)
+    names = ("Wd", "Wd", "Wk", "Wf")
+    jobs = [
+        (sections(WEIGHTINGS[w]), a - a[0]) for w, a in zip(names, (ax, ay, az, az), strict=True)
+    ]
+    wx, wy, wz, wf = _filter_bank(jobs, t)
+    return _iso2631(t, wx, wy, wz, wf)
+
+
+def _iso2631(
+    t: Array, wx: Array, wy: Array, wz: Array, wf: Array
+) -> tuple[dict[str, float], dict[str, Array]]:
+    """:func:`iso2631` from the weighted signals (Wd on x and y, Wk and Wf on z)."""
     indices = {
         "awd_x_mps2": rms(t, wx),
         "awd_y_mps2": rms(t, wy),
@@ -255,10 +294,11 @@ P_CT_CONSTANTS = {
 P_CT_LOWPASS_HZ, P_CT_JERK_SPAN_S, P_CT_MARGIN_S = 0.3, 1.0, 1.6
 
 
-def _lowpass(t: Array, a: Array, f_hz: float) -> Array:
-    """Second-order Butterworth low-pass at ``f_hz``, started settled at ``a[0]``."""
+def _lowpass(f_hz: float) -> list[tuple[Array, Array]]:
+    """A second-order Butterworth low-pass at ``f_hz`` as one stage (applied to a signal
+    measured from its first value, which is added back: started settled)."""
     w = 2 * math.pi * f_hz
-    return _filter([(_poly(w * w), _poly(1.0, w / BAND_Q, w * w))], t, a - a[0]) + a[0]
+    return [(_poly(w * w), _poly(1.0, w / BAND_Q, w * w))]
 
 
 def p_ct(
@@ -269,10 +309,20 @@ def p_ct(
     (0.3 Hz low-pass, m/s²), y⃛ the largest lateral jerk (its change over 1 s, m/s³) and φ̇
     the largest roll velocity (°/s, 0.3 Hz low-pass), each over the transition widened by
     1.6 s on both sides."""
-    y = _lowpass(t, ay, P_CT_LOWPASS_HZ)
+    stages = _lowpass(P_CT_LOWPASS_HZ)
+    y, roll = _filter_bank(
+        [(stages, ay - ay[0]), (stages, roll_rate_radps - roll_rate_radps[0])], t
+    )
+    return _p_ct(t, y + ay[0], roll + roll_rate_radps[0], transitions)
+
+
+def _p_ct(
+    t: Array, y: Array, roll_radps: Array, transitions: list[tuple[float, float]]
+) -> list[dict[str, float]]:
+    """:func:`p_ct` from the low-passed lateral acceleration and roll velocity."""
     back = np.interp(t - P_CT_JERK_SPAN_S, t, y, left=y[0])
     jerk = (y - back) / P_CT_JERK_SPAN_S
-    roll = np.degrees(_lowpass(t, roll_rate_radps, P_CT_LOWPASS_HZ))
+    roll = np.degrees(roll_radps)
     out = []
     for t0, t1 in transitions:
         sel = (t >= t0 - P_CT_MARGIN_S) & (t <= t1 + P_CT_MARGIN_S)
@@ -290,12 +340,15 @@ def n_mv(t: Array, ax: Array, ay: Array, az: Array, block_s: float = 5.0) -> flo
     """EN 12299's mean comfort, standard method: ``6 √(a_XP95² + a_YP95² + a_ZP95²)`` with
     the 95th percentiles of 5 s r.m.s. values, Wd on x and y, Wb on z (``None`` for a run
     shorter than one block)."""
-    wd = WEIGHTINGS["Wd"]
-    return _n_mv(t, weighted(wd, t, ax), weighted(wd, t, ay), az, block_s)
+    names = ("Wd", "Wd", "Wb")
+    jobs = [(sections(WEIGHTINGS[w]), a - a[0]) for w, a in zip(names, (ax, ay, az), strict=True)]
+    wx, wy, wb = _filter_bank(jobs, t)
+    return _n_mv(t, wx, wy, wb, block_s)
 
 
-def _n_mv(t: Array, wx: Array, wy: Array, az: Array, block_s: float = 5.0) -> float | None:
-    """:func:`n_mv` with x and y already Wd-weighted (ISO 2631's ``a_wd`` are the same)."""
+def _n_mv(t: Array, wx: Array, wy: Array, wb: Array, block_s: float = 5.0) -> float | None:
+    """:func:`n_mv` from the weighted signals (Wd on x and y, the same as ISO 2631's ``a_wd``;
+    Wb on z)."""
     blocks = int((t[-1] - t[0]) // block_s)
     if blocks < 1:
         return None
@@ -305,7 +358,7 @@ def _n_mv(t: Array, wx: Array, wy: Array, az: Array, block_s: float = 5.0) -> fl
     hi = np.searchsorted(t, edges[1:], side="right")
     last = np.maximum(hi - 1, lo)
     span = t[last] - t[lo]
-    for y in (wx, wy, weighted(WEIGHTINGS["Wb"], t, az)):
+    for y in (wx, wy, wb):
         # each block's r.m.s. (trapezoid, as :func:`rms`) from the running integral of y²
         energy = np.concatenate([[0.0], np.cumsum(0.5 * (y[1:] ** 2 + y[:-1] ** 2) * np.diff(t))])
         inside = np.maximum(energy[last] - energy[lo], 0.0)
@@ -398,15 +451,27 @@ def indices(
 ) -> tuple[dict[str, Any], dict[str, Array]]:
     """ISO 2631-1 and EN 12299 from the cabin's specific force, its roll velocity in the
     world and the times of the curve transitions (``{"iso2631", "en12299"}``), and the
-    weighted signals."""
-    rows = p_ct(t, ay, roll_radps, transitions)
+    weighted signals. The seven filtered signals are made in one :func:`_filter_bank` call."""
+    low = _lowpass(P_CT_LOWPASS_HZ)
+    w = {name: sections(WEIGHTINGS[name]) for name in ("Wd", "Wk", "Wf", "Wb")}
+    x, y, z, roll = (a - a[0] for a in (ax, ay, az, roll_radps))
+    jobs = [
+        (w["Wd"], x),
+        (w["Wd"], y),
+        (w["Wk"], z),
+        (w["Wf"], z),
+        (w["Wb"], z),
+        (low, y),
+        (low, roll),
+    ]
+    wx, wy, wz, wf, wb, y_low, roll_low = _filter_bank(jobs, t)
+    rows = _p_ct(t, y_low + ay[0], roll_low + roll_radps[0], transitions)
     worst = {who: max((r[f"p_ct_{who}_pct"] for r in rows), default=None) for who in P_CT_CONSTANTS}
-    iso, signals = iso2631(t, ax, ay, az)
-    wx, wy = signals["weighted_x_Wd_mps2"], signals["weighted_y_Wd_mps2"]
+    iso, signals = _iso2631(t, wx, wy, wz, wf)
     return {
         "iso2631": iso,
         "en12299": {
-            "n_mv": _n_mv(t, wx, wy, az),
+            "n_mv": _n_mv(t, wx, wy, wb),
             "p_ct_standing_pct": worst["standing"],
             "p_ct_seated_pct": worst["seated"],
             "transitions": len(rows),
