@@ -545,10 +545,16 @@ class Simulation:
             times = np.append(times, t_last)  # the final state of a run that ended early
         states = np.zeros((self.plant.state_size, times.size))
         for i, seg in enumerate(segments):
+            # the samples in [t0, t1) (the last segment's up to t1 + 1e-9): a slice, as
+            # the sample times rise
             last = i == len(segments) - 1
-            sel = (times >= seg.t0) & ((times < seg.t1) | (last & (times <= seg.t1 + 1e-9)))
-            if sel.any():
-                states[:, sel] = seg.sol(np.clip(times[sel], seg.t0, seg.t1))
+            a = int(np.searchsorted(times, seg.t0, side="left"))
+            if last:
+                b = int(np.searchsorted(times, seg.t1 + 1e-9, side="right"))
+            else:
+                b = int(np.searchsorted(times, seg.t1, side="left"))
+            if b > a:
+                states[:, a:b] = seg.sol(np.clip(times[a:b], seg.t0, seg.t1))
         if not segments:
             times = np.array([0.0])
             y0 = scn.initial
