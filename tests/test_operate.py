@@ -746,3 +746,32 @@ def test_every_trip_rides_within_the_jerk_and_service_limits(net):
     assert jerk <= op.jerk_mps3 + 1e-6
     assert decel <= op.decel_mps2 + 1e-9
     assert out["emergency_brakings"] == 0 and out["min_gap_ratio"] >= 1.0
+
+
+def test_a_passenger_boards_the_front_most_ready_vehicle_of_the_platform(net):
+    """A vehicle sent for a passenger that stops at a rear berth, behind a parked vehicle
+    standing ready at the front one, hands the passenger to that one, which leaves without
+    pushing anyone, and parks (before, it boarded them at the rear berth, and the one in
+    front was pushed off its berth to let it out)."""
+    from atn_viz.network.fleet import Fleet, Trip, Vehicle
+    from atn_viz.network.stations import arrive, blocking
+
+    fleet = Fleet(net, Operation.of(net, 2, 60.0))
+    name, other = fleet.station_names[0], fleet.station_names[1]
+    st = fleet.stations[name]
+    link = fleet.index[st.link]
+    berths = fleet.berths_m(st)
+    front = Vehicle([link], berths[0], station=name, index=0)
+    sent = Vehicle([link], berths[2], trip=0, idle=False, station=name, index=1)
+    sent.target = (link, berths[2])
+    demand = [Trip(name, other, 0.0, vehicle=1)]
+    waiting = {name: [0], other: []}
+    vs = [front, sent]
+    arrive(fleet, sent, demand, waiting, 20.0, vs)
+    assert demand[0].vehicle == 0 and demand[0].pickup_s == 20.0
+    assert front.carrying and front.trip == 0 and front.station == other
+    assert sent.trip is None and sent.target is None and sent.idle
+    assert waiting[name] == []
+    on_link = [[] for _ in fleet.names]
+    on_link[link] = [0, 1]
+    assert blocking(fleet, vs, on_link) == []  # nobody pushed: the front one leaves first

@@ -181,7 +181,7 @@ def operate(
             if me.carrying and me.trip is not None:
                 samples.add(me.trip, t + dt, me.route[0], me.x, me.v)
             if me.target is not None and not me.v > 0.0:  # (arrive leaves any other)
-                arrive(fleet, me, demand, waiting, t + dt)
+                arrive(fleet, me, demand, waiting, t + dt, vs)
         if on_step is not None:
             on_step(t + dt, vs, waiting)
         if progress is not None and step % 400 == 0:

@@ -140,8 +140,12 @@ def arrive(
     demand: list[Trip],
     waiting: dict[str, list[int]],
     t: float,
+    vs: list[Vehicle] | None = None,
 ) -> None:
-    """A vehicle standing at its station's berth: unload, board, or park."""
+    """A vehicle standing at its station's berth: unload, board, or park. A passenger it
+    came for boards the front-most parked vehicle ready ahead of it in the platform instead
+    (:func:`front_ready`; ``vs``: the fleet), which leaves without pushing anyone, and this
+    one parks."""
     if me.target is None or me.v > 0.0 or me.dwell_until > t or me.station is None:
         return
     if not in_platform(fleet, me):
@@ -154,8 +158,14 @@ def arrive(
         return
     trip = demand[me.trip]
     if not me.carrying and trip.origin == me.station:
-        trip.pickup_s = t
         waiting[me.station].remove(me.trip)
+        ahead = front_ready(fleet, vs, me, t) if vs is not None else None
+        if ahead is not None:  # it boards the one in front, and this one parks
+            trip.vehicle = ahead.index
+            ahead.trip, ahead.idle = me.trip, False
+            me.trip, me.idle, me.target, me.to_go_m = None, True, None, math.inf
+            me = ahead
+        trip.pickup_s = t
         me.carrying = True
         me.dwell_until = t + st.dwell_s
         send(fleet, me, trip.destination)
@@ -166,6 +176,25 @@ def arrive(
         me.dwell_until = t + st.dwell_s
         me.trip, me.carrying, me.idle, me.target = None, False, True, None
         me.to_go_m = math.inf
+
+
+def front_ready(fleet: Fleet, vs: list[Vehicle], me: Vehicle, t: float) -> Vehicle | None:
+    """The front-most parked vehicle standing ready (its dwell over) at a berth of the
+    platform ``me`` stands at, ahead of it (``None``: none)."""
+    best = None
+    for v in vs:
+        if (
+            v is not me
+            and v.station == me.station
+            and v.x > me.x + AT_BERTH_M
+            and v.route[0] == me.route[0]
+            and parked(v)
+            and v.dwell_until <= t
+            and in_platform(fleet, v)
+            and (best is None or v.x > best.x)
+        ):
+            best = v
+    return best
 
 
 def parked(me: Vehicle) -> bool:
