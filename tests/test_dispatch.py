@@ -115,3 +115,36 @@ def test_a_vehicle_sent_to_a_siding_gives_up_its_place_at_the_merge_past_it(net)
             ix["siding_1" if station == "North Gate" else "loop_1"],
         ]
         assert (m1 in me.reserved) is keeps
+
+
+def test_a_vehicle_standing_at_the_platform_takes_over_a_passenger_booked_on_one_on_its_way(
+    net,
+):
+    """A passenger booked on a vehicle still carrying someone to their station, 2 km away,
+    is taken over by a free vehicle standing at their platform that was free before (one
+    pushed off a berth elsewhere that parked there): before, only a vehicle that had just
+    come free could take a passenger over, and this one stood beside them until the other
+    had come and set down."""
+    from atn_viz.network.dispatch import Nearest, State
+    from atn_viz.network.fleet import Fleet, Trip, Vehicle
+
+    fleet = Fleet(net, Operation.of(net, 2, 60.0))
+    a, b = fleet.station_names[0], fleet.station_names[1]
+    st = fleet.stations[a]
+    main = next(i for i, s in enumerate(fleet.succ) if fleet.index[st.link] in s)
+    inbound = Vehicle([main], 0.0, v=10.0, trip=0, carrying=True, idle=False, index=0)
+    inbound.station = a
+    inbound.route = fleet.route_via(main, fleet.index[st.link])
+    inbound.target = (fleet.index[st.link], st.position_m)
+    standing = Vehicle([fleet.index[st.link]], st.position_m, station=a, index=1)
+    demand = [Trip(b, a, 0.0, pickup_s=0.0), Trip(a, b, 5.0)]
+    state = State(fleet, [inbound, standing], demand, {a: [1], b: []})
+    state.book(0, 1)
+    booked_s = state.ready_s(0, 0, 10.0)
+    assert booked_s > 60.0  # its ride and the set-down
+    nearest = Nearest()
+    nearest._free = {1}  # free at the last step too: not one that has just come free
+    nearest.step(state, 10.0)
+    assert demand[1].vehicle == 1 and standing.trip == 1
+    assert inbound.next_trip is None  # its booking went
+    print(f"booked on one {booked_s:.0f} s away; taken over by the one at the platform")

@@ -128,7 +128,11 @@ class Nearest:
         fleet, vs = state.fleet, state.vs
         state.take_up_bookings()
         free = set(state.free(t))
-        newly = free - self._free
+        # those that came free, and those standing in a platform (one that parks beside a
+        # passenger booked on a vehicle still on its way takes them over)
+        newly = (free - self._free) | {
+            i for i in free if vs[i].v == 0.0 and in_platform(fleet, vs[i])
+        }
         self.revisit(state, t, newly, free)
         self.match(state, t, free)
         self._free = set(state.free(t))
