@@ -162,6 +162,35 @@ def test_a_route_is_planned_as_the_planner_plans_its_guideway(net):
     assert mine.trip_time_s == pytest.approx(theirs.trip_time_s, rel=1e-9)
 
 
+def test_a_routes_stations_are_each_links_own_evaluated_once_a_guideway(net):
+    """The planner's rows along a route (a siding, stretches of the loop, another siding;
+    every guideway evaluated once for all its links) are, to the bit, those of each link
+    evaluated on its own at its own stations."""
+    from atn_viz.network.fleet import Fleet
+    from atn_viz.network.plans import route_rows
+    from atn_viz.planning.kernel import station_rows
+
+    fleet = Fleet(net, Operation.of(net, 4, 60.0))
+    a, b = max(
+        itertools.permutations(fleet.stations.values(), 2),
+        key=lambda ab: len(fleet.route_via(fleet.index[ab[0].link], fleet.index[ab[1].link])),
+    )
+    route = fleet.route_via(fleet.index[a.link], fleet.index[b.link])
+    links = [net.links[fleet.names[i]] for i in route]
+    assert len({id(link.guideway) for link in links}) < len(links) > 3
+    lengths = np.array([link.length_m for link in links])
+    starts = np.concatenate([[0.0], np.cumsum(lengths)[:-1]])
+    along = np.linspace(a.position_m - 5.5, starts[-1] + b.position_m, 1501)
+    which = np.clip(np.searchsorted(starts, along, side="right") - 1, 0, len(links) - 1)
+    own = np.vstack(
+        [
+            station_rows(links[k].evaluate(np.clip(along[which == k] - starts[k], 0, lengths[k])))
+            for k in np.unique(which)
+        ]
+    )
+    assert np.array_equal(route_rows(links, starts, lengths, along), own)
+
+
 def test_route_plans_are_kept_on_disk_by_what_they_depend_on(net, tmp_path, monkeypatch):
     """A plan is made once a machine: the second time it is read from the cache, the same
     to the bit; other limits (or another guideway) are another plan."""

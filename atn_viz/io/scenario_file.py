@@ -53,6 +53,20 @@ def load_scenario(path: str | Path) -> tuple[Scenario, Guideway | None]:
         raise exc.located(source) from None
 
 
+def load_vehicle(path: str | Path) -> Vehicle:
+    """A scenario file's ``[vehicle]``, read and checked as :func:`load_scenario` reads it,
+    without the rest (its guideway, a planned profile: a plan of the whole trip)."""
+    path = Path(path)
+    source = str(path)
+    data = parse_toml(read_input_text(path), source)
+    try:
+        return _vehicle(Fields(data, source).take_table("vehicle"))
+    except InputError as exc:
+        if exc.source:
+            raise
+        raise exc.located(source) from None
+
+
 def _guideway(f: Fields, key: str, base: Path) -> Guideway:
     """The guideway a ``guideway =`` key names; ``alignment =`` beside it picks one of an
     IFC or LandXML file's alignments."""

@@ -69,7 +69,6 @@ def plan_route(
 ) -> RoutePlan:
     """The jerk-limited minimum-time plan along ``links`` (each leaving where the one before
     ends) from rest at ``x0`` on the first to rest at ``x1`` on the last."""
-    from atn_viz.planning import kernel
     from atn_viz.planning.speed import MAX_STATIONS, STEP_M, leg_motion, limit_values, plan_leg
 
     lengths = np.array([link.length_m for link in links])
@@ -79,12 +78,7 @@ def plan_route(
     n = max(math.ceil(distance / step), 8)
     d = np.linspace(0.0, distance, n + 1)
     along = d + x0  # from the first link's start
-    which = np.clip(np.searchsorted(starts, along, side="right") - 1, 0, len(links) - 1)
-    rows = []
-    for k in np.unique(which):
-        x = np.clip(along[which == k] - starts[k], 0.0, lengths[k])
-        rows.append(kernel.station_rows(links[k].evaluate(x)))
-    stations = np.ascontiguousarray(np.vstack(rows))
+    stations = route_rows(links, starts, lengths, along)
     key = _plan_key(d, stations, criteria)
     stored = _load_plan(key)
     if stored is not None:
@@ -102,6 +96,35 @@ def plan_route(
     plan = RoutePlan(distance, float(d[1] - d[0]), t, v_at_t, T, t_leaving, t_arriving)
     _store_plan(key, plan)
     return plan
+
+
+def route_rows(links: list[Link], starts: Array, lengths: Array, along: Array) -> Array:
+    """The planner's station rows (:func:`~atn_viz.planning.kernel.station_rows`) at the
+    increasing distances ``along`` from the first link's start: each on the link it falls
+    on, every guideway evaluated once for all its links' stations (a route's links are
+    mostly stretches of a few guideways: one call each instead of one a link)."""
+    from atn_viz.planning import kernel
+
+    # the stations on link k: along[ends[k] : ends[k + 1]] (the last link takes the rest)
+    ends = np.searchsorted(along, starts, side="left")
+    ends[0] = 0
+    ends = np.append(ends, along.size)
+    parts: dict[int, list[tuple[int, int, Array]]] = {}
+    guideways = {}
+    for k, link in enumerate(links):
+        a, b = int(ends[k]), int(ends[k + 1])
+        if b > a:
+            x = np.clip(along[a:b] - starts[k], 0.0, lengths[k])
+            guideways[id(link.guideway)] = link.guideway
+            parts.setdefault(id(link.guideway), []).append((a, b, link.stations(x)))
+    rows = np.empty((along.size, 8))
+    for key, runs in parts.items():
+        got = kernel.station_rows(guideways[key].evaluate(np.concatenate([s for *_, s in runs])))
+        start = 0
+        for a, b, _ in runs:
+            rows[a:b] = got[start : start + b - a]
+            start += b - a
+    return rows
 
 
 # -- plans on disk: a plan is a pure function of the route's station rows and the limits ----

@@ -23,11 +23,12 @@ def ride_scenario(plan: Plan) -> Any:
 
 
 def ride_vehicle() -> Any:
-    """:data:`RIDE_TEMPLATE`'s vehicle (what a fleet's trips are scored for)."""
-    from atn_viz.io.scenario_file import load_scenario
+    """:data:`RIDE_TEMPLATE`'s vehicle (what a fleet's trips are scored for; its ``[vehicle]``
+    alone: the template's planned profile, a plan of the demo loop, is not made for it)."""
+    from atn_viz.io.scenario_file import load_vehicle
     from atn_viz.resources import scenarios_dir
 
-    return load_scenario(scenarios_dir() / RIDE_TEMPLATE)[0].vehicle
+    return load_vehicle(scenarios_dir() / RIDE_TEMPLATE)
 
 
 def ride_scenario_for(guideway: Any, profile: Any, name: str, from_s_m: float = 0.0) -> Any:
