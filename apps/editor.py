@@ -983,10 +983,15 @@ class EditorApp:
         )
 
     def redraw(self) -> None:
-        """Bring the scene and panels up to date with the state (cheap when nothing changed)."""
-        st = self.state
-        if st.version == self._drawn_version:
+        """Bring the scene and panels up to date with the state (cheap when nothing changed),
+        as one batch of messages (the server's loop woken once, not once a message)."""
+        if self.state.version == self._drawn_version:
             return
+        with self.server.atomic():
+            self._redraw()
+
+    def _redraw(self) -> None:
+        st = self.state
         self._drawn_version = st.version
         g = st.guideway
         if g is not None:
