@@ -107,10 +107,10 @@ def _filter_bank(jobs: list[tuple[list[tuple[Array, Array]], Array]], t: Array) 
         # (b = a = [1, 0, 0]: y = v exactly); a first-order stage is padded with zeros
         b, d = np.zeros((stages, 3, LANES)), np.zeros((stages, 3, LANES))
         b[:, 0, :] = d[:, 0, :] = 1.0
-        x = np.zeros((grid.size, LANES))
+        x = np.zeros((LANES, grid.size))
         for lane, i in enumerate(group):
             a = jobs[i][1]
-            x[:, lane] = a if even else np.interp(grid, t, a)
+            x[lane] = a if even else np.interp(grid, t, a)
             for j, (numd, dend) in enumerate(discrete[i]):
                 if dend.size > 3:
                     raise ValueError("the filter bank runs stages of at most second order")
@@ -119,7 +119,7 @@ def _filter_bank(jobs: list[tuple[list[tuple[Array, Array]], Array]], t: Array) 
         y = np.empty_like(x)
         _recursion()(b, d, x, y)
         for lane in range(len(group)):
-            out.append(np.array(y[:, lane] if even else np.interp(t, grid, y[:, lane])))
+            out.append(np.array(y[lane] if even else np.interp(t, grid, y[lane])))
     return out
 
 
@@ -134,7 +134,8 @@ def _sampling(t: Array) -> tuple[float, bool, Array]:
         return _LAST_SAMPLING[0][1]
     steps = np.diff(t)
     dt = float(np.median(steps))
-    even = bool(np.allclose(steps, dt, rtol=1e-6, atol=1e-12))
+    # np.allclose(steps, dt, rtol=1e-6, atol=1e-12) in two array operations
+    even = bool(np.max(np.abs(steps - dt)) <= 1e-12 + 1e-6 * abs(dt))
     found = (dt, even, t if even else np.arange(t[0], t[-1] + 0.5 * dt, dt))
     _LAST_SAMPLING[:] = [(t, found)]
     return found
@@ -145,18 +146,18 @@ LANES = 8
 
 
 def iir_bank(b: Array, a: Array, x: Array, out: Array) -> None:
-    """``out[:, m]`` = the second-order stages ``lfilter(b[j, :, m], a[j, :, m], ·)``
-    applied in turn to ``x[:, m]``, from rest, for each of the :data:`LANES` signals ``m``
+    """``out[m]`` = the second-order stages ``lfilter(b[j, :, m], a[j, :, m], ·)``
+    applied in turn to ``x[m]``, from rest, for each of the :data:`LANES` signals ``m``
     (direct form II transposed; ``b, a`` shape (stages, 3, LANES), ``a[j, 0, m] == 1``;
-    ``x, out`` (samples, LANES)), sample by sample, so each stage's recursion overlaps the
+    ``x, out`` (LANES, samples)), sample by sample, so each stage's recursion overlaps the
     next one's and the signals' run side by side (compiled: in vector registers): the
     recursion every weighting runs, plain Python that numba compiles (:func:`_recursion`)."""
     stages = a.shape[0]
     z0, z1 = np.zeros((stages, LANES)), np.zeros((stages, LANES))
     v = np.empty(LANES)
-    for k in range(x.shape[0]):
+    for k in range(x.shape[1]):
         for m in range(LANES):
-            v[m] = x[k, m]
+            v[m] = x[m, k]
         for j in range(stages):
             for m in range(LANES):
                 vm = v[m]
@@ -166,7 +167,7 @@ def iir_bank(b: Array, a: Array, x: Array, out: Array) -> None:
                 z1[j, m] = b[j, 2, m] * vm + 0.0 - a[j, 2, m] * yk
                 v[m] = yk
         for m in range(LANES):
-            out[k, m] = v[m]
+            out[m, k] = v[m]
 
 
 @functools.cache
@@ -241,9 +242,17 @@ def rms(t: Array, a: Array) -> float:
     return math.sqrt(float(np.trapezoid(a * a, t)) / T) if T > 0 else 0.0
 
 
+def _energy(t: Array, y: Array) -> Array:
+    """``∫ y² dt`` from ``t[0]`` to each sample (trapezoid), along the last axis of ``y``
+    (one signal, or signals as rows)."""
+    out = np.zeros(y.shape)
+    np.cumsum(0.5 * (y[..., 1:] ** 2 + y[..., :-1] ** 2) * np.diff(t), axis=-1, out=out[..., 1:])
+    return out
+
+
 def running_rms(t: Array, a: Array, tau_s: float = 1.0) -> Array:
     """ISO 2631-1's running r.m.s. over the last ``tau_s`` (linear integration)."""
-    energy = np.concatenate([[0.0], np.cumsum(0.5 * (a[1:] ** 2 + a[:-1] ** 2) * np.diff(t))])
+    energy = _energy(t, a)
     back = np.interp(t - tau_s, t, energy, left=0.0)
     span = np.minimum(t - t[0], tau_s)
     out = np.zeros_like(a)
@@ -352,18 +361,20 @@ def _n_mv(t: Array, wx: Array, wy: Array, wb: Array, block_s: float = 5.0) -> fl
     blocks = int((t[-1] - t[0]) // block_s)
     if blocks < 1:
         return None
-    total = 0.0
     edges = t[0] + block_s * np.arange(blocks + 1)
     lo = np.searchsorted(t, edges[:-1], side="left")  # each block: edges[k] ≤ t ≤ edges[k+1]
     hi = np.searchsorted(t, edges[1:], side="right")
     last = np.maximum(hi - 1, lo)
     span = t[last] - t[lo]
-    for y in (wx, wy, wb):
-        # each block's r.m.s. (trapezoid, as :func:`rms`) from the running integral of y²
-        energy = np.concatenate([[0.0], np.cumsum(0.5 * (y[1:] ** 2 + y[:-1] ** 2) * np.diff(t))])
-        inside = np.maximum(energy[last] - energy[lo], 0.0)
-        values = np.sqrt(np.divide(inside, span, out=np.zeros_like(span), where=span > 0))
-        total += float(np.percentile(values, 95)) ** 2
+    # each block's r.m.s. (trapezoid, as :func:`rms`) from the running integral of y²,
+    # the three signals as rows of one array
+    energy = _energy(t, np.stack([wx, wy, wb]))
+    inside = np.maximum(energy[:, last] - energy[:, lo], 0.0)
+    span = np.broadcast_to(span, inside.shape)
+    values = np.sqrt(np.divide(inside, span, out=np.zeros(inside.shape), where=span > 0))
+    total = 0.0
+    for p95 in np.percentile(values, 95, axis=1):
+        total += float(p95) ** 2
     return 6.0 * math.sqrt(total)
 
 
