@@ -519,8 +519,10 @@ def test_ride_the_plan_from_the_editor(app):
 # -- a drag's scene: only the blocks it moves, the same arrays as a fresh build -----------
 
 
-def _loop_design(tmp_path, n: int, closed: bool) -> EditorState:
-    """``n`` PIs round a 600 m circle (all of it closed, three quarters open), hilly."""
+def _loop_design(tmp_path, n: int, closed: bool, kind: str = "smooth") -> EditorState:
+    """``n`` PIs round a 600 m circle (all of it closed, three quarters open), hilly, with
+    vertical curves of ``kind`` (circular ones where the grades change: of two grades
+    equal but for rounding, a circle's radius is ~1e19 m, its elevation lost)."""
     import math
 
     span = 2 * math.pi if closed else 1.5 * math.pi
@@ -529,7 +531,7 @@ def _loop_design(tmp_path, n: int, closed: bool) -> EditorState:
             "position_m": [
                 600 * math.cos(span * i / n),
                 600 * math.sin(span * i / n),
-                8 + 4 * math.sin(3 * span * i / n),
+                8 + 4 * math.sin(3 * span * i / n) + (kind == "circular") * math.cos(span * i / n),
             ],
             "radius_m": 200.0,
             "spiral_m": 30.0,
@@ -538,20 +540,23 @@ def _loop_design(tmp_path, n: int, closed: bool) -> EditorState:
         for i in range(n)
     ]
     doc = {"name": "ring", "closed": closed, "pi": pts, "criteria": {"design_speed_mps": 12.0}}
+    doc["vertical_curve_kind"] = kind
     state = EditorState(doc, None, tmp_path, autosave_enabled=False)
     assert state._rebuild()
     return state
 
 
-@pytest.mark.parametrize("closed", [True, False])
-def test_a_drag_rebuilds_only_the_blocks_it_moves_and_matches_a_fresh_scene(tmp_path, closed):
+@pytest.mark.parametrize(
+    ("closed", "kind"), [(True, "smooth"), (False, "smooth"), (True, "circular")]
+)
+def test_a_drag_rebuilds_only_the_blocks_it_moves_and_matches_a_fresh_scene(tmp_path, closed, kind):
     """Each PI moved in turn (plan and height): the scene updated from the last one equals
     the scene built from nothing, station by station, to the s ↔ u map's exactness."""
     from atn_viz import tolerances as tol
     from atn_viz.viz.editor_scene import PAST_JOINT_M, SceneBuilder
 
     n = 12
-    state = _loop_design(tmp_path, n, closed)
+    state = _loop_design(tmp_path, n, closed, kind)
     builder = SceneBuilder()
     first = builder.build(state.guideway, state.criteria())
     first_blocks = range(n + 1 if closed else n - 1)

@@ -103,7 +103,11 @@ class AnalyticLayout:
         return u
 
     def joints_s_m(self) -> Array:
-        return self.profile.arc.s_of_p(self.joints_u())
+        if self._joints_s_m is None:  # the layout does not change: its joints found once
+            self._joints_s_m = self.profile.arc.s_of_p(self.joints_u())
+        return self._joints_s_m.copy()
+
+    _joints_s_m: Array | None = None
 
     def smoothness_breaks_s_m(self) -> Array:
         """Stations where some derivative may jump: the joints, and the middle of Helmert
