@@ -553,6 +553,7 @@ def test_a_drag_rebuilds_only_the_blocks_it_moves_and_matches_a_fresh_scene(tmp_
     """Each PI moved in turn (plan and height): the scene updated from the last one equals
     the scene built from nothing, station by station, to the s ↔ u map's exactness."""
     from atn_viz import tolerances as tol
+    from atn_viz.io.mesh import BeamSection
     from atn_viz.viz.editor_scene import PAST_JOINT_M, SceneBuilder
 
     n = 12
@@ -587,6 +588,9 @@ def test_a_drag_rebuilds_only_the_blocks_it_moves_and_matches_a_fresh_scene(tmp_
             scale = max(1.0, float(np.max(np.abs(v))))
             worst_value = max(worst_value, float(np.max(np.abs(updated.values[key] - v))) / scale)
         assert np.array_equal(updated.beam_faces(), fresh.beam_faces())
+        # the rings kept block by block are those swept through the stations
+        swept = updated.beam_vertices(BeamSection())
+        assert np.array_equal(updated.beam_vertices(), swept)
         # a fresh build samples as the station grid does: every step, every joint, the end
         s = fresh.s_m
         assert np.max(np.diff(s)) <= fresh.step_m + 1e-9 and s[-1] == g.length_m

@@ -56,6 +56,8 @@ class _Block:
     Sy: Array
     Sz: Array
     values: dict[str, Array]
+    #: the default :class:`BeamSection`'s rings at the stations, shape (n m, 3)
+    rings: Array
 
 
 @dataclass(frozen=True)
@@ -73,6 +75,8 @@ class SceneArrays:
     closed : bool
     reused, evaluated : int
         Blocks taken from the previous build and blocks evaluated afresh.
+    rings : ndarray, shape (n m, 3), optional
+        The default :class:`BeamSection`'s rings at every station (kept block by block).
     """
 
     s_m: Array
@@ -84,6 +88,7 @@ class SceneArrays:
     step_m: float
     reused: int = 0
     evaluated: int = 0
+    rings: Array | None = None
 
     def beam(self, section: BeamSection | None = None) -> tuple[Array, NDArray[np.int64]]:
         """The beam swept through the stations (a closed guideway's end station, its start
@@ -99,6 +104,8 @@ class SceneArrays:
     def beam_vertices(self, section: BeamSection | None = None) -> Array:
         outline, _ = (section or BeamSection()).outline()
         n = self._rings
+        if section is None and self.rings is not None:
+            return self.rings[: n * len(outline)]
         return beam_rings(self.position_m[:n], self.Sy[:n], self.Sz[:n], outline)
 
     def beam_faces(self, section: BeamSection | None = None) -> NDArray[np.int64]:
@@ -132,6 +139,9 @@ class SceneBuilder:
                 stations.append(np.concatenate([np.unique(on_grid) + PAST_JOINT_M, end]))
             fr = g.evaluate(np.concatenate(stations))
             values = values_at(fr, criteria)
+            outline, _ = BeamSection().outline()
+            m = len(outline)
+            rings = beam_rings(fr.position_m, fr.R[:, 1], fr.R[:, 2], outline)
             at = 0
             for i, s_i in zip(todo, stations, strict=True):
                 sl = slice(at, at + len(s_i))
@@ -142,6 +152,7 @@ class SceneBuilder:
                     fr.R[sl, 1],
                     fr.R[sl, 2],
                     {k: v[sl] for k, v in values.items()},
+                    rings[sl.start * m : sl.stop * m],
                 )
         done = [b for b in blocks if b is not None]
         self._blocks = {k: b for k, b in zip(keys, done, strict=True) if k is not None}
@@ -155,6 +166,7 @@ class SceneBuilder:
             step,
             reused=nb - len(todo),
             evaluated=len(todo),
+            rings=np.concatenate([b.rings for b in done]),
         )
 
 
