@@ -80,12 +80,16 @@ def benchmark(name: str) -> Callable[[Callable[[int], Result]], Callable[[int], 
     return register
 
 
-def median_time(fn: Callable[[], object], repeats: int) -> float:
+def median_time(
+    fn: Callable[[], object], repeats: int, clock: Callable[[], float] = time.perf_counter
+) -> float:
+    """Median of ``repeats`` runs of ``fn`` by ``clock`` (wall time unless told; pass
+    ``time.process_time`` for the process's CPU time, all its threads)."""
     times = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        times.append(time.perf_counter() - t0)
+        times.append(clock() - t0)
     return statistics.median(times)
 
 
@@ -765,6 +769,7 @@ def editor_pi_move(repeats: int) -> Result:
 
             drag()
             value = median_time(drag, max(repeats, 9))
+            cpu = median_time(drag, max(repeats, 9), time.process_time)
             assert app.state.problem is None
 
             def drag_and_check() -> None:
@@ -789,9 +794,10 @@ def editor_pi_move(repeats: int) -> Result:
         value,
         "s",
         None,
-        f"{length:.0f} m loop; a move and the validation that follows it (every 1 m, joints "
-        f"both sides): {checked * 1000:.0f} ms; a move plus the full 0.25 m validation on "
-        f"release: {full * 1000:.0f} ms",
+        f"{length:.0f} m loop; a move's CPU time {cpu * 1000:.1f} ms (median, the process's "
+        f"threads); a move and the validation that follows it (every 1 m, joints both sides): "
+        f"{checked * 1000:.0f} ms; a move plus the full 0.25 m validation on release: "
+        f"{full * 1000:.0f} ms",
     )
 
 
@@ -932,6 +938,7 @@ def editor_pi_move_site(repeats: int) -> Result:
 
             drag()
             value = median_time(drag, max(repeats, 9))
+            cpu = median_time(drag, max(repeats, 9), time.process_time)
 
             def drag_and_check() -> None:
                 drag()
@@ -945,8 +952,9 @@ def editor_pi_move_site(repeats: int) -> Result:
         value,
         "s",
         None,
-        f"1961 m loop, 67 columns, 3 zones; a move and the validation that follows it (the "
-        f"site checked at 1 m): {checked * 1000:.0f} ms",
+        f"1961 m loop, 67 columns, 3 zones; a move's CPU time {cpu * 1000:.1f} ms (median, the "
+        f"process's threads); a move and the validation that follows it (the site checked at "
+        f"1 m): {checked * 1000:.0f} ms",
     )
 
 
