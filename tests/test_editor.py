@@ -521,8 +521,7 @@ def test_ride_the_plan_from_the_editor(app):
 
 def _loop_design(tmp_path, n: int, closed: bool, kind: str = "smooth") -> EditorState:
     """``n`` PIs round a 600 m circle (all of it closed, three quarters open), hilly, with
-    vertical curves of ``kind`` (circular ones where the grades change: of two grades
-    equal but for rounding, a circle's radius is ~1e19 m, its elevation lost)."""
+    vertical curves of ``kind`` (on a loop, some between grades equal but for rounding)."""
     import math
 
     span = 2 * math.pi if closed else 1.5 * math.pi
@@ -531,7 +530,7 @@ def _loop_design(tmp_path, n: int, closed: bool, kind: str = "smooth") -> Editor
             "position_m": [
                 600 * math.cos(span * i / n),
                 600 * math.sin(span * i / n),
-                8 + 4 * math.sin(3 * span * i / n) + (kind == "circular") * math.cos(span * i / n),
+                8 + 4 * math.sin(3 * span * i / n),
             ],
             "radius_m": 200.0,
             "spiral_m": 30.0,

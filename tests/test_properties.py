@@ -134,6 +134,43 @@ def test_segment_chains(segments, grade, heading):
 
 
 @SETTINGS
+@given(
+    st.floats(-0.08, 0.08),
+    st.one_of(st.floats(1e-17, 1e-12), st.floats(1e-6, 0.1)),
+    st.sampled_from([1.0, -1.0]),
+    st.floats(10.0, 120.0),
+)
+def test_a_circular_vertical_curve_keeps_its_elevation(grade, change, sign, curve_m):
+    """A circular vertical curve from ``grade`` to ``grade ± change``, down to rounding's
+    difference (a radius ~1e19 m): it meets its grades at both ends, lies between its first
+    tangent and its chord, and where the radius allows (≤ 1e7 m) it is the circle worked
+    out in long double."""
+    run = 400.0
+    z1 = 5.0 + grade * run
+    g2 = grade + sign * change
+    p = VerticalProfile(
+        [Vertex(0.0, 5.0), Vertex(run, z1, curve_m), Vertex(2 * run, z1 + g2 * run)], "circular"
+    )
+    i = int(p.arc.piece_of_p(np.array([run]))[0])
+    assume(i in p.circles)  # grades equal after rounding: no curve
+    wa, za, R, bend = p.circles[i]
+    ua, ub = float(p.edges[i]), float(p.edges[i + 1])
+    u = np.linspace(ua, ub, 41)
+    z = p.evaluate(u)[0]
+    assert abs(z[0] - (5.0 + grade * ua)) <= 1e-9 and abs(z[-1] - (z1 + g2 * (ub - run))) <= 1e-9
+    tangent = 5.0 + grade * u
+    chord = z[0] + (z[-1] - z[0]) * (u - ua) / (ub - ua)
+    assert np.all(bend * (z - tangent) >= -1e-9) and np.all(bend * (chord - z) >= -1e-9)
+    if R <= 1e7:
+        ld = np.longdouble
+        w = ld(wa) + (u.astype(ld) - ld(ua))
+        exact = ld(za) + ld(bend) * (
+            np.sqrt(ld(R) ** 2 - ld(wa) ** 2) - np.sqrt(ld(R) ** 2 - w * w)
+        )
+        assert float(np.max(np.abs(z - exact))) <= 1e-11
+
+
+@SETTINGS
 @given(pi_layouts(), st.lists(st.floats(0, 1), min_size=1, max_size=30))
 def test_s_u_round_trip(layout, fractions):
     g = _build(layout)

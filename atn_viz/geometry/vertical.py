@@ -167,7 +167,9 @@ class VerticalProfile:
         ]
         reach.append((0.0, 0.0))
         pieces: list[tuple[float, float, list[float]]] = []  # (u_a, u_b, z-polynomial in t)
-        #: circular pieces by index: (u_c, z_c, R, +1 sag / −1 crest)
+        #: circular pieces by index: (w_a, z_a, R, +1 sag / −1 crest), ``z_a`` the
+        #: elevation where the piece starts and ``w_a`` the horizontal distance there from
+        #: the circle's centre
         self.circles: dict[int, tuple[float, float, float, float]] = {}
         cursor_u, cursor_z = u[0], vertices[0].elevation_m
         for i in range(1, len(vertices) - 1):
@@ -197,9 +199,8 @@ class VerticalProfile:
                 else:
                     R = circular_radius_m(v.curve_m, g1, g2)
                     sign = 1.0 if g2 > g1 else -1.0
-                    a1 = math.atan(g1)
-                    uc, zc = ua - sign * R * math.sin(a1), za + sign * R * math.cos(a1)
-                    self.circles[len(pieces)] = (uc, zc, R, sign)
+                    wa = sign * R * math.sin(math.atan(g1))
+                    self.circles[len(pieces)] = (wa, za, R, sign)
                     poly = [za, g1]  # placeholder: the circle table is what is evaluated
                 pieces.append((ua, ub, poly))
             cursor_u, cursor_z = ub, v.elevation_m + g2 * after
@@ -217,8 +218,8 @@ class VerticalProfile:
         self._circle_pieces = np.array(sorted(self.circles), dtype=np.intp)
         # the speed on a piece depends only on its slope coefficients: reuse unchanged fits
         keys: list[tuple[float, ...]] = [tuple(row[1:]) for row in self.coef.tolist()]
-        for i, (uc, _, R, sign) in self.circles.items():
-            keys[i] = (math.inf, R, sign, float(self.edges[i] - uc))
+        for i, (wa, _, R, sign) in self.circles.items():
+            keys[i] = (math.inf, R, sign, wa)
         self.arc = ArcLengthMap(self.edges, self._speed, keys)
         if not math.isfinite(self.arc.length):
             raise InputError(
@@ -245,19 +246,28 @@ class VerticalProfile:
             on = np.flatnonzero(np.isin(idx, self._circle_pieces))
             if on.size:
                 table = np.array([self.circles[int(i)] for i in idx[on]])
-                jet = _circle_jet(u[on] - table[:, 0], table[:, 1], table[:, 2], table[:, 3])
+                jet = _circle_jet(t[on], table[:, 0], table[:, 1], table[:, 2], table[:, 3])
                 for k in range(order + 1):
                     out[k][on] = jet[k]
         return out
 
 
-def _circle_jet(w: Array, zc: Array, R: Array, sign: Array) -> list[Array]:
-    """``z`` and four derivatives of ``z = z_c − sign·√(R² − w²)``, ``w = u − u_c``."""
-    r2 = R * R - w * w
+def _circle_jet(t: Array, wa: Array, za: Array, R: Array, sign: Array) -> list[Array]:
+    """``z`` and four derivatives of the circle ``z = z_c − sign·√(R² − w²)``, ``t`` into
+    the piece that starts at ``w = w_a``, ``z = z_a`` (``w = w_a + t``).
+
+    ``z − z_a = sign·t (w + w_a) / (√(R² − w_a²) + √(R² − w²))`` and ``R² − w² =
+    (R − w)(R + w)``: no difference of large numbers, so the elevation keeps its digits
+    however large the radius (between grades equal but for rounding it is ~1e19 m, and
+    ``z_c − sign·√(R² − w²)`` kept none of them).
+    """
+    w = wa + t
+    r2 = (R - w) * (R + w)
     r = np.sqrt(r2)
+    ra = np.sqrt((R - wa) * (R + wa))
     R2 = R * R
     return [
-        zc - sign * r,
+        za + sign * t * (w + wa) / (ra + r),
         sign * w / r,
         sign * R2 / (r2 * r),
         sign * 3.0 * R2 * w / (r2 * r2 * r),
