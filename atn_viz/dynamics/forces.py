@@ -22,6 +22,10 @@ def davis_resistance(s_dot: Any, c0: float, c1: float, c2: float) -> Any:
 def friction_coefficient(v: Any, gamma: tuple[float, ...]) -> Any:
     """Makkar's ``μ(v) = γ1 (tanh γ2 v − tanh γ3 v) + γ4 tanh γ5 v + γ6 v`` (thesis §5.4)."""
     g1, g2, g3, g4, g5, g6 = gamma
+    if g1 == 0.0 and g2 == 0.0 and g3 == 0.0 and g4 == 0.0 and g5 == 0.0 and g6 == 0.0:
+        # every γ zero (the compiled engine's "no friction"): the formula's own value,
+        # +0 for a finite v and NaN else, without its three tanh (5 % of an evaluation)
+        return 0.0 * v + 0.0
     return g1 * (np.tanh(g2 * v) - np.tanh(g3 * v)) + g4 * np.tanh(g5 * v) + g6 * v
 
 
