@@ -187,16 +187,25 @@ class Nearest:
         if not newly:
             return
         fleet, vs = state.fleet, state.vs
+        seen: dict[tuple[int, int], float] = {}  # each candidate's arrival at each station
+
+        def arrival(i: int, k_st: int) -> float:
+            if (i, k_st) not in seen:
+                seen[i, k_st] = fleet.arrival_s(vs[i], k_st, t)
+            return seen[i, k_st]
+
         for st, queue in state.waiting.items():
             k_st = fleet.station_names.index(st)
             for k in queue:
                 trip = state.demand[k]
+                if trip.vehicle is None:
+                    continue
                 cand = [i for i in newly if i in free]
-                if trip.vehicle is None or not cand:
+                if not cand:
                     continue
                 mine = state.ready_s(trip.vehicle, k_st, t)
-                best = min(cand, key=lambda i: (fleet.arrival_s(vs[i], k_st, t), i))
-                if fleet.arrival_s(vs[best], k_st, t) < mine - REVISIT_GAIN_S:
+                best = min(cand, key=lambda i: (arrival(i, k_st), i))
+                if arrival(best, k_st) < mine - REVISIT_GAIN_S:
                     old = trip.vehicle
                     booked = vs[old].next_trip == k
                     state.release(old)
