@@ -37,7 +37,11 @@ class BankProfile:
         self.stations = np.asarray(stations_m, dtype=float)
         self.bank = np.asarray(bank_rad, dtype=float)
         self.shapes = list(shapes) if shapes is not None else ["cosine"] * len(self.stations)
-        self._shapes = np.array(self.shapes, dtype=object)  # for lookups: built once
+        # each row's shape as its index in SHAPES, for lookups (built once: comparing an
+        # object array of names costs a Python comparison a station)
+        self._codes = np.array(
+            [SHAPES.index(x) if x in SHAPES else -1 for x in self.shapes], dtype=np.intp
+        )
         if np.any(np.diff(self.stations) <= 0):
             i = int(np.flatnonzero(np.diff(self.stations) <= 0)[0]) + 1
             raise InputError("stations must increase", key=f"bank[{i}].station_m")
@@ -66,9 +70,10 @@ class BankProfile:
         span = ub - ua
         xi = np.clip((u - ua) / span, 0.0, 1.0)
         g = [np.zeros_like(u) for _ in range(4)]
-        into = self._shapes[j + 1]
-        for shape in set(into.tolist()):
-            sel = np.flatnonzero(into == shape)
+        into = self._codes[j + 1]
+        for code in np.flatnonzero(np.bincount(into, minlength=len(SHAPES))):
+            shape = SHAPES[code]
+            sel = np.flatnonzero(into == code)
             for k, value in enumerate(shape_jet(shape, xi[sel])):
                 g[k][sel] = value
         rise = pb - pa

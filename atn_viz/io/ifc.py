@@ -589,6 +589,37 @@ def _radius(k: float) -> float:
     return 0.0 if k == 0.0 else 1.0 / k
 
 
+def _create(f: Any, ifc_class: str, **attributes: Any) -> Any:
+    """``f.create_entity(ifc_class, **attributes)``, for the many entities of a long layout.
+
+    IfcOpenShell's ``create_entity`` sets each attribute through the instance's
+    ``__setitem__``, which asks the instance for its file twice to record an undo step:
+    ~40 us an entity, 1.7 s of the 25 km line's 44,000 cant entities. With no transaction
+    open (none is here: nothing records undo steps) this sets the same values directly,
+    ~8 us; an attribute given as ``None`` is left unset, as ``create_entity`` leaves it.
+    """
+    if f.transaction is not None:
+        return f.create_entity(ifc_class, **attributes)
+    e = f.create(ifc_class, -1)
+    for name, value in attributes.items():
+        if value is not None:
+            e.set_attribute_value_py(_attribute_index(e, ifc_class, name), value)
+    return e
+
+
+_ATTRIBUTE_INDEX: dict[tuple[str, str], int] = {}
+
+
+def _attribute_index(e: Any, ifc_class: str, name: str) -> int:
+    key = (ifc_class, name)
+    if key not in _ATTRIBUTE_INDEX:
+        i = e.get_argument_index(name)
+        if not 0 <= i < len(e):
+            raise ValueError(f"{ifc_class} has no attribute {name!r}")
+        _ATTRIBUTE_INDEX[key] = i
+    return _ATTRIBUTE_INDEX[key]
+
+
 def _nest_layout(f: Any, layout: Any, parameters: list[Any]) -> Any:
     """Put the layout's segments before its closing zero-length one (which
     ``create`` made); returns that closing segment's design parameters."""
@@ -598,7 +629,7 @@ def _nest_layout(f: Any, layout: Any, parameters: list[Any]) -> Any:
     nest = al.get_alignment_segment_nest(layout)
     closing = nest.RelatedObjects[-1]
     made = [
-        f.createIfcAlignmentSegment(GlobalId=ifcopenshell.guid.new(), DesignParameters=p)
+        _create(f, "IfcAlignmentSegment", GlobalId=ifcopenshell.guid.new(), DesignParameters=p)
         for p in parameters
     ]
     nest.RelatedObjects = (*made, closing)
@@ -748,7 +779,9 @@ def _write_cant(f: Any, layout: Any, data: AlignmentData) -> None:
         rows.append((L, rows[-1][1], "linear"))
 
     def segment(ua: float, length: float, a0: float, a1: float, kind: str) -> Any:
-        p = f.createIfcAlignmentCantSegment(
+        p = _create(
+            f,
+            "IfcAlignmentCantSegment",
             StartDistAlong=ua,
             HorizontalLength=length,
             StartCantLeft=0.5 * d * math.sin(a0),
@@ -757,7 +790,9 @@ def _write_cant(f: Any, layout: Any, data: AlignmentData) -> None:
             EndCantRight=-0.5 * d * math.sin(a1) if kind != "CONSTANTCANT" else None,
             PredefinedType=kind,
         )
-        return f.createIfcAlignmentSegment(GlobalId=ifcopenshell.guid.new(), DesignParameters=p)
+        return _create(
+            f, "IfcAlignmentSegment", GlobalId=ifcopenshell.guid.new(), DesignParameters=p
+        )
 
     made = []
     for (ua, a0, _), (ub, a1, shape) in itertools.pairwise(rows):
