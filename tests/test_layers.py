@@ -162,6 +162,7 @@ HEAVY = (
     "shapely",
     "Pynite",
     "atn_viz.site",
+    "numpy.ma",  # np.unique imports it on its first call: geometry.stations.distinct_sorted
 )
 
 

@@ -200,3 +200,25 @@ def test_derivatives_against_finite_differences(layout):
     c, p, m = g.evaluate(s), g.evaluate(s + h), g.evaluate(s - h)
     assert np.abs((p.R - m.R) / (2 * h) - c.dR_ds).max() <= tol.FINITE_DIFFERENCE_FIRST
     assert np.abs((p.dR_ds - m.dR_ds) / (2 * h) - c.d2R_ds2).max() <= tol.FINITE_DIFFERENCE_SECOND
+
+
+@SETTINGS
+@given(
+    st.lists(
+        st.one_of(
+            st.floats(allow_nan=True, allow_infinity=True),
+            st.sampled_from([0.0, -0.0, 1.0, math.nan]),
+        ),
+        max_size=60,
+    )
+)
+def test_distinct_sorted_is_np_unique(values):
+    """Stations made distinct without numpy.ma: np.unique's values, order, signed zeros and
+    single NaN, bit for bit."""
+    from atn_viz.geometry.stations import distinct_sorted
+
+    x = np.array(values, dtype=float)
+    got, want = distinct_sorted(x), np.unique(x)
+    assert got.shape == want.shape
+    assert np.array_equal(got, want, equal_nan=True)
+    assert np.array_equal(np.signbit(got), np.signbit(want))

@@ -22,7 +22,7 @@ from atn_viz.geometry.horizontal import HorizontalAlignment
 from atn_viz.geometry.jets import Jet, atan2, reparametrize
 from atn_viz.geometry.pi_layout import ControlPoint, CurveAtPoint
 from atn_viz.geometry.point_table import PointSpline
-from atn_viz.geometry.stations import wrap_stations
+from atn_viz.geometry.stations import distinct_sorted, wrap_stations
 from atn_viz.geometry.vertical import VerticalProfile
 
 Array = NDArray[np.float64]
@@ -99,7 +99,7 @@ class AnalyticLayout:
     def joints_u(self) -> Array:
         L = self.horizontal.length_m
         u = np.concatenate((self.horizontal.joints_m, self.profile.joints_m, self.bank.joints_m))
-        u = np.unique(u[(u > 1e-9) & (u < L - 1e-9)])
+        u = distinct_sorted(u[(u > 1e-9) & (u < L - 1e-9)])
         return u
 
     def joints_s_m(self) -> Array:

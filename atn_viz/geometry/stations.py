@@ -23,3 +23,13 @@ def wrap_stations(s_m: Any, length_m: float, closed: bool) -> Array:
     """:func:`wrap_station` over an array."""
     s = np.asarray(s_m, dtype=float)
     return np.mod(s, length_m) if closed else np.clip(s, 0.0, length_m)
+
+
+def distinct_sorted(x: Any) -> Array:
+    """``np.unique(x)`` of a float array (sorted, each value once, one NaN at the end where
+    there are NaNs), without the import of ``numpy.ma`` that NumPy 2's ``unique`` makes on
+    its first call (~30 ms of a command's start-up, ``atn-viz validate``'s included)."""
+    v = np.sort(np.asarray(x, dtype=float).ravel())
+    keep = np.ones(v.size, dtype=bool)
+    keep[1:] = (v[1:] != v[:-1]) & ~(np.isnan(v[1:]) & np.isnan(v[:-1]))
+    return v[keep]

@@ -17,6 +17,7 @@ from atn_viz.geometry.comfort import specific_force_components, tilt_setpoint, t
 from atn_viz.geometry.criteria import Criteria
 from atn_viz.geometry.frames import Frames
 from atn_viz.geometry.guideway import Guideway
+from atn_viz.geometry.stations import distinct_sorted
 
 Array = NDArray[np.float64]
 
@@ -103,7 +104,7 @@ def sample_stations(guideway: Guideway, step_m: float = tol.VALIDATION_STEP_M) -
     L = guideway.length_m
     s = np.arange(0.0, L, step_m)
     extra = [guideway.joints_s_m] if guideway.closed else [guideway.joints_s_m, [L]]
-    return np.unique(np.concatenate([s, *extra]))
+    return distinct_sorted(np.concatenate([s, *extra]))
 
 
 def _worst(values: Array, s: Array) -> tuple[float, float | None]:

@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 from atn_viz import limits
 from atn_viz.errors import InputError
 from atn_viz.geometry.guideway import Guideway
+from atn_viz.geometry.stations import distinct_sorted
 
 Array = NDArray[np.float64]
 
@@ -37,7 +38,7 @@ def station_grid(guideway: Guideway, step_m: float = 1.0) -> Array:
     station_count(guideway, step_m)
     L = guideway.length_m
     s = np.arange(0.0, L, step_m)
-    return np.unique(np.concatenate([s, guideway.joints_s_m, [L]]))
+    return distinct_sorted(np.concatenate([s, guideway.joints_s_m, [L]]))
 
 
 def station_table(guideway: Guideway, step_m: float = 1.0) -> Array:
