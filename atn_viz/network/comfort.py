@@ -11,6 +11,7 @@ full dynamics instead (gusts, friction, the real tilt), at the cost of a simulat
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -61,15 +62,12 @@ def trip_comfort(net: Network, names: list[str], samples: TripSamples) -> dict[i
     vehicle = ride_vehicle()
     l_c, g = vehicle.arm_length_m, vehicle.gravity_mps2
     counts = [len(samples.rows[k]) for k in trips]
-    table = np.array([row for k in trips for row in samples.rows[k]], dtype=float)
-    link = table[:, 1].astype(int)
-    R = np.empty((len(table), 3, 3))
-    k = np.empty((len(table), 3))
-    dk = np.empty((len(table), 3))
-    for i in np.unique(link):  # one evaluation per link for every trip's samples on it
-        on = link == i
-        fr = net.links[names[i]].evaluate(table[on, 2])
-        R[on], k[on], dk[on] = fr.R, fr.k_1pm, fr.dk_ds_1pm2
+    table = np.fromiter(
+        itertools.chain.from_iterable(row for k in trips for row in samples.rows[k]),
+        float,
+        4 * sum(counts),
+    ).reshape(-1, 4)
+    R, k, dk = _track_at(net, names, table[:, 1].astype(int), table[:, 2])
     out: dict[int, dict[str, Any]] = {}
     start = 0
     for trip, n in zip(trips, counts, strict=True):
@@ -101,6 +99,33 @@ def trip_comfort(net: Network, names: list[str], samples: TripSamples) -> dict[i
         values = {**iso, **{key: en[key] for key in ("n_mv", "p_ct_standing_pct")}}
         out[trip] = {key: values[key] for key in TRIP_INDICES}
     return out
+
+
+def _track_at(
+    net: Network, names: list[str], link: NDArray[np.int64], x: Array
+) -> tuple[Array, Array, Array]:
+    """The frame ``R``, curvature and its rate at ``x`` on each sample's link: every
+    guideway evaluated once for the samples on all its links (in each link's sample order)."""
+    order = np.argsort(link, kind="stable")
+    bounds = np.searchsorted(link[order], np.arange(len(names) + 1))
+    runs: dict[int, list[NDArray[np.int64]]] = {}
+    stations: dict[int, list[Array]] = {}
+    guideways = {}
+    for i in range(len(names)):
+        if bounds[i + 1] > bounds[i]:
+            at = order[bounds[i] : bounds[i + 1]]
+            ln = net.links[names[i]]
+            guideways[id(ln.guideway)] = ln.guideway
+            runs.setdefault(id(ln.guideway), []).append(at)
+            stations.setdefault(id(ln.guideway), []).append(ln.stations(x[at]))
+    R = np.empty((len(x), 3, 3))
+    k = np.empty((len(x), 3))
+    dk = np.empty((len(x), 3))
+    for key, g in guideways.items():
+        fr = g.evaluate(np.concatenate(stations[key]))
+        at = np.concatenate(runs[key])
+        R[at], k[at], dk[at] = fr.R, fr.k_1pm, fr.dk_ds_1pm2
+    return R, k, dk
 
 
 def _transitions(t: Array, changing: NDArray[np.bool_]) -> list[tuple[float, float]]:
