@@ -15,7 +15,9 @@ the run's metrics :mod:`atn_viz.network.metrics`, its demand
 
 from __future__ import annotations
 
+import itertools
 import math
+import operator
 import time
 from typing import Any
 
@@ -199,6 +201,12 @@ def lone_ride_time(fleet: Fleet, origin: str, destination: str) -> float | None:
     return fleet.planned_time_s(origin, destination)
 
 
+#: what the kernel reads of each vehicle every step
+_STATE = operator.attrgetter("x", "v", "a", "ran_m", "behind_m", "to_go_m")
+_TARGET, _PLAN = operator.attrgetter("target"), operator.attrgetter("plan")
+_ROUTE, _ROUTE_REV = operator.attrgetter("route"), operator.attrgetter("route_rev")
+
+
 class _Kernel:
     """The fleet's numbers packed for :func:`atn_viz.network.motion.fleet_step`, each step
     (compiled, or the plain Python of the reference engine)."""
@@ -222,18 +230,19 @@ class _Kernel:
         self.gap = np.full(n, math.inf)
 
     def _pack_routes(self, vs: list[Vehicle]) -> None:
-        seen = self.seen
-        for i, me in enumerate(vs):
-            r = me.route
-            rev, n = seen[i]
-            if rev != me.route_rev or n != len(r):
+        now = list(zip(map(_ROUTE_REV, vs), map(len, map(_ROUTE, vs)), strict=True))
+        if now == self.seen:
+            return  # no route changed (most steps)
+        for i, (me, was, is_) in enumerate(zip(vs, self.seen, now, strict=True)):
+            if was != is_:
+                r = me.route
                 if len(r) > self.routes.shape[1]:
                     wider = np.zeros((len(vs), 2 * len(r)), dtype=np.int64)
                     wider[:, : self.routes.shape[1]] = self.routes
                     self.routes = wider
                 self.routes[i, : len(r)] = r
                 self.route_len[i] = len(r)
-                self.seen[i] = (me.route_rev, len(r))
+        self.seen = now
 
     def step(
         self,
@@ -247,22 +256,12 @@ class _Kernel:
         """Move the fleet one step; returns each vehicle's leader (−1: none)."""
         self._pack_routes(vs)
         store = self.store
-        # one pass over the vehicles, one row of numbers each, then a column per field
-        x, v, a, ran, behind, to_go, target_x = np.array(
-            [
-                (
-                    me.x,
-                    me.v,
-                    me.a,
-                    me.ran_m,
-                    me.behind_m,
-                    me.to_go_m,
-                    me.target[1] if me.target is not None else 0.0,
-                )
-                for me in vs
-            ],
-            dtype=float,
-        ).T.copy()
+        # one row of numbers a vehicle (read by attrgetter, in C), then a column per field
+        n = len(vs)
+        rows = np.fromiter(itertools.chain.from_iterable(map(_STATE, vs)), float, 6 * n)
+        x, v, a, ran, behind, to_go = rows.reshape(n, 6).T.copy()
+        targets = list(map(_TARGET, vs))
+        number = store.number
         s = motion.FleetArrays(
             moving=np.array(moving),
             x_m=x,
@@ -271,9 +270,20 @@ class _Kernel:
             ran_m=ran,
             behind_m=behind,
             to_go_m=to_go,
-            plan=np.array([store.of(me.plan) for me in vs], dtype=np.int64),
-            target_x_m=target_x,
-            stops_here=np.array([me.target is not None and len(me.route) == 1 for me in vs]),
+            plan=np.array(
+                [
+                    -1 if p is None else number[id(p)] if id(p) in number else store.of(p)
+                    for p in map(_PLAN, vs)
+                ],
+                dtype=np.int64,
+            ),
+            target_x_m=np.array([0.0 if g is None else g[1] for g in targets], dtype=float),
+            stops_here=np.array(
+                [
+                    g is not None and n == 1
+                    for g, n in zip(targets, map(len, map(_ROUTE, vs)), strict=True)
+                ]
+            ),
             routes=self.routes,
             route_len=self.route_len,
             line_m=np.array(line),
@@ -283,15 +293,16 @@ class _Kernel:
             gap_m=self.gap,
         )
         self.fleet_step(s, self.track, store.tables(), self.params, stats)
+        moved = np.flatnonzero(s.moving)  # the others' numbers are as they were
         columns = zip(
-            s.x_m.tolist(),
-            s.v_mps.tolist(),
-            s.a_mps2.tolist(),
-            s.ran_m.tolist(),
-            s.to_go_m.tolist(),
+            s.x_m[moved].tolist(),
+            s.v_mps[moved].tolist(),
+            s.a_mps2[moved].tolist(),
+            s.ran_m[moved].tolist(),
+            s.to_go_m[moved].tolist(),
             strict=True,
         )
-        for me, go, (xi, vi, ai, ri, ti) in zip(vs, moving, columns, strict=True):
-            if go:
-                me.x, me.v, me.a, me.ran_m, me.to_go_m = xi, vi, ai, ri, ti
+        for i, (xi, vi, ai, ri, ti) in zip(moved.tolist(), columns, strict=True):
+            me = vs[i]
+            me.x, me.v, me.a, me.ran_m, me.to_go_m = xi, vi, ai, ri, ti
         return self.leader
