@@ -123,21 +123,24 @@ def _filter_bank(jobs: list[tuple[list[tuple[Array, Array]], Array]], t: Array) 
     return out
 
 
-#: the last times array :func:`_sampling` looked at and what it found (a run's seven
-#: filtered signals share one; the array is held, so its id is not reused)
+#: the last sample times :func:`_sampling` looked at (a copy of them) and what it found: a
+#: run's seven filtered signals share them, and the runs of a sweep or a benchmark have the
+#: same times (another array, the same values)
 _LAST_SAMPLING: list[tuple[Array, tuple[float, bool, Array]]] = []
 
 
 def _sampling(t: Array) -> tuple[float, bool, Array]:
     """``dt`` (the median step), whether ``t`` is even, and the even grid to filter on."""
-    if _LAST_SAMPLING and _LAST_SAMPLING[0][0] is t:
-        return _LAST_SAMPLING[0][1]
+    for held, found in _LAST_SAMPLING[:1]:
+        if held.shape == t.shape and np.array_equal(held, t):
+            return found
     steps = np.diff(t)
     dt = float(np.median(steps))
     # np.allclose(steps, dt, rtol=1e-6, atol=1e-12) in two array operations
     even = bool(np.max(np.abs(steps - dt)) <= 1e-12 + 1e-6 * abs(dt))
-    found = (dt, even, t if even else np.arange(t[0], t[-1] + 0.5 * dt, dt))
-    _LAST_SAMPLING[:] = [(t, found)]
+    held = np.array(t, dtype=float)
+    found = (dt, even, held if even else np.arange(t[0], t[-1] + 0.5 * dt, dt))
+    _LAST_SAMPLING[:] = [(held, found)]
     return found
 
 
