@@ -53,15 +53,15 @@ class BankProfile:
     def joints_m(self) -> Array:
         return self.stations.copy()
 
-    def evaluate(self, u: Array, side: str = "right") -> Jet:
-        """``φ`` and its first three derivatives in ``u``, as a :class:`Jet`."""
+    def evaluate(self, u: Array, side: str = "right", order: int = 3) -> Jet:
+        """``φ`` and its first ``order`` (at most three) derivatives in ``u``, as a :class:`Jet`."""
         u = np.asarray(u, dtype=float)
         n = len(self.stations)
         zero = np.zeros_like(u)
         if n == 0:
-            return Jet([zero, zero, zero, zero])
+            return Jet([zero] * (order + 1))
         if n == 1:
-            return Jet([zero + self.bank[0], zero, zero, zero])
+            return Jet([zero + self.bank[0]] + [zero] * order)
         idx = np.searchsorted(self.stations, u, side=side) - 1  # type: ignore[call-overload]
         inside = (idx >= 0) & (idx < n - 1)
         j = np.clip(idx, 0, n - 2)
@@ -69,17 +69,15 @@ class BankProfile:
         pa, pb = self.bank[j], self.bank[j + 1]
         span = ub - ua
         xi = np.clip((u - ua) / span, 0.0, 1.0)
-        g = [np.zeros_like(u) for _ in range(4)]
+        g = [np.zeros_like(u) for _ in range(order + 1)]
         into = self._codes[j + 1]
         for code in np.flatnonzero(np.bincount(into, minlength=len(SHAPES))):
             shape = SHAPES[code]
             sel = np.flatnonzero(into == code)
-            for k, value in enumerate(shape_jet(shape, xi[sel])):
+            for k, value in enumerate(shape_jet(shape, xi[sel], order)):
                 g[k][sel] = value
         rise = pb - pa
         phi = pa + rise * g[0]
-        d1 = np.where(inside, rise * g[1] / span, 0.0)
-        d2 = np.where(inside, rise * g[2] / span**2, 0.0)
-        d3 = np.where(inside, rise * g[3] / span**3, 0.0)
         phi = np.where(idx < 0, self.bank[0], np.where(idx >= n - 1, self.bank[-1], phi))
-        return Jet([phi, d1, d2, d3])
+        rates = [np.where(inside, rise * g[k] / span**k, 0.0) for k in range(1, order + 1)]
+        return Jet([phi, *rates])

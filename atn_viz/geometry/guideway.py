@@ -128,7 +128,7 @@ class AnalyticLayout:
         theta_u = Jet([h.heading_rad, h.curvature_1pm, h.sharpness_1pm2, h.sharpness_rate_1pm3])
         theta = reparametrize(theta_u, du_ds)
         beta = reparametrize(beta_u, du_ds)
-        bank = reparametrize(self.bank.evaluate(u, side).truncate(2), du_ds)
+        bank = reparametrize(self.bank.evaluate(u, side, 2), du_ds)
         position = np.stack([h.x_m, h.y_m, z[0]], axis=-1)
         return Angles(position, theta, beta, bank, z[1])
 

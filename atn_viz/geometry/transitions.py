@@ -23,28 +23,39 @@ SPLIT_AT_HALF = frozenset({"helmert"})
 _PI = np.pi
 
 
-def shape_jet(shape: str, x: Array) -> tuple[Array, Array, Array, Array]:
-    """``g, g', g'', g'''`` of ``shape`` at ``x`` (derivatives in ``x``)."""
+def shape_jet(shape: str, x: Array, order: int = 3) -> tuple[Array, ...]:
+    """``g, g', g'', g'''`` of ``shape`` at ``x`` (derivatives in ``x``): the first
+    ``order + 1`` of them (a trigonometric shape's value alone skips the other function;
+    the same numbers)."""
     x = np.asarray(x, dtype=float)
     one, zero = np.ones_like(x), np.zeros_like(x)
+    jet: tuple[Array, ...]
     if shape == "linear":
-        return x.copy(), one, zero, zero
-    if shape == "bloss":  # 3x² − 2x³
-        return x * x * (3.0 - 2.0 * x), 6.0 * x * (1.0 - x), 6.0 - 12.0 * x, -12.0 * one
-    if shape == "cosine":  # (1 − cos πx) / 2
-        s, c = np.sin(_PI * x), np.cos(_PI * x)
-        return 0.5 * (1.0 - c), 0.5 * _PI * s, 0.5 * _PI**2 * c, -0.5 * _PI**3 * s
-    if shape == "sine":  # x − sin(2πx) / 2π
-        s, c = np.sin(2 * _PI * x), np.cos(2 * _PI * x)
-        return x - s / (2 * _PI), 1.0 - c, 2 * _PI * s, 4 * _PI**2 * c
-    if shape == "helmert":  # 2x² to the middle, then 1 − 2(1 − x)²
+        jet = x.copy(), one, zero, zero
+    elif shape == "bloss":  # 3x² − 2x³
+        jet = x * x * (3.0 - 2.0 * x), 6.0 * x * (1.0 - x), 6.0 - 12.0 * x, -12.0 * one
+    elif shape == "cosine":  # (1 − cos πx) / 2
+        c = np.cos(_PI * x)
+        if order == 0:
+            return (0.5 * (1.0 - c),)
+        s = np.sin(_PI * x)
+        jet = 0.5 * (1.0 - c), 0.5 * _PI * s, 0.5 * _PI**2 * c, -0.5 * _PI**3 * s
+    elif shape == "sine":  # x − sin(2πx) / 2π
+        s = np.sin(2 * _PI * x)
+        if order == 0:
+            return (x - s / (2 * _PI),)
+        c = np.cos(2 * _PI * x)
+        jet = x - s / (2 * _PI), 1.0 - c, 2 * _PI * s, 4 * _PI**2 * c
+    elif shape == "helmert":  # 2x² to the middle, then 1 − 2(1 − x)²
         first = x < 0.5
         y = 1.0 - x
         g = np.where(first, 2.0 * x * x, 1.0 - 2.0 * y * y)
         d1 = np.where(first, 4.0 * x, 4.0 * y)
         d2 = np.where(first, 4.0, -4.0)
-        return g, d1, d2, zero
-    raise ValueError(f"unknown transition shape {shape!r}")
+        jet = g, d1, d2, zero
+    else:
+        raise ValueError(f"unknown transition shape {shape!r}")
+    return jet[: order + 1]
 
 
 def shape_integral(shape: str, x: Array) -> Array:

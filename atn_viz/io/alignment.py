@@ -227,7 +227,7 @@ def _cant_rows(bank: BankProfile, notes: list[str]) -> list[tuple[float, float, 
             single += gap > 0.0
         else:
             joints, gap = _linear_cant_chain(bank, a, u, target)
-            inner = bank.evaluate(joints[1:-1]).d[0]
+            inner = bank.evaluate(joints[1:-1], order=0).d[0]
             rows += [
                 (float(x), float(p), "linear") for x, p in zip(joints[1:-1], inner, strict=True)
             ]
@@ -262,7 +262,7 @@ def _one_ramp_gaps_rad(bank: BankProfile, rows: np.ndarray) -> np.ndarray:
         i = rows[k : k + _GAP_BLOCK]
         a, b = bank.stations[i - 1], bank.stations[i]
         u = np.linspace(a, b, _NOTE_SAMPLES, axis=1)
-        phi = bank.evaluate(u.ravel()).d[0].reshape(u.shape)
+        phi = bank.evaluate(u.ravel(), order=0).d[0].reshape(u.shape)
         sa = np.array([math.sin(x) for x in phi[:, 0].tolist()])[:, None]
         sb = np.array([math.sin(x) for x in phi[:, -1].tolist()])[:, None]
         x = (u - a[:, None]) / (b - a)[:, None]
@@ -270,7 +270,7 @@ def _one_ramp_gaps_rad(bank: BankProfile, rows: np.ndarray) -> np.ndarray:
         shapes = names[i]
         for shape in set(shapes.tolist()):
             sel = np.flatnonzero(shapes == shape)
-            g[sel] = shape_jet(shape, x[sel])[0]
+            g[sel] = shape_jet(shape, x[sel], 0)[0]
         out[k : k + len(i)] = np.max(np.abs(np.arcsin(sa + (sb - sa) * g) - phi), axis=1)
     return out
 
@@ -308,8 +308,8 @@ def _chain_gap_rad(bank: BankProfile, joints: np.ndarray) -> float:
     or linear in angle (how atn-viz reads a linear cant ramp back)."""
     t = np.linspace(0.0, 1.0, 17)
     u = (joints[:-1, None] + np.diff(joints)[:, None] * t[None, :]).ravel()
-    at_joints = bank.evaluate(joints).d[0]
-    phi = bank.evaluate(u).d[0]
+    at_joints = bank.evaluate(joints, order=0).d[0]
+    phi = bank.evaluate(u, order=0).d[0]
     in_cant = np.arcsin(np.interp(u, joints, np.sin(at_joints)))
     in_angle = np.interp(u, joints, at_joints)
     return float(max(np.max(np.abs(in_cant - phi)), np.max(np.abs(in_angle - phi))))
