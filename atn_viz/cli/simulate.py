@@ -8,7 +8,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from atn_viz.cli import background
 from atn_viz.cli.common import (
     EXIT_OK,
     EXIT_RUN_FAILED,
@@ -56,6 +55,8 @@ def run(args: argparse.Namespace) -> int:
     scenario, controller_guideway = loaded[0]
     live = live_viewers(where, scenario.name)
     record = where.file
+    from atn_viz.cli import background  # (pickle) only where a run is recorded
+
     # the recording written beside the run by a second process (atn_viz.cli.background)
     writer = (
         background.start(

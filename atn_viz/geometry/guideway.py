@@ -7,9 +7,8 @@ simulator reads the same frames through :class:`atn_viz.geometry.track.Track`.
 from __future__ import annotations
 
 import os
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,6 +24,9 @@ from atn_viz.geometry.point_table import PointSpline
 from atn_viz.geometry.stations import distinct_sorted, wrap_stations
 from atn_viz.geometry.vertical import VerticalProfile
 
+if TYPE_CHECKING:
+    from concurrent.futures import ThreadPoolExecutor
+
 Array = NDArray[np.float64]
 
 FRAME_KINDS = ("vertical", "frenet")
@@ -35,8 +37,12 @@ _POOL: ThreadPoolExecutor | None = None
 
 
 def _pool() -> ThreadPoolExecutor:
+    """The evaluation's threads, started at the first long evaluation (imported there too:
+    concurrent.futures brings logging and queue, ~9 ms of a short command's start-up)."""
     global _POOL
     if _POOL is None:
+        from concurrent.futures import ThreadPoolExecutor
+
         _POOL = ThreadPoolExecutor(max_workers=max(1, min(4, os.cpu_count() or 1)))
     return _POOL
 
