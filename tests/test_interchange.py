@@ -663,3 +663,68 @@ def test_a_round_trip_keeps_the_geometry(suffix, tmp_path):
         assert gap <= CHAIN_Z_M, (path.name, gap)
         u = np.linspace(0.0, g.layout.horizontal_length_m, 20001)
         assert np.abs(_bank_rad(back, u) - _bank_rad(g, u)).max() <= CHAIN_BANK_RAD, path.name
+
+
+def test_direct_entity_creation_writes_what_create_entity_writes():
+    """ifc._create (the cant's and the layouts' segments, without create_entity's undo
+    bookkeeping) makes the same entities, attribute for attribute, None left unset; it
+    refuses a name the class does not have, and records undo steps when a transaction is
+    open, as create_entity does."""
+    import ifcopenshell.api.project
+
+    import atn_viz.io.ifc as ifc
+
+    f = ifcopenshell.api.project.create_file(version=ifc.SCHEMA)
+    cases = [
+        (
+            "IfcAlignmentCantSegment",
+            {
+                "StartDistAlong": 12.5,
+                "HorizontalLength": 3.25,
+                "StartCantLeft": 0.1,
+                "EndCantLeft": None,
+                "StartCantRight": -0.1,
+                "EndCantRight": None,
+                "PredefinedType": "CONSTANTCANT",
+            },
+        ),
+        ("IfcAlignmentSegment", {"GlobalId": "0" * 22, "DesignParameters": None}),
+    ]
+    point = f.createIfcCartesianPoint((1.0, 2.0))
+    cases.append(
+        (
+            "IfcAlignmentHorizontalSegment",
+            {
+                "StartPoint": point,
+                "StartDirection": 0.5,
+                "SegmentLength": 9.0,
+                "StartRadiusOfCurvature": 0.0,
+                "EndRadiusOfCurvature": -250.0,
+                "PredefinedType": "CLOTHOID",
+            },
+        )
+    )
+    for ifc_class, attributes in cases:
+        ours, theirs = (
+            ifc._create(f, ifc_class, **attributes),
+            f.create_entity(ifc_class, **attributes),
+        )
+        assert ours.is_a() == theirs.is_a() == ifc_class
+        assert list(ours) == list(theirs), ifc_class
+        assert ours.to_string().split("=", 1)[1] == theirs.to_string().split("=", 1)[1]
+    with pytest.raises(ValueError, match="no attribute"):
+        ifc._create(f, "IfcAlignmentSegment", Nonsense=1.0)
+    f.begin_transaction()
+    made = ifc._create(
+        f,
+        "IfcAlignmentCantSegment",
+        StartDistAlong=1.0,
+        HorizontalLength=2.0,
+        StartCantLeft=0.0,
+        StartCantRight=0.0,
+        PredefinedType="CONSTANTCANT",
+    )
+    f.end_transaction()
+    count = len(f.by_type("IfcAlignmentCantSegment"))
+    f.undo()
+    assert len(f.by_type("IfcAlignmentCantSegment")) == count - 1, made
