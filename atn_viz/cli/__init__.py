@@ -55,15 +55,17 @@ def command_module(name: str) -> ModuleType:
     return importlib.import_module(f"atn_viz.cli.{name}")
 
 
-def parser(command: str | None = None) -> argparse.ArgumentParser:
+def parser(command: str | None = None, only: bool = False) -> argparse.ArgumentParser:
     """The parser; rerun's viewer flags go on the chosen recording command only, so other
-    commands (``validate``) start without importing rerun."""
+    commands (``validate``) start without importing rerun. ``only``: the chosen command's
+    options alone (what parsing its words needs), without importing and laying out the
+    other fourteen commands' (~40 ms of every command's start-up)."""
     p = _Parser(
         prog="atn-viz",
         description="Design, validate and simulate guideways for suspended ATN vehicles.",
     )
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS:
+    for name in (command,) if only and command in COMMANDS else COMMANDS:
         module = command_module(name)
         cp = sub.add_parser(name, help=module.HELP, description=module.HELP)
         module.add_arguments(cp)
@@ -77,7 +79,9 @@ def parser(command: str | None = None) -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     words = sys.argv[1:] if argv is None else argv
     command = next((w for w in words if not w.startswith("-")), None)
-    p = parser(command)
+    # a command named first needs its own options only; anything else (--help, a word
+    # that is no command) gets the whole parser, which lists every command
+    p = parser(command, only=bool(words) and words[0] == command)
     try:
         args, extra = p.parse_known_args(words)
         if extra:
