@@ -631,7 +631,7 @@ def operate_40(repeats: int) -> Result:
     out: dict[str, Any] = {}
 
     def run(engine: str) -> dict[str, Any]:
-        net.plans.clear()  # every run makes its own route plans
+        net.plans.clear()  # every run looks up its own route plans (on disk after the first)
         return operate(net, Operation(40, 3600.0), trips, engine=engine)
 
     run("compiled")  # loaded from numba's cache (or compiled) outside the timing
@@ -651,9 +651,15 @@ def operate_40(repeats: int) -> Result:
 def operate_40_cli(repeats: int) -> Result:
     """``atn-viz operate guideways/network_demo.toml --vehicles 40`` (one hour), whole process."""
     run = _cli("operate", str(GUIDEWAYS / "network_demo.toml"), "--vehicles", "40")
-    run()  # the motion loop in numba's cache
-    value = median_time(run, max(1, repeats // 2))
-    return result(value, "s", None, "120 random trips an hour, the route plans made each run")
+    run()  # the motion loop in numba's cache, the route plans in the plans' disk cache
+    value, cpu = _cpu_per_run(run, max(1, repeats // 2))
+    return result(
+        value,
+        "s",
+        None,
+        f"CPU {cpu:.2f} s a run; 120 random trips an hour, the route plans read from the disk "
+        "cache (ATN_VIZ_CACHE_DIR/plans, made by the first run)",
+    )
 
 
 @benchmark("operate_300")
