@@ -41,3 +41,35 @@ def cache_root() -> Path:
     import os
 
     return Path(os.environ.get("ATN_VIZ_CACHE_DIR") or Path.home() / ".cache" / "atn-viz")
+
+
+def prune_cache(folder: Path, keep_bytes: int, suffix: str) -> int:
+    """Remove the least recently used files of ``folder`` ending in ``suffix`` (by
+    modification time: a reader touches what it uses) until the rest take at most
+    ``keep_bytes``; returns how many went. A file that cannot be read or removed is
+    left (another process may be using the cache)."""
+    import os
+
+    entries = []
+    try:
+        with os.scandir(folder) as it:
+            for e in it:
+                if e.name.endswith(suffix):
+                    try:
+                        st = e.stat()
+                    except OSError:
+                        continue
+                    entries.append((st.st_mtime, st.st_size, e.path))
+    except OSError:
+        return 0
+    entries.sort(reverse=True)  # the most recently used first
+    total, removed = 0, 0
+    for _, size, path in entries:
+        total += size
+        if total > keep_bytes:
+            try:
+                os.remove(path)
+                removed += 1
+            except OSError:
+                pass
+    return removed

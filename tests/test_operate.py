@@ -214,6 +214,33 @@ def test_route_plans_are_kept_on_disk_by_what_they_depend_on(net, tmp_path, monk
     assert len(planned) == 1 and slower.trip_time_s > made.trip_time_s
 
 
+def test_the_plans_on_disk_keep_the_most_recently_used_within_their_budget(
+    net, tmp_path, monkeypatch
+):
+    """The plans' folder never grows past its budget: a process's first stored plan prunes
+    it, the least recently used first (a plan read back counts as used)."""
+    import os
+
+    from atn_viz.network import plans
+    from atn_viz.network.plans import plan_route, strictest
+
+    monkeypatch.setenv("ATN_VIZ_CACHE_DIR", str(tmp_path))
+    folder = tmp_path / "plans"
+    folder.mkdir()
+    for k, age in enumerate((400, 300, 200, 100)):  # four older plans of 100 kB each
+        old = folder / f"old{k}.npz"
+        old.write_bytes(bytes(100_000))
+        os.utime(old, (1e9 - age, 1e9 - age))
+    os.utime(folder / "old0.npz")  # the oldest written, but just read: kept
+    monkeypatch.setattr(plans, "PLAN_CACHE_BYTES", 250_000)
+    monkeypatch.setattr(plans, "_PRUNED", [])
+    links = [net.links[n] for n in ("loop_2", "loop_3")]
+    plan_route(links, 20.0, 100.0, strictest(links, 15.0), step_m=2.0)
+    kept = sorted(f.name for f in folder.iterdir() if f.name.startswith("old"))
+    assert kept == ["old0.npz", "old3.npz"]  # the two most recently used of the old four
+    assert len(list(folder.iterdir())) == 3  # and the plan just made
+
+
 def test_every_trip_is_scored_for_comfort_and_agrees_with_its_full_dynamics_ride(tmp_path):
     """Each completed trip's ISO 2631 / EN 12299 indices (the cabin on its tilt setpoint)
     against the same trip ridden by the full model on the route it rode: the fore-and-aft

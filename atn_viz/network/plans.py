@@ -5,6 +5,7 @@ another. What a fleet vehicle asks of a plan each step is
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 from dataclasses import dataclass
@@ -151,6 +152,12 @@ def _plan_key(d: Array, stations: Array, criteria: Criteria) -> str:
     return h.hexdigest()[:32]
 
 
+#: the route plans kept on disk: beyond this the least recently used go, at the first plan a
+#: process stores (the 20-station benchmark network's 1,520 plans take ~220 MB)
+PLAN_CACHE_BYTES = 1 << 30
+_PRUNED: list[bool] = []
+
+
 def _plan_file(key: str) -> Path:
     from atn_viz.resources import cache_root
 
@@ -159,9 +166,12 @@ def _plan_file(key: str) -> Path:
 
 def _load_plan(key: str) -> RoutePlan | None:
     """A plan made before on this machine, or ``None`` (none, or unreadable: planned anew)."""
+    import os
+
+    path = _plan_file(key)
     try:
-        with np.load(_plan_file(key), allow_pickle=False) as z:
-            return RoutePlan(
+        with np.load(path, allow_pickle=False) as z:
+            plan = RoutePlan(
                 float(z["distance_m"]),
                 float(z["step_m"]),
                 z["t_at_d"],
@@ -172,6 +182,9 @@ def _load_plan(key: str) -> RoutePlan | None:
             )
     except (OSError, KeyError, ValueError):
         return None
+    with contextlib.suppress(OSError):  # used: the pruning keeps the most recently used
+        os.utime(path)
+    return plan
 
 
 def _store_plan(key: str, plan: RoutePlan) -> None:
@@ -180,9 +193,14 @@ def _store_plan(key: str, plan: RoutePlan) -> None:
     import os
     import tempfile
 
+    from atn_viz.resources import prune_cache
+
     path = _plan_file(key)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
+        if not _PRUNED:
+            _PRUNED.append(True)
+            prune_cache(path.parent, PLAN_CACHE_BYTES, ".npz")
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
         with os.fdopen(fd, "wb") as f:
             np.savez(f, **dataclasses.asdict(plan))
