@@ -662,6 +662,68 @@ def test_a_follower_answers_its_leader_braking_within_the_jerk_limit():
           f"{min(ratios):.3f}")  # fmt: skip
 
 
+def test_a_follower_behind_a_leader_easing_off_keeps_the_jerk_limit():
+    """Seed 3 of the demo at 422/h (vehicle 25 behind 13 on siding_2, t = 1226.5 s): a
+    vehicle speeding up close behind a faster leader rides the brick-wall gap (at 5-6 m/s
+    the leader's step is a tenth of the gap, so the following gap does not hold it back);
+    the leader then eases its acceleration down at the jerk limit into a service stop. The
+    law's look ahead took the leader's step at its present acceleration, which runs up to
+    ``jerk dt³/6`` (2.6 mm) further than the leader does: each step the follower found the
+    brick-wall gap millimetres short, used up its slack and then had to brake at the service
+    rate at once (6.5-7.6 m/s³ here, 6.70 in the run). With the leader's least step
+    (``motion.leader_step``) it answers within the jerk limit, whenever the leader eases."""
+    from atn_viz.network import motion
+
+    op = Operation()
+    dt, j, d, de = DT_S, op.jerk_mps3, op.decel_mps2, op.emergency_decel_mps2
+    m = op.headway_margin_m
+    worst = []
+    for ease_at in range(16):  # the steps the leader speeds up for before it eases off
+        gap, fv, fa, lv, la = 6.93, 4.467, 0.662, 5.109, 0.658  # as in the run
+        jerks, ratios = [], []
+        for step in range(400):
+            if step < ease_at:
+                la1 = min(la + j * dt, op.accel_mps2)
+            else:
+                la1 = max(la - j * dt, -d) if lv > la * la / (2 * j) else min(la + j * dt, 0.0)
+            want = motion.approach_accel(fv, fa, op.line_speed_mps, dt, j)
+            a = motion.comfortable_accel(
+                want, fa, fv, dt, op.accel_mps2, d, j, de, m, math.inf,
+                np.array([gap, math.inf, math.inf]), np.array([lv, 0.0, 0.0]),
+                np.array([la, 0.0, 0.0]),
+            )  # fmt: skip
+            lv1, ldx, la1 = motion.ramp(lv, la, la1, dt)
+            fv1, fdx, _ = motion.ramp(fv, fa, a, dt)
+            a = 0.0 if fv1 <= 0.0 else a
+            jerks.append(abs(a - fa) / dt)
+            gap += ldx - fdx
+            ratios.append(gap / (fv1**2 / (2 * de) + m))
+            lv, la, fv, fa = lv1, (0.0 if lv1 <= 0.0 else la1), fv1, a
+            if lv == 0.0 and fv == 0.0:
+                break
+        assert lv == 0.0 and fv == 0.0
+        assert min(ratios) >= 1.0
+        worst.append(max(jerks))
+    print(f"worst |jerk| over the 16 leaders: {max(worst):.4f} m/s³ (limit {j})")
+    assert max(worst) <= j + 1e-9
+
+
+@pytest.mark.parametrize("v", [0.044344320396758556, 1e-3, 0.5, 7.0])
+def test_a_moving_vehicle_speeding_up_does_not_stand_within_its_step(v):
+    """Seed 1 of the demo at 422/h (vehicle 7 creeping up its queue at 0.044 m/s, t =
+    159.5 s): a step whose acceleration ramps from +0.298 m/s² to the next float up (a jerk
+    of 2e-16) found the root −v/a0 of its speed as 0 and stood still at once, a 1.19 m/s³
+    jolt. The roots are now taken without the cancelling difference."""
+    from atn_viz.network import motion
+
+    a0 = 0.2978063813848137
+    for a1 in (a0, math.nextafter(a0, 1.0), math.nextafter(a0, -1.0)):
+        v1, dx, a_end = motion.ramp(v, a0, a1, DT_S)
+        assert v1 == pytest.approx(v + 0.5 * (a0 + a1) * DT_S, rel=1e-12)
+        assert dx == pytest.approx(v * DT_S + (2 * a0 + a1) * DT_S**2 / 6, rel=1e-12)
+        assert a_end == a1
+
+
 def test_a_working_vehicle_queues_on_the_siding_and_a_free_one_leaves_it_room(net):
     """A siding takes its berths and a queue behind them back to QUEUE_CLEAR_M from its
     start for vehicles that work (before, two more: a carrying vehicle waved off by six

@@ -240,9 +240,12 @@ def ramp(v: float, a0: float, a1: float, dt: float) -> tuple[float, float, float
     else:
         disc = a0 * a0 - 2.0 * j * v
         if disc >= 0.0:
-            r = math.sqrt(disc)
+            # the roots of j τ²/2 + a0 τ + v without the difference that cancels (the
+            # second from their product, 2v/j): as (−a0 ± r)/j, a jerk of 2e-16 made the
+            # root −v/a0 of a moving vehicle 0, and it stood still at once
+            q = -0.5 * (a0 + math.copysign(math.sqrt(disc), a0))
             first = 1e-12 if v <= 0.0 else 0.0  # (from rest: not the start itself)
-            for root in ((-a0 - r) / j, (-a0 + r) / j):
+            for root in (2.0 * q / j, v / q if q != 0.0 else math.inf):
                 if first <= root < tau:
                     tau = root
     if tau < dt:
@@ -413,6 +416,17 @@ def leader_beyond(
     return math.inf, -1
 
 
+def leader_step(vl: float, al: float, dt: float, decel: float, jerk: float) -> tuple[float, float]:
+    """The least a leader at speed ``vl`` and acceleration ``al`` can run in the step its
+    follower is choosing for, within the jerk and service limits (its own step is chosen at
+    the same time): its acceleration eased down as fast as the jerk allows, to no harder than
+    ``decel`` (or harder braking kept), :func:`ramp`. Its speed after it, and the distance, m.
+    (Its present acceleration held over the step ran up to ``jerk dt³/6`` further: a follower
+    riding the brick-wall gap found it 2-3 mm short after the step and had to brake at once.)"""
+    vl1, dxl, _ = ramp(vl, al, min(al, max(al - jerk * dt, -decel)), dt)
+    return vl1, dxl
+
+
 def _ease_limit(v: float, a0: float, dt: float, jerk: float) -> float:
     """The hardest braking ``a1`` to end a step at (from speed ``v`` and acceleration
     ``a0``) from which a vehicle can still ease off before it stands: ``a1² ≤ 2 jerk v'``."""
@@ -465,8 +479,8 @@ def _brick_wall_ahead(
         v2, dx, _ = ramp(v, a, a2, dt)
         if gap - dx < v2 * v2 / (2 * de) + margin + de * dt * dt / 8:
             return False
-        vl2 = max(vl + al * dt, 0.0)
-        gap += 0.5 * (vl + vl2) * dt - dx
+        vl2, dxl, _ = ramp(vl, al, al, dt)  # (to rest within the step: not beyond)
+        gap += dxl - dx
         v, a, vl = v2, 0.0 if v2 <= 0.0 else a2, vl2
     return True
 
@@ -522,10 +536,16 @@ def _keeps(
         if g - dx < v1 * v1 / (2 * de) + bw + de * dt * dt / 8:
             return False  # the brick-wall gap, as the cap below the law keeps it
         vl, al = lead_v[k], lead_a[k]
+        # the brick-wall gap ahead with the leader's least step (safety); the stop behind
+        # it and the following gap (spacing) with its present acceleration held (the least
+        # step there too held the queues back: demo 422/h, seeds 1-3, mean wait 58.0 s
+        # against 47.7)
+        if v1 > 0.0:
+            vl1, dxl = leader_step(vl, al, dt, decel, jerk)
+            if not _brick_wall_ahead(v1, a1, g + dxl - dx, vl1, al, dt, decel, jerk, de, bw):
+                return False
         vl1 = max(vl + al * dt, 0.0)
         g1 = g + 0.5 * (vl + vl1) * dt - dx
-        if v1 > 0.0 and not _brick_wall_ahead(v1, a1, g1, vl1, al, dt, decel, jerk, de, bw):
-            return False
         # where the leader would stand braking at the service rate at once (as a vehicle
         # that cannot keep the law does), not eased in: the queue behind it stays comfortable
         room = g1 + vl1 * vl1 / (2 * decel) - (margin + STOP_GAP_M)
@@ -784,6 +804,7 @@ def compiled_step() -> Any:
             closing_distance,
             leader_of,
             leader_beyond,
+            leader_step,
             _ease_limit,
             _can_stop,
             _brick_wall_ahead,
