@@ -522,22 +522,9 @@ def test_ride_the_plan_from_the_editor(app):
 def _loop_design(tmp_path, n: int, closed: bool, kind: str = "smooth") -> EditorState:
     """``n`` PIs round a 600 m circle (all of it closed, three quarters open), hilly, with
     vertical curves of ``kind`` (on a loop, some between grades equal but for rounding)."""
-    import math
+    from geometry_support import ring_pis
 
-    span = 2 * math.pi if closed else 1.5 * math.pi
-    pts = [
-        {
-            "position_m": [
-                600 * math.cos(span * i / n),
-                600 * math.sin(span * i / n),
-                8 + 4 * math.sin(3 * span * i / n),
-            ],
-            "radius_m": 200.0,
-            "spiral_m": 30.0,
-            "vertical_curve_m": 40.0,
-        }
-        for i in range(n)
-    ]
+    pts = ring_pis(n, closed)
     doc = {"name": "ring", "closed": closed, "pi": pts, "criteria": {"design_speed_mps": 12.0}}
     doc["vertical_curve_kind"] = kind
     state = EditorState(doc, None, tmp_path, autosave_enabled=False)

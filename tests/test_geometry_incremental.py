@@ -4,10 +4,10 @@ pieces the edit changed laid again, the rest taken or moved rigidly) against a f
 from __future__ import annotations
 
 import copy
-import math
 
 import numpy as np
 import pytest
+from geometry_support import ring_pis
 
 from atn_viz import tolerances as tol
 from atn_viz.geometry.guideway import Guideway
@@ -19,21 +19,7 @@ KINDS = ("clothoid", "bloss", "clothoid", "helmert")
 
 def _ring(n: int, closed: bool) -> dict:
     """``n`` PIs on a wavy ring (an arc of one when open), spiral kinds mixed."""
-    span = 2 * math.pi if closed else 1.5 * math.pi
-    pts = [
-        {
-            "position_m": [
-                600 * math.cos(span * i / n),
-                600 * math.sin(span * i / n),
-                8 + 4 * math.sin(3 * span * i / n),
-            ],
-            "radius_m": 200.0,
-            "spiral_m": 30.0,
-            "vertical_curve_m": 40.0,
-            "spiral_kind": KINDS[i % len(KINDS)],
-        }
-        for i in range(n)
-    ]
+    pts = ring_pis(n, closed, KINDS)
     return {"name": "ring", "closed": closed, "pi": pts}
 
 
