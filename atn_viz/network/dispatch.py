@@ -194,18 +194,21 @@ class Nearest:
                 seen[i, k_st] = fleet.arrival_s(vs[i], k_st, t)
             return seen[i, k_st]
 
+        cand = [i for i in newly if i in free]
+        # the candidate soonest at each station, until a take-over changes the candidates
+        soonest: dict[int, tuple[float, int]] = {}
         for st, queue in state.waiting.items():
             k_st = fleet.station_names.index(st)
             for k in queue:
                 trip = state.demand[k]
                 if trip.vehicle is None:
                     continue
-                cand = [i for i in newly if i in free]
                 if not cand:
-                    continue
-                mine = state.ready_s(trip.vehicle, k_st, t)
-                best = min(cand, key=lambda i: (arrival(i, k_st), i))
-                if arrival(best, k_st) < mine - REVISIT_GAIN_S:
+                    return
+                if k_st not in soonest:
+                    soonest[k_st] = min((arrival(i, k_st), i) for i in cand)
+                when, best = soonest[k_st]
+                if when < state.ready_s(trip.vehicle, k_st, t) - REVISIT_GAIN_S:
                     old = trip.vehicle
                     booked = vs[old].next_trip == k
                     state.release(old)
@@ -213,6 +216,8 @@ class Nearest:
                     free.discard(best)
                     if not booked:
                         free.add(old)
+                    cand = [i for i in newly if i in free]
+                    soonest.clear()
 
     def park_elsewhere(self, state: State, me: Vehicle) -> None:
         """A parked vehicle that must leave its berth (a working one needs it)."""

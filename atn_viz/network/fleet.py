@@ -141,7 +141,15 @@ class Fleet:
         self.station_of_link = {self.index[s.link]: s for s in self.stations.values()}
         self._routes: dict[tuple[int, int], list[int]] = {}
         self._to_station: Array | None = None
+        self._to_station_rows: list[list[float]] | None = None
         self._berths: dict[str, list[float]] = {}
+        #: the same times as lists, and each station's link number and berths by name and
+        #: by number, for the per-vehicle code (a list's item is read faster than an array's)
+        self.time_along_s: list[list[float]] = [ta.tolist() for ta in self.time_along]
+        self.platform = {
+            name: (self.index[st.link], self.berths_m(st)) for name, st in self.stations.items()
+        }
+        self._station_at = [(self.index[st.link], st.position_m) for st in self.stations.values()]
         #: completed trips ridden on their planned profile to the end (not waved off)
         self.on_plan = 0
 
@@ -195,8 +203,8 @@ class Fleet:
 
     def time_to(self, link: int, x: float) -> float:
         """Time from ``x`` on ``link`` to the link's end at the envelope, s."""
-        ta = self.time_along[link]
-        return float(ta[-1] - ta[min(int(x / ENVELOPE_STEP_M), len(ta) - 1)])
+        ta = self.time_along_s[link]
+        return ta[-1] - ta[min(int(x / ENVELOPE_STEP_M), len(ta) - 1)]
 
     # -- planned profiles ---------------------------------------------------------------
     def plan(self, route: list[int], x0: float, x1: float) -> RoutePlan | None:
@@ -279,14 +287,16 @@ class Fleet:
     def arrival_s(self, me: Vehicle, station: int, t: float) -> float:
         """When the vehicle would stand at station number ``station``'s berth, going there
         now at the envelope (after its dwell), s from ``t``: its planned arrival time."""
-        st = self.stations[self.station_names[station]]
+        at, position = self._station_at[station]
         link = me.route[0]
         wait = max(me.dwell_until - t, 0.0)
-        if link == self.index[st.link] and self.can_stop(me, st.position_m):
-            ta = self.time_along[link]
+        if link == at and self.can_stop(me, position):
+            ta = self.time_along_s[link]
             k = lambda x: min(int(x / ENVELOPE_STEP_M), len(ta) - 1)  # noqa: E731
-            return wait + float(ta[k(st.position_m)] - ta[k(me.x)])
-        return wait + self.time_to(link, me.x) + float(self.to_station_s()[link, station])
+            return wait + (ta[k(position)] - ta[k(me.x)])
+        if self._to_station_rows is None:
+            self._to_station_rows = self.to_station_s().tolist()
+        return wait + self.time_to(link, me.x) + self._to_station_rows[link][station]
 
     def can_stop(self, me: Vehicle, x: float) -> bool:
         """Whether the vehicle, on its link, can still stop at ``x`` ahead of it braking

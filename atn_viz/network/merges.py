@@ -70,22 +70,20 @@ class MergeControl:
         self._retry: dict[int, float] = {}
         self._next: dict[int, Any] = {}
         self._ins = {m: {fleet.index[n] for n in node.ins} for m, node in fleet.merges.items()}
+        self._reach_m = self.zone_m + RESERVE_AHEAD_M  # where a vehicle asks from
 
     # -- where a vehicle is relative to a merge -----------------------------------------
     def next_merge(self, me: Vehicle) -> tuple[int, int, float] | None:
         """The next merge on the vehicle's way before its stop: (merge, in-link, distance to
         it), within the request range (where on its route that is: kept per route)."""
-        rev, n = me.route_rev, len(me.route)
         found = self._next.get(me.index)
-        if found is None or found[0] != rev or found[1] != n:
-            found = (rev, n, self._first_merge(me))
-            self._next[me.index] = found
+        if found is None or found[0] != me.route_rev or found[1] != len(me.route):
+            found = self._next[me.index] = (me.route_rev, len(me.route), self._first_merge(me))
         first = found[2]
         if first is None:
             return None
-        m, lk, at = first
-        d = at - me.x
-        return (m, lk, d) if d <= self.zone_m + RESERVE_AHEAD_M else None
+        d = first[2] - me.x
+        return (first[0], first[1], d) if d <= self._reach_m else None
 
     def _first_merge(self, me: Vehicle) -> tuple[int, int, float] | None:
         fleet = self.fleet

@@ -120,14 +120,14 @@ def operate(
         line = [math.inf] * n  # a merge zone's stop line ahead, m
         virtual = [math.inf] * n  # the gap to the one before it in a merge's order
         vleader = [-1] * n
-        asked = [-1] * n  # the merge that set its line or gap
+        go = []  # the moving ones: (number, vehicle, speed and acceleration before the step)
         for i, me in enumerate(vs):
             if me.dwell_until > t:
                 continue  # standing
             if me.target is None:  # parked: stands at its berth
                 if me.v == 0.0 or in_platform(fleet, me):
                     continue
-            if me.target is not None and len(me.route) > 1 and deciding(fleet, me):
+            elif len(me.route) > 1 and deciding(fleet, me):
                 ok, evict = room_at(fleet, vs, me, on_link)
                 if evict is not None:
                     dispatcher.park_elsewhere(state, evict)
@@ -142,30 +142,28 @@ def operate(
                 line[i] = g
             elif kind == "vehicle":
                 virtual[i], vleader[i] = g, j
-            asked[i] = m if kind != "none" else -1
             moving[i] = True
+            go.append((i, me, me.v, me.a, m if kind != "none" else -1))
             if me.carrying and me.trip is not None and me.trip not in samples.rows:
                 samples.add(me.trip, t, me.route[0], me.x, me.v)  # at rest, leaving
-        v_before = [me.v for me in vs]
-        a_before = [me.a for me in vs]
         leaders = kernel.step(vs, moving, line, virtual, vleader, stats)
-        for i, me in enumerate(vs):
-            me.leader = int(leaders[i])
-            if not moving[i]:
+        for me, lead, is_moving in zip(vs, leaders.tolist(), moving, strict=True):
+            me.leader = lead
+            if not is_moving:
                 me.a = 0.0
-                continue
+        for i, me, v_before, a_before, asked in go:
             if not me.idle:
                 me.busy_s += dt
-            ran = 0.5 * (v_before[i] + me.v) * dt
+            ran = 0.5 * (v_before + me.v) * dt
             if me.carrying and me.trip is not None:
                 me.carrying_m += ran
                 trip = demand[me.trip]
                 trip.max_decel_mps2 = max(trip.max_decel_mps2, -me.a)
-                trip.max_jerk_mps3 = max(trip.max_jerk_mps3, abs(me.a - a_before[i]) / dt)
+                trip.max_jerk_mps3 = max(trip.max_jerk_mps3, abs(me.a - a_before) / dt)
             else:
                 me.empty_m += ran
-            if asked[i] >= 0 and v_before[i] > 0.0 and me.v == 0.0 and me.to_go_m > 0.01:
-                merges.stops[asked[i]] += 1  # brought to a stand before a merge
+            if asked >= 0 and v_before > 0.0 and me.v == 0.0 and me.to_go_m > 0.01:
+                merges.stops[asked] += 1  # brought to a stand before a merge
             while me.x >= fleet.length_m[me.route[0]] - 1e-12 and len(me.route) > 1:
                 old = me.route.pop(0)
                 me.x -= fleet.length[old]
@@ -203,7 +201,7 @@ def lone_ride_time(fleet: Fleet, origin: str, destination: str) -> float | None:
 
 #: what the kernel reads of each vehicle every step
 _STATE = operator.attrgetter("x", "v", "a", "ran_m", "behind_m", "to_go_m")
-_TARGET, _PLAN = operator.attrgetter("target"), operator.attrgetter("plan")
+_TARGET = operator.attrgetter("target")
 _ROUTE, _ROUTE_REV = operator.attrgetter("route"), operator.attrgetter("route_rev")
 
 
@@ -225,16 +223,21 @@ class _Kernel:
         self.params = motion.params_of(fleet.op, DT_S, LOOKAHEAD_M, ENVELOPE_STEP_M)
         self.routes = np.zeros((n, 8), dtype=np.int64)
         self.route_len = np.zeros(n, dtype=np.int64)
-        self.seen: list[tuple[int, int]] = [(-1, -1)] * n  # (revision, length) of each route
+        #: each route's revision and length when last packed
+        self.seen_rev, self.seen_len = [-1] * n, [-1] * n
+        self.plan = np.full(n, -1, dtype=np.int64)  # each vehicle's plan number
         self.leader = np.full(n, -1, dtype=np.int64)
         self.gap = np.full(n, math.inf)
 
     def _pack_routes(self, vs: list[Vehicle]) -> None:
-        now = list(zip(map(_ROUTE_REV, vs), map(len, map(_ROUTE, vs)), strict=True))
-        if now == self.seen:
+        """The routes and plan numbers of the vehicles whose route changed since the last
+        step (a plan changes only with its route: :attr:`Vehicle.route_rev`)."""
+        revs = list(map(_ROUTE_REV, vs))
+        lens = list(map(len, map(_ROUTE, vs)))
+        if revs == self.seen_rev and lens == self.seen_len:
             return  # no route changed (most steps)
-        for i, (me, was, is_) in enumerate(zip(vs, self.seen, now, strict=True)):
-            if was != is_:
+        for i, me in enumerate(vs):
+            if revs[i] != self.seen_rev[i] or lens[i] != self.seen_len[i]:
                 r = me.route
                 if len(r) > self.routes.shape[1]:
                     wider = np.zeros((len(vs), 2 * len(r)), dtype=np.int64)
@@ -242,7 +245,8 @@ class _Kernel:
                     self.routes = wider
                 self.routes[i, : len(r)] = r
                 self.route_len[i] = len(r)
-        self.seen = now
+                self.plan[i] = self.store.of(me.plan)
+        self.seen_rev, self.seen_len = revs, lens
 
     def step(
         self,
@@ -261,7 +265,6 @@ class _Kernel:
         rows = np.fromiter(itertools.chain.from_iterable(map(_STATE, vs)), float, 6 * n)
         x, v, a, ran, behind, to_go = rows.reshape(n, 6).T.copy()
         targets = list(map(_TARGET, vs))
-        number = store.number
         s = motion.FleetArrays(
             moving=np.array(moving),
             x_m=x,
@@ -270,20 +273,9 @@ class _Kernel:
             ran_m=ran,
             behind_m=behind,
             to_go_m=to_go,
-            plan=np.array(
-                [
-                    -1 if p is None else number[id(p)] if id(p) in number else store.of(p)
-                    for p in map(_PLAN, vs)
-                ],
-                dtype=np.int64,
-            ),
+            plan=self.plan,
             target_x_m=np.array([0.0 if g is None else g[1] for g in targets], dtype=float),
-            stops_here=np.array(
-                [
-                    g is not None and n == 1
-                    for g, n in zip(targets, map(len, map(_ROUTE, vs)), strict=True)
-                ]
-            ),
+            stops_here=np.array([g is not None for g in targets]) & (self.route_len == 1),
             routes=self.routes,
             route_len=self.route_len,
             line_m=np.array(line),

@@ -89,11 +89,11 @@ def in_platform(fleet: Fleet, me: Vehicle) -> bool:
     """Whether the vehicle stands at one of its station's berths."""
     if me.station is None or me.v > 0.0:
         return False
-    st = fleet.stations[me.station]
-    if me.route[0] != fleet.index[st.link]:
+    link, berths = fleet.platform[me.station]
+    if me.route[0] != link:
         return False
     x = me.x
-    for b in fleet.berths_m(st):
+    for b in berths:
         if abs(x - b) <= AT_BERTH_M:
             return True
     return False
@@ -125,8 +125,7 @@ def retarget(fleet: Fleet, vs: list[Vehicle], on_link: list[list[int]], me: Vehi
         limit = min(ahead) - fleet.op.berth_spacing_m
         x = next((b for b in fleet.berths_m(st) if b <= limit + AT_BERTH_M), limit)
     op = fleet.op
-    reach = me.x + stop_distance(me.v, me.a, op.decel_mps2, op.jerk_mps3)
-    if x < me.target[1] and x < reach:
+    if x < me.target[1] and x < me.x + stop_distance(me.v, me.a, op.decel_mps2, op.jerk_mps3):
         return  # too late to stop short of it: the following law holds it behind the leader
     x = max(x, me.x)  # it cannot go back
     if x != me.target[1]:
@@ -206,8 +205,8 @@ def stored(fleet: Fleet, me: Vehicle) -> bool:
     queue, waiting for a berth)."""
     if me.station is None or me.v > 0.0:
         return False
-    st = fleet.stations[me.station]
-    return me.route[0] == fleet.index[st.link] and me.x < fleet.berths_m(st)[-1] - AT_BERTH_M
+    link, berths = fleet.platform[me.station]
+    return me.route[0] == link and me.x < berths[-1] - AT_BERTH_M
 
 
 def blocking(fleet: Fleet, vs: list[Vehicle], on_link: list[list[int]]) -> list[Vehicle]:
@@ -219,8 +218,14 @@ def blocking(fleet: Fleet, vs: list[Vehicle], on_link: list[list[int]]) -> list[
     off a berth in the demo's hour at 70 % of the bound)."""
     out = []
     for link, st in fleet.station_of_link.items():
-        here = sorted((vs[i] for i in on_link[link]), key=lambda v: -v.x)
         last_berth = fleet.berths_m(st)[-1]
+        if not any(
+            w.target is not None
+            and (w.station != st.name or (w.trip is not None and w.x < last_berth - 1e-6))
+            for w in map(vs.__getitem__, on_link[link])
+        ):
+            continue  # none leaving nor queued for a berth: none held up
+        here = sorted((vs[i] for i in on_link[link]), key=lambda v: -v.x)
         # the rear-most working vehicle queued for a berth (a free one waits its turn) needs
         # every vehicle ahead of it but the berths less one to leave
         queued = [
@@ -254,13 +259,14 @@ def move_up(fleet: Fleet, vs: list[Vehicle], on_link: list[list[int]], t: float)
     berths come free for the vehicles arriving."""
     spacing = fleet.op.berth_spacing_m
     for link, st in fleet.station_of_link.items():
+        if not any(_free_at(v, st, t) for v in map(vs.__getitem__, on_link[link])):
+            continue  # none free to move up
         here = sorted((vs[i] for i in on_link[link]), key=lambda v: -v.x)
         limit = st.position_m  # the front-most place the next vehicle back may stop
         for v in here:
             if v.x > st.position_m + 1e-6:
                 continue  # beyond the platform, leaving
-            idle = parked(v) and v.station == st.name and v.v == 0.0 and v.dwell_until <= t
-            if idle and (in_platform(fleet, v) or stored(fleet, v)):
+            if _free_at(v, st, t) and (in_platform(fleet, v) or stored(fleet, v)):
                 b = next((b for b in fleet.berths_m(st) if b <= limit + AT_BERTH_M), limit)
                 if b > v.x + AT_BERTH_M:
                     v.target, v.to_go_m, v.plan = (link, b), b - v.x, None
@@ -270,6 +276,11 @@ def move_up(fleet: Fleet, vs: list[Vehicle], on_link: list[list[int]], t: float)
             moving_up = v.trip is None and v.station == st.name and v.target is not None
             # behind where it will stand (moving up), or where it is
             limit = (v.target[1] if moving_up and v.target is not None else v.x) - spacing
+
+
+def _free_at(v: Vehicle, st: Station, t: float) -> bool:
+    """Whether the vehicle is parked for station ``st``, standing, its dwell over."""
+    return parked(v) and v.station == st.name and v.v == 0.0 and v.dwell_until <= t
 
 
 def siding_room(fleet: Fleet, st: Station) -> int:
