@@ -104,6 +104,7 @@ def operate(
     samples = TripSamples()
     kernel = _Kernel(fleet, len(vs), compiled=engine == "compiled")
     n = len(vs)
+    length_m, merge_of_link, sampled = fleet.length_m, fleet.merge_of_link, samples.rows
     for step in range(steps):
         t = step * dt
         while next_trip < len(demand) and demand[next_trip].request_s <= t:
@@ -137,14 +138,14 @@ def operate(
                     wave_off(fleet, me)
             if len(me.route) == 1:  # (retarget leaves any other as it is)
                 retarget(fleet, vs, on_link, me)
-            kind, g, j, m = merges.gap(vs, i, t)
+            kind, g, j, m = merges.gap(vs, i, t)  # (most: "none")
             if kind == "line":
                 line[i] = g
             elif kind == "vehicle":
                 virtual[i], vleader[i] = g, j
             moving[i] = True
             go.append((i, me, me.v, me.a, m if kind != "none" else -1))
-            if me.carrying and me.trip is not None and me.trip not in samples.rows:
+            if me.carrying and me.trip is not None and me.trip not in sampled:
                 samples.add(me.trip, t, me.route[0], me.x, me.v)  # at rest, leaving
         leaders = kernel.step(vs, moving, line, virtual, vleader, stats)
         for me, lead, is_moving in zip(vs, leaders.tolist(), moving, strict=True):
@@ -164,7 +165,7 @@ def operate(
                 me.empty_m += ran
             if asked >= 0 and v_before > 0.0 and me.v == 0.0 and me.to_go_m > 0.01:
                 merges.stops[asked] += 1  # brought to a stand before a merge
-            while me.x >= fleet.length_m[me.route[0]] - 1e-12 and len(me.route) > 1:
+            while me.x >= length_m[me.route[0]] - 1e-12 and len(me.route) > 1:
                 old = me.route.pop(0)
                 me.x -= fleet.length[old]
                 if me.committed == me.route[0]:
@@ -172,10 +173,10 @@ def operate(
                 on_link[old].remove(i)
                 on_link[me.route[0]].append(i)
                 entries[me.route[0]] += 1
-                merge = fleet.merge_of_link.get(old)
+                merge = merge_of_link.get(old)
                 if merge is not None:
                     merges.passed(vs, i, merge, t + dt)
-            if me.x > fleet.length_m[me.route[0]]:
+            if me.x > length_m[me.route[0]]:
                 me.x = fleet.length[me.route[0]]
                 me.v = 0.0
             if me.carrying and me.trip is not None:
@@ -223,8 +224,7 @@ class _Kernel:
         self.params = motion.params_of(fleet.op, DT_S, LOOKAHEAD_M, ENVELOPE_STEP_M)
         self.routes = np.zeros((n, 8), dtype=np.int64)
         self.route_len = np.zeros(n, dtype=np.int64)
-        #: each route's revision and length when last packed
-        self.seen_rev, self.seen_len = [-1] * n, [-1] * n
+        self.seen_rev = np.full(n, -1, dtype=np.int64)  # each route's revision when packed
         self.plan = np.full(n, -1, dtype=np.int64)  # each vehicle's plan number
         self.leader = np.full(n, -1, dtype=np.int64)
         self.gap = np.full(n, math.inf)
@@ -232,21 +232,20 @@ class _Kernel:
     def _pack_routes(self, vs: list[Vehicle]) -> None:
         """The routes and plan numbers of the vehicles whose route changed since the last
         step (a plan changes only with its route: :attr:`Vehicle.route_rev`)."""
-        revs = list(map(_ROUTE_REV, vs))
-        lens = list(map(len, map(_ROUTE, vs)))
-        if revs == self.seen_rev and lens == self.seen_len:
-            return  # no route changed (most steps)
-        for i, me in enumerate(vs):
-            if revs[i] != self.seen_rev[i] or lens[i] != self.seen_len[i]:
-                r = me.route
-                if len(r) > self.routes.shape[1]:
-                    wider = np.zeros((len(vs), 2 * len(r)), dtype=np.int64)
-                    wider[:, : self.routes.shape[1]] = self.routes
-                    self.routes = wider
-                self.routes[i, : len(r)] = r
-                self.route_len[i] = len(r)
-                self.plan[i] = self.store.of(me.plan)
-        self.seen_rev, self.seen_len = revs, lens
+        n = len(vs)
+        revs = np.fromiter(map(_ROUTE_REV, vs), np.int64, n)
+        lens = np.fromiter(map(len, map(_ROUTE, vs)), np.int64, n)
+        changed = np.flatnonzero((revs != self.seen_rev) | (lens != self.route_len))
+        for i in changed.tolist():
+            me = vs[i]
+            r = me.route
+            if len(r) > self.routes.shape[1]:
+                wider = np.zeros((n, 2 * len(r)), dtype=np.int64)
+                wider[:, : self.routes.shape[1]] = self.routes
+                self.routes = wider
+            self.routes[i, : len(r)] = r
+            self.plan[i] = self.store.of(me.plan)
+        self.seen_rev, self.route_len = revs, lens
 
     def step(
         self,
@@ -285,16 +284,10 @@ class _Kernel:
             gap_m=self.gap,
         )
         self.fleet_step(s, self.track, store.tables(), self.params, stats)
-        moved = np.flatnonzero(s.moving)  # the others' numbers are as they were
-        columns = zip(
-            s.x_m[moved].tolist(),
-            s.v_mps[moved].tolist(),
-            s.a_mps2[moved].tolist(),
-            s.ran_m[moved].tolist(),
-            s.to_go_m[moved].tolist(),
-            strict=True,
-        )
-        for i, (xi, vi, ai, ri, ti) in zip(moved.tolist(), columns, strict=True):
+        # the moving ones' numbers back (the others' are as they were)
+        xs, vs_, as_ = s.x_m.tolist(), s.v_mps.tolist(), s.a_mps2.tolist()
+        rans, to_gos = s.ran_m.tolist(), s.to_go_m.tolist()
+        for i in np.flatnonzero(s.moving).tolist():
             me = vs[i]
-            me.x, me.v, me.a, me.ran_m, me.to_go_m = xi, vi, ai, ri, ti
+            me.x, me.v, me.a, me.ran_m, me.to_go_m = xs[i], vs_[i], as_[i], rans[i], to_gos[i]
         return self.leader
