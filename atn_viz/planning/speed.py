@@ -7,7 +7,7 @@ Each leg between two rests is planned on a uniform grid in distance, in ``x = v�
    some acceleration keeps every limit) and the forward–backward pass over it with the
    accelerations each station allows (:mod:`atn_viz.planning.kernel`): exactly minimum-time
    on the grid without a jerk limit.
-2. **Jerk-limited plan.** Sequential linear programmes in ``x`` (HiGHS, through SciPy),
+2. **Jerk-limited plan.** Sequential linear programmes in ``x`` (HiGHS, through highspy),
    starting from the bound. Every constraint of a programme implies the true limit for any
    ``x`` below the previous iterate ``x̄`` (``v ≤ √x̄``), and each iterate is bounded by the
    previous one, which is itself feasible for the next programme: every iterate keeps the
@@ -427,77 +427,20 @@ def plan_leg(d: Array, s: Array, C: Array, L: Array) -> Leg:
 
 def _limit_jerk(leg: Leg, L: Array) -> None:
     """Sequential linear programmes from the jerk-free bound (module docstring)."""
-    from scipy.optimize import linprog
-    from scipy.sparse import vstack
-
     C, h, n = leg.C, leg.h, len(leg.x)
-    kz, dkz = C[:, 0], C[:, 2]
-    jerk, lat_jerk, roll = L[8], L[3], L[4]
     tighten = np.ones(n)
     x_bar = leg.x_bound.copy()
     best_time = float(kinematics(x_bar, h)[0][-1])
     best = None
-    inner = np.arange(1, n - 1)
-    for programme in range(MAX_PROGRAMMES):
-        v_bar = np.sqrt(np.maximum(x_bar, 0.0))
-        rows, rhs = [], []
-        # acceleration between stations: −d ≤ (x_{i+1} − x_i) / 2h ≤ A
-        i = np.arange(n - 1)
-        diff = _sparse(n, [(i, -1.0), (i + 1, 1.0)], len(i))
-        rows += [diff, -diff]
-        rhs += [np.full(len(i), 2 * h * L[6]), np.full(len(i), 2 * h * L[7])]
-        # jerk v x''/2 at inner stations: |x''| ≤ 2 J / √x̄ (v ≤ √x̄)
-        moving = inner[v_bar[inner] > 0]
-        second = _sparse(n, [(moving - 1, 1.0), (moving, -2.0), (moving + 1, 1.0)], len(moving))
-        lim = 2.0 * jerk * h * h / v_bar[moving]
-        rows += [second, -second]
-        rhs += [lim, lim]
-        # lateral jerk v |x dk_z + x' k_z| ≤ J_lat  (x' central): |…| ≤ J_lat / √x̄
-        curved = moving[(np.abs(kz[moving]) + np.abs(dkz[moving])) > 0]
-        lat = _sparse(
-            n,
-            [
-                (curved, dkz[curved]),
-                (curved + 1, kz[curved] / (2 * h)),
-                (curved - 1, -kz[curved] / (2 * h)),
-            ],
-            len(curved),
-        )
-        lim = lat_jerk / v_bar[curved]
-        rows += [lat, -lat]
-        rhs += [lim, lim]
-        # roll rate v |A(x) + B x'| ≤ ω |f|², linearised at x̄: A(x̄) + A'(x̄)(x − x̄) + B x'
-        A, dA, B, f2 = kernel.roll_linear(C, L, x_bar)
-        tilted = moving[(np.abs(A[moving]) + np.abs(B[moving])) > 1e-15]
-        rr = _sparse(
-            n,
-            [
-                (tilted, dA[tilted]),
-                (tilted + 1, B[tilted] / (2 * h)),
-                (tilted - 1, -B[tilted] / (2 * h)),
-            ],
-            len(tilted),
-        )
-        lim = roll * f2[tilted] * tighten[tilted] / v_bar[tilted]
-        offset = A[tilted] - dA[tilted] * x_bar[tilted]
-        rows += [rr, -rr]
-        rhs += [lim - offset, lim + offset]
-        A_ub = vstack(rows, format="csr")
-        b_ub = np.concatenate(rhs)
-        upper = np.minimum(np.minimum(leg.x_max, x_bar), rest_envelope(leg, L))
-        floor = (0.5) ** 2
-        weight = np.maximum(x_bar, floor) ** -1.5
-        res = linprog(
-            -weight,
-            A_ub=A_ub,
-            b_ub=b_ub,
-            bounds=np.column_stack([np.zeros(n), upper]),
-            method="highs",
-        )
-        leg.programmes = programme + 1
-        if res.status != 0:
+    envelope = rest_envelope(leg, L)
+    for _ in range(MAX_PROGRAMMES):
+        lp = _programme(C, L, h, x_bar, tighten)
+        upper = np.minimum(np.minimum(leg.x_max, x_bar), envelope)
+        solved = lp.solve(upper, np.maximum(x_bar, SLOW_X) ** -1.5)
+        leg.programmes += 1
+        if solved is None:
             break
-        x = np.clip(res.x, 0.0, upper)
+        x = np.clip(solved, 0.0, upper)
         t, _v, a, j = kinematics(x, h)
         r = kernel.ratios(C, L, x, a, j)
         over = r[:, 5] > 1.0 + 1e-9
@@ -522,6 +465,118 @@ def _limit_jerk(leg: Leg, L: Array) -> None:
     leg.x = best
 
 
+#: the objective's weights ``x̄^{-3/2}`` are taken at no less than this ``x`` (0.5 m/s)²
+SLOW_X = 0.5**2
+
+
+@dataclass(frozen=True)
+class Programme:
+    """One linear programme's rows ``lower ≤ A x ≤ upper`` (``A`` row by row: row ``r`` holds
+    ``value[start[r]:start[r+1]]`` in columns ``index[…]``); the bounds ``0 ≤ x ≤ x_up``
+    and the weights are given at :meth:`solve`."""
+
+    n: int
+    start: NDArray[np.int32]
+    index: NDArray[np.int32]
+    value: Array
+    lower: Array
+    upper: Array
+
+    def solve(self, x_up: Array, weight: Array) -> Array | None:
+        """The ``x`` in ``0 ≤ x ≤ x_up`` within the rows maximising ``Σ weight x`` (HiGHS with
+        its default options, as SciPy's ``linprog(method="highs")`` runs it, without
+        importing ``scipy.optimize``: 0.6 s of a command's start), or ``None`` if the
+        solver finds none."""
+        import highspy
+
+        lp = highspy.HighsLp()
+        lp.num_col_, lp.num_row_ = self.n, len(self.lower)
+        lp.col_cost_ = -weight
+        lp.col_lower_, lp.col_upper_ = np.zeros(self.n), x_up
+        lp.row_lower_, lp.row_upper_ = self.lower, self.upper
+        lp.a_matrix_.format_ = highspy.MatrixFormat.kRowwise
+        lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = self.n, len(self.lower)
+        lp.a_matrix_.start_, lp.a_matrix_.index_ = self.start, self.index
+        lp.a_matrix_.value_ = self.value
+        solver = highspy.Highs()
+        solver.setOptionValue("output_flag", False)
+        solver.passModel(lp)
+        solver.run()
+        if solver.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+            return None
+        return np.asarray(solver.getSolution().col_value, dtype=float)
+
+
+def _programme(C: Array, L: Array, h: float, x_bar: Array, tighten: Array) -> Programme:
+    """The rows of the programme linearised at ``x̄`` (docs/planning.md, "The method"), each
+    two-sided, built a block of stations at a time."""
+    n = len(x_bar)
+    kz, dkz = C[:, 0], C[:, 2]
+    jerk, lat_jerk, roll = L[8], L[3], L[4]
+    v_bar = np.sqrt(np.maximum(x_bar, 0.0))
+    inner = np.arange(1, n - 1)
+    blocks: list[tuple[NDArray[np.intp], Array, Array, Array]] = []
+    # acceleration between stations: −d ≤ (x_{i+1} − x_i) / 2h ≤ A
+    i = np.arange(n - 1)
+    ones = np.ones(n - 1)
+    blocks.append(
+        (
+            np.column_stack([i, i + 1]),
+            np.column_stack([-ones, ones]),
+            np.full(n - 1, -2 * h * L[7]),
+            np.full(n - 1, 2 * h * L[6]),
+        )
+    )
+    # jerk v x''/2 at inner stations: |x''| ≤ 2 J / √x̄ (v ≤ √x̄)
+    moving = inner[v_bar[inner] > 0]
+    lim = 2.0 * jerk * h * h / v_bar[moving]
+    blocks.append(
+        (
+            np.column_stack([moving - 1, moving, moving + 1]),
+            np.broadcast_to(np.array([1.0, -2.0, 1.0]), (len(moving), 3)),
+            -lim,
+            lim,
+        )
+    )
+    # lateral jerk v |x dk_z + x' k_z| ≤ J_lat  (x' central): |…| ≤ J_lat / √x̄
+    curved = moving[(np.abs(kz[moving]) + np.abs(dkz[moving])) > 0]
+    lim = lat_jerk / v_bar[curved]
+    blocks.append(
+        (
+            np.column_stack([curved, curved + 1, curved - 1]),
+            np.column_stack([dkz[curved], kz[curved] / (2 * h), -kz[curved] / (2 * h)]),
+            -lim,
+            lim,
+        )
+    )
+    # roll rate v |A(x) + B x'| ≤ ω |f|², linearised at x̄: A(x̄) + A'(x̄)(x − x̄) + B x'
+    A, dA, B, f2 = kernel.roll_linear(C, L, x_bar)
+    tilted = moving[(np.abs(A[moving]) + np.abs(B[moving])) > 1e-15]
+    lim = roll * f2[tilted] * tighten[tilted] / v_bar[tilted]
+    offset = A[tilted] - dA[tilted] * x_bar[tilted]
+    blocks.append(
+        (
+            np.column_stack([tilted, tilted + 1, tilted - 1]),
+            np.column_stack([dA[tilted], B[tilted] / (2 * h), -B[tilted] / (2 * h)]),
+            -lim - offset,
+            lim - offset,
+        )
+    )
+    cols = np.concatenate([c.ravel() for c, _, _, _ in blocks])
+    vals = np.concatenate([v.ravel() for _, v, _, _ in blocks])
+    width = np.concatenate([np.full(len(lo), c.shape[1]) for c, _, lo, _ in blocks])
+    kept = vals != 0.0  # an explicit zero is no coefficient
+    counts = np.add.reduceat(kept, np.concatenate([[0], np.cumsum(width)[:-1]]))
+    return Programme(
+        n,
+        np.concatenate([[0], np.cumsum(counts)]).astype(np.int32),
+        cols[kept].astype(np.int32),
+        vals[kept],
+        np.concatenate([lo for _, _, lo, _ in blocks]),
+        np.concatenate([hi for _, _, _, hi in blocks]),
+    )
+
+
 def rest_envelope(leg: Leg, L: Array) -> Array:
     """The fastest ``x`` a jerk-limited start or stop allows at each station.
 
@@ -540,20 +595,6 @@ def rest_envelope(leg: Leg, L: Array) -> Array:
         )
         out = np.minimum(out, x)
     return out
-
-
-def _sparse(n: int, parts: list[tuple[NDArray[np.intp], Any]], m: int) -> Any:
-    """An ``m × n`` sparse matrix: row ``r`` has ``value`` in column ``cols[r]`` per part."""
-    from scipy.sparse import coo_matrix
-
-    rows, cols, vals = [], [], []
-    for c, value in parts:
-        rows.append(np.arange(m))
-        cols.append(np.asarray(c))
-        vals.append(np.broadcast_to(np.asarray(value, dtype=float), (m,)))
-    return coo_matrix(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(m, n)
-    )
 
 
 def profile_of(plan: Plan) -> PlannedProfile:
