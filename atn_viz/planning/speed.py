@@ -436,11 +436,15 @@ def _limit_jerk(leg: Leg, L: Array) -> None:
     for _ in range(MAX_PROGRAMMES):
         lp = _programme(C, L, h, x_bar, tighten)
         upper = np.minimum(np.minimum(leg.x_max, x_bar), envelope)
-        solved = lp.solve(upper, np.maximum(x_bar, SLOW_X) ** -1.5)
-        leg.programmes += 1
-        if solved is None:
-            break
-        x = np.clip(solved, 0.0, upper)
+        if np.array_equal(upper, x_bar) and lp.keeps(x_bar):
+            # its bounds are x̄ and its weights positive: x̄ itself is its optimum
+            x = x_bar
+        else:
+            solved = lp.solve(upper, np.maximum(x_bar, SLOW_X) ** -1.5)
+            leg.programmes += 1
+            if solved is None:
+                break
+            x = np.clip(solved, 0.0, upper)
         t, _v, a, j = kinematics(x, h)
         r = kernel.ratios(C, L, x, a, j)
         over = r[:, 5] > 1.0 + 1e-9
@@ -467,6 +471,8 @@ def _limit_jerk(leg: Leg, L: Array) -> None:
 
 #: the objective's weights ``x̄^{-3/2}`` are taken at no less than this ``x`` (0.5 m/s)²
 SLOW_X = 0.5**2
+#: how far a row may be off for an ``x`` to keep it: HiGHS's primal feasibility tolerance
+FEASIBILITY = 1e-7
 
 
 @dataclass(frozen=True)
@@ -481,6 +487,18 @@ class Programme:
     value: Array
     lower: Array
     upper: Array
+
+    def activity(self, x: Array) -> Array:
+        """``A x``."""
+        row = np.repeat(np.arange(len(self.lower)), np.diff(self.start))
+        ax = np.bincount(row, self.value * x[self.index], minlength=len(self.lower))
+        return np.asarray(ax, dtype=np.float64)
+
+    def keeps(self, x: Array) -> bool:
+        """Whether ``x`` keeps every row (to the solver's feasibility tolerance)."""
+        ax = self.activity(x)
+        tol = FEASIBILITY
+        return bool(np.all(ax <= self.upper + tol) and np.all(ax >= self.lower - tol))
 
     def solve(self, x_up: Array, weight: Array) -> Array | None:
         """The ``x`` in ``0 ≤ x ≤ x_up`` within the rows maximising ``Σ weight x`` (HiGHS with
