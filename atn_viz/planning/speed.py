@@ -507,18 +507,27 @@ class Programme:
         solver finds none."""
         import highspy
 
-        lp = highspy.HighsLp()
-        lp.num_col_, lp.num_row_ = self.n, len(self.lower)
-        lp.col_cost_ = -weight
-        lp.col_lower_, lp.col_upper_ = np.zeros(self.n), x_up
-        lp.row_lower_, lp.row_upper_ = self.lower, self.upper
-        lp.a_matrix_.format_ = highspy.MatrixFormat.kRowwise
-        lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = self.n, len(self.lower)
-        lp.a_matrix_.start_, lp.a_matrix_.index_ = self.start, self.index
-        lp.a_matrix_.value_ = self.value
         solver = highspy.Highs()
         solver.setOptionValue("output_flag", False)
-        solver.passModel(lp)
+        # the model from arrays, as they are (a HighsLp's fields copy them element by element:
+        # 24 ms for the 25 km line's 12,000 columns and 45,000 rows); all columns continuous
+        solver.passModel(
+            self.n,
+            len(self.lower),
+            len(self.value),
+            int(highspy.MatrixFormat.kRowwise),
+            int(highspy.ObjSense.kMinimize),
+            0.0,
+            -weight,
+            np.zeros(self.n),
+            x_up,
+            self.lower,
+            self.upper,
+            self.start,
+            self.index,
+            self.value,
+            np.zeros(self.n, dtype=np.int32),
+        )
         solver.run()
         if solver.getModelStatus() != highspy.HighsModelStatus.kOptimal:
             return None
