@@ -204,7 +204,8 @@ class Plan:
         names = np.array(kernel.LIMITS)
         worst = np.argmax(self.ratios, axis=1)
         held = self.ratios[np.arange(len(worst)), worst] >= BINDING_RATIO
-        return [str(n) if h else "" for n, h in zip(names[worst], held, strict=True)]
+        out: list[str] = np.where(held, names[worst], "").tolist()
+        return out
 
     def worst(self) -> dict[str, float]:
         """The largest value / limit of each limit over the trip."""
