@@ -502,14 +502,17 @@ class Programme:
         return bool(np.all(ax <= self.upper + tol) and np.all(ax >= self.lower - tol))
 
     def solve(self, x_up: Array, weight: Array) -> Array | None:
-        """The ``x`` in ``0 ≤ x ≤ x_up`` within the rows maximising ``Σ weight x`` (HiGHS with
-        its default options, as SciPy's ``linprog(method="highs")`` runs it, without
-        importing ``scipy.optimize``: 0.6 s of a command's start), or ``None`` if the
-        solver finds none."""
+        """The ``x`` in ``0 ≤ x ≤ x_up`` within the rows maximising ``Σ weight x`` (HiGHS's
+        dual simplex, as SciPy's ``linprog(method="highs")`` runs it but without presolve and
+        without importing ``scipy.optimize``: 0.6 s of a command's start), or ``None`` if
+        the solver finds none."""
         import highspy
 
         solver = highspy.Highs()
         solver.setOptionValue("output_flag", False)
+        # without presolve: it removes little from these banded rows and took a third of the
+        # solve (the dual simplex starts where presolve would leave it: every x at its top)
+        solver.setOptionValue("presolve", "off")
         # the model from arrays, as they are (a HighsLp's fields copy them element by element:
         # 24 ms for the 25 km line's 12,000 columns and 45,000 rows); all columns continuous
         solver.passModel(
