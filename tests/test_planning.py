@@ -102,6 +102,67 @@ def test_jerk_limited_plan_is_near_ruckigs_optimum_on_a_straight():
     assert traj.duration * (1 - 1e-3) <= p.trip_time_s <= traj.duration * 1.01
 
 
+def _first_programme(name: str):
+    """A leg's first linear programme (at the jerk-free bound), its bounds and weights."""
+    from atn_viz.planning import speed
+
+    g = load_guideway(GUIDEWAYS / f"{name}.toml")
+    trip = trip_of(g)
+    L = speed.limit_values(g.criteria)
+    d, s, C = speed.leg_stations(g, trip.from_s_m, 0.0, trip.distance_m)
+    x_max, bound = speed.jerk_free_bound(C, L, float(d[1] - d[0]))
+    leg = speed.Leg(d, s, C, x_max, bound, bound.copy())
+    lp = speed._programme(C, L, leg.h, bound, np.ones(len(d)))
+    upper = np.minimum(np.minimum(x_max, bound), speed.rest_envelope(leg, L))
+    return speed, leg, L, lp, upper, np.maximum(bound, speed.SLOW_X) ** -1.5
+
+
+@pytest.mark.parametrize("name", ["demo_loop", "s_curve"])
+def test_the_two_sided_programme_is_linprogs(name):
+    """Each limit one two-sided row, handed to HiGHS from arrays, is the programme SciPy's
+    linprog solves with every row as two one-sided ones: the same optimum."""
+    from scipy.optimize import linprog
+    from scipy.sparse import csr_matrix, vstack
+
+    _, _, _, lp, upper, w = _first_programme(name)
+    A = csr_matrix((lp.value, lp.index, lp.start), shape=(len(lp.lower), lp.n))
+    ref = linprog(
+        -w,
+        A_ub=vstack([A, -A]),
+        b_ub=np.concatenate([lp.upper, -lp.lower]),
+        bounds=np.column_stack([np.zeros(lp.n), upper]),
+        method="highs",
+    )
+    assert ref.status == 0
+    x = lp.solve(upper, w)
+    assert x is not None
+    gap = np.max(np.abs(x - ref.x)) / np.max(ref.x)
+    print(f"{name}: highspy against linprog, largest difference {gap:.2e} of the top x")
+    assert gap < 1e-9
+    assert lp.keeps(x)
+
+
+@pytest.mark.parametrize("name", ["demo_loop", "s_curve"])
+def test_a_programme_that_the_last_iterate_keeps_is_not_solved(name):
+    """The programme after the plan's last one (bounded by that iterate, linearised there):
+    the iterate keeps its rows, and solving it returns the iterate itself, as the planner
+    takes it without solving."""
+    speed, leg, L, _, _, _ = _first_programme(name)
+    speed._limit_jerk(leg, L)
+    assert leg.programmes == 1
+    lp = speed._programme(leg.C, L, leg.h, leg.x, np.ones(len(leg.x)))
+    upper = np.minimum(np.minimum(leg.x_max, leg.x), speed.rest_envelope(leg, L))
+    assert np.array_equal(upper, leg.x) and lp.keeps(leg.x)
+    x = lp.solve(upper, np.maximum(leg.x, speed.SLOW_X) ** -1.5)
+    assert x is not None
+    print(f"{name}: the solved programme's x differs by {np.max(np.abs(x - leg.x)):.2e}")
+    assert np.max(np.abs(x - leg.x)) <= 1e-9 * np.max(leg.x)
+    # and an iterate that breaks a row is not kept
+    broken = leg.x.copy()
+    broken[len(broken) // 2] *= 0.5
+    assert not lp.keeps(broken)
+
+
 def test_the_jerk_limit_costs_a_few_percent_on_a_trip_with_curves(plans):
     for name in ("demo_loop", "s_curve"):
         p = plans[name]

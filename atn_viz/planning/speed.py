@@ -510,8 +510,8 @@ class Programme:
 
         solver = highspy.Highs()
         solver.setOptionValue("output_flag", False)
-        # without presolve: it removes little from these banded rows and took a third of the
-        # solve (the dual simplex starts where presolve would leave it: every x at its top)
+        # without presolve: it removes little from these banded rows and took about a third
+        # of the solve
         solver.setOptionValue("presolve", "off")
         # the model from arrays, as they are (a HighsLp's fields copy them element by element:
         # 24 ms for the 25 km line's 12,000 columns and 45,000 rows); all columns continuous
