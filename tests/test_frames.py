@@ -158,6 +158,24 @@ def test_chunked_evaluation_equals_small_blocks(guideway):
     assert np.array_equal(whole.d2R_ds2[12345:12400], part.d2R_ds2)
 
 
+@pytest.mark.parametrize("name", ["demo_loop", "banked_hills", "table7_circle"])
+@pytest.mark.parametrize("frame", ["vertical", "frenet"])
+def test_compiled_assembly_equals_the_array_passes(guideway, monkeypatch, name, frame):
+    """Long evaluations assemble the frames station by station in compiled code: the same
+    operations in the same order as the whole-array passes, so the same bits."""
+    import atn_viz.geometry.guideway as gw
+
+    g = guideway(name)
+    s = np.linspace(0.0, g.length_m, 3 * gw._CHUNK + 17)
+    monkeypatch.setattr(gw, "_COMPILED_MIN", s.size + 1)
+    passes = g.evaluate(s, frame)
+    monkeypatch.setattr(gw, "_COMPILED_MIN", s.size)
+    compiled = g.evaluate(s, frame)
+    for name_ in passes.__dataclass_fields__:
+        a, b = getattr(passes, name_), getattr(compiled, name_)
+        assert np.array_equal(a, b), (name_, float(np.max(np.abs(a - b))))
+
+
 def test_quaternions_of_frames_are_scipys():
     """The frames' quaternions (recordings, the editor) against scipy's Rotation, including
     half turns, where a naive formula divides by zero."""

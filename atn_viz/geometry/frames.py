@@ -7,6 +7,8 @@ Frenet normal's angle). ``dR/ds`` and ``d²R/ds²`` follow from the Darboux vect
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -59,6 +61,21 @@ class Frames:
 
     def __getitem__(self, index: int | slice | NDArray[np.intp]) -> Frames:
         return Frames(*(getattr(self, f)[index] for f in self.__dataclass_fields__))
+
+    @classmethod
+    def empty(cls, n: int) -> Frames:
+        """Frames at ``n`` stations, their arrays allocated, not filled."""
+        return cls(
+            np.empty(n),
+            np.empty((n, 3)),
+            np.empty((n, 3, 3)),
+            np.empty((n, 3, 3)),
+            np.empty((n, 3, 3)),
+            np.empty((n, 3)),
+            np.empty((n, 3)),
+            np.empty(n),
+            np.empty(n),
+        )
 
 
 def frame_kernel(
@@ -142,6 +159,56 @@ def _assemble(rows: Rows, out: Array | None = None) -> Array:
     return out
 
 
+def frames_series(
+    th1: Any,
+    th2: Any,
+    st: Any,
+    ct: Any,
+    sb: Any,
+    cb: Any,
+    be1: Any,
+    be2: Any,
+    sr: Any,
+    cr: Any,
+    ro1: Any,
+    ro2: Any,
+    R: Any,
+    dR: Any,
+    d2R: Any,
+    k: Any,
+    dk: Any,
+    curvature: Any,
+) -> None:
+    """:func:`frame_kernel` and :func:`frame_rates` station by station (inputs shape (n,)),
+    into the rows of ``R, dR, d2R`` (n, 3, 3), ``k, dk`` (n, 3) and ``curvature`` (n,):
+    compiled by :func:`_compiled_series`, the same operations in the same order as the
+    whole-array pass, so the same numbers to the last bit, without its temporaries."""
+    for i in range(th1.size):
+        rows, kl, dkl = frame_kernel(
+            th1[i], th2[i], st[i], ct[i], sb[i], cb[i], be1[i], be2[i], sr[i], cr[i], ro1[i], ro2[i]
+        )
+        d1, d2 = frame_rates(rows, kl, dkl)
+        for a in range(3):
+            k[i, a] = kl[a]
+            dk[i, a] = dkl[a]
+            for b in range(3):
+                R[i, a, b] = rows[a][b]
+                dR[i, a, b] = d1[a][b]
+                d2R[i, a, b] = d2[a][b]
+        curvature[i] = math.hypot(kl[1], kl[2])
+
+
+@functools.cache
+def _compiled_series() -> Any:
+    """:func:`frames_series` compiled with the functions it calls (numba, imported here:
+    only long evaluations ask for it, so short commands start without it)."""
+    from atn_viz.jit import compile_shared
+
+    for f in (dot, cross, world_vector, frame_kernel, frame_rates):
+        compile_shared(f)
+    return compile_shared(frames_series)
+
+
 def frames_from_angles(
     s_m: Array,
     position_m: Array,
@@ -150,9 +217,45 @@ def frames_from_angles(
     roll: Jet,
     grade: Array,
     out: Frames | None = None,
+    compiled: bool = False,
 ) -> Frames:
-    """Assemble :class:`Frames` from s-jets of yaw, pitch and roll (into ``out`` if given)."""
+    """Assemble :class:`Frames` from s-jets of yaw, pitch and roll (into ``out`` if given).
+
+    ``compiled``: station by station in compiled code (:func:`frames_series`: the same
+    numbers, without the whole-array passes' temporaries; numba is loaded for it).
+    """
     th, be, ro = theta.d[0], beta.d[0], roll.d[0]
+    if compiled:
+        n = np.shape(s_m)[0]
+        if out is None:
+            out = Frames.empty(n)
+        inputs = (
+            theta.d[1],
+            theta.d[2],
+            np.sin(th),
+            np.cos(th),
+            np.sin(be),
+            np.cos(be),
+            beta.d[1],
+            beta.d[2],
+            np.sin(ro),
+            np.cos(ro),
+            roll.d[1],
+            roll.d[2],
+        )
+        _compiled_series()(
+            *(np.ascontiguousarray(np.broadcast_to(x, (n,)), dtype=float) for x in inputs),
+            out.R,
+            out.dR_ds,
+            out.d2R_ds2,
+            out.k_1pm,
+            out.dk_ds_1pm2,
+            out.curvature_1pm,
+        )
+        out.s_m[...] = s_m
+        out.position_m[...] = position_m
+        out.grade[...] = grade
+        return out
     rows, kl, dkl = frame_kernel(
         theta.d[1],
         theta.d[2],

@@ -34,6 +34,10 @@ FRAME_KINDS = ("vertical", "frenet")
 #: stations per block in :meth:`Guideway.evaluate` (keeps the temporaries in cache)
 _CHUNK = 16384
 _POOL: ThreadPoolExecutor | None = None
+#: stations from which an evaluation assembles its frames in compiled code (the same bits,
+#: ~0.6 µs a station less CPU; numba and the kernel load once a process, 0.5-1.2 s, so only
+#: bulk evaluations, which no command's short path makes, ask for it)
+_COMPILED_MIN = 1 << 18
 
 
 def _pool() -> ThreadPoolExecutor:
@@ -280,30 +284,29 @@ class Guideway:
         if n <= _CHUNK:
             return self._evaluate_block(s_in, s, use, side)
         # cache-sized blocks on a small thread pool: numpy releases the GIL in its loops
-        out = Frames(
-            np.empty(n),
-            np.empty((n, 3)),
-            np.empty((n, 3, 3)),
-            np.empty((n, 3, 3)),
-            np.empty((n, 3, 3)),
-            np.empty((n, 3)),
-            np.empty((n, 3)),
-            np.empty(n),
-            np.empty(n),
-        )
+        out = Frames.empty(n)
+        compiled = n >= _COMPILED_MIN
 
         def fill(a: int) -> None:
             block = slice(a, min(a + _CHUNK, n))
-            self._evaluate_block(s_in[block], s[block], use, side, out[block])
+            self._evaluate_block(s_in[block], s[block], use, side, out[block], compiled)
 
         list(_pool().map(fill, range(0, n, _CHUNK)))
         return out
 
     def _evaluate_block(
-        self, s_in: Array, s: Array, frame: str, side: str, out: Frames | None = None
+        self,
+        s_in: Array,
+        s: Array,
+        frame: str,
+        side: str,
+        out: Frames | None = None,
+        compiled: bool = False,
     ) -> Frames:
         a = self.angles(s, frame, side)
-        return frames_from_angles(s_in, a.position_m, a.theta, a.beta, a.bank, a.grade, out)
+        return frames_from_angles(
+            s_in, a.position_m, a.theta, a.beta, a.bank, a.grade, out, compiled
+        )
 
     def angles(self, s: Array, frame: str | None = None, side: str = "right") -> Angles:
         """Yaw, pitch and roll s-jets at stations in ``[0, L]`` (roll: bank, or Frenet's)."""
