@@ -310,3 +310,25 @@ def test_the_command_records_from_a_second_process_as_it_would_itself(tmp_path, 
     lines_a, lines_b = (x["/run/metrics"]["TextDocument:text"][0][0].split("\n") for x in (a, b))
     assert len(lines_a) == len(lines_b) > 20
     assert [x for x in lines_a if "wall_s" not in x] == [x for x in lines_b if "wall_s" not in x]
+
+
+def test_the_guideway_scene_is_built_once_per_layout():
+    """The beam and centreline are swept once per guideway layout, closure and frame: a
+    second recording of the guideway reuses them, another guideway gets its own."""
+    from dataclasses import replace
+
+    from atn_viz.io.guideway_file import load_guideway
+    from atn_viz.io.mesh import BeamSection, beam_arrays
+    from atn_viz.viz.recording import guideway_scene
+
+    loop = load_guideway(ROOT / "guideways" / "demo_loop.toml")
+    curve = load_guideway(ROOT / "guideways" / "s_curve.toml")
+    first = guideway_scene(loop)
+    assert guideway_scene(loop) is first
+    other = guideway_scene(curve)
+    vertices, faces = beam_arrays(curve, BeamSection())
+    assert np.array_equal(other.beam_vertices_m, vertices)
+    assert np.array_equal(other.beam_faces, faces)
+    assert other.centreline_m.shape[0] < first.centreline_m.shape[0]  # 578 m against 2 km
+    assert guideway_scene(replace(loop, frame="frenet")) is not first
+    assert not first.beam_vertices_m.flags.writeable  # shared: nobody may change it

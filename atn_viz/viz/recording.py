@@ -12,7 +12,7 @@ time-varying goes in with ``send_columns``.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,6 +28,7 @@ from atn_viz.viz.scene import cabin_quaternions_xyzw
 
 if TYPE_CHECKING:
     from atn_viz.dynamics.vehicle import Suspension
+    from atn_viz.geometry.guideway import Guideway
 
 Array = NDArray[np.float64]
 
@@ -225,42 +226,75 @@ def log_result(rec: Any, result: SimulationResult, scenario: Scenario) -> None:
     log_text(rec, result, scenario)
 
 
+class GuidewayScene(NamedTuple):
+    """The guideway's static shapes in a recording (world coordinates, metres)."""
+
+    centreline_m: Array
+    beam_vertices_m: Array
+    beam_faces: NDArray[np.int64]
+    beam_normals: Array
+    labels_m: Array
+    labels: list[str]
+
+
+#: the shapes of the last few guideways recorded, with the layout, closure and frame they
+#: were built from (layouts never change once built): a process that records runs on one
+#: guideway again and again (the editor, a sweep keeping runs, a run streamed to a viewer
+#: and a file at once) sweeps its beam once
+_SCENES: list[tuple[object, bool, str, GuidewayScene]] = []
+_SCENES_KEPT = 4
+
+
+def guideway_scene(g: Guideway) -> GuidewayScene:
+    """Centreline every metre and at the joints, the beam's mesh, a label every 50 m."""
+    for layout, closed, frame, scene in _SCENES:
+        if layout is g.layout and closed == g.closed and frame == g.frame:
+            return scene
+    fr = g.evaluate(station_grid(g, 1.0))
+    vertices, faces = beam_arrays(g, BeamSection())
+    marks = np.arange(0.0, g.length_m + 1e-9, 50.0)
+    mf = g.evaluate(marks)
+    scene = GuidewayScene(
+        fr.position_m,
+        vertices,
+        faces,
+        vertex_normals(vertices, faces),
+        mf.position_m + 1.4 * mf.R[:, 2],
+        [f"{x:.0f} m" for x in marks],
+    )
+    for a in (scene.centreline_m, vertices, faces, scene.beam_normals, scene.labels_m):
+        a.flags.writeable = False  # shared by every recording of this guideway
+    _SCENES.insert(0, (g.layout, g.closed, g.frame, scene))
+    del _SCENES[_SCENES_KEPT:]
+    return scene
+
+
 def log_scene(rec: Any, scenario: Scenario) -> None:
     """The static part: guideway centreline, beam, station labels, the vehicle's shapes."""
     import rerun as rr
 
-    g = scenario.guideway
     l_c = scenario.vehicle.arm_length_m
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     # the guideway: centreline, beam, station labels every 50 m
-    s = station_grid(g, 1.0)
-    fr = g.evaluate(s)
+    scene = guideway_scene(scenario.guideway)
     rec.log(
         "world/guideway/centreline",
-        rr.LineStrips3D([fr.position_m], colors=[(90, 90, 90)]),
+        rr.LineStrips3D([scene.centreline_m], colors=[(90, 90, 90)]),
         static=True,
     )
-    vertices, faces = beam_arrays(g, BeamSection())
     rec.log(
         "world/guideway/beam",
         rr.Mesh3D(
-            vertex_positions=vertices,
-            triangle_indices=faces,
-            vertex_normals=vertex_normals(vertices, faces),
+            vertex_positions=scene.beam_vertices_m,
+            triangle_indices=scene.beam_faces,
+            vertex_normals=scene.beam_normals,
             albedo_factor=(170, 175, 185),
         ),
         static=True,
     )
-    marks = np.arange(0.0, g.length_m + 1e-9, 50.0)
-    mf = g.evaluate(marks)
     rec.log(
         "world/guideway/stations",
-        rr.Points3D(
-            mf.position_m + 1.4 * mf.R[:, 2],
-            radii=0.25,
-            labels=[f"{x:.0f} m" for x in marks],
-            colors=[(60, 60, 60)],
-        ),
+        rr.Points3D(scene.labels_m, radii=0.25, labels=scene.labels, colors=[(60, 60, 60)]),
         static=True,
     )
     # the vehicle's shapes, in their own frames: bogie orange, cabin blue
@@ -294,6 +328,18 @@ def log_samples(
 
     g = scenario.guideway
     t_all = result.t_s
+    susp = scenario.vehicle.suspension
+    # the plots first: the file's writer encodes them (most of the bytes) on its own thread
+    # while the scene below is computed
+    times = [rr.TimeColumn(TIMELINE, duration=t_all)]
+    for path, key, scale, label, colour in series_of(susp, scenario.sampled):
+        values = result[key] * scale
+        if not np.any(np.isfinite(values)):
+            continue
+        if run is not None:
+            label, colour = f"{label} · {run[0]}", run[1]
+        rec.log(path, rr.SeriesLines(names=label, colors=[colour], widths=1.5), static=True)
+        rec.send_columns(path, times, rr.Scalars.columns(scalars=values))
     # the scene at SCENE_RATE_HZ: a sample where the scene's clock ticks (each chunk's first)
     tick = np.floor(t_all * SCENE_RATE_HZ + 1e-9)
     keep = np.flatnonzero(np.diff(tick, prepend=-np.inf) > 0)
@@ -301,8 +347,11 @@ def log_samples(
     times = [rr.TimeColumn(TIMELINE, duration=t)]
     L = g.length_m
     s = result["s_m"][keep]
-    local = wrap_stations(s, L, g.closed)
-    fr = g.evaluate(local)
+    s_ref = result["s_ref_m"][keep]
+    with_ref = bool(np.all(np.isfinite(s_ref)))
+    # the vehicle's and the reference's stations in one evaluation
+    both = g.evaluate(wrap_stations(np.concatenate([s, s_ref]) if with_ref else s, L, g.closed))
+    fr, ref = both[: s.size], both[s.size :]
     # the vehicle frame maps local (Sx, Sy, Sz) to world: the matrix whose columns are R's rows
     quat_world = quaternions_xyzw(fr.R)
     rec.send_columns(
@@ -312,7 +361,6 @@ def log_samples(
     )
     # the cabin: rolled by φ about Sx, pitched by θ about Ay (rigid: φ = q, θ = 0), its body
     # down the hanger by the bounce b (docs/model.md, "Suspension")
-    susp = scenario.vehicle.suspension
     phi = result["cabin_roll_rad"][keep]
     theta = result["pitch_rad"][keep]
     quat = cabin_quaternions_xyzw(phi, theta)
@@ -361,10 +409,7 @@ def log_samples(
         times,
         rr.Arrows3D.columns(vectors=-f * SPECIFIC_FORCE_SCALE, origins=cabin),
     )
-    s_ref = result["s_ref_m"][keep]
-    if np.all(np.isfinite(s_ref)):
-        ref_local = wrap_stations(s_ref, L, g.closed)
-        ref = g.evaluate(ref_local)
+    if with_ref:
         rec.send_columns(
             "world/reference",
             times,
@@ -390,15 +435,6 @@ def log_samples(
             rr.Arrows3D.from_fields(colors=[colour], radii=0.04, labels=[name]),
             static=True,
         )
-    times = [rr.TimeColumn(TIMELINE, duration=t_all)]
-    for path, key, scale, label, colour in series_of(susp, scenario.sampled):
-        values = result[key] * scale
-        if not np.any(np.isfinite(values)):
-            continue
-        if run is not None:
-            label, colour = f"{label} · {run[0]}", run[1]
-        rec.log(path, rr.SeriesLines(names=label, colors=[colour], widths=1.5), static=True)
-        rec.send_columns(path, times, rr.Scalars.columns(scalars=values))
 
 
 def log_text(rec: Any, result: SimulationResult, scenario: Scenario) -> None:
