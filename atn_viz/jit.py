@@ -26,6 +26,7 @@ from atn_viz.resources import cache_root
 SOURCES = (
     "atn_viz.jit",
     "atn_viz.geometry.frames",
+    "atn_viz.geometry.horizontal",
     "atn_viz.geometry.track",
     "atn_viz.geometry.stations",
     "atn_viz.geometry.comfort",

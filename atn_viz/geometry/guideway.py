@@ -127,10 +127,11 @@ class AnalyticLayout:
             return self.joints_s_m()
         return np.sort(np.concatenate([self.joints_s_m(), self.profile.arc.s_of_p(inner)]))
 
-    def angles(self, s: Array, side: str = "right") -> Angles:
+    def angles(self, s: Array, side: str = "right", compiled: bool = False) -> Angles:
+        """The s-jets at stations ``s`` (``compiled``: its quadratures in compiled code)."""
         u, _ = self.profile.arc.p_of_s(s, side)
         u = np.clip(u, 0.0, self.horizontal.length_m)
-        h = self.horizontal.evaluate(u, side)
+        h = self.horizontal.evaluate(u, side, compiled)
         z = self.profile.evaluate(u, side)
         gamma = Jet(z[1:5])
         beta_u = _atan_jet(gamma)
@@ -303,14 +304,21 @@ class Guideway:
         out: Frames | None = None,
         compiled: bool = False,
     ) -> Frames:
-        a = self.angles(s, frame, side)
+        a = self.angles(s, frame, side, compiled)
         return frames_from_angles(
             s_in, a.position_m, a.theta, a.beta, a.bank, a.grade, out, compiled
         )
 
-    def angles(self, s: Array, frame: str | None = None, side: str = "right") -> Angles:
-        """Yaw, pitch and roll s-jets at stations in ``[0, L]`` (roll: bank, or Frenet's)."""
-        a = self.layout.angles(s, side)
+    def angles(
+        self, s: Array, frame: str | None = None, side: str = "right", compiled: bool = False
+    ) -> Angles:
+        """Yaw, pitch and roll s-jets at stations in ``[0, L]`` (roll: bank, or Frenet's;
+        ``compiled``: what can be, in compiled code, the same numbers)."""
+        layout = self.layout
+        if compiled and isinstance(layout, AnalyticLayout):  # its clothoids' quadrature
+            a = layout.angles(s, side, compiled=True)
+        else:
+            a = layout.angles(s, side)
         if (frame or self.frame) == "frenet":
             return Angles(a.position_m, a.theta, a.beta, frenet_roll(a.theta, a.beta), a.grade)
         return a

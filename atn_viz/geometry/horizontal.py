@@ -9,6 +9,7 @@ integrals) and by composite Gauss–Legendre quadrature (to ~1e-12 m) for the ot
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -299,12 +300,13 @@ class HorizontalAlignment:
         idx = np.searchsorted(self.u0, u, side=side) - 1  # type: ignore[call-overload]
         return np.clip(idx, 0, len(self.segments) - 1)
 
-    def evaluate(self, u: Array, side: str = "right") -> HorizontalPoint:
-        """Position, heading, curvature and ``dκ/du`` at horizontal stations ``u``."""
+    def evaluate(self, u: Array, side: str = "right", compiled: bool = False) -> HorizontalPoint:
+        """Position, heading, curvature and ``dκ/du`` at horizontal stations ``u``
+        (``compiled``: the clothoids' quadrature in compiled code, the same numbers)."""
         u = np.asarray(u, dtype=float)
         idx = self.piece_index(u, side)
         t = u - self.u0[idx]
-        x, y, theta = self._evaluate_in(t, idx)
+        x, y, theta = self._evaluate_in(t, idx, compiled=compiled)
         kappa = self.kappa0[idx] + self.c[idx] * t
         dkappa = self.c[idx].copy()
         d2kappa = np.zeros_like(t)
@@ -325,6 +327,7 @@ class HorizontalAlignment:
         idx: NDArray[np.intp],
         sums_x: list[Array] | None = None,
         sums_y: list[Array] | None = None,
+        compiled: bool = False,
     ) -> tuple[Array, Array, Array]:
         """Position and heading at distance ``t`` into piece ``idx`` (``sums_*``: the panel
         sums while the chain is still being laid out)."""
@@ -360,7 +363,7 @@ class HorizontalAlignment:
             i = np.asarray(idx)[spiral]
             sum_x = self._sum_x if sums_x is None else np.concatenate(sums_x)
             sum_y = self._sum_y if sums_y is None else np.concatenate(sums_y)
-            dx, dy = self._clothoid_offsets(t[spiral], i, sum_x, sum_y)
+            dx, dy = self._clothoid_offsets(t[spiral], i, sum_x, sum_y, compiled=compiled)
             x[spiral] += dx
             y[spiral] += dy
         return x, y, theta
@@ -372,19 +375,35 @@ class HorizontalAlignment:
         sum_x: Array,
         sum_y: Array,
         start: NDArray[np.intp] | int | None = None,
+        compiled: bool = False,
     ) -> tuple[Array, Array]:
         """``∫_0^t exp(i θ(v)) dv`` on clothoid pieces ``i`` (``θ = θ0 + κ0 v + c v²/2``):
         the piece's whole panels summed (``sum_*``), plus the partial panel by 10-point
         Gauss–Legendre, all stations at once. As exact as the Fresnel integrals to the last
         digits, without their loss of digits far from the clothoid's origin (and without
         ``scipy.special`` on every command's start-up path). ``start``: where the pieces'
-        sums begin in ``sum_*`` (default, the whole chain's: each piece's own offset)."""
+        sums begin in ``sum_*`` (default, the whole chain's: each piece's own offset);
+        ``compiled``: the partial panels by :func:`clothoid_partials`, the same numbers."""
         h = self._panel_h[i]
         j = np.minimum((t / h).astype(np.intp), self._panel_count[i])
-        th0, k0, c = self.theta0[i][:, None], self.kappa0[i][:, None], self.c[i][:, None]
-        rx, ry = _gauss_of(
-            j * h, t, lambda v: th0 + k0 * v + 0.5 * c * v * v, (_CLOTHOID_X, _CLOTHOID_W)
-        )
+        if compiled:
+            rx, ry = np.empty(t.shape), np.empty(t.shape)
+            _compiled_partials()(
+                j * h,
+                np.ascontiguousarray(t, dtype=float),
+                self.theta0[i],
+                self.kappa0[i],
+                self.c[i],
+                _CLOTHOID_X,
+                _CLOTHOID_W,
+                rx,
+                ry,
+            )
+        else:
+            th0, k0, c = self.theta0[i][:, None], self.kappa0[i][:, None], self.c[i][:, None]
+            rx, ry = _gauss_of(
+                j * h, t, lambda v: th0 + k0 * v + 0.5 * c * v * v, (_CLOTHOID_X, _CLOTHOID_W)
+            )
         base = (self._panel_start[i] if start is None else start) + j
         return sum_x[base] + rx, sum_y[base] + ry
 
@@ -465,6 +484,66 @@ def _gauss_of(
     th = theta(v)
     w = 0.5 * (b2 - a2) * weights[None, :]
     return np.sum(w * np.cos(th), axis=1), np.sum(w * np.sin(th), axis=1)
+
+
+def pairwise_sum(a: Any) -> float:
+    """The sum of ``a`` (at most 128 numbers) in numpy's order for a row that long: eight
+    running sums, added in pairs, then the remainder one by one (its ``pairwise_sum``)."""
+    n = a.size
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3, r4, r5, r6, r7 = a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7]
+    i = 8
+    while i < n - n % 8:
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[i]
+        i += 1
+    return float(res)
+
+
+def clothoid_partials(
+    a: Any, b: Any, th0: Any, k0: Any, c: Any, nodes: Any, weights: Any, rx: Any, ry: Any
+) -> None:
+    """:func:`_gauss_of` on clothoids ``θ = th0 + k0 v + c v²/2``, station by station (all
+    shape (n,)) into ``rx, ry``: its operations in its order, the node sums in numpy's, so
+    the same numbers; compiled by :func:`_compiled_partials` (no (n, 10) temporaries)."""
+    m = nodes.size
+    px = np.empty(m)
+    py = np.empty(m)
+    for i in range(a.size):
+        half = 0.5 * (b[i] - a[i])
+        mid = 0.5 * (a[i] + b[i])
+        hc = 0.5 * c[i]
+        for k in range(m):
+            v = half * nodes[k] + mid
+            th = th0[i] + k0[i] * v + hc * v * v
+            w = half * weights[k]
+            px[k] = w * math.cos(th)
+            py[k] = w * math.sin(th)
+        rx[i] = pairwise_sum(px)
+        ry[i] = pairwise_sum(py)
+
+
+@functools.cache
+def _compiled_partials() -> Any:
+    """:func:`clothoid_partials` compiled (numba imported here: long evaluations only)."""
+    from atn_viz.jit import compile_shared
+
+    compile_shared(pairwise_sum)
+    return compile_shared(clothoid_partials)
 
 
 def _gauss(a: Any, b: Any, th0: float, k0: float, c: float) -> tuple[Array, Array]:
