@@ -121,6 +121,7 @@ def _configure_numba() -> Any:
 numba = _configure_numba()
 _njit = numba.njit(cache=True, error_model="numpy")
 _njit_inline = numba.njit(cache=True, error_model="numpy", inline="always")
+_njit_nogil = numba.njit(cache=True, error_model="numpy", nogil=True)
 
 #: every function compiled in this process, by name (helpers resolve to these)
 compiled: dict[str, Any] = {}
@@ -143,13 +144,14 @@ def inlined(func: Callable[..., Any]) -> Any:
     return dispatcher
 
 
-def compile_shared(func: Callable[..., Any]) -> Any:
+def compile_shared(func: Callable[..., Any], nogil: bool = False) -> Any:
     """``func`` compiled from its own code object, its calls to helpers already compiled
     resolved to those: the plain-Python equations the reference paths run are compiled
-    this way, not written twice."""
+    this way, not written twice. ``nogil``: it lets go of the GIL while it runs (a loop
+    over stations called from several threads at once)."""
     namespace = dict(func.__globals__)
     namespace.update(compiled)
     clone = types.FunctionType(func.__code__, namespace, func.__name__, func.__defaults__)
     clone.__qualname__, clone.__module__ = func.__qualname__, func.__module__
-    compiled[func.__name__] = dispatcher = _njit(clone)
+    compiled[func.__name__] = dispatcher = (_njit_nogil if nogil else _njit)(clone)
     return dispatcher

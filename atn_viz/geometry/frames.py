@@ -206,7 +206,7 @@ def _compiled_series() -> Any:
 
     for f in (dot, cross, world_vector, frame_kernel, frame_rates):
         compile_shared(f)
-    return compile_shared(frames_series)
+    return compile_shared(frames_series, nogil=True)
 
 
 def frames_from_angles(

@@ -543,7 +543,7 @@ def _compiled_partials() -> Any:
     from atn_viz.jit import compile_shared
 
     compile_shared(pairwise_sum)
-    return compile_shared(clothoid_partials)
+    return compile_shared(clothoid_partials, nogil=True)
 
 
 def _gauss(a: Any, b: Any, th0: float, k0: float, c: float) -> tuple[Array, Array]:
