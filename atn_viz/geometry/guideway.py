@@ -75,10 +75,14 @@ class Layout(Protocol):
 
 
 def _atan_jet(x: Jet) -> Jet:
-    """``atan(x)`` as a jet (derivatives 1/(1+x²), −2x/(1+x²)², (6x²−2)/(1+x²)³)."""
+    """``atan(x)`` as a jet (derivatives 1/(1+x²), −2x/(1+x²)², (6x²−2)/(1+x²)³), to the
+    order of ``x``."""
     v = x.d[0]
     q = 1.0 / (1.0 + v * v)
-    return x.compose([np.arctan(v), q, -2.0 * v * q * q, (6.0 * v * v - 2.0) * q**3])
+    outer = [np.arctan(v), q, -2.0 * v * q * q]
+    if x.order >= 3:
+        outer.append((6.0 * v * v - 2.0) * q**3)
+    return x.compose(outer[: x.order + 1])
 
 
 class AnalyticLayout:
@@ -127,16 +131,22 @@ class AnalyticLayout:
             return self.joints_s_m()
         return np.sort(np.concatenate([self.joints_s_m(), self.profile.arc.s_of_p(inner)]))
 
-    def angles(self, s: Array, side: str = "right", compiled: bool = False) -> Angles:
-        """The s-jets at stations ``s`` (``compiled``: its quadratures in compiled code)."""
+    def angles(
+        self, s: Array, side: str = "right", compiled: bool = False, order: int = 3
+    ) -> Angles:
+        """The s-jets of yaw and pitch at stations ``s`` to ``order`` (3, or 2: what the
+        frames need; the lower derivatives are the same either way; ``compiled``: the
+        quadratures in compiled code, the same numbers)."""
         u, _ = self.profile.arc.p_of_s(s, side)
         u = np.clip(u, 0.0, self.horizontal.length_m)
         h = self.horizontal.evaluate(u, side, compiled)
-        z = self.profile.evaluate(u, side)
-        gamma = Jet(z[1:5])
+        z = self.profile.evaluate(u, side, order + 1)
+        gamma = Jet(z[1 : order + 2])
         beta_u = _atan_jet(gamma)
         du_ds = beta_u.cos()  # du/ds = cos β, as a jet in u
-        theta_u = Jet([h.heading_rad, h.curvature_1pm, h.sharpness_1pm2, h.sharpness_rate_1pm3])
+        theta_u = Jet(
+            [h.heading_rad, h.curvature_1pm, h.sharpness_1pm2, h.sharpness_rate_1pm3][: order + 1]
+        )
         theta = reparametrize(theta_u, du_ds)
         beta = reparametrize(beta_u, du_ds)
         bank = reparametrize(self.bank.evaluate(u, side, 2), du_ds)
@@ -304,19 +314,27 @@ class Guideway:
         out: Frames | None = None,
         compiled: bool = False,
     ) -> Frames:
-        a = self.angles(s, frame, side, compiled)
+        # the frames take the angles' first two derivatives; Frenet's roll, their third
+        order = 3 if (frame or self.frame) == "frenet" else 2
+        a = self.angles(s, frame, side, compiled, order)
         return frames_from_angles(
             s_in, a.position_m, a.theta, a.beta, a.bank, a.grade, out, compiled
         )
 
     def angles(
-        self, s: Array, frame: str | None = None, side: str = "right", compiled: bool = False
+        self,
+        s: Array,
+        frame: str | None = None,
+        side: str = "right",
+        compiled: bool = False,
+        order: int = 3,
     ) -> Angles:
-        """Yaw, pitch and roll s-jets at stations in ``[0, L]`` (roll: bank, or Frenet's;
-        ``compiled``: what can be, in compiled code, the same numbers)."""
+        """Yaw, pitch and roll s-jets at stations in ``[0, L]`` (roll: bank, or Frenet's),
+        to ``order`` at least (a segments layout's yaw and pitch: exactly, 2 or 3; the same
+        numbers either way); ``compiled``: what can be, in compiled code, the same numbers."""
         layout = self.layout
-        if compiled and isinstance(layout, AnalyticLayout):  # its clothoids' quadrature
-            a = layout.angles(s, side, compiled=True)
+        if isinstance(layout, AnalyticLayout):
+            a = layout.angles(s, side, compiled, order)
         else:
             a = layout.angles(s, side)
         if (frame or self.frame) == "frenet":
