@@ -160,16 +160,13 @@ def _assemble(rows: Rows, out: Array | None = None) -> Array:
 
 
 def frames_series(
+    th: Any,
     th1: Any,
     th2: Any,
-    st: Any,
-    ct: Any,
-    sb: Any,
-    cb: Any,
+    be: Any,
     be1: Any,
     be2: Any,
-    sr: Any,
-    cr: Any,
+    ro: Any,
     ro1: Any,
     ro2: Any,
     R: Any,
@@ -179,13 +176,18 @@ def frames_series(
     dk: Any,
     curvature: Any,
 ) -> None:
-    """:func:`frame_kernel` and :func:`frame_rates` station by station (inputs shape (n,)),
-    into the rows of ``R, dR, d2R`` (n, 3, 3), ``k, dk`` (n, 3) and ``curvature`` (n,):
-    compiled by :func:`_compiled_series`, the same operations in the same order as the
-    whole-array pass, so the same numbers to the last bit, without its temporaries."""
-    for i in range(th1.size):
+    """:func:`frame_kernel` and :func:`frame_rates` station by station, from yaw, pitch and
+    roll and their first two derivatives (shape (n,)), into the rows of ``R, dR, d2R``
+    (n, 3, 3), ``k, dk`` (n, 3) and ``curvature`` (n,): compiled by
+    :func:`_compiled_series`, the same operations in the same order as the whole-array
+    pass (the sines and cosines from the same C library as numpy's), so the same numbers
+    to the last bit, without its temporaries."""
+    for i in range(th.size):
+        st, ct = math.sin(th[i]), math.cos(th[i])
+        sb, cb = math.sin(be[i]), math.cos(be[i])
+        sr, cr = math.sin(ro[i]), math.cos(ro[i])
         rows, kl, dkl = frame_kernel(
-            th1[i], th2[i], st[i], ct[i], sb[i], cb[i], be1[i], be2[i], sr[i], cr[i], ro1[i], ro2[i]
+            th1[i], th2[i], st, ct, sb, cb, be1[i], be2[i], sr, cr, ro1[i], ro2[i]
         )
         d1, d2 = frame_rates(rows, kl, dkl)
         for a in range(3):
@@ -229,20 +231,7 @@ def frames_from_angles(
         n = np.shape(s_m)[0]
         if out is None:
             out = Frames.empty(n)
-        inputs = (
-            theta.d[1],
-            theta.d[2],
-            np.sin(th),
-            np.cos(th),
-            np.sin(be),
-            np.cos(be),
-            beta.d[1],
-            beta.d[2],
-            np.sin(ro),
-            np.cos(ro),
-            roll.d[1],
-            roll.d[2],
-        )
+        inputs = (*theta.d[:3], *beta.d[:3], *roll.d[:3])
         _compiled_series()(
             *(np.ascontiguousarray(np.broadcast_to(x, (n,)), dtype=float) for x in inputs),
             out.R,
