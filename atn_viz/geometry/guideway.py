@@ -34,9 +34,11 @@ FRAME_KINDS = ("vertical", "frenet")
 #: stations per block in :meth:`Guideway.evaluate` (keeps the temporaries in cache)
 _CHUNK = 16384
 _POOL: ThreadPoolExecutor | None = None
-#: stations from which an evaluation assembles its frames in compiled code (the same bits,
-#: ~0.6 µs a station less CPU; numba and the kernel load once a process, 0.5-1.2 s, so only
-#: bulk evaluations, which no command's short path makes, ask for it)
+#: stations from which an evaluation assembles its frames and integrates its clothoids in
+#: compiled code: the same bits, ~0.16 µs a station less CPU (10⁶ stations of the demo loop
+#: on one thread: 0.57 -> 0.41 s), but numba and the kernels load once a process (0.5-1.2 s
+#: on the benchmark machine), which one evaluation repays only from a few million stations:
+#: for processes that evaluate in bulk; no command's own evaluations come near this many
 _COMPILED_MIN = 1 << 18
 
 
