@@ -142,6 +142,7 @@ class Fleet:
         self._routes: dict[tuple[int, int], list[int]] = {}
         self._to_station: Array | None = None
         self._to_station_rows: list[list[float]] | None = None
+        self._standing_arrival: dict[tuple[int, float, int], float] = {}
         self._berths: dict[str, list[float]] = {}
         #: the same times as lists, and each station's link number and berths by name and
         #: by number, for the per-vehicle code (a list's item is read faster than an array's)
@@ -287,16 +288,28 @@ class Fleet:
     def arrival_s(self, me: Vehicle, station: int, t: float) -> float:
         """When the vehicle would stand at station number ``station``'s berth, going there
         now at the envelope (after its dwell), s from ``t``: its planned arrival time."""
-        at, position = self._station_at[station]
         link = me.route[0]
+        # standing, its dwell over (most of those asked, parked): a function of where it
+        # stands alone (no wait, no stopping distance), kept
+        standing = me.v <= 0.0 and me.a <= 0.0 and me.dwell_until <= t
+        if standing:
+            key = (link, me.x, station)
+            found = self._standing_arrival.get(key)
+            if found is not None:
+                return found
+        at, position = self._station_at[station]
         wait = max(me.dwell_until - t, 0.0)
         if link == at and self.can_stop(me, position):
             ta = self.time_along_s[link]
             k = lambda x: min(int(x / ENVELOPE_STEP_M), len(ta) - 1)  # noqa: E731
-            return wait + (ta[k(position)] - ta[k(me.x)])
-        if self._to_station_rows is None:
-            self._to_station_rows = self.to_station_s().tolist()
-        return wait + self.time_to(link, me.x) + self._to_station_rows[link][station]
+            out = wait + (ta[k(position)] - ta[k(me.x)])
+        else:
+            if self._to_station_rows is None:
+                self._to_station_rows = self.to_station_s().tolist()
+            out = wait + self.time_to(link, me.x) + self._to_station_rows[link][station]
+        if standing:
+            self._standing_arrival[key] = out
+        return out
 
     def can_stop(self, me: Vehicle, x: float) -> bool:
         """Whether the vehicle, on its link, can still stop at ``x`` ahead of it braking

@@ -119,8 +119,9 @@ class MergeControl:
         fleet, op = self.fleet, self.fleet.op
         along = fleet.time_to(me.route[0], me.x)
         if me.route[0] != lk:
+            times = fleet.time_along_s
             for r in me.route[1:]:
-                along += float(fleet.time_along[r][-1])
+                along += times[r][-1]
                 if r == lk:
                     break
         v, top, acc = me.v, op.line_speed_mps, op.accel_mps2
