@@ -209,3 +209,31 @@ def test_simulate_loads_numba_without_scipy_linalg_and_records_from_a_second_pro
     assert not any(m == "rerun" or m.startswith("rerun.") for m in modules)
     assert rrd.stat().st_size > 1_000_000 and csv.read_text().count("\n") == 8002
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv", "run.rrd"]
+
+
+def test_small_algebra_commands_start_blas_with_one_thread():
+    """validate starts OpenBLAS with one thread (atn_viz.cli.one_blas_thread) unless the
+    environment names a number itself; a command that does not say so leaves it alone."""
+    import os
+    import subprocess
+    import sys
+
+    guideway = str(Path(atn_viz.__file__).resolve().parent.parent / "guideways" / "s_curve.toml")
+    code = (
+        "import os, sys\nfrom atn_viz.cli import main\nmain(sys.argv[1:])\n"
+        "print(os.environ.get('OPENBLAS_NUM_THREADS'), file=sys.stderr)"
+    )
+
+    def threads(*argv: str, **env: str) -> str:
+        environ = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+        run = subprocess.run(
+            [sys.executable, "-c", code, *argv],
+            capture_output=True,
+            text=True,
+            env={**environ, **env},
+        )
+        return run.stderr.splitlines()[-1]
+
+    assert threads("validate", guideway) == "1"
+    assert threads("validate", guideway, OPENBLAS_NUM_THREADS="2") == "2"
+    assert threads("advise", guideway) == "None"

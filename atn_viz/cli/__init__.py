@@ -2,7 +2,8 @@
 
 One module per command (``atn_viz/cli/<command>.py``), each with its ``HELP``, its options
 (``add_arguments``) and its ``run``; a command that records (``RECORDS``) takes rerun's
-viewer flags. Bad input of any kind is one line on stderr and exit status 2.
+viewer flags; one whose linear algebra is all small (``ONE_BLAS_THREAD``) starts BLAS with
+one thread. Bad input of any kind is one line on stderr and exit status 2.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
+import os
 import sys
 from types import ModuleType
 from typing import NoReturn
@@ -76,6 +78,17 @@ def parser(command: str | None = None, only: bool = False) -> argparse.ArgumentP
     return p
 
 
+def one_blas_thread() -> None:
+    """BLAS (OpenBLAS, numpy's and scipy's each) started with one thread, unless the
+    environment says otherwise: at load each starts a pool of threads that spin waiting
+    for work (~0.03-0.08 s of CPU on two cores), which a command whose matrices are 3 x 3
+    or vectors never gives them (OpenBLAS runs small products on the calling thread
+    whatever the pool: the results are the same). Only before numpy is loaded, when the
+    setting still applies; the command's child processes inherit it."""
+    if "numpy" not in sys.modules:
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
 def main(argv: list[str] | None = None) -> int:
     words = sys.argv[1:] if argv is None else argv
     command = next((w for w in words if not w.startswith("-")), None)
@@ -92,7 +105,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser().print_help()
         return EXIT_OK
-    run = command_module(args.command).run
+    module = command_module(args.command)
+    if getattr(module, "ONE_BLAS_THREAD", False):
+        one_blas_thread()
+    run = module.run
     try:
         # floating-point warnings would print beside the one-line error: the code checks
         # finiteness itself wherever a value matters

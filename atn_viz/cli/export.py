@@ -10,6 +10,7 @@ from atn_viz.cli.common import EXIT_OK, alignment_option, check_outputs, inputs_
 from atn_viz.errors import InputError
 
 HELP = "beam mesh (.glb/.stl/.obj) or station table (.csv)"
+ONE_BLAS_THREAD = True  # its matrices are small (atn_viz.cli.one_blas_thread)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -28,6 +28,7 @@ from atn_viz.errors import InputError, printable
 
 HELP = "run scenarios; print their metrics"
 RECORDS = True  # takes rerun's viewer flags (docs/formats.md, "Live viewers")
+ONE_BLAS_THREAD = True  # its matrices are small (atn_viz.cli.one_blas_thread)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -18,6 +18,7 @@ from atn_viz.cli.common import (
 from atn_viz.errors import InputError
 
 HELP = "frame, continuity and design checks of a guideway"
+ONE_BLAS_THREAD = True  # its matrices are small (atn_viz.cli.one_blas_thread)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
