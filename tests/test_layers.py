@@ -190,6 +190,10 @@ def test_validate_and_export_import_only_what_they_use(tmp_path):
         modules = _imported_by(*argv)
         heavy = sorted(m for m in modules if any(m == h or m.startswith(h + ".") for h in HEAVY))
         assert heavy == [], argv
+        # csv for a point table alone, the interchange reader (io.alignment) for an IFC or
+        # LandXML file alone, json for --json alone
+        assert not {"csv", "atn_viz.io.alignment"} & modules, argv
+        assert ("json" in modules) == ("--json" in argv), argv
         # the parser of a command named first holds that command's options alone
         commands = {m.rsplit(".", 1)[1] for m in modules if m.startswith("atn_viz.cli.")}
         assert commands - {"common", "__main__"} == {argv[0]}, (argv, sorted(commands))

@@ -6,7 +6,6 @@ Each command module (``atn_viz/cli/<command>.py``) owns its options and checks t
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
@@ -107,6 +106,8 @@ def make_folder(folder: Path, key: str) -> None:
 
 def to_json(obj: Any) -> str:
     """Strict JSON (no NaN): a value that is not a finite number is ``null``."""
+    import json  # (only --json needs it)
+
     return json.dumps(_finite(obj), indent=2, allow_nan=False)
 
 

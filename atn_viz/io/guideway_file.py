@@ -6,10 +6,9 @@ Every key is checked; errors name the file and the key path and exit with status
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -28,8 +27,10 @@ from atn_viz.geometry.pi_layout import SPIRAL_KINDS, ControlPoint, solve_points
 from atn_viz.geometry.point_table import SPLINE_DEGREES, PointSpline
 from atn_viz.geometry.transitions import SHAPES
 from atn_viz.geometry.vertical import CURVE_KINDS, Vertex, VerticalProfile
-from atn_viz.io.alignment import AlignmentData, document_of
 from atn_viz.io.fields import Fields, read_input_text, read_toml
+
+if TYPE_CHECKING:
+    from atn_viz.io.alignment import AlignmentData
 
 #: a closed segment layout must meet its start this closely to be accepted
 CLOSURE_INPUT_M = 1e-6
@@ -90,6 +91,8 @@ def alignment_document(
         )
         alignment = found[0][0].name
     data, reading = _pick(found, alignment, str(path))
+    from atn_viz.io.alignment import document_of  # (an interchange file's, not TOML's)
+
     return document_of(data), [*notes, *reading]
 
 
@@ -491,6 +494,8 @@ def _control_point(f: Fields) -> ControlPoint:
 
 def read_point_csv(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
     """Read a point table with columns ``x_m, y_m, z_m`` and optional ``s_m``."""
+    import csv  # (only a point table needs it)
+
     source = str(path)
     text = read_input_text(path, "point table (CSV)")
     try:
