@@ -109,12 +109,28 @@ def _blas_alone() -> None:
         sys.modules.pop(name, None)
 
 
+def _numba_without_yaml() -> Any:
+    """``import numba``; numba imports yaml (~13 ms) at its import only to read a
+    ``.numba_config.yaml`` in the working folder, so where there is none yaml is kept from
+    that import (numba then reads the environment alone, as it would anyway)."""
+    if "yaml" in sys.modules or os.path.isfile(".numba_config.yaml"):
+        import numba
+
+        return numba
+    sys.modules["yaml"] = None  # type: ignore[assignment]  # `import yaml` raises ImportError
+    try:
+        import numba
+    finally:
+        del sys.modules["yaml"]
+    return numba
+
+
 def _configure_numba() -> Any:
     _blas_alone()
-    import numba
+    numba = _numba_without_yaml()
 
     if "NUMBA_CACHE_DIR" not in os.environ:
-        numba.config.CACHE_DIR = str(cache_dir())  # type: ignore[attr-defined]
+        numba.config.CACHE_DIR = str(cache_dir())
     return numba
 
 

@@ -201,8 +201,9 @@ def test_validate_and_export_import_only_what_they_use(tmp_path):
 
 def test_simulate_loads_numba_without_scipy_linalg_and_records_from_a_second_process(tmp_path):
     """``simulate --rrd --csv``: numba finds BLAS without ``scipy.linalg`` being imported
-    (atn_viz.jit), and the recording is written by a forked child (atn_viz.cli.background),
-    so the command's own process never imports rerun; both files are written."""
+    (atn_viz.jit) and is imported without yaml, and the recording is written by a forked
+    child (atn_viz.cli.background), so the command's own process never imports rerun; both
+    files are written."""
     scenarios = Path(atn_viz.__file__).resolve().parent.parent / "scenarios"
     rrd, csv = tmp_path / "run.rrd", tmp_path / "run.csv"
     modules = _imported_by(
@@ -211,6 +212,8 @@ def test_simulate_loads_numba_without_scipy_linalg_and_records_from_a_second_pro
     assert "numba" in modules and "atn_viz.sim.compiled" in modules
     assert "scipy.linalg" not in modules
     assert not any(m == "rerun" or m.startswith("rerun.") for m in modules)
+    # numba imported without yaml: there is no .numba_config.yaml here (atn_viz.jit)
+    assert "yaml" not in modules
     assert rrd.stat().st_size > 1_000_000 and csv.read_text().count("\n") == 8002
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv", "run.rrd"]
 
@@ -241,3 +244,29 @@ def test_small_algebra_commands_start_blas_with_one_thread():
     assert threads("validate", guideway) == "1"
     assert threads("validate", guideway, OPENBLAS_NUM_THREADS="2") == "2"
     assert threads("advise", guideway) == "None"
+
+
+def test_numba_reads_its_config_file_where_there_is_one(tmp_path):
+    """numba is imported without yaml only where no ``.numba_config.yaml`` asks for it
+    (atn_viz.jit): with one in the working folder, its settings still apply."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\nimport atn_viz.jit\nfrom numba.core import config\n"
+        "print('yaml' in sys.modules, config.DISABLE_PERFORMANCE_WARNINGS)"
+    )
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
+    env["PYTHONPATH"] = str(Path(atn_viz.__file__).resolve().parent.parent)
+
+    def run() -> str:
+        out = subprocess.run(
+            [sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True
+        )
+        assert out.returncode == 0, out.stderr
+        return out.stdout.strip()
+
+    assert run() == "False 0"
+    (tmp_path / ".numba_config.yaml").write_text("disable_performance_warnings: 1\n")
+    assert run() == "True 1"

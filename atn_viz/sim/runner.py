@@ -8,6 +8,7 @@ a jump in curvature. Dense output is sampled at ``output_rate_hz``.
 
 from __future__ import annotations
 
+import importlib
 import math
 import time
 import warnings
@@ -203,6 +204,8 @@ class Simulation:
         why = compiled_unsupported(scn)
         if why is None:
             try:
+                # numba imported where atn_viz.jit configures it (its cache, no yaml) first
+                importlib.import_module("atn_viz.jit")
                 import numba  # noqa: F401
             except ImportError:
                 why = "numba is not installed"
