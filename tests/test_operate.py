@@ -893,3 +893,34 @@ def test_a_passenger_boards_the_front_most_ready_vehicle_of_the_platform(net):
     on_link = [[] for _ in fleet.names]
     on_link[link] = [0, 1]
     assert blocking(fleet, vs, on_link) == []  # nobody pushed: the front one leaves first
+
+
+def test_a_standing_vehicles_kept_arrival_is_the_one_computed_afresh(net):
+    """Fleet.arrival_s keeps the planned arrival of a vehicle standing with its dwell over
+    by where it stands (the dispatch asks it of every parked vehicle every step): asked
+    again, moved to another place, in a dwell or moving, it is what a fleet that kept
+    nothing computes."""
+    from atn_viz.network.fleet import Fleet, place
+
+    op = Operation.of(net, 10, 60.0)
+    kept = Fleet(net, op)
+    t = 30.0
+    me = place(kept)[-1]  # standing on a link of the main line
+    stations = range(len(kept.station_names))
+
+    def afresh(**state):
+        fresh = Fleet(net, op)
+        copy = place(fresh)[-1]
+        for key, value in {"x": me.x, "v": me.v, "a": me.a, **state}.items():
+            setattr(copy, key, value)
+        return [fresh.arrival_s(copy, k, t) for k in stations]
+
+    standing = [kept.arrival_s(me, k, t) for k in stations]
+    assert [kept.arrival_s(me, k, t) for k in stations] == standing == afresh()
+    me.x += 40.0  # stands further on: its own time, not the one kept for where it was
+    further = [kept.arrival_s(me, k, t) for k in stations]
+    assert further == afresh() != standing
+    me.dwell_until = t + 7.0  # in a dwell there: the wait is added
+    assert [kept.arrival_s(me, k, t) for k in stations] == [7.0 + a for a in further]
+    me.dwell_until, me.v = -1.0, 2.0  # moving
+    assert [kept.arrival_s(me, k, t) for k in stations] == afresh(v=2.0)
