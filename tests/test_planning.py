@@ -163,6 +163,27 @@ def test_a_programme_that_the_last_iterate_keeps_is_not_solved(name):
     assert not lp.keeps(broken)
 
 
+def test_rows_far_below_the_solver_tolerance_are_kept_to_their_own_limit():
+    """Limits so small that the rows' own bounds (2 J h² / √x̄ ~ 1e-10) are far below
+    HiGHS's absolute feasibility tolerance (1e-7): the jerk-free bound kept every row to
+    that tolerance and was taken unsolved, 2.8 times over the jerk limit (an AssertionError,
+    a traceback); each row divided by its own limit, the plan keeps every limit."""
+    from dataclasses import replace
+
+    from atn_viz.planning import kernel, speed
+
+    g = load_guideway(GUIDEWAYS / "demo_loop.toml")
+    trip = trip_of(g)
+    c = replace(g.criteria, max_accel_mps2=1e-9, max_decel_mps2=1e-9, max_jerk_mps3=1e-12)
+    L = speed.limit_values(c)
+    leg = speed.plan_leg(*speed.leg_stations(g, trip.from_s_m, 0.0, trip.distance_m), L)
+    assert leg.programmes >= 1  # the bound never keeps every limit: a programme is solved
+    _t, _v, a, j = speed.kinematics(leg.x, leg.h)
+    worst = float(np.max(kernel.ratios(leg.C, L, leg.x, a, j)))
+    print(f"accel 1e-9 m/s^2, jerk 1e-12 m/s^3: worst value / limit {worst:.12f}")
+    assert worst <= 1.0 + 1e-9
+
+
 def test_the_jerk_limit_costs_a_few_percent_on_a_trip_with_curves(plans):
     for name in ("demo_loop", "s_curve"):
         p = plans[name]

@@ -437,8 +437,10 @@ def _limit_jerk(leg: Leg, L: Array) -> None:
     for _ in range(MAX_PROGRAMMES):
         lp = _programme(C, L, h, x_bar, tighten)
         upper = np.minimum(np.minimum(leg.x_max, x_bar), envelope)
-        if np.array_equal(upper, x_bar) and lp.keeps(x_bar):
-            # its bounds are x̄ and its weights positive: x̄ itself is its optimum
+        if best is not None and np.array_equal(upper, x_bar) and lp.keeps(x_bar):
+            # its bounds are x̄ and its weights positive: x̄ itself is its optimum. Only for
+            # an iterate already checked exactly against every limit, never the jerk-free
+            # bound: a row is kept to a tolerance, and the bound is no plan until checked
             x = x_bar
         else:
             solved = lp.solve(upper, np.maximum(x_bar, SLOW_X) ** -1.5)
@@ -472,7 +474,8 @@ def _limit_jerk(leg: Leg, L: Array) -> None:
 
 #: the objective's weights ``x̄^{-3/2}`` are taken at no less than this ``x`` (0.5 m/s)²
 SLOW_X = 0.5**2
-#: how far a row may be off for an ``x`` to keep it: HiGHS's primal feasibility tolerance
+#: how far a row may be off for an ``x`` to keep it, as a fraction of the row's own limit
+#: (:func:`_programme` divides each row by it): HiGHS's primal feasibility tolerance
 FEASIBILITY = 1e-7
 
 
@@ -593,9 +596,16 @@ def _programme(C: Array, L: Array, h: float, x_bar: Array, tighten: Array) -> Pr
             lim - offset,
         )
     )
-    cols = np.concatenate([c.ravel() for c, _, _, _ in blocks])
-    vals = np.concatenate([v.ravel() for _, v, _, _ in blocks])
+    # every row divided by its half-width, so that the solver's feasibility tolerance
+    # (absolute, FEASIBILITY) is that fraction of the row's own limit: a row's bound can be
+    # far below 1e-7 (2 J h² / √x̄ with a small jerk limit)
+    lower = np.concatenate([lo for _, _, lo, _ in blocks])
+    upper = np.concatenate([hi for _, _, _, hi in blocks])
+    half = 0.5 * (upper - lower)
+    scale = 1.0 / np.where(half > 0.0, half, 1.0)
     width = np.concatenate([np.full(len(lo), c.shape[1]) for c, _, lo, _ in blocks])
+    cols = np.concatenate([c.ravel() for c, _, _, _ in blocks])
+    vals = np.concatenate([v.ravel() for _, v, _, _ in blocks]) * np.repeat(scale, width)
     kept = vals != 0.0  # an explicit zero is no coefficient
     counts = np.add.reduceat(kept, np.concatenate([[0], np.cumsum(width)[:-1]]))
     return Programme(
@@ -603,8 +613,8 @@ def _programme(C: Array, L: Array, h: float, x_bar: Array, tighten: Array) -> Pr
         np.concatenate([[0], np.cumsum(counts)]).astype(np.int32),
         cols[kept].astype(np.int32),
         vals[kept],
-        np.concatenate([lo for _, _, lo, _ in blocks]),
-        np.concatenate([hi for _, _, _, hi in blocks]),
+        lower * scale,
+        upper * scale,
     )
 
 
