@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -158,7 +160,9 @@ def test_chunked_evaluation_equals_small_blocks(guideway):
     assert np.array_equal(whole.d2R_ds2[12345:12400], part.d2R_ds2)
 
 
-@pytest.mark.parametrize("name", ["demo_loop", "banked_hills", "table7_circle"])
+@pytest.mark.parametrize(
+    "name", ["demo_loop", "banked_hills", "table7_circle", "euler_spiral", "s_curve"]
+)
 @pytest.mark.parametrize("frame", ["vertical", "frenet"])
 def test_compiled_assembly_equals_the_array_passes(guideway, monkeypatch, name, frame):
     """Long evaluations assemble the frames station by station in compiled code: the same
@@ -171,9 +175,14 @@ def test_compiled_assembly_equals_the_array_passes(guideway, monkeypatch, name, 
     passes = g.evaluate(s, frame)
     monkeypatch.setattr(gw, "_COMPILED_MIN", s.size)
     compiled = g.evaluate(s, frame)
+    # the compiled kernels run without the GIL on the pool's threads: the blocks one after
+    # another on this thread give the same bits
+    monkeypatch.setattr(gw, "_pool", lambda: SimpleNamespace(map=map))
+    serial = g.evaluate(s, frame)
     for name_ in passes.__dataclass_fields__:
         a, b = getattr(passes, name_), getattr(compiled, name_)
         assert np.array_equal(a, b), (name_, float(np.max(np.abs(a - b))))
+        assert np.array_equal(b, getattr(serial, name_)), name_
 
 
 def test_quaternions_of_frames_are_scipys():
