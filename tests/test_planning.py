@@ -295,6 +295,39 @@ def test_limits_at_or_below_zero_or_nan_are_refused(tmp_path, value, capsys):
     assert "max_decel_mps2" in err and len(err.strip().splitlines()) == 1
 
 
+def _with_criteria(tmp_path, lines: str) -> Path:
+    text = (GUIDEWAYS / "s_curve.toml").read_text()
+    path = tmp_path / "g.toml"
+    path.write_text(text.replace("[criteria]", f"[criteria]\n{lines}"))
+    return path
+
+
+def test_a_line_speed_too_small_for_a_vehicle_is_one_line(tmp_path, capsys):
+    """1e-6 m/s: the jerk-limited motion over the short leg lasts 3e6 s, which the reference
+    sampled every 10 ms (10^11 points: the planner ran for minutes); now refused at once."""
+    assert main(["plan", str(_with_criteria(tmp_path, "line_speed_mps = 1e-6"))]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "line_speed_mps" in err and "more than a day" in err
+
+
+def test_a_limit_the_planner_cannot_keep_is_one_line(monkeypatch, capsys):
+    """Where the last programme's plan still breaks a limit (limits out of the planner's
+    numerical range) the error names that limit's key, not an AssertionError's traceback."""
+    from atn_viz.planning import kernel
+
+    real = kernel.ratios
+
+    def over(C, L, x, a, j):  # the jerk column 1.5 times its limit at one station
+        r = real(C, L, x, a, j)
+        r[len(r) // 2, kernel.LIMITS.index("max_jerk")] = 1.5
+        return r
+
+    monkeypatch.setattr(kernel, "ratios", over)
+    assert main(["plan", str(GUIDEWAYS / "s_curve.toml")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "max_jerk_mps3" in err and "1.5 times" in err, err
+
+
 def test_a_sweep_varies_the_planned_limits(tmp_path):
     import csv
 

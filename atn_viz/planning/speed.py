@@ -454,8 +454,13 @@ def _limit_jerk(leg: Leg, L: Array) -> None:
         if np.any(over):  # the linearised roll rate let a station through: tighten it
             tighten[over] *= 0.995 / r[over, 5]
             continue
-        if np.max(r) > 1.0 + 1e-6:
-            raise AssertionError(f"the planner broke a limit ({np.max(r):.6g})")
+        if np.max(r) > 1.0 + 1e-6:  # only where the limits are out of its numerical range
+            worst = kernel.LIMITS[int(np.argmax(np.max(r, axis=0)))]
+            raise InputError(
+                f"the planner cannot keep the limits this small ({worst} {np.max(r):.6g} "
+                "times its limit after the last programme): raise them",
+                key=_CRITERION[worst],
+            )
         time = float(t[-1])
         improved = best is None or time < best_time * (1 - TIME_TOLERANCE)
         if best is None or time <= best_time:
@@ -470,6 +475,20 @@ def _limit_jerk(leg: Leg, L: Array) -> None:
             key="max_jerk_mps3",
         )
     leg.x = best
+
+
+#: the ``[criteria]`` key of each of :data:`~atn_viz.planning.kernel.LIMITS`
+_CRITERION = {
+    "line_speed": "line_speed_mps",
+    "tilt": "max_tilt_deg",
+    "lateral_accel": "max_lateral_accel_mps2",
+    "vertical_accel": "max_vertical_accel_mps2",
+    "lateral_jerk": "max_lateral_jerk_mps3",
+    "roll_rate": "max_roll_rate_degps",
+    "max_accel": "max_accel_mps2",
+    "max_decel": "max_decel_mps2",
+    "max_jerk": "max_jerk_mps3",
+}
 
 
 #: the objective's weights ``x̄^{-3/2}`` are taken at no less than this ``x`` (0.5 m/s)²
@@ -655,6 +674,9 @@ def profile_of(plan: Plan) -> PlannedProfile:
 SPLICE_M = 2.0
 #: the time step of the spliced stretches, s
 SPLICE_DT_S = 0.01
+#: the longest jerk-limited motion sampled (at SPLICE_DT_S): a day; longer ones come from
+#: limits too small for a vehicle (a line speed of 1e-6 m/s sampled 10^11 points)
+MAX_MOTION_S = 86_400.0
 
 
 def leg_motion(leg: Leg, c: Criteria) -> tuple[Array, Array, Array, Array, Array]:
@@ -748,6 +770,12 @@ def _jerk_limited(
     except RuckigError:
         return None
     T = trajectory.duration
+    if T > MAX_MOTION_S:
+        raise InputError(
+            f"a jerk-limited motion of {T:.3g} s over {to[0] - frm[0]:.6g} m, more than a day "
+            "(MAX_MOTION_S): the speed, acceleration or jerk limits are too small",
+            key="line_speed_mps",
+        )
     times = np.linspace(0.0, T, max(math.ceil(T / SPLICE_DT_S), 1) + 1)
     out = np.empty((len(times), 4))
     for i, tau in enumerate(times):
