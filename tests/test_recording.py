@@ -332,3 +332,10 @@ def test_the_guideway_scene_is_built_once_per_layout():
     assert other.centreline_m.shape[0] < first.centreline_m.shape[0]  # 578 m against 2 km
     assert guideway_scene(replace(loop, frame="frenet")) is not first
     assert not first.beam_vertices_m.flags.writeable  # shared: nobody may change it
+    # the least recently used goes first: the loop, used again, outlives three others
+    from atn_viz.viz import recording
+
+    for i in range(3):
+        assert guideway_scene(loop) is first
+        guideway_scene(replace(curve, frame="frenet" if i % 2 else "vertical", closed=i == 2))
+    assert guideway_scene(loop) is first and len(recording._SCENES) == recording._SCENES_KEPT

@@ -247,8 +247,9 @@ _SCENES_KEPT = 4
 
 def guideway_scene(g: Guideway) -> GuidewayScene:
     """Centreline every metre and at the joints, the beam's mesh, a label every 50 m."""
-    for layout, closed, frame, scene in _SCENES:
+    for k, (layout, closed, frame, scene) in enumerate(_SCENES):
         if layout is g.layout and closed == g.closed and frame == g.frame:
+            _SCENES.insert(0, _SCENES.pop(k))  # the most recently used first
             return scene
     fr = g.evaluate(station_grid(g, 1.0))
     vertices, faces = beam_arrays(g, BeamSection())
