@@ -328,6 +328,23 @@ def test_a_limit_the_planner_cannot_keep_is_one_line(monkeypatch, capsys):
     assert len(err.splitlines()) == 1 and "max_jerk_mps3" in err and "1.5 times" in err, err
 
 
+def test_a_solver_stopped_short_is_not_called_no_profile(monkeypatch, capsys):
+    """HiGHS held to one simplex iteration stops without an optimum: the one line says so,
+    not that the limits leave no profile."""
+    import highspy
+
+    run = highspy.Highs.run
+
+    def one_iteration(self):
+        self.setOptionValue("simplex_iteration_limit", 1)
+        return run(self)
+
+    monkeypatch.setattr(highspy.Highs, "run", one_iteration)
+    assert main(["plan", str(GUIDEWAYS / "s_curve.toml")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Iteration limit reached" in err, err
+
+
 def test_a_sweep_varies_the_planned_limits(tmp_path):
     import csv
 

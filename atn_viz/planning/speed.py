@@ -468,6 +468,11 @@ def _limit_jerk(leg: Leg, L: Array) -> None:
         if not improved:
             break
         x_bar = x
+    if best is None and lp.status not in _INFEASIBLE:
+        raise InputError(
+            f"HiGHS stopped on this leg's jerk-limited programme without an optimum ({lp.status})",
+            key="max_jerk_mps3",
+        )
     if best is None:
         raise InputError(
             "no jerk-limited profile within the limits on this leg (the limits leave no room "
@@ -491,6 +496,8 @@ _CRITERION = {
 }
 
 
+#: HiGHS's statuses of a programme with no solution (others: it stopped short of one)
+_INFEASIBLE = ("", "Infeasible", "Primal infeasible or unbounded")
 #: the objective's weights ``x̄^{-3/2}`` are taken at no less than this ``x`` (0.5 m/s)²
 SLOW_X = 0.5**2
 #: how far a row may be off for an ``x`` to keep it, as a fraction of the row's own limit
@@ -498,7 +505,7 @@ SLOW_X = 0.5**2
 FEASIBILITY = 1e-7
 
 
-@dataclass(frozen=True)
+@dataclass
 class Programme:
     """One linear programme's rows ``lower ≤ A x ≤ upper`` (``A`` row by row: row ``r`` holds
     ``value[start[r]:start[r+1]]`` in columns ``index[…]``); the bounds ``0 ≤ x ≤ x_up``
@@ -510,6 +517,8 @@ class Programme:
     value: Array
     lower: Array
     upper: Array
+    #: HiGHS's model status of the last :meth:`solve` ("" before one)
+    status: str = ""
 
     def activity(self, x: Array) -> Array:
         """``A x``."""
@@ -555,7 +564,9 @@ class Programme:
             np.zeros(self.n, dtype=np.int32),
         )
         solver.run()
-        if solver.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+        status = solver.getModelStatus()
+        self.status = solver.modelStatusToString(status)
+        if status != highspy.HighsModelStatus.kOptimal:
             return None
         return np.asarray(solver.getSolution().col_value, dtype=float)
 
