@@ -728,3 +728,25 @@ def test_direct_entity_creation_writes_what_create_entity_writes():
     count = len(f.by_type("IfcAlignmentCantSegment"))
     f.undo()
     assert len(f.by_type("IfcAlignmentCantSegment")) == count - 1, made
+
+
+def test_batched_global_ids_are_what_ifcopenshell_makes():
+    """ifc._guids (the segments' GlobalIds, made at once) gives IFC GlobalIds as
+    ifcopenshell.guid.new does: 22 characters of IFC's alphabet, each the compression of a
+    random version-4 RFC 4122 UUID (compress(expand(g)) == g), all different."""
+    import string
+    import uuid
+
+    import ifcopenshell.guid
+
+    import atn_viz.io.ifc as ifc
+
+    alphabet = set(string.digits + string.ascii_letters + "_$")
+    made = ifc._guids(20000)
+    assert len(made) == len(set(made)) == 20000
+    for g in made:
+        assert len(g) == 22 and set(g) <= alphabet and g[0] in "0123", g
+        u = uuid.UUID(ifcopenshell.guid.expand(g))
+        assert (u.version, u.variant) == (4, uuid.RFC_4122), g
+        assert ifcopenshell.guid.compress(u.hex) == g
+    assert ifc._guids(0) == []

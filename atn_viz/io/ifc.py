@@ -597,40 +597,59 @@ def _create(f: Any, ifc_class: str, **attributes: Any) -> Any:
     ~40 us an entity, 1.7 s of the 25 km line's 44,000 cant entities. With no transaction
     open (none is here: nothing records undo steps) this sets the same values directly,
     ~8 us; an attribute given as ``None`` is left unset, as ``create_entity`` leaves it.
+    The attribute indices are looked up once per class and set of names.
     """
     if f.transaction is not None:
         return f.create_entity(ifc_class, **attributes)
     e = f.create(ifc_class, -1)
-    for name, value in attributes.items():
+    key = (ifc_class, *attributes)
+    indices = _ATTRIBUTE_INDICES.get(key)
+    if indices is None:
+        indices = _ATTRIBUTE_INDICES[key] = tuple(_attribute_index(e, n) for n in attributes)
+    set_value = e.set_attribute_value_py
+    for i, value in zip(indices, attributes.values(), strict=True):
         if value is not None:
-            e.set_attribute_value_py(_attribute_index(e, ifc_class, name), value)
+            set_value(i, value)
     return e
 
 
-_ATTRIBUTE_INDEX: dict[tuple[str, str], int] = {}
+_ATTRIBUTE_INDICES: dict[tuple[str, ...], tuple[int, ...]] = {}
 
 
-def _attribute_index(e: Any, ifc_class: str, name: str) -> int:
-    key = (ifc_class, name)
-    if key not in _ATTRIBUTE_INDEX:
-        i = e.get_argument_index(name)
-        if not 0 <= i < len(e):
-            raise ValueError(f"{ifc_class} has no attribute {name!r}")
-        _ATTRIBUTE_INDEX[key] = i
-    return _ATTRIBUTE_INDEX[key]
+def _attribute_index(e: Any, name: str) -> int:
+    i = e.get_argument_index(name)
+    if not 0 <= i < len(e):
+        raise ValueError(f"{e.is_a()} has no attribute {name!r}")
+    return int(i)
+
+
+def _guids(n: int) -> list[str]:
+    """``n`` new IFC GlobalIds: what ``ifcopenshell.guid.new`` makes (a random version-4
+    UUID, compressed to IFC's 22 base-64 characters), all at once (``new`` costs ~22 us a
+    call: 0.5 s of the 25 km line's 22,600 segments)."""
+    import os
+    from base64 import b64encode
+
+    from ifcopenshell.guid import _TRANS_STD_TO_IFC
+
+    raw = np.zeros((n, 18), dtype=np.uint8)  # two zero bytes before each UUID, as compress
+    raw[:, 2:] = np.frombuffer(os.urandom(16 * n), dtype=np.uint8).reshape(n, 16)
+    raw[:, 8] = (raw[:, 8] & 0x0F) | 0x40  # version 4
+    raw[:, 10] = (raw[:, 10] & 0x3F) | 0x80  # RFC 4122 variant
+    text = b64encode(raw.tobytes()).decode().translate(_TRANS_STD_TO_IFC)
+    return [text[24 * i + 2 : 24 * i + 24] for i in range(n)]
 
 
 def _nest_layout(f: Any, layout: Any, parameters: list[Any]) -> Any:
     """Put the layout's segments before its closing zero-length one (which
     ``create`` made); returns that closing segment's design parameters."""
     import ifcopenshell.api.alignment as al
-    import ifcopenshell.guid
 
     nest = al.get_alignment_segment_nest(layout)
     closing = nest.RelatedObjects[-1]
     made = [
-        _create(f, "IfcAlignmentSegment", GlobalId=ifcopenshell.guid.new(), DesignParameters=p)
-        for p in parameters
+        _create(f, "IfcAlignmentSegment", GlobalId=g, DesignParameters=p)
+        for g, p in zip(_guids(len(parameters)), parameters, strict=True)
     ]
     nest.RelatedObjects = (*made, closing)
     return closing.DesignParameters
@@ -778,6 +797,8 @@ def _write_cant(f: Any, layout: Any, data: AlignmentData) -> None:
     if rows[-1][0] < L:
         rows.append((L, rows[-1][1], "linear"))
 
+    guids = iter(_guids(len(rows)))  # one a segment (len(rows) - 1 and the closing one)
+
     def segment(ua: float, length: float, a0: float, a1: float, kind: str) -> Any:
         p = _create(
             f,
@@ -790,9 +811,7 @@ def _write_cant(f: Any, layout: Any, data: AlignmentData) -> None:
             EndCantRight=-0.5 * d * math.sin(a1) if kind != "CONSTANTCANT" else None,
             PredefinedType=kind,
         )
-        return _create(
-            f, "IfcAlignmentSegment", GlobalId=ifcopenshell.guid.new(), DesignParameters=p
-        )
+        return _create(f, "IfcAlignmentSegment", GlobalId=next(guids), DesignParameters=p)
 
     made = []
     for (ua, a0, _), (ub, a1, shape) in itertools.pairwise(rows):
