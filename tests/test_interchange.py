@@ -750,3 +750,31 @@ def test_batched_global_ids_are_what_ifcopenshell_makes():
         assert (u.version, u.variant) == (4, uuid.RFC_4122), g
         assert ifcopenshell.guid.compress(u.hex) == g
     assert ifc._guids(0) == []
+
+
+def test_one_ramp_gaps_are_each_ramps_own_bit_for_bit():
+    """alignment._one_ramp_gaps_rad (ramps in blocks, φ inside a ramp from its two rows)
+    gives, for ramps of every shape, exactly what the bank's own evaluation of each ramp
+    alone gives: max |asin(sin φa + (sin φb − sin φa) g(x)) − φ(u)| at 401 stations."""
+    import atn_viz.io.alignment as alignment
+    from atn_viz.geometry.bank import BankProfile
+    from atn_viz.geometry.transitions import SHAPES, shape_jet
+
+    rng = np.random.default_rng(7)
+    n = 300
+    stations = np.cumsum(rng.uniform(0.5, 200.0, n)) + 1.0e4
+    bank_rad = np.where(rng.random(n) < 0.25, 0.0, rng.uniform(-0.6, 0.6, n))
+    shapes = [SHAPES[k] for k in rng.integers(0, len(SHAPES), n)]
+    bank = BankProfile(stations.tolist(), bank_rad.tolist(), shapes)
+    ramps = np.flatnonzero(bank.bank[1:] != bank.bank[:-1]) + 1
+    assert len(ramps) > alignment._GAP_BLOCK  # more than one block
+    assert {shapes[i] for i in ramps} == set(SHAPES)
+    expected = []
+    for i in ramps:
+        a, b = bank.stations[i - 1], bank.stations[i]
+        u = np.linspace(a, b, alignment._NOTE_SAMPLES)
+        phi = bank.evaluate(u, order=0).d[0]
+        g = shape_jet(shapes[i], (u - a) / (b - a), 0)[0]
+        sa, sb = math.sin(phi[0]), math.sin(phi[-1])
+        expected.append(np.max(np.abs(np.arcsin(sa + (sb - sa) * g) - phi)))
+    assert np.array_equal(alignment._one_ramp_gaps_rad(bank, ramps), np.array(expected))

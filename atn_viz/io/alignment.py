@@ -252,9 +252,12 @@ def _one_ramp_gaps_rad(bank: BankProfile, rows: np.ndarray) -> np.ndarray:
     """Largest ``|asin(sin φa + (sin φb − sin φa) g) − φ|`` over each bank ramp into one of
     ``rows`` (from the row before it), at :data:`_NOTE_SAMPLES` stations a ramp.
 
-    The ramps are evaluated together, :data:`_GAP_BLOCK` at a time (one bank evaluation and
-    one shape evaluation a block, not one a ramp: the 25 km line's 21,746 ramps 3.2 s ->
-    0.3 s); each value is what the same elementwise operations give for the ramp alone.
+    The ramps are evaluated together, :data:`_GAP_BLOCK` at a time (one shape evaluation a
+    block, not one a ramp: the 25 km line's 21,746 ramps 3.2 s -> 0.3 s); each value is what
+    the same elementwise operations give for the ramp alone. Inside a ramp ``φ`` is
+    :meth:`BankProfile.evaluate`'s ``φa + (φb − φa) g(x)`` with the same ``x`` and ``g``
+    (the bank's own evaluation at the ends only, where it takes the row's value: its station
+    lookup for every sample was 0.4 s of the 25 km line's).
     """
     out = np.empty(len(rows))
     names = np.array(bank.shapes, dtype=object)
@@ -262,15 +265,18 @@ def _one_ramp_gaps_rad(bank: BankProfile, rows: np.ndarray) -> np.ndarray:
         i = rows[k : k + _GAP_BLOCK]
         a, b = bank.stations[i - 1], bank.stations[i]
         u = np.linspace(a, b, _NOTE_SAMPLES, axis=1)
-        phi = bank.evaluate(u.ravel(), order=0).d[0].reshape(u.shape)
-        sa = np.array([math.sin(x) for x in phi[:, 0].tolist()])[:, None]
-        sb = np.array([math.sin(x) for x in phi[:, -1].tolist()])[:, None]
-        x = (u - a[:, None]) / (b - a)[:, None]
+        x = np.clip((u - a[:, None]) / (b - a)[:, None], 0.0, 1.0)
         g = np.empty_like(x)
         shapes = names[i]
         for shape in set(shapes.tolist()):
             sel = np.flatnonzero(shapes == shape)
             g[sel] = shape_jet(shape, x[sel], 0)[0]
+        pa, pb = bank.bank[i - 1][:, None], bank.bank[i][:, None]
+        phi = pa + (pb - pa) * g
+        ends = bank.evaluate(np.concatenate([u[:, 0], u[:, -1]]), order=0).d[0]
+        phi[:, 0], phi[:, -1] = ends[: len(i)], ends[len(i) :]
+        sa = np.array([math.sin(x) for x in phi[:, 0].tolist()])[:, None]
+        sb = np.array([math.sin(x) for x in phi[:, -1].tolist()])[:, None]
         out[k : k + len(i)] = np.max(np.abs(np.arcsin(sa + (sb - sa) * g) - phi), axis=1)
     return out
 
