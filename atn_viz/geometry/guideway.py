@@ -71,7 +71,7 @@ class Layout(Protocol):
 
     def smoothness_breaks_s_m(self) -> Array: ...
 
-    def angles(self, s: Array, side: str) -> Angles: ...
+    def angles(self, s: Array, side: str, compiled: bool = False, order: int = 3) -> Angles: ...
 
     def horizontal_distance_m(self, s: Array) -> Array: ...
 
@@ -195,7 +195,11 @@ class TableLayout:
         """The spline's knots (its 5th derivative jumps there) and the bank stations."""
         return np.concatenate([self.arc.s_of_p(self.spline.knots), self.joints_s_m()])
 
-    def angles(self, s: Array, side: str = "right") -> Angles:
+    def angles(
+        self, s: Array, side: str = "right", compiled: bool = False, order: int = 3
+    ) -> Angles:
+        """The s-jets of yaw and pitch at stations ``s``, to the spline's third derivative
+        whatever ``order`` asks (at least that); nothing here is compiled (``compiled``)."""
         t, _ = self.arc.p_of_s(s, side)
         r = self.spline.derivatives(t)
         T = [Jet([r[1][:, i], r[2][:, i], r[3][:, i], r[4][:, i]]) for i in range(3)]
@@ -334,11 +338,7 @@ class Guideway:
         """Yaw, pitch and roll s-jets at stations in ``[0, L]`` (roll: bank, or Frenet's),
         to ``order`` at least (a segments layout's yaw and pitch: exactly, 2 or 3; the same
         numbers either way); ``compiled``: what can be, in compiled code, the same numbers."""
-        layout = self.layout
-        if isinstance(layout, AnalyticLayout):
-            a = layout.angles(s, side, compiled, order)
-        else:
-            a = layout.angles(s, side)
+        a = self.layout.angles(s, side, compiled, order)
         if (frame or self.frame) == "frenet":
             return Angles(a.position_m, a.theta, a.beta, frenet_roll(a.theta, a.beta), a.grade)
         return a

@@ -85,11 +85,13 @@ class LinkLayout:
         t, laps = self._on_parent(s)
         return self.parent.horizontal_distance_m(t) + laps * self.lap_h_m - self.h0_m
 
-    def angles(self, s: Array, side: str = "right") -> Angles:
+    def angles(
+        self, s: Array, side: str = "right", compiled: bool = False, order: int = 3
+    ) -> Angles:
         t, laps = self._on_parent(s)
         if self.closed and side == "left":  # just before the closed guideway's start
             t = np.where((t == 0.0) & (laps > 0), self.total_m, t)
-        return self.parent.angles(t, side)
+        return self.parent.angles(t, side, compiled, order)
 
 
 def link_guideway(link: Link, source: str) -> Guideway:
