@@ -106,7 +106,7 @@ class Vehicle:
     behind_m: float = 0.0  # how far behind the plan's start it started
     a: float = 0.0  # the acceleration of its last step
     to_go_m: float = math.inf  # along its route to its target
-    route_rev: int = 0  # bumped at every change of route (the kernel's copy follows)
+    route_rev: int = 0  # bumped at every change of route or plan (the kernel packs both by it)
     leader: int = -1  # the vehicle ahead on its route at the last step (−1: none)
     empty_m: float = 0.0  # run without a passenger
     carrying_m: float = 0.0  # run with one
