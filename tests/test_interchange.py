@@ -752,6 +752,27 @@ def test_batched_global_ids_are_what_ifcopenshell_makes():
     assert ifc._guids(0) == []
 
 
+def test_global_ids_without_ifcopenshells_private_alphabet(monkeypatch):
+    """A release without guid._TRANS_STD_TO_IFC (a private name the batch reads): the ids
+    come from its public guid.new, one at a time, still valid and all different."""
+    import types
+    import uuid
+
+    import ifcopenshell
+    import ifcopenshell.guid
+
+    import atn_viz.io.ifc as ifc
+
+    public = types.SimpleNamespace(new=ifcopenshell.guid.new)  # the module without the name
+    monkeypatch.setattr(ifcopenshell, "guid", public)
+    made = ifc._guids(50)
+    monkeypatch.undo()
+    assert len(set(made)) == 50
+    for g in made:
+        assert uuid.UUID(ifcopenshell.guid.expand(g)).version == 4
+        assert ifcopenshell.guid.compress(ifcopenshell.guid.expand(g)) == g
+
+
 def test_one_ramp_gaps_are_each_ramps_own_bit_for_bit():
     """alignment._one_ramp_gaps_rad (ramps in blocks, φ inside a ramp from its two rows)
     gives, for ramps of every shape, exactly what the bank's own evaluation of each ramp

@@ -630,13 +630,18 @@ def _guids(n: int) -> list[str]:
     import os
     from base64 import b64encode
 
-    from ifcopenshell.guid import _TRANS_STD_TO_IFC
+    import ifcopenshell.guid
 
+    # IfcOpenShell's own base-64 alphabet (a private name: where a release has it not, its
+    # public `new`, one at a time)
+    trans = getattr(ifcopenshell.guid, "_TRANS_STD_TO_IFC", None)
+    if not isinstance(trans, dict):
+        return [ifcopenshell.guid.new() for _ in range(n)]
     raw = np.zeros((n, 18), dtype=np.uint8)  # two zero bytes before each UUID, as compress
     raw[:, 2:] = np.frombuffer(os.urandom(16 * n), dtype=np.uint8).reshape(n, 16)
     raw[:, 8] = (raw[:, 8] & 0x0F) | 0x40  # version 4
     raw[:, 10] = (raw[:, 10] & 0x3F) | 0x80  # RFC 4122 variant
-    text = b64encode(raw.tobytes()).decode().translate(_TRANS_STD_TO_IFC)
+    text = b64encode(raw.tobytes()).decode().translate(trans)
     return [text[24 * i + 2 : 24 * i + 24] for i in range(n)]
 
 
