@@ -524,6 +524,47 @@ def test_one_way_demand_needs_every_vehicle_back_empty(net):
     assert bound["trips_per_hour"] == pytest.approx(36000.0 / (there + 60.0 + back), rel=1e-9)
 
 
+def test_the_empty_flow_is_linprogs_optimum_without_importing_scipy_optimize():
+    """The transportation LP through HiGHS directly: every station balanced, the same least
+    cost as SciPy's ``linprog`` to 1e-12 on random demand; and ``operate`` no longer imports
+    ``scipy.optimize`` for it (0.3 s of its start)."""
+    import subprocess
+    import sys
+
+    from scipy.optimize import linprog
+
+    from atn_viz.network.bound import empty_flow
+
+    rng = np.random.default_rng(11)
+    worst = 0.0
+    for _ in range(60):
+        n = int(rng.integers(2, 21))
+        p = rng.random((n, n)) * (rng.random((n, n)) < 0.6)
+        np.fill_diagonal(p, 0.0)
+        p /= max(p.sum(), 1e-12)
+        t = rng.uniform(30.0, 600.0, (n, n))
+        e = empty_flow(p, t)
+        off = ~np.eye(n, dtype=bool)
+        A = np.zeros((n, int(off.sum())))
+        for k, (i, j) in enumerate(np.argwhere(off)):
+            A[i, k], A[j, k] = 1.0, -1.0
+        ref = linprog(t[off], A_eq=A, b_eq=p.sum(0) - p.sum(1), bounds=(0, None), method="highs")
+        assert np.all(e >= -1e-12) and np.all(e[~off] == 0.0)
+        q = p + e
+        assert np.max(np.abs(q.sum(axis=0) - q.sum(axis=1))) < 1e-12
+        worst = max(worst, abs(np.sum(e * t) - ref.fun) / ref.fun if ref.fun else 0.0)
+    print(f"empty flow's cost against linprog: {worst:.1e} relative at worst")
+    assert worst < 1e-12
+    code = (
+        "import sys; from atn_viz.cli import main\n"
+        f"main(['operate', {str(DEMO)!r}, '--vehicles', '4', '--duration-s', '2'])\n"
+        "print('scipy.optimize' in sys.modules)"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.strip().splitlines()[-1] == "False"
+
+
 # -- comfortable service (atn_viz/network/motion.py) -----------------------------------------
 def test_emergency_brakings_count_every_step_below_service_braking(net):
     """``emergency_brakings`` is every vehicle step braked harder than ``max_decel_mps2``

@@ -32,22 +32,35 @@ def brick_wall_headway_s(speed_mps: float, emergency_decel_mps2: float, spacing_
 
 
 def empty_flow(p: Array, t: Array) -> Array:
-    """The least-cost empty flow ``e`` (per trip) balancing occupied flow ``p`` (the
-    transportation LP, scipy's HiGHS)."""
-    from scipy.optimize import linprog
+    """The least-cost empty flow ``e`` (per trip) balancing occupied flow ``p``: the
+    transportation LP, solved by HiGHS (:class:`atn_viz.planning.speed.Programme`, without
+    importing ``scipy.optimize``: 0.3 s of ``operate``'s start); zero where it has none."""
+    from atn_viz.planning.speed import Programme
 
     n = len(p)
     off = ~np.eye(n, dtype=bool)
     pairs = np.argwhere(off)
     surplus = p.sum(axis=0) - p.sum(axis=1)  # arrivals less departures at each station
-    A = np.zeros((n, len(pairs)))
-    for k, (i, j) in enumerate(pairs):
-        A[i, k] += 1.0  # an empty vehicle leaving i takes one of its arrivals away
-        A[j, k] -= 1.0
-    res = linprog(t[off], A_eq=A, b_eq=surplus, bounds=(0, None), method="highs")
+    # row k, station k: +1 for each empty vehicle leaving it (it takes one of its arrivals
+    # away), −1 for each arriving
+    index, value = [], []
+    for k in range(n):
+        leaving, arriving = np.flatnonzero(pairs[:, 0] == k), np.flatnonzero(pairs[:, 1] == k)
+        index.append(np.concatenate([leaving, arriving]))
+        value.append(np.concatenate([np.ones(len(leaving)), -np.ones(len(arriving))]))
+    start = np.concatenate([[0], np.cumsum([len(i) for i in index])])
+    lp = Programme(
+        len(pairs),
+        start.astype(np.int32),
+        np.concatenate(index).astype(np.int32),
+        np.concatenate(value),
+        surplus,
+        surplus,
+    )
+    x = lp.solve(np.full(len(pairs), np.inf), -t[off])
     e = np.zeros((n, n))
-    if res.status == 0:
-        e[off] = res.x
+    if x is not None:
+        e[off] = x
     return e
 
 
