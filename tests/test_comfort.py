@@ -136,3 +136,42 @@ def test_the_weighting_filters_are_scipys_to_rounding(monkeypatch):
     for part in ("iso2631", "en12299"):
         for key, value in ref[part].items():
             assert ours[part][key] == pytest.approx(value, rel=1e-9, abs=1e-15), key
+
+
+def test_indices_by_runs_are_each_run_scored_alone():
+    """:func:`indices_runs` (many rides end to end, one compiled filter call) against
+    :func:`indices` of each ride by itself, bit for bit: rides of different steps (0.25 s,
+    0.01 s, 0.1 s that is not exactly even, uneven), lengths (one shorter than N_MV's 5 s
+    block) and transitions (none, windows past a ride's ends, one outside the ride); and
+    the same numbers with the rides in another order (no ride's filters start from
+    another's state)."""
+    from atn_viz.sim.ride_comfort import indices, indices_runs
+
+    rng = np.random.default_rng(11)
+    times = [
+        np.arange(400) * 0.25,
+        30.0 + np.arange(1500) * 0.01,
+        7.0 + np.arange(300) * 0.1,
+        np.cumsum(rng.uniform(0.1, 0.4, 250)),
+        np.arange(12) * 0.25,
+    ]
+    rides = []
+    for t in times:
+        # smooth signals with some noise, not starting from zero
+        signals = [
+            c + np.sin(t * w) + 0.1 * rng.normal(size=t.size)
+            for c, w in zip(rng.normal(size=4), (0.3, 1.1, 2.0, 0.7), strict=True)
+        ]
+        t0, t1 = float(t[0]), float(t[-1])
+        transitions = [(t0, t0 + 3.0), (0.5 * (t0 + t1), 0.5 * (t0 + t1) + 2.0), (t1 - 1.0, t1)]
+        rides.append((t, signals, [*transitions, (t1 + 10.0, t1 + 12.0)]))
+    rides[1] = (rides[1][0], rides[1][1], [])
+    alone = [indices(t, *signals, transitions)[0] for t, signals, transitions in rides]
+    assert alone[4]["en12299"]["n_mv"] is None and alone[0]["en12299"]["transitions"] == 3
+    for order in (range(len(rides)), [3, 1, 4, 0, 2]):
+        chosen = [rides[i] for i in order]
+        starts = np.concatenate([[0], np.cumsum([t.size for t, _, _ in chosen])])
+        joined = [np.concatenate([s[i] for _, s, _ in chosen]) for i in range(4)]
+        t = np.concatenate([t for t, _, _ in chosen])
+        got = indices_runs(t, *joined, starts, [tr for _, _, tr in chosen])
+        assert got == [alone[i] for i in order]

@@ -98,28 +98,94 @@ def _filter_bank(jobs: list[tuple[list[tuple[Array, Array]], Array]], t: Array) 
     the signals' recursions run side by side, :data:`LANES` to a compiled call
     (:func:`iir_bank`); uneven samples are first interpolated to an even grid."""
     dt, even, grid = _sampling(t)
-    discrete = [[_discrete(tuple(num), tuple(den), dt) for num, den in st] for st, _ in jobs]
-    stages = max(1, max((len(d) for d in discrete), default=1))
+    stages = max(1, max((len(st) for st, _ in jobs), default=1))
     out: list[Array] = []
     for first in range(0, len(jobs), LANES):
         group = range(first, min(first + LANES, len(jobs)))
-        # a lane with fewer stages (or none in use) passes the rest unchanged
-        # (b = a = [1, 0, 0]: y = v exactly); a first-order stage is padded with zeros
-        b, d = np.zeros((stages, 3, LANES)), np.zeros((stages, 3, LANES))
-        b[:, 0, :] = d[:, 0, :] = 1.0
+        b, d = _lane_stages([jobs[i][0] for i in group], dt, stages)
         x = np.zeros((LANES, grid.size))
         for lane, i in enumerate(group):
             a = jobs[i][1]
             x[lane] = a if even else np.interp(grid, t, a)
-            for j, (numd, dend) in enumerate(discrete[i]):
-                if dend.size > 3:
-                    raise ValueError("the filter bank runs stages of at most second order")
-                b[j, :, lane] = d[j, :, lane] = 0.0
-                b[j, : numd.size, lane], d[j, : dend.size, lane] = numd, dend
         y = np.empty_like(x)
         _recursion()(b, d, x, y)
         for lane in range(len(group)):
             out.append(np.array(y[lane] if even else np.interp(t, grid, y[lane])))
+    return out
+
+
+def _lane_stages(
+    lanes: list[list[tuple[Array, Array]]], dt: float, stages: int
+) -> tuple[Array, Array]:
+    """The bank's ``b, a`` (shape (stages, 3, LANES)) of each lane's analogue stages
+    discretised at step ``dt``: a lane with fewer stages (or none in use) passes the rest
+    unchanged (``b = a = [1, 0, 0]``: ``y = v`` exactly); a first-order stage is padded
+    with zeros."""
+    b, d = np.zeros((stages, 3, LANES)), np.zeros((stages, 3, LANES))
+    b[:, 0, :] = d[:, 0, :] = 1.0
+    for lane, st in enumerate(lanes):
+        for j, (num, den) in enumerate(st):
+            numd, dend = _discrete(tuple(num), tuple(den), dt)
+            if dend.size > 3:
+                raise ValueError("the filter bank runs stages of at most second order")
+            b[j, :, lane] = d[j, :, lane] = 0.0
+            b[j, : numd.size, lane], d[j, : dend.size, lane] = numd, dend
+    return b, d
+
+
+def _filter_runs(
+    jobs: list[tuple[list[tuple[Array, Array]], Array]], t: Array, starts: NDArray[np.intp]
+) -> list[Array]:
+    """:func:`_filter_bank` of each run ``starts[r]:starts[r + 1]`` of ``t`` and of the
+    jobs' signals (at most :data:`LANES` jobs, each signal every run's samples end to end),
+    all runs in one compiled call (:func:`iir_bank_runs`): the same numbers as each run
+    filtered alone, each on its own sampling (:func:`_sampling`)."""
+    if len(jobs) > LANES:
+        raise ValueError(f"at most {LANES} signals filtered by runs")
+    runs = starts.size - 1
+    stages = max(1, max((len(st) for st, _ in jobs), default=1))
+    first, last = starts[:-1], starts[1:] - 1  # each run's steps: first .. last - 1
+    if np.any(last - first < 1):
+        raise ValueError("each run needs two samples at least")
+    steps = np.diff(t)
+    steps[last[:-1]] = steps[first[:-1]]  # (the step from one run to the next: not a step)
+    # a run whose steps are all one value (the fleet's fixed step) is even on that step
+    # (its median, exactly); any other is sampled as a single run is
+    lo = np.minimum.reduceat(steps, first) if runs else steps[:0]
+    hi = np.maximum.reduceat(steps, first) if runs else steps[:0]
+    found = [
+        (float(lo[r]), True, t[first[r] : last[r] + 1])
+        if lo[r] == hi[r]
+        else _sampling(t[first[r] : last[r] + 1])
+        for r in range(runs)
+    ]
+    even = all(f[1] for f in found)
+    grid_starts = starts if even else np.concatenate([[0], np.cumsum([f[2].size for f in found])])
+    x = np.zeros((LANES, int(grid_starts[-1])))
+    for lane, (_, a) in enumerate(jobs):
+        if even:
+            x[lane] = a
+        else:
+            for r, (_, run_even, grid) in enumerate(found):
+                sel, at = slice(first[r], last[r] + 1), slice(grid_starts[r], grid_starts[r + 1])
+                x[lane, at] = a[sel] if run_even else np.interp(grid, t[sel], a[sel])
+    lanes = [st for st, _ in jobs]
+    by_dt: dict[float, tuple[Array, Array]] = {}
+    b = np.empty((runs, stages, 3, LANES))
+    d = np.empty((runs, stages, 3, LANES))
+    for r, (dt, _, _) in enumerate(found):
+        if dt not in by_dt:
+            by_dt[dt] = _lane_stages(lanes, dt, stages)
+        b[r], d[r] = by_dt[dt]
+    y = np.empty_like(x)
+    _run_recursion()(b, d, x, np.asarray(grid_starts, dtype=np.int64), y)
+    if even:
+        return [y[lane] for lane in range(len(jobs))]
+    out = [np.empty(t.size) for _ in jobs]
+    for r, (_, run_even, grid) in enumerate(found):
+        sel, at = slice(first[r], last[r] + 1), slice(grid_starts[r], grid_starts[r + 1])
+        for lane in range(len(jobs)):
+            out[lane][sel] = y[lane, at] if run_even else np.interp(t[sel], grid, y[lane, at])
     return out
 
 
@@ -171,6 +237,40 @@ def iir_bank(b: Array, a: Array, x: Array, out: Array) -> None:
                 v[m] = yk
         for m in range(LANES):
             out[m, k] = v[m]
+
+
+def iir_bank_runs(b: Array, a: Array, x: Array, starts: NDArray[np.int64], out: Array) -> None:
+    """:func:`iir_bank` of each run ``starts[r]:starts[r + 1]`` of the samples, from rest,
+    with the run's own stages ``b[r], a[r]`` (shape (runs, stages, 3, LANES)): the same
+    recursion, its state cleared where each run starts."""
+    stages = a.shape[1]
+    z0, z1 = np.zeros((stages, LANES)), np.zeros((stages, LANES))
+    v = np.empty(LANES)
+    for r in range(starts.size - 1):
+        z0[:] = 0.0
+        z1[:] = 0.0
+        for k in range(starts[r], starts[r + 1]):
+            for m in range(LANES):
+                v[m] = x[m, k]
+            for j in range(stages):
+                for m in range(LANES):
+                    vm = v[m]
+                    yk = b[r, j, 0, m] * vm + z0[j, m]
+                    z0[j, m] = b[r, j, 1, m] * vm + z1[j, m] - a[r, j, 1, m] * yk
+                    z1[j, m] = b[r, j, 2, m] * vm + 0.0 - a[r, j, 2, m] * yk
+                    v[m] = yk
+            for m in range(LANES):
+                out[m, k] = v[m]
+
+
+@functools.cache
+def _run_recursion() -> Any:
+    """:func:`iir_bank_runs` compiled (the interpreter's where numba is missing)."""
+    try:
+        from atn_viz.jit import compile_shared
+    except ImportError:
+        return iir_bank_runs
+    return compile_shared(iir_bank_runs)
 
 
 @functools.cache
@@ -466,20 +566,187 @@ def indices(
     """ISO 2631-1 and EN 12299 from the cabin's specific force, its roll velocity in the
     world and the times of the curve transitions (``{"iso2631", "en12299"}``), and the
     weighted signals. The seven filtered signals are made in one :func:`_filter_bank` call."""
+    x, y, z, roll = (a - a[0] for a in (ax, ay, az, roll_radps))
+    wx, wy, wz, wf, wb, y_low, roll_low = _filter_bank(_jobs(x, y, z, roll), t)
+    y_low += ay[0]
+    roll_low += roll_radps[0]
+    return _scored(t, (wx, wy, wz, wf, wb, y_low, roll_low), transitions)
+
+
+def _jobs(
+    ax: Array, ay: Array, az: Array, roll_radps: Array
+) -> list[tuple[list[tuple[Array, Array]], Array]]:
+    """The seven filtered signals of :func:`indices`: Wd on x and y, Wk, Wf and Wb on z, the
+    P_CT low-pass on y and the roll velocity (each signal measured from its first value)."""
     low = _lowpass(P_CT_LOWPASS_HZ)
     w = {name: sections(WEIGHTINGS[name]) for name in ("Wd", "Wk", "Wf", "Wb")}
-    x, y, z, roll = (a - a[0] for a in (ax, ay, az, roll_radps))
-    jobs = [
-        (w["Wd"], x),
-        (w["Wd"], y),
-        (w["Wk"], z),
-        (w["Wf"], z),
-        (w["Wb"], z),
-        (low, y),
-        (low, roll),
+    return [
+        (w["Wd"], ax),
+        (w["Wd"], ay),
+        (w["Wk"], az),
+        (w["Wf"], az),
+        (w["Wb"], az),
+        (low, ay),
+        (low, roll_radps),
     ]
-    wx, wy, wz, wf, wb, y_low, roll_low = _filter_bank(jobs, t)
-    rows = _p_ct(t, y_low + ay[0], roll_low + roll_radps[0], transitions)
+
+
+def indices_runs(
+    t: Array,
+    ax: Array,
+    ay: Array,
+    az: Array,
+    roll_radps: Array,
+    starts: NDArray[np.intp],
+    transitions: list[list[tuple[float, float]]],
+) -> list[dict[str, Any]]:
+    """:func:`indices` of each run ``starts[r]:starts[r + 1]`` of the samples (many rides
+    end to end, ``transitions[r]`` the run's), without the weighted signals: the same
+    numbers, every run's seven filtered signals made in one :func:`_filter_runs` call."""
+    first = starts[:-1]
+    counts = np.diff(starts)
+    at_start = [np.repeat(a[first], counts) for a in (ax, ay, az, roll_radps)]
+    x, y, z, roll = (a - a0 for a, a0 in zip((ax, ay, az, roll_radps), at_start, strict=True))
+    wx, wy, wz, wf, wb, y_low, roll_low = _filter_runs(_jobs(x, y, z, roll), t, starts)
+    y_low += at_start[1]
+    roll_low += at_start[3]
+    return _scored_runs(t, (wx, wy, wz, wf, wb, y_low, roll_low), starts, transitions)
+
+
+def _scored_runs(
+    t: Array,
+    filtered: tuple[Array, ...],
+    starts: NDArray[np.intp],
+    transitions: list[list[tuple[float, float]]],
+) -> list[dict[str, Any]]:
+    """:func:`_scored` of each run ``starts[r]:starts[r + 1]`` (``t`` increasing within
+    each): the formulas of :func:`_iso2631`, :func:`_p_ct` and :func:`_n_mv` with every
+    element-wise step done over all runs at once and only the sums, running integrals,
+    look-backs and percentiles run by run (each on its run's samples alone, so the same
+    numbers: a test holds them equal bit for bit)."""
+    wx, wy, wz, wf, wb, y_low, roll_low = filtered
+    runs = starts.size - 1
+    first, end = starts[:-1], starts[1:]
+    d = np.diff(t)  # d[end[r] − 1] crosses to the next run: no run's slice holds it
+    # np.trapezoid's terms d (y[1:] + y[:-1]) / 2 of awd_x, awd_y, awk_z, VDV_z, MSDV_z
+    integrands = (wx * wx, wy * wy, wz * wz, wz**4, wf * wf)
+    trapezoids = np.empty((len(integrands), max(t.size - 1, 0)))
+    for i, y in enumerate(integrands):
+        trapezoids[i] = d * (y[1:] + y[:-1]) / 2.0
+    # _energy's terms of Wd x, Wd y (also the running r.m.s.'s) and Wb z; its running sums
+    weighted = np.stack([wx, wy, wb])
+    steps = 0.5 * (weighted[:, 1:] ** 2 + weighted[:, :-1] ** 2) * d
+    energy = np.zeros(weighted.shape)
+    back = np.empty(t.size)  # the running r.m.s.'s energy 1 s before
+    y_back = np.empty(t.size)  # the low-passed lateral acceleration P_CT_JERK_SPAN_S before
+    sums = np.empty((runs, len(integrands)))
+    for r in range(runs):
+        a, b = int(first[r]), int(end[r])
+        sums[r] = trapezoids[:, a : b - 1].sum(axis=1)
+        np.cumsum(steps[:, a : b - 1], axis=-1, out=energy[:, a + 1 : b])
+        tr = t[a:b]
+        back[a:b] = np.interp(tr - 1.0, tr, energy[1, a:b], left=0.0)
+        y_back[a:b] = np.interp(tr - P_CT_JERK_SPAN_S, tr, y_low[a:b], left=y_low[a])
+    # running_rms (tau_s = 1 s) of Wd y, its largest value in each run
+    counts = end - first
+    span = np.minimum(t - np.repeat(t[first], counts), 1.0)
+    ok = span > 0
+    running = np.zeros(t.size)
+    running[ok] = np.sqrt(np.maximum(energy[1][ok] - back[ok], 0.0) / 1.0)
+    mtvv = np.maximum.reduceat(running, first) if runs else running[:0]
+    # P_CT: the largest |lateral acceleration|, |jerk| and |roll velocity| over each
+    # transition widened by P_CT_MARGIN_S, for all transitions of all runs at once
+    jerk = (y_low - y_back) / P_CT_JERK_SPAN_S
+    peaks = (np.abs(y_low), np.abs(jerk), np.abs(np.degrees(roll_low)))
+    windows: list[tuple[int, int, int]] = []  # (run, first sample, past the last)
+    for r in range(runs):
+        if not transitions[r]:
+            continue
+        a, b = int(first[r]), int(end[r])
+        t0, t1 = np.array(transitions[r]).T
+        lo = a + np.searchsorted(t[a:b], t0 - P_CT_MARGIN_S, side="left")
+        hi = a + np.searchsorted(t[a:b], t1 + P_CT_MARGIN_S, side="right")
+        windows.extend((r, i, j) for i, j in zip(lo.tolist(), hi.tolist(), strict=True) if j > i)
+    at = np.array([i for _, lo, hi in windows for i in (lo, hi)], dtype=np.intp)
+    maxima: list[list[float]] = [
+        np.maximum.reduceat(np.append(x, 0.0), at)[::2].tolist() if at.size else [] for x in peaks
+    ]
+    worst: list[dict[str, float | None]] = [dict.fromkeys(P_CT_CONSTANTS) for _ in range(runs)]
+    seen = [0] * runs
+    for (r, _, _), acc, jer, rol in zip(windows, *maxima, strict=True):
+        seen[r] += 1
+        for who, (A, B, C, D, E) in P_CT_CONSTANTS.items():
+            value = max(0.0, A * acc + B * jer - C) + D * rol**E
+            held = worst[r][who]
+            worst[r][who] = value if held is None else max(held, value)
+    n_mv = _n_mv_runs(t, energy, starts)
+    out = []
+    for r in range(runs):
+        a, b = int(first[r]), int(end[r])
+        T = float(t[b - 1] - t[a])
+        x2, y2, z2, z4, f2 = (float(v) for v in sums[r])
+        iso = {
+            "awd_x_mps2": math.sqrt(x2 / T) if T > 0 else 0.0,
+            "awd_y_mps2": math.sqrt(y2 / T) if T > 0 else 0.0,
+            "awk_z_mps2": math.sqrt(z2 / T) if T > 0 else 0.0,
+            "mtvv_y_mps2": float(mtvv[r]),
+            "vdv_z_mps1_75": z4**0.25,
+            "msdv_z_mps1_5": math.sqrt(f2),
+        }
+        out.append(
+            {
+                "iso2631": iso,
+                "en12299": {
+                    "n_mv": n_mv[r],
+                    "p_ct_standing_pct": worst[r]["standing"],
+                    "p_ct_seated_pct": worst[r]["seated"],
+                    "transitions": seen[r],
+                },
+            }
+        )
+    return out
+
+
+def _n_mv_runs(
+    t: Array, energy: Array, starts: NDArray[np.intp], block_s: float = 5.0
+) -> list[float | None]:
+    """:func:`_n_mv` of each run ``starts[r]:starts[r + 1]`` from the running integrals of
+    Wd x², Wd y², Wb z² (:func:`_energy` of each run, shape (3, n)); the percentiles of the
+    runs with as many blocks in one call."""
+    values: dict[int, list[tuple[int, Array]]] = {}  # blocks: (run, 5 s r.m.s. values)
+    for r in range(starts.size - 1):
+        a, b = int(starts[r]), int(starts[r + 1])
+        tr = t[a:b]
+        blocks = int((tr[-1] - tr[0]) // block_s)
+        if blocks < 1:
+            continue
+        edges = tr[0] + block_s * np.arange(blocks + 1)
+        lo = np.searchsorted(tr, edges[:-1], side="left")
+        hi = np.searchsorted(tr, edges[1:], side="right")
+        last = np.maximum(hi - 1, lo)
+        span = tr[last] - tr[lo]
+        inside = np.maximum(energy[:, a + last] - energy[:, a + lo], 0.0)
+        span = np.broadcast_to(span, inside.shape)
+        rms = np.sqrt(np.divide(inside, span, out=np.zeros(inside.shape), where=span > 0))
+        values.setdefault(blocks, []).append((r, rms))
+    out: list[float | None] = [None] * (starts.size - 1)
+    for group in values.values():
+        p95s = np.percentile(np.stack([v for _, v in group]), 95, axis=-1)
+        for (r, _), p95 in zip(group, p95s, strict=True):
+            total = 0.0
+            for x in p95:
+                total += float(x) ** 2
+            out[r] = 6.0 * math.sqrt(total)
+    return out
+
+
+def _scored(
+    t: Array, filtered: tuple[Array, ...], transitions: list[tuple[float, float]]
+) -> tuple[dict[str, Any], dict[str, Array]]:
+    """:func:`indices` from the seven filtered signals (:func:`_jobs`; the low-passed two
+    with their first values added back)."""
+    wx, wy, wz, wf, wb, y_low, roll_low = filtered
+    rows = _p_ct(t, y_low, roll_low, transitions)
     worst = {who: max((r[f"p_ct_{who}_pct"] for r in rows), default=None) for who in P_CT_CONSTANTS}
     iso, signals = _iso2631(t, wx, wy, wz, wf)
     return {
