@@ -4,6 +4,7 @@ give each trip's numbers as the trip scored alone, the way a single ride is scor
 from __future__ import annotations
 
 import itertools
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -130,11 +131,12 @@ def test_all_trips_at_once_score_each_trip_as_scored_alone(net):
 
 
 def test_gradients_by_runs_are_numpys_of_each_run():
-    """``np.gradient`` of each run, even steps and uneven ones, down to two samples."""
+    """``np.gradient`` of each run, even steps and uneven ones, down to two samples, runs
+    starting where the one before ends."""
     rng = np.random.default_rng(2)
     runs = [
         np.arange(50) * 0.25,
-        np.cumsum(rng.uniform(0.1, 0.4, 30)),
+        12.25 + np.cumsum(np.r_[0.0, rng.uniform(0.1, 0.4, 29)]),  # from where the first ends
         5.0 + np.arange(40) * 0.1,
         np.array([3.0, 3.5]),
         np.cumsum(rng.uniform(0.1, 0.4, 3)),
@@ -142,6 +144,8 @@ def test_gradients_by_runs_are_numpys_of_each_run():
     t = np.concatenate(runs)
     f = rng.normal(size=t.size)
     starts = np.concatenate([[0], np.cumsum([r.size for r in runs])])
-    got = comfort._gradient_runs(f, t, starts)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no division by the step from one run to the next
+        got = comfort._gradient_runs(f, t, starts)
     for a, b in itertools.pairwise(starts):
         assert np.array_equal(got[a:b], np.gradient(f[a:b], t[a:b]))

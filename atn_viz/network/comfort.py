@@ -132,14 +132,16 @@ def _gradient_runs(f: Array, t: Array, starts: NDArray[np.intp]) -> Array:
     first, last = starts[:-1], starts[1:] - 1
     dt = np.diff(t)  # dt[i] = t[i + 1] − t[i]; dt[last[r]] crosses to the next run
     out = np.empty_like(f)
-    # inside the runs, at i: the steps dt[i − 1] and dt[i]
+    # inside the runs, at i: the steps dt[i − 1] and dt[i]; the step from one run to the
+    # next (which may be 0) is replaced by one of the run's own, where it only enters
+    # values each run's ends overwrite
     step = dt.copy()
-    step[last[:-1]] = dt[first[:-1]]  # (not a step of the run: left out of the test)
+    step[last[:-1]] = dt[first[:-1]]
     uniform = np.minimum.reduceat(step, first) == np.maximum.reduceat(step, first)
-    inner = (f[2:] - f[:-2]) / (2.0 * dt[1:])
+    inner = (f[2:] - f[:-2]) / (2.0 * step[1:])
     if not np.all(uniform):
         uneven = np.repeat(~uniform, np.diff(starts))[1:-1]
-        dx1, dx2 = dt[:-1][uneven], dt[1:][uneven]
+        dx1, dx2 = step[:-1][uneven], step[1:][uneven]
         a = -(dx2) / (dx1 * (dx1 + dx2))
         b = (dx2 - dx1) / (dx1 * dx2)
         c = dx1 / (dx2 * (dx1 + dx2))
