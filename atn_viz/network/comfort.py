@@ -68,9 +68,9 @@ def trip_comfort(net: Network, names: list[str], samples: TripSamples) -> dict[i
     table = np.fromiter(
         chain(chain(samples.rows[k] for k in trips)), float, 4 * sum(counts)
     ).reshape(-1, 4)
+    t, link, x, v = table.T.copy()  # (each a contiguous column)
     starts = np.concatenate([[0], np.cumsum(counts)])
-    track = _track_at(net, names, table[:, 1].astype(int), table[:, 2])
-    t, v = table[:, 0], table[:, 3]
+    track = _track_at(net, names, link.astype(int), x)
     force = _cabin_force(track, t, v, starts, vehicle.arm_length_m, vehicle.gravity_mps2)
     changing = np.abs(track[14]) > 1e-9  # dk_z/ds: a curve transition
     ax, ay, az, roll = force
