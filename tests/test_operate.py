@@ -214,6 +214,50 @@ def test_route_plans_are_kept_on_disk_by_what_they_depend_on(net, tmp_path, monk
     assert len(planned) == 1 and slower.trip_time_s > made.trip_time_s
 
 
+def test_a_plan_on_disk_is_found_without_evaluating_its_route_and_is_keyed_by_the_track(
+    net, tmp_path, monkeypatch
+):
+    """A stored plan is looked up by its guideways' digests (each guideway evaluated once a
+    fleet run), not by evaluating the route's stations again; a guideway that is the same
+    track to the bit (read again) finds it, another track does not."""
+    import dataclasses
+
+    from atn_viz.geometry.bank import BankProfile
+    from atn_viz.geometry.guideway import AnalyticLayout, Guideway
+    from atn_viz.network import plans
+    from atn_viz.network.model import Link
+    from atn_viz.network.plans import guideway_digest, plan_route, strictest
+
+    monkeypatch.setenv("ATN_VIZ_CACHE_DIR", str(tmp_path))
+    links = [net.links[n] for n in ("loop_2", "loop_3")]
+    crit = strictest(links, 15.0)
+    made = plan_route(links, 20.0, 100.0, crit, step_m=2.0)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the route was evaluated for a stored plan")
+
+    monkeypatch.setattr(plans, "route_rows", refuse)
+    again = load_network(DEMO)  # the same files: other objects, the same track
+    same = [again.links[n] for n in ("loop_2", "loop_3")]
+    digests: dict = {}
+    found = plan_route(same, 20.0, 100.0, crit, step_m=2.0, digests=digests)
+    assert found.trip_time_s == made.trip_time_s
+    assert len(digests) == 1  # both links on one guideway: evaluated once
+    # another track of the same length: banked by 1e-8 rad all along
+    g = links[0].guideway
+    assert isinstance(g, Guideway) and isinstance(g.layout, AnalyticLayout)
+    L = g.layout.horizontal_length_m
+    banked = AnalyticLayout(
+        g.layout.horizontal, g.layout.profile, BankProfile([0.0, L], [1e-8, 1e-8])
+    )
+    other = dataclasses.replace(g, layout=banked)
+    assert other.length_m == g.length_m
+    assert guideway_digest(other) != guideway_digest(g)
+    moved = [Link(ln.name, other, ln.from_s_m, ln.length_m) for ln in links]
+    with pytest.raises(AssertionError, match="evaluated"):
+        plan_route(moved, 20.0, 100.0, crit, step_m=2.0)  # not found: planned anew
+
+
 def test_the_plans_on_disk_keep_the_most_recently_used_within_their_budget(
     net, tmp_path, monkeypatch
 ):

@@ -144,6 +144,8 @@ class Fleet:
         self._to_station_rows: list[list[float]] | None = None
         self._standing_arrival: dict[tuple[int, float, int], float] = {}
         self._berths: dict[str, list[float]] = {}
+        #: each guideway's digest for the plans' keys (the network does not change in a run)
+        self._digests: dict[int, tuple[object, str]] = {}
         #: the same times as lists, and each station's link number and berths by name and
         #: by number, for the per-vehicle code (a list's item is read faster than an array's)
         self.time_along_s: list[list[float]] = [ta.tolist() for ta in self.time_along]
@@ -218,7 +220,9 @@ class Fleet:
         if key not in cache:
             links = [self.net.links[self.names[i]] for i in route]
             try:
-                cache[key] = plan_route(links, x0, x1, self.criteria, PLAN_STEP_M)
+                cache[key] = plan_route(
+                    links, x0, x1, self.criteria, PLAN_STEP_M, digests=self._digests
+                )
             except InputError:
                 cache[key] = None
         return cache[key]

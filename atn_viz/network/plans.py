@@ -10,6 +10,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -66,10 +67,17 @@ class RoutePlan:
 
 
 def plan_route(
-    links: list[Link], x0: float, x1: float, criteria: Criteria, step_m: float | None = None
+    links: list[Link],
+    x0: float,
+    x1: float,
+    criteria: Criteria,
+    step_m: float | None = None,
+    digests: dict[int, tuple[object, str]] | None = None,
 ) -> RoutePlan:
     """The jerk-limited minimum-time plan along ``links`` (each leaving where the one before
-    ends) from rest at ``x0`` on the first to rest at ``x1`` on the last."""
+    ends) from rest at ``x0`` on the first to rest at ``x1`` on the last. ``digests``: the
+    guideways' digests (:func:`guideway_digest`) kept by a caller whose guideways do not
+    change (a fleet run), so that each is evaluated once for all the route plans."""
     from atn_viz.planning.speed import MAX_STATIONS, STEP_M, leg_motion, limit_values, plan_leg
 
     lengths = np.array([link.length_m for link in links])
@@ -79,11 +87,11 @@ def plan_route(
     n = max(math.ceil(distance / step), 8)
     d = np.linspace(0.0, distance, n + 1)
     along = d + x0  # from the first link's start
-    stations = route_rows(links, starts, lengths, along)
-    key = _plan_key(d, stations, criteria)
+    key = _plan_key(d, x0, links, criteria, {} if digests is None else digests)
     stored = _load_plan(key)
     if stored is not None:
         return stored
+    stations = route_rows(links, starts, lengths, along)
     leg = plan_leg(d, d, stations, limit_values(criteria))
     table, t, _v, _a, _j = leg_motion(leg, criteria)
     T = float(table[-1, 0])
@@ -128,14 +136,37 @@ def route_rows(links: list[Link], starts: Array, lengths: Array, along: Array) -
     return rows
 
 
-# -- plans on disk: a plan is a pure function of the route's station rows and the limits ----
+# -- plans on disk: a plan is a pure function of the route's track and the limits ----------
 #: the modules whose code makes a plan: their sources are part of every plan's key
 _PLANNER = ("atn_viz.planning.speed", "atn_viz.planning.kernel", "atn_viz.network.plans")
+#: a guideway's digest is its planner rows (:func:`~atn_viz.planning.kernel.station_rows`)
+#: at every this many metres along it, m
+DIGEST_STEP_M = 0.5
 
 
-def _plan_key(d: Array, stations: Array, criteria: Criteria) -> str:
-    """The digest of everything a plan depends on: the grid, the guideway at every station
-    (:func:`~atn_viz.planning.kernel.station_rows`), the limits and the planner's code."""
+def guideway_digest(guideway: Any) -> str:
+    """What a route's plan depends on of a guideway, as a digest: its length, whether it
+    is closed, and its track (the planner's rows, curvatures and frames with their rates, at
+    every :data:`DIGEST_STEP_M` along it: the geometry code's answer, so that a change of
+    that code is a new digest too). Two guideways with one digest are the same track to the
+    last bit at all those stations."""
+    import hashlib
+
+    from atn_viz.planning import kernel
+
+    length = float(guideway.length_m)
+    s = np.linspace(0.0, length, max(math.ceil(length / DIGEST_STEP_M), 1) + 1)
+    h = hashlib.sha256(f"{length!r} {bool(guideway.closed)}".encode())
+    h.update(kernel.station_rows(guideway.evaluate(s)).tobytes())
+    return h.hexdigest()
+
+
+def _plan_key(
+    d: Array, x0: float, links: list[Link], criteria: Criteria, digests: dict[int, Any]
+) -> str:
+    """The digest of everything a plan depends on: the grid and where it starts, each
+    link's guideway (:func:`guideway_digest`, kept in ``digests`` by the guideway's ``id``
+    with the guideway itself) and stretch of it, the limits and the planner's code."""
     import hashlib
     import importlib.util
     import sys
@@ -147,8 +178,13 @@ def _plan_key(d: Array, stations: Array, criteria: Criteria) -> str:
         where = module.__file__ if module is not None else (spec.origin if spec else None)
         h.update(Path(where or "").read_bytes())
     h.update(np.ascontiguousarray(d).tobytes())
-    h.update(stations.tobytes())
-    h.update(repr(criteria).encode())
+    for link in links:
+        g = link.guideway
+        found = digests.get(id(g))
+        if found is None or found[0] is not g:
+            found = digests[id(g)] = (g, guideway_digest(g))
+        h.update(f"{found[1]} {link.from_s_m!r} {link.length_m!r};".encode())
+    h.update(f"{x0!r} {criteria!r}".encode())
     return h.hexdigest()[:32]
 
 
