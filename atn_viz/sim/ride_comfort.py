@@ -658,16 +658,14 @@ def _scored_runs(
     # transition widened by P_CT_MARGIN_S, for all transitions of all runs at once
     jerk = (y_low - y_back) / P_CT_JERK_SPAN_S
     peaks = (np.abs(y_low), np.abs(jerk), np.abs(np.degrees(roll_low)))
-    windows: list[tuple[int, int, int]] = []  # (run, first sample, past the last)
-    for r in range(runs):
-        if not transitions[r]:
-            continue
-        a, b = int(first[r]), int(end[r])
-        t0, t1 = np.array(transitions[r]).T
-        lo = a + np.searchsorted(t[a:b], t0 - P_CT_MARGIN_S, side="left")
-        hi = a + np.searchsorted(t[a:b], t1 + P_CT_MARGIN_S, side="right")
-        windows.extend((r, i, j) for i, j in zip(lo.tolist(), hi.tolist(), strict=True) if j > i)
-    at = np.array([i for _, lo, hi in windows for i in (lo, hi)], dtype=np.intp)
+    keys = _run_keys(t, starts)
+    of_run = np.repeat(np.arange(runs), [len(tr) for tr in transitions])
+    t0, t1 = np.array([x for tr in transitions for x in tr], dtype=float).reshape(-1, 2).T
+    lo = _search_runs(keys, of_run, t0 - P_CT_MARGIN_S, "left")
+    hi = _search_runs(keys, of_run, t1 + P_CT_MARGIN_S, "right")
+    held = hi > lo  # (a window with no sample is no transition ridden)
+    windows = list(zip(of_run[held].tolist(), lo[held].tolist(), hi[held].tolist(), strict=True))
+    at = np.stack([lo[held], hi[held]], axis=1).ravel()
     maxima: list[list[float]] = [
         np.maximum.reduceat(np.append(x, 0.0), at)[::2].tolist() if at.size else [] for x in peaks
     ]
@@ -679,7 +677,7 @@ def _scored_runs(
             value = max(0.0, A * acc + B * jer - C) + D * rol**E
             held = worst[r][who]
             worst[r][who] = value if held is None else max(held, value)
-    n_mv = _n_mv_runs(t, energy, starts)
+    n_mv = _n_mv_runs(t, energy, starts, keys)
     out = []
     for r in range(runs):
         a, b = int(first[r]), int(end[r])
@@ -707,32 +705,60 @@ def _scored_runs(
     return out
 
 
+def _run_keys(t: Array, starts: NDArray[np.intp]) -> NDArray[np.complex128]:
+    """Each sample's run and time as one number ``run + 1j t``, in increasing order over all
+    the runs (numpy orders complex numbers by their real part, then their imaginary), so
+    one :func:`numpy.searchsorted` finds places within each run (:func:`_search_runs`)."""
+    keys = np.empty(t.size, dtype=np.complex128)
+    keys.real = np.repeat(np.arange(starts.size - 1), np.diff(starts))
+    keys.imag = t
+    return keys
+
+
+def _search_runs(
+    keys: NDArray[np.complex128], run: NDArray[np.intp], x: Array, side: Any
+) -> NDArray[np.intp]:
+    """Where each ``x`` falls among the times of its run ``run`` (``np.searchsorted`` of
+    that run's times, plus where the run starts)."""
+    query = np.empty(x.size, dtype=np.complex128)
+    query.real = run
+    query.imag = x
+    return np.searchsorted(keys, query, side=side)
+
+
 def _n_mv_runs(
-    t: Array, energy: Array, starts: NDArray[np.intp], block_s: float = 5.0
+    t: Array,
+    energy: Array,
+    starts: NDArray[np.intp],
+    keys: NDArray[np.complex128],
+    block_s: float = 5.0,
 ) -> list[float | None]:
     """:func:`_n_mv` of each run ``starts[r]:starts[r + 1]`` from the running integrals of
-    Wd x², Wd y², Wb z² (:func:`_energy` of each run, shape (3, n)); the percentiles of the
-    runs with as many blocks in one call."""
-    values: dict[int, list[tuple[int, Array]]] = {}  # blocks: (run, 5 s r.m.s. values)
-    for r in range(starts.size - 1):
-        a, b = int(starts[r]), int(starts[r + 1])
-        tr = t[a:b]
-        blocks = int((tr[-1] - tr[0]) // block_s)
-        if blocks < 1:
-            continue
-        edges = tr[0] + block_s * np.arange(blocks + 1)
-        lo = np.searchsorted(tr, edges[:-1], side="left")
-        hi = np.searchsorted(tr, edges[1:], side="right")
-        last = np.maximum(hi - 1, lo)
-        span = tr[last] - tr[lo]
-        inside = np.maximum(energy[:, a + last] - energy[:, a + lo], 0.0)
-        span = np.broadcast_to(span, inside.shape)
-        rms = np.sqrt(np.divide(inside, span, out=np.zeros(inside.shape), where=span > 0))
-        values.setdefault(blocks, []).append((r, rms))
+    Wd x², Wd y², Wb z² (:func:`_energy` of each run, shape (3, n)) and the runs' keys
+    (:func:`_run_keys`): every run's blocks at once, the percentiles of the runs with as
+    many blocks in one call."""
+    first, end = starts[:-1], starts[1:]
+    blocks = ((t[end - 1] - t[first]) // block_s).astype(np.intp)
+    scored = np.flatnonzero(blocks >= 1)
+    count = blocks[scored]
+    # each scored run's blocks, end to end: block k of run r from its edge k to edge k + 1
+    run = np.repeat(scored, count)
+    k = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+    start = t[first[run]] + block_s * k  # edges[k] = t[0] + block_s k, as np.arange's
+    stop = t[first[run]] + block_s * (k + 1)
+    lo = _search_runs(keys, run, start, "left")  # each block: edges[k] ≤ t ≤ edges[k+1]
+    hi = _search_runs(keys, run, stop, "right")
+    last = np.maximum(hi - 1, lo)
+    span = np.broadcast_to(t[last] - t[lo], (3, lo.size))
+    inside = np.maximum(energy[:, last] - energy[:, lo], 0.0)
+    values = np.sqrt(np.divide(inside, span, out=np.zeros(inside.shape), where=span > 0))
     out: list[float | None] = [None] * (starts.size - 1)
-    for group in values.values():
-        p95s = np.percentile(np.stack([v for _, v in group]), 95, axis=-1)
-        for (r, _), p95 in zip(group, p95s, strict=True):
+    offset = np.cumsum(count) - count
+    for n in np.unique(count).tolist():
+        group = np.flatnonzero(count == n)
+        columns = offset[group][:, None] + np.arange(n)  # (runs, blocks)
+        p95s = np.percentile(values[:, columns], 95, axis=-1).T  # (runs, 3)
+        for r, p95 in zip(scored[group].tolist(), p95s, strict=True):
             total = 0.0
             for x in p95:
                 total += float(x) ** 2
