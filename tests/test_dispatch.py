@@ -148,3 +148,104 @@ def test_a_vehicle_standing_at_the_platform_takes_over_a_passenger_booked_on_one
     assert demand[1].vehicle == 1 and standing.trip == 1
     assert inbound.next_trip is None  # its booking went
     print(f"booked on one {booked_s:.0f} s away; taken over by the one at the platform")
+
+
+def test_a_standing_candidate_is_asked_afresh_once_it_stands_elsewhere(net):
+    """The soonest of the candidates standing ready is kept from step to step while the same
+    ones stand where they stood: one that stood at the far station, too far to take over a
+    passenger booked on an empty vehicle on its way, and then stands at the passenger's own
+    platform takes them over at the next step (kept by the vehicles' numbers alone, the
+    far station's arrival would still be the soonest)."""
+    from atn_viz.network.dispatch import Nearest, State
+    from atn_viz.network.fleet import Fleet, Trip, Vehicle
+
+    fleet = Fleet(net, Operation.of(net, 2, 60.0))
+    a = fleet.station_names[0]
+    st = fleet.stations[a]
+    main = next(i for i, s in enumerate(fleet.succ) if fleet.index[st.link] in s)
+    on_way = Vehicle([main], 0.0, v=10.0, index=0)
+    # the station from whose front berth the way to a's is longest
+    far = max(
+        fleet.station_names[1:],
+        key=lambda n: fleet.arrival_s(
+            Vehicle([fleet.index[fleet.stations[n].link]], fleet.stations[n].position_m), 0, 0.0
+        ),
+    )
+    standing = Vehicle(
+        [fleet.index[fleet.stations[far].link]],
+        fleet.stations[far].position_m,
+        station=far,
+        index=1,
+    )
+    demand = [Trip(a, far, 0.0)]
+    state = State(fleet, [on_way, standing], demand, {name: [] for name in fleet.station_names})
+    state.waiting[a].append(0)
+    state.assign(0, 0, a)
+    booked_s, far_s = state.ready_s(0, 0, 10.0), fleet.arrival_s(standing, 0, 10.0)
+    print(f"booked vehicle {booked_s:.1f} s away, the free one at {far} {far_s:.1f} s")
+    assert far_s > booked_s - 5.0 and booked_s > 10.0  # no take-over from there
+    nearest = Nearest()
+    nearest._free = {1}
+    nearest.step(state, 10.0)
+    assert demand[0].vehicle == 0
+    standing.route, standing.x, standing.station = [fleet.index[st.link]], st.position_m, a
+    nearest.step(state, 10.25)
+    assert demand[0].vehicle == 1 and standing.trip == 0 and on_way.trip is None
+
+
+def test_a_standing_vehicles_arrival_is_the_same_float_with_its_way_kept(net):
+    """A vehicle standing in its dwell: its way from where it stands is kept (by link and
+    place) and its wait added to it, in the order a fresh computation adds them; the same
+    spots asked with one wait and then another give, bit for bit, what a fleet asked with the
+    second wait alone gives (a kept arrival would carry the first wait)."""
+    from atn_viz.network.fleet import Fleet, Vehicle
+
+    op = Operation.of(net, 1, 60.0)
+    kept, fresh = Fleet(net, op), Fleet(net, op)
+    spots = [
+        (link, x)
+        for link in range(len(kept.names))
+        for x in np.linspace(0.0, kept.length_m[link], 7).tolist()
+    ]
+    t = 100.0
+    for link, x in spots:
+        for k in range(len(kept.station_names)):
+            kept.arrival_s(Vehicle([link], x, dwell_until=t + 7.3), k, t)
+    same = 0
+    for link, x in spots:
+        for k in range(len(kept.station_names)):
+            for dwell_until in (t + 0.9, t - 1.0):  # in its dwell, and its dwell over
+                me = Vehicle([link], x, dwell_until=dwell_until)
+                got, want = kept.arrival_s(me, k, t), fresh.arrival_s(me, k, t)
+                assert got == want, (link, x, k, dwell_until)
+                same += 1
+    print(f"{same} arrivals of {len(spots)} spots identical to a fresh fleet's")
+
+
+def test_nearest_keeps_its_free_set_as_the_fleets(net, monkeypatch):
+    """Nearest keeps the set of free vehicles revisit and match leave (not the fleet read
+    again) and looks for vehicles to send to park among those free before them: on a busy
+    10 minutes of the demo the kept set is :meth:`State.free` after every step's match, and
+    every parked vehicle was free before revisit."""
+    from atn_viz.network import dispatch
+    from atn_viz.network.operate import random_trips
+    from atn_viz.network.stations import parked
+
+    match, take_up = dispatch.Nearest.match, dispatch.State.take_up_bookings
+    seen = {"steps": 0, "before": []}
+
+    def taken_up(self):
+        seen["before"] = take_up(self)
+        return seen["before"]
+
+    def checked(self, state, t, free):
+        match(self, state, t, free)
+        assert free == set(state.free(t)), t
+        assert {i for i, v in enumerate(state.vs) if parked(v)} <= set(seen["before"]), t
+        seen["steps"] += 1
+
+    monkeypatch.setattr(dispatch.State, "take_up_bookings", taken_up)
+    monkeypatch.setattr(dispatch.Nearest, "match", checked)
+    trips = random_trips(net, 600.0, 600.0, 1)
+    out = operate(net, Operation.of(net, 40, 600.0), trips)
+    assert seen["steps"] == 2400 and out["trips_completed"] > 30

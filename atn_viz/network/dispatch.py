@@ -31,7 +31,7 @@ from typing import Protocol
 import numpy as np
 
 from atn_viz.errors import InputError
-from atn_viz.network.fleet import Fleet, Trip, Vehicle
+from atn_viz.network.fleet import Fleet, Trip, Vehicle, stands_ready
 from atn_viz.network.stations import in_platform, parked, send, stored
 
 #: a free vehicle takes over a passenger if it would arrive this much sooner, s
@@ -79,12 +79,18 @@ class State:
         self.demand[k].vehicle = i
         self.vs[i].next_trip = k
 
-    def take_up_bookings(self) -> None:
-        """A vehicle that has set down where its booked passenger waits serves it."""
+    def take_up_bookings(self) -> list[int]:
+        """A vehicle that has set down where its booked passenger waits serves it; returns
+        the free vehicles after (:meth:`free`'s, in the same pass)."""
+        free = []
         for i, me in enumerate(self.vs):
-            if me.trip is None and me.next_trip is not None:
-                k, me.next_trip = me.next_trip, None
-                self.assign(i, k, self.demand[k].origin)
+            if me.trip is None:
+                if me.next_trip is None:
+                    free.append(i)
+                else:  # (taking it up changes this vehicle alone)
+                    k, me.next_trip = me.next_trip, None
+                    self.assign(i, k, self.demand[k].origin)
+        return free
 
     def assign(self, i: int, k: int, st: str) -> None:
         me = self.vs[i]
@@ -123,26 +129,45 @@ class Nearest:
 
     def __init__(self) -> None:
         self._free: set[int] = set()
+        #: the candidates of the last revisit standing ready (:func:`stands_ready`), as
+        #: ``(number, link, x)``, and the soonest of them at each station asked for (kept
+        #: while the same ones stand where they stood: their arrivals are functions of that)
+        self._standing: tuple[tuple[int, int, float], ...] = ()
+        self._standing_soonest: dict[int, tuple[float, int]] = {}
 
     def step(self, state: State, t: float) -> None:
         fleet, vs = state.fleet, state.vs
-        state.take_up_bookings()
-        free = set(state.free(t))
-        # those that came free, and those standing in a platform (one that parks beside a
-        # passenger booked on a vehicle still on its way takes them over)
-        newly = (free - self._free) | {
-            i for i in free if vs[i].v == 0.0 and in_platform(fleet, vs[i])
-        }
-        self.revisit(state, t, newly, free)
+        ordered = state.take_up_bookings()
+        free = set(ordered)
+        placed: dict[int, bool] = {}  # whether each one asked stands in its platform
+        if any(
+            state.demand[k].vehicle is not None for queue in state.waiting.values() for k in queue
+        ):  # (revisit has nobody to take over otherwise)
+            # those that came free, and those standing in a platform (one that parks beside
+            # a passenger booked on a vehicle still on its way takes them over)
+            before = self._free
+            newly = []
+            for i in ordered:
+                if i not in before:
+                    newly.append(i)
+                elif vs[i].v == 0.0:
+                    placed[i] = here = in_platform(fleet, vs[i])
+                    if here:
+                        newly.append(i)
+            self.revisit(state, t, newly, free)
         self.match(state, t, free)
-        self._free = set(state.free(t))
-        for me in vs:  # an idle vehicle not at a berth (nor in a siding's queue) goes to park
-            if (
-                parked(me)
-                and not (in_platform(fleet, me) or stored(fleet, me))
-                and me.dwell_until <= t
-            ):
-                send(fleet, me, nearest_berth(fleet, vs, me, t))
+        # revisit and match keep ``free`` as it is (the vehicles they give a passenger leave
+        # it, those that lose theirs join it): :meth:`State.free` now
+        self._free = free
+        # an idle vehicle not at a berth (nor in a siding's queue) goes to park, in the
+        # fleet's order: a parked one was free before revisit and match, and they left it
+        # as it was (where it stands too)
+        for i in ordered:
+            me = vs[i]
+            if parked(me) and me.dwell_until <= t:
+                here = placed[i] if i in placed else in_platform(fleet, me)
+                if not (here or stored(fleet, me)):
+                    send(fleet, me, nearest_berth(fleet, vs, me, t))
 
     def match(self, state: State, t: float, free: set[int]) -> None:
         """The waiting passengers no vehicle serves yet (each station's in the order they
@@ -180,10 +205,10 @@ class Nearest:
                     free.discard(i)
                 can.discard(i)
 
-    def revisit(self, state: State, t: float, newly: set[int], free: set[int]) -> None:
-        """A vehicle that came free takes over a passenger whose vehicle, still on its way
-        (empty, or carrying another to that station), would be ready
-        :data:`REVISIT_GAIN_S` later."""
+    def revisit(self, state: State, t: float, newly: list[int], free: set[int]) -> None:
+        """A vehicle that came free (``newly``, in the fleet's order) takes over a passenger
+        whose vehicle, still on its way (empty, or carrying another to that station), would
+        be ready :data:`REVISIT_GAIN_S` later."""
         if not newly:
             return
         fleet, vs = state.fleet, state.vs
@@ -195,10 +220,34 @@ class Nearest:
             return seen[i, k_st]
 
         cand = [i for i in newly if i in free]
-        # the candidate soonest at each station, until a take-over changes the candidates
+        # the candidate soonest at each station, until a take-over changes the candidates:
+        # of those standing ready, kept from the last step while they stand where they stood
+        ready: list[tuple[int, int, float]] = []
+        others: list[int] = []
+        for i in cand:
+            me = vs[i]
+            if stands_ready(me, t):
+                ready.append((i, me.route[0], me.x))
+            else:
+                others.append(i)
+        standing = tuple(ready)
+        if standing != self._standing:
+            self._standing, self._standing_soonest = standing, {}
+        kept = self._standing_soonest
+
+        def soonest_of_all(k_st: int) -> tuple[float, int]:
+            if k_st not in kept and standing:
+                kept[k_st] = min((fleet.arrival_s(vs[i], k_st, t), i) for i, _, _ in standing)
+            if not others:
+                return kept[k_st]
+            out = min((fleet.arrival_s(vs[i], k_st, t), i) for i in others)
+            return min(kept[k_st], out) if standing else out
+
+        at = {name: k for k, name in enumerate(fleet.station_names)}
         soonest: dict[int, tuple[float, int]] = {}
+        taken = False  # over by one of the candidates: the rest are asked afresh
         for st, queue in state.waiting.items():
-            k_st = fleet.station_names.index(st)
+            k_st = at[st]
             for k in queue:
                 trip = state.demand[k]
                 if trip.vehicle is None:
@@ -206,7 +255,9 @@ class Nearest:
                 if not cand:
                     return
                 if k_st not in soonest:
-                    soonest[k_st] = min((arrival(i, k_st), i) for i in cand)
+                    soonest[k_st] = (
+                        min((arrival(i, k_st), i) for i in cand) if taken else soonest_of_all(k_st)
+                    )
                 when, best = soonest[k_st]
                 if when < state.ready_s(trip.vehicle, k_st, t) - REVISIT_GAIN_S:
                     old = trip.vehicle
@@ -218,6 +269,7 @@ class Nearest:
                         free.add(old)
                     cand = [i for i in newly if i in free]
                     soonest.clear()
+                    taken = True
 
     def park_elsewhere(self, state: State, me: Vehicle) -> None:
         """A parked vehicle that must leave its berth (a working one needs it)."""

@@ -143,6 +143,7 @@ class Fleet:
         self._to_station: Array | None = None
         self._to_station_rows: list[list[float]] | None = None
         self._standing_arrival: dict[tuple[int, float, int], float] = {}
+        self._standing_way: dict[tuple[int, float, int], tuple[float, float | None]] = {}
         self._berths: dict[str, list[float]] = {}
         #: each guideway's digest for the plans' keys (the network does not change in a run)
         self._digests: dict[int, tuple[object, str]] = {}
@@ -292,28 +293,32 @@ class Fleet:
     def arrival_s(self, me: Vehicle, station: int, t: float) -> float:
         """When the vehicle would stand at station number ``station``'s berth, going there
         now at the envelope (after its dwell), s from ``t``: its planned arrival time."""
-        link = me.route[0]
-        # standing, its dwell over (most of those asked, parked): a function of where it
-        # stands alone (no wait, no stopping distance), kept
-        standing = me.v <= 0.0 and me.a <= 0.0 and me.dwell_until <= t
-        if standing:
-            key = (link, me.x, station)
+        if not stands(me):
+            return _after(max(me.dwell_until - t, 0.0), self._way_s(me, station))
+        key = (me.route[0], me.x, station)
+        if me.dwell_until <= t:  # (stands_ready) its arrival, kept
             found = self._standing_arrival.get(key)
-            if found is not None:
-                return found
+            if found is None:
+                found = self._standing_arrival[key] = _after(0.0, self._way_s(me, station))
+            return found
+        way = self._standing_way.get(key)  # in its dwell: the way after it, kept
+        if way is None:
+            way = self._standing_way[key] = self._way_s(me, station)
+        return _after(me.dwell_until - t, way)
+
+    def _way_s(self, me: Vehicle, station: int) -> tuple[float, float | None]:
+        """The time from where the vehicle is to station number ``station``'s berth at the
+        envelope, in the terms :meth:`arrival_s` adds to its wait (:func:`_after`): along
+        its link if it can still stop there, else to its link's end and from there on."""
+        link = me.route[0]
         at, position = self._station_at[station]
-        wait = max(me.dwell_until - t, 0.0)
         if link == at and self.can_stop(me, position):
             ta = self.time_along_s[link]
             k = lambda x: min(int(x / ENVELOPE_STEP_M), len(ta) - 1)  # noqa: E731
-            out = wait + (ta[k(position)] - ta[k(me.x)])
-        else:
-            if self._to_station_rows is None:
-                self._to_station_rows = self.to_station_s().tolist()
-            out = wait + self.time_to(link, me.x) + self._to_station_rows[link][station]
-        if standing:
-            self._standing_arrival[key] = out
-        return out
+            return ta[k(position)] - ta[k(me.x)], None
+        if self._to_station_rows is None:
+            self._to_station_rows = self.to_station_s().tolist()
+        return self.time_to(link, me.x), self._to_station_rows[link][station]
 
     def can_stop(self, me: Vehicle, x: float) -> bool:
         """Whether the vehicle, on its link, can still stop at ``x`` ahead of it braking
@@ -334,6 +339,25 @@ class Fleet:
                 st.position_m - k * s for k in range(st.berths) if st.position_m - k * s >= 0.0
             ]
         return self._berths[st.name]
+
+
+def stands(me: Vehicle) -> bool:
+    """At rest and not pulling away (most of those :meth:`Fleet.arrival_s` is asked about:
+    parked, or in their dwell): its way anywhere is then a function of where it stands
+    alone (no stopping distance)."""
+    return me.v <= 0.0 and me.a <= 0.0
+
+
+def stands_ready(me: Vehicle, t: float) -> bool:
+    """Standing, its dwell over: its planned arrival anywhere is a function of where it
+    stands alone (no wait either)."""
+    return stands(me) and me.dwell_until <= t
+
+
+def _after(wait_s: float, way: tuple[float, float | None]) -> float:
+    """A wait and the way after it (:meth:`Fleet._way_s`), added in that order."""
+    first, then = way
+    return wait_s + first if then is None else wait_s + first + then
 
 
 def distance_to(me: Vehicle, fleet: Fleet, link: int, x: float) -> float:
