@@ -293,23 +293,32 @@ class Fleet:
     def arrival_s(self, me: Vehicle, station: int, t: float) -> float:
         """When the vehicle would stand at station number ``station``'s berth, going there
         now at the envelope (after its dwell), s from ``t``: its planned arrival time."""
-        if not stands(me):
-            return _after(max(me.dwell_until - t, 0.0), self._way_s(me, station))
-        key = (me.route[0], me.x, station)
-        if me.dwell_until <= t:  # (stands_ready) its arrival, kept
-            found = self._standing_arrival.get(key)
-            if found is None:
-                found = self._standing_arrival[key] = _after(0.0, self._way_s(me, station))
-            return found
-        way = self._standing_way.get(key)  # in its dwell: the way after it, kept
-        if way is None:
-            way = self._standing_way[key] = self._way_s(me, station)
-        return _after(me.dwell_until - t, way)
+        key = None
+        if me.v <= 0.0 and me.a <= 0.0:  # standing: its way from where it stands, kept
+            key = (me.route[0], me.x, station)
+            if me.dwell_until <= t:  # (stands_ready) and its arrival too
+                found = self._standing_arrival.get(key)
+                if found is not None:
+                    return found
+                wait, way = 0.0, self._way_s(me, station)
+            else:  # in its dwell: the way after it, kept
+                wait = me.dwell_until - t
+                if key in self._standing_way:
+                    way = self._standing_way[key]
+                else:
+                    way = self._standing_way[key] = self._way_s(me, station)
+        else:
+            wait, way = max(me.dwell_until - t, 0.0), self._way_s(me, station)
+        first, then = way
+        out = wait + first if then is None else wait + first + then
+        if key is not None and wait == 0.0:
+            self._standing_arrival[key] = out
+        return out
 
     def _way_s(self, me: Vehicle, station: int) -> tuple[float, float | None]:
         """The time from where the vehicle is to station number ``station``'s berth at the
-        envelope, in the terms :meth:`arrival_s` adds to its wait (:func:`_after`): along
-        its link if it can still stop there, else to its link's end and from there on."""
+        envelope, in the terms :meth:`arrival_s` adds to its wait, in order: along its link
+        if it can still stop there (``then`` None), else to its link's end and from there."""
         link = me.route[0]
         at, position = self._station_at[station]
         if link == at and self.can_stop(me, position):
@@ -341,23 +350,11 @@ class Fleet:
         return self._berths[st.name]
 
 
-def stands(me: Vehicle) -> bool:
-    """At rest and not pulling away (most of those :meth:`Fleet.arrival_s` is asked about:
-    parked, or in their dwell): its way anywhere is then a function of where it stands
-    alone (no stopping distance)."""
-    return me.v <= 0.0 and me.a <= 0.0
-
-
 def stands_ready(me: Vehicle, t: float) -> bool:
-    """Standing, its dwell over: its planned arrival anywhere is a function of where it
-    stands alone (no wait either)."""
-    return stands(me) and me.dwell_until <= t
-
-
-def _after(wait_s: float, way: tuple[float, float | None]) -> float:
-    """A wait and the way after it (:meth:`Fleet._way_s`), added in that order."""
-    first, then = way
-    return wait_s + first if then is None else wait_s + first + then
+    """At rest, not pulling away and its dwell over (most of those :meth:`Fleet.arrival_s`
+    is asked about: parked): its planned arrival anywhere is then a function of where it
+    stands alone (no stopping distance, no wait), kept."""
+    return me.v <= 0.0 and me.a <= 0.0 and me.dwell_until <= t
 
 
 def distance_to(me: Vehicle, fleet: Fleet, link: int, x: float) -> float:

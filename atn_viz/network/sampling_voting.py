@@ -124,7 +124,8 @@ class SamplingVoting(Nearest):
             if trip.vehicle is None
         ]
         votes = np.zeros((len(where), n))
-        samples = [pending + sample_requests(self._rng, rate, HORIZON_S) for _ in range(SAMPLES)]
+        future = Requests(rate)
+        samples = [pending + future.sample(self._rng, HORIZON_S) for _ in range(SAMPLES)]
         first = first_use(np.array(where), np.array(when), samples, T, dwell)
         used = first >= 0
         np.add.at(votes, (np.nonzero(used)[1], first[used]), 1.0)
@@ -153,14 +154,27 @@ def sample_requests(
 ) -> list[tuple[float, int, int]]:
     """One future of the requests over ``horizon_s``: ``(time_s, origin, destination)``,
     Poisson at ``rate[origin, destination]`` per second, in the order they come."""
-    total = float(rate.sum())
-    if total <= 0.0:
-        return []
-    pairs = np.argwhere(rate > 0)
-    m = int(rng.poisson(total * horizon_s))
-    times = np.sort(rng.uniform(0.0, horizon_s, m))
-    od = pairs[rng.choice(len(pairs), m, p=rate[rate > 0] / total)]
-    return list(zip(times.tolist(), od[:, 0].tolist(), od[:, 1].tolist(), strict=True))
+    return Requests(rate).sample(rng, horizon_s)
+
+
+class Requests:
+    """What :func:`sample_requests` draws from, of one table of rates (made once for all
+    the samples drawn from it)."""
+
+    def __init__(self, rate: Array):
+        self.total = float(rate.sum())
+        if self.total > 0.0:
+            self.pairs = np.argwhere(rate > 0)
+            self.p = rate[rate > 0] / self.total
+
+    def sample(self, rng: np.random.Generator, horizon_s: float) -> list[tuple[float, int, int]]:
+        """:func:`sample_requests`."""
+        if self.total <= 0.0:
+            return []
+        m = int(rng.poisson(self.total * horizon_s))
+        times = np.sort(rng.uniform(0.0, horizon_s, m))
+        od = self.pairs[rng.choice(len(self.pairs), m, p=self.p)]
+        return list(zip(times.tolist(), od[:, 0].tolist(), od[:, 1].tolist(), strict=True))
 
 
 def first_use(
@@ -202,12 +216,22 @@ def first_use(
     free = np.tile(when_s.astype(float), (S, 1))
     first = np.full((S, c), -1, dtype=np.int64)
     rows = np.arange(S)
+    times, origins, destinations = (
+        req[:, :, 0],
+        req[:, :, 1].astype(np.int64),
+        req[:, :, 2].astype(np.int64),
+    )
+    # the requests every sample has (most: the shorter ones' first)
+    every = np.asarray(valid.all(axis=0)).tolist()
     for q in range(m):
-        ok = valid[:, q]
-        t_r, o, d = req[:, q, 0], req[:, q, 1].astype(np.int64), req[:, q, 2].astype(np.int64)
+        t_r, o, d = times[:, q], origins[:, q], destinations[:, q]
         pickup = np.maximum(free + T[at, o[:, None]], t_r[:, None])
-        best = np.argmin(pickup, axis=1)
-        r, b, o, d = rows[ok], best[ok], o[ok], d[ok]
+        best = pickup.argmin(axis=1)
+        if every[q]:
+            r, b = rows, best
+        else:
+            ok = valid[:, q]
+            r, b, o, d = rows[ok], best[ok], o[ok], d[ok]
         fresh = first[r, b] < 0
         first[r[fresh], b[fresh]] = o[fresh]
         free[r, b] = pickup[r, b] + dwell_s[o] + T[o, d] + dwell_s[d]
