@@ -134,6 +134,9 @@ class Nearest:
         #: while the same ones stand where they stood: their arrivals are functions of that)
         self._standing: tuple[tuple[int, int, float], ...] = ()
         self._standing_soonest: dict[int, tuple[float, int]] = {}
+        #: each station's number by name, and the fleet they and the kept soonest are of
+        self._numbers_of: Fleet | None = None
+        self._numbers: dict[str, int] = {}
 
     def step(self, state: State, t: float) -> None:
         fleet, vs = state.fleet, state.vs
@@ -211,14 +214,7 @@ class Nearest:
         be ready :data:`REVISIT_GAIN_S` later."""
         if not newly:
             return
-        fleet, vs = state.fleet, state.vs
-        seen: dict[tuple[int, int], float] = {}  # each candidate's arrival at each station
-
-        def arrival(i: int, k_st: int) -> float:
-            if (i, k_st) not in seen:
-                seen[i, k_st] = fleet.arrival_s(vs[i], k_st, t)
-            return seen[i, k_st]
-
+        fleet, vs, demand = state.fleet, state.vs, state.demand
         cand = [i for i in newly if i in free]
         # the candidate soonest at each station, until a take-over changes the candidates:
         # of those standing ready, kept from the last step while they stand where they stood
@@ -231,33 +227,39 @@ class Nearest:
             else:
                 others.append(i)
         standing = tuple(ready)
+        if self._numbers_of is not fleet:  # (a policy made again for another fleet)
+            self._numbers_of, self._standing = fleet, ()
+            self._numbers = {name: k for k, name in enumerate(fleet.station_names)}
         if standing != self._standing:
             self._standing, self._standing_soonest = standing, {}
         kept = self._standing_soonest
-
-        def soonest_of_all(k_st: int) -> tuple[float, int]:
-            if k_st not in kept and standing:
-                kept[k_st] = min((fleet.arrival_s(vs[i], k_st, t), i) for i, _, _ in standing)
-            if not others:
-                return kept[k_st]
-            out = min((fleet.arrival_s(vs[i], k_st, t), i) for i in others)
-            return min(kept[k_st], out) if standing else out
-
-        at = {name: k for k, name in enumerate(fleet.station_names)}
         soonest: dict[int, tuple[float, int]] = {}
         taken = False  # over by one of the candidates: the rest are asked afresh
         for st, queue in state.waiting.items():
-            k_st = at[st]
+            if not queue:
+                continue
+            k_st = self._numbers[st]
             for k in queue:
-                trip = state.demand[k]
+                trip = demand[k]
                 if trip.vehicle is None:
                     continue
                 if not cand:
                     return
                 if k_st not in soonest:
-                    soonest[k_st] = (
-                        min((arrival(i, k_st), i) for i in cand) if taken else soonest_of_all(k_st)
-                    )
+                    if taken:
+                        found = min((fleet.arrival_s(vs[i], k_st, t), i) for i in cand)
+                    else:
+                        if k_st not in kept and standing:
+                            kept[k_st] = min(
+                                (fleet.arrival_s(vs[i], k_st, t), i) for i, _, _ in standing
+                            )
+                        if others:
+                            found = min((fleet.arrival_s(vs[i], k_st, t), i) for i in others)
+                            if standing:
+                                found = min(kept[k_st], found)
+                        else:
+                            found = kept[k_st]
+                    soonest[k_st] = found
                 when, best = soonest[k_st]
                 if when < state.ready_s(trip.vehicle, k_st, t) - REVISIT_GAIN_S:
                     old = trip.vehicle
