@@ -337,3 +337,28 @@ def test_a_compiler_failure_falls_back_to_the_reference(monkeypatch):
     assert result.engine == "reference" and result.t_s[-1] == 2.0
     with pytest.raises(TypingError):
         Simulation(scn, engine="compiled").run()
+
+
+def test_dense_output_finds_each_times_step_as_searchsorted_does():
+    """dense_at walks the steps along rising times: each time's state is the one its step
+    found by np.searchsorted gives, bit for bit, for rising times (on and between step
+    starts, before the first and past the last), falling ones and NaN."""
+    scn, cg = VARIANTS["demo_controlled"]
+    sim = Simulation(replace(scn, duration_s=6.0), cg, engine="compiled")
+    model = compiled.model_of(sim)
+    y0 = np.array(sim.plant.initial_state(0.0, 0.0, 0.0, 0.0))
+    *_, ts, y_old, F, _ = compiled.integrate(
+        model, 0.0, 6.0, y0, 1e-9, 1e-9, 0.0, -1, 0.0, 0.0, (100.0, 100.0)
+    )
+    assert ts.size > 20
+    rng = np.random.default_rng(2)
+    rising = np.sort(np.concatenate([ts, rng.uniform(-1.0, 7.0, 400), ts[5:9]]))
+    times = np.concatenate([rising, rng.uniform(-1.0, 7.0, 50), [np.nan, 2.0, np.nan]])
+    got = np.empty((4, times.size))
+    compiled.dense_at(ts, y_old, F, times, got)
+    last = y_old.shape[0] - 1
+    for m, t in enumerate(times):
+        i = min(max(int(np.searchsorted(ts, t)) - 1, 0), last)
+        expected = np.empty(4)
+        compiled._dense(F[i], y_old[i], (t - ts[i]) / (ts[i + 1] - ts[i]), expected)
+        assert np.array_equal(got[:, m], expected, equal_nan=True), (m, t)

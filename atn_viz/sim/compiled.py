@@ -835,8 +835,15 @@ def dense_at(ts: Array, y_old: Array, F: Array, t: Array, out: Array) -> None:
     first or after the last, that step's polynomial extended) into ``out`` (4, n)."""
     last = y_old.shape[0] - 1
     col = np.empty(y_old.shape[1])
+    at = 0  # np.searchsorted(ts, t[m]) (side="left"), found from the last sample's onwards
     for m in range(t.size):
-        i = min(max(np.searchsorted(ts, t[m]) - 1, 0), last)  # side="left"
+        if m > 0 and not t[m] >= t[m - 1]:  # (times that fall, or NaN: search again)
+            at = 0
+        if math.isnan(t[m]):  # NaN sorts last
+            at = ts.size
+        while at < ts.size and ts[at] < t[m]:
+            at += 1
+        i = min(max(at - 1, 0), last)
         _dense(F[i], y_old[i], (t[m] - ts[i]) / (ts[i + 1] - ts[i]), col)
         for j in range(col.size):
             out[j, m] = col[j]
