@@ -175,3 +175,60 @@ def test_indices_by_runs_are_each_run_scored_alone():
         t = np.concatenate([t for t, _, _ in chosen])
         got = indices_runs(t, *joined, starts, [tr for _, _, tr in chosen])
         assert got == [alone[i] for i in order]
+
+
+def test_p_ct_windows_are_the_samples_within_the_margin():
+    """_p_ct takes each transition's samples as a slice (the times rise): the same maxima
+    as the samples selected one by one, t0 − 1.6 s ≤ t ≤ t1 + 1.6 s, on uneven times, with
+    windows on sample times, past the run's ends and between two samples (none)."""
+    from atn_viz.sim.ride_comfort import P_CT_MARGIN_S, _p_ct
+
+    rng = np.random.default_rng(5)
+    t = np.cumsum(rng.uniform(0.005, 0.02, 3000))
+    y, roll = rng.standard_normal(t.size), 0.05 * rng.standard_normal(t.size)
+    gap = int(np.argmax(np.diff(t)))
+    transitions = [
+        (float(t[100] + P_CT_MARGIN_S), float(t[400] - P_CT_MARGIN_S)),  # ends on samples
+        (float(t[-1] - 1.0), float(t[-1] + 5.0)),  # past the end
+        (float(t[0] - 9.0), float(t[0] - 2.0)),  # before the start: no samples
+        (float(t[gap] + 1e-4 + P_CT_MARGIN_S), float(t[gap + 1] - 1e-4 - P_CT_MARGIN_S)),
+        (5.0, 11.0),
+    ]
+    rows = _p_ct(t, y, roll, transitions)
+    back = np.interp(t - 1.0, t, y, left=y[0])
+    jerk = (y - back) / 1.0
+    expected = []
+    for t0, t1 in transitions:
+        sel = (t >= t0 - P_CT_MARGIN_S) & (t <= t1 + P_CT_MARGIN_S)
+        if np.any(sel):
+            peaks = [float(np.max(np.abs(x[sel]))) for x in (y, jerk, np.degrees(roll))]
+            expected.append((t0, t1, *peaks))
+    assert len(rows) == len(expected) == 3
+    for row, (t0, t1, acc, jer, rol) in zip(rows, expected, strict=True):
+        assert (row["from_t_s"], row["to_t_s"]) == (t0, t1)
+        assert (row["accel_mps2"], row["jerk_mps3"], row["roll_degps"]) == (acc, jer, rol)
+
+
+def test_a_kept_filter_bank_is_the_bank_made_again():
+    """_lane_stages keeps the banks it made by their stages' coefficients and step: a
+    bank asked again equals one made from the stages (another step, another stage or
+    another coefficient is another bank), and writing into a returned bank changes no
+    later one (fails if the key leaves out the step or a coefficient)."""
+    from atn_viz.sim import ride_comfort as rc
+
+    lanes = [rc.sections(rc.WEIGHTINGS[w]) for w in ("Wd", "Wk", "Wf", "Wb")]
+    lanes.append(rc._lowpass(rc.P_CT_LOWPASS_HZ))
+    for dt in (0.01, 0.25, 0.01, 0.02):
+        b, d = rc._lane_stages(lanes, dt, 4)
+        b0, d0 = rc._discretised_bank(lanes, dt, 4)
+        assert np.array_equal(b, b0) and np.array_equal(d, d0), dt
+        b[:] = d[:] = np.nan  # the caller's own arrays
+    other = [list(st) for st in lanes]
+    num, den = other[1][2]
+    den = den.copy()
+    den[1] *= 1.0 + 1e-9  # one coefficient in one stage of one lane
+    other[1][2] = (num, den)
+    b, d = rc._lane_stages(other, 0.01, 4)
+    b0, d0 = rc._discretised_bank(other, 0.01, 4)
+    assert np.array_equal(b, b0) and np.array_equal(d, d0)
+    assert not np.array_equal(d, rc._lane_stages(lanes, 0.01, 4)[1])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -12,6 +13,10 @@ Array = NDArray[np.float64]
 
 def _max_abs(x: Array) -> float | None:
     x = np.asarray(x, dtype=float)
+    if x.size:  # a finite largest |x| has every x finite (NaN and ±inf carry into it)
+        largest = float(np.max(np.abs(x)))
+        if math.isfinite(largest):
+            return largest
     x = x[np.isfinite(x)]
     return float(np.max(np.abs(x))) if x.size else None
 

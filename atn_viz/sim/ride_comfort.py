@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 from dataclasses import dataclass
 from typing import Any
 
@@ -114,13 +115,39 @@ def _filter_bank(jobs: list[tuple[list[tuple[Array, Array]], Array]], t: Array) 
     return out
 
 
+#: the last few banks :func:`_lane_stages` made, by their stages' coefficients and step (a
+#: run's seven signals have the same stages every run, and a sweep's runs the same step)
+_BANKS: dict[tuple[Any, ...], tuple[Array, Array]] = {}
+_BANKS_LOCK = threading.Lock()
+
+
 def _lane_stages(
     lanes: list[list[tuple[Array, Array]]], dt: float, stages: int
 ) -> tuple[Array, Array]:
     """The bank's ``b, a`` (shape (stages, 3, LANES)) of each lane's analogue stages
     discretised at step ``dt``: a lane with fewer stages (or none in use) passes the rest
     unchanged (``b = a = [1, 0, 0]``: ``y = v`` exactly); a first-order stage is padded
-    with zeros."""
+    with zeros. Each call returns arrays of its own (copies of the bank kept for these
+    coefficients and step: the same numbers as made again)."""
+    key = (
+        dt,
+        stages,
+        tuple(tuple((tuple(n.tolist()), tuple(d.tolist())) for n, d in st) for st in lanes),
+    )
+    kept = _BANKS.get(key)
+    if kept is None:
+        kept = _discretised_bank(lanes, dt, stages)
+        with _BANKS_LOCK:  # runs in threads (the editor's) share the banks
+            _BANKS[key] = kept
+            if len(_BANKS) > 16:
+                _BANKS.pop(next(iter(_BANKS)))
+    return kept[0].copy(), kept[1].copy()
+
+
+def _discretised_bank(
+    lanes: list[list[tuple[Array, Array]]], dt: float, stages: int
+) -> tuple[Array, Array]:
+    """:func:`_lane_stages`, made from the stages."""
     b, d = np.zeros((stages, 3, LANES)), np.zeros((stages, 3, LANES))
     b[:, 0, :] = d[:, 0, :] = 1.0
     for lane, st in enumerate(lanes):
@@ -434,13 +461,15 @@ def _p_ct(
     """:func:`p_ct` from the low-passed lateral acceleration and roll velocity."""
     back = np.interp(t - P_CT_JERK_SPAN_S, t, y, left=y[0])
     jerk = (y - back) / P_CT_JERK_SPAN_S
-    roll = np.degrees(roll_radps)
+    peaks = (np.abs(y), np.abs(jerk), np.abs(np.degrees(roll_radps)))
     out = []
     for t0, t1 in transitions:
-        sel = (t >= t0 - P_CT_MARGIN_S) & (t <= t1 + P_CT_MARGIN_S)
-        if not np.any(sel):
+        # the samples t0 − margin ≤ t ≤ t1 + margin: a slice, as the times rise
+        lo = int(np.searchsorted(t, t0 - P_CT_MARGIN_S, side="left"))
+        hi = int(np.searchsorted(t, t1 + P_CT_MARGIN_S, side="right"))
+        if hi <= lo:
             continue
-        acc, jer, rol = (float(np.max(np.abs(x[sel]))) for x in (y, jerk, roll))
+        acc, jer, rol = (float(np.max(x[lo:hi])) for x in peaks)
         row = {"from_t_s": t0, "to_t_s": t1, "accel_mps2": acc, "jerk_mps3": jer, "roll_degps": rol}
         for who, (A, B, C, D, E) in P_CT_CONSTANTS.items():
             row[f"p_ct_{who}_pct"] = max(0.0, A * acc + B * jer - C) + D * rol**E
