@@ -43,10 +43,10 @@ def cache_root() -> Path:
     return Path(os.environ.get("ATN_VIZ_CACHE_DIR") or Path.home() / ".cache" / "atn-viz")
 
 
-def prune_cache(folder: Path, keep_bytes: int, suffix: str) -> int:
-    """Remove the least recently used files of ``folder`` ending in ``suffix`` (by
-    modification time: a reader touches what it uses) until the rest take at most
-    ``keep_bytes``; returns how many went. A file that cannot be read or removed is
+def prune_cache(folder: Path, keep_bytes: int, suffix: str | tuple[str, ...]) -> int:
+    """Remove the least recently used files of ``folder`` ending in ``suffix`` (or any of
+    several; by modification time: a reader touches what it uses) until the rest take at
+    most ``keep_bytes``; returns how many went. A file that cannot be read or removed is
     left (another process may be using the cache)."""
     import os
 

@@ -258,6 +258,30 @@ def test_a_plan_on_disk_is_found_without_evaluating_its_route_and_is_keyed_by_th
         plan_route(moved, 20.0, 100.0, crit, step_m=2.0)  # not found: planned anew
 
 
+def test_a_plan_file_cut_short_or_of_another_layout_is_planned_anew(net, tmp_path, monkeypatch):
+    """A plan file that cannot be read as one (cut short, garbage, another array) is no
+    error: the plan is made again, the same."""
+    from atn_viz.network import plans
+    from atn_viz.network.plans import plan_route, strictest
+
+    monkeypatch.setenv("ATN_VIZ_CACHE_DIR", str(tmp_path))
+    links = [net.links[n] for n in ("loop_2", "loop_3")]
+    crit = strictest(links, 15.0)
+    made = plan_route(links, 20.0, 100.0, crit, step_m=2.0)
+    (path,) = (tmp_path / "plans").iterdir()
+    whole = path.read_bytes()
+    stored: list[str] = []
+    monkeypatch.setattr(plans, "_store_plan", lambda key, plan: stored.append(key))
+    for k, bad in enumerate((whole[: len(whole) // 2], b"not a plan", None)):
+        if bad is None:
+            np.save(path, np.arange(12.0))  # an array, not a plan's layout
+        else:
+            path.write_bytes(bad)
+        again = plan_route(links, 20.0, 100.0, crit, step_m=2.0)
+        assert len(stored) == k + 1 and again.trip_time_s == made.trip_time_s
+        assert np.array_equal(again.v_at_t, made.v_at_t)
+
+
 def test_the_plans_on_disk_keep_the_most_recently_used_within_their_budget(
     net, tmp_path, monkeypatch
 ):
@@ -272,16 +296,16 @@ def test_the_plans_on_disk_keep_the_most_recently_used_within_their_budget(
     folder = tmp_path / "plans"
     folder.mkdir()
     for k, age in enumerate((400, 300, 200, 100)):  # four older plans of 100 kB each
-        old = folder / f"old{k}.npz"
+        old = folder / f"old{k}{'.npz' if k == 1 else '.npy'}"  # (one of the .npz of before)
         old.write_bytes(bytes(100_000))
         os.utime(old, (1e9 - age, 1e9 - age))
-    os.utime(folder / "old0.npz")  # the oldest written, but just read: kept
+    os.utime(folder / "old0.npy")  # the oldest written, but just read: kept
     monkeypatch.setattr(plans, "PLAN_CACHE_BYTES", 250_000)
     monkeypatch.setattr(plans, "_PRUNED", [])
     links = [net.links[n] for n in ("loop_2", "loop_3")]
     plan_route(links, 20.0, 100.0, strictest(links, 15.0), step_m=2.0)
     kept = sorted(f.name for f in folder.iterdir() if f.name.startswith("old"))
-    assert kept == ["old0.npz", "old3.npz"]  # the two most recently used of the old four
+    assert kept == ["old0.npy", "old3.npy"]  # the two most recently used of the old four
     assert len(list(folder.iterdir())) == 3  # and the plan just made
 
 

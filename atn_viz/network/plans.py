@@ -161,6 +161,26 @@ def guideway_digest(guideway: Any) -> str:
     return h.hexdigest()
 
 
+_PLANNER_DIGEST: list[bytes] = []
+
+
+def _planner_digest() -> bytes:
+    """The digest of the planner's sources (:data:`_PLANNER`), read once a process."""
+    if not _PLANNER_DIGEST:
+        import hashlib
+        import importlib.util
+        import sys
+
+        h = hashlib.sha256()
+        for name in _PLANNER:
+            module = sys.modules.get(name)
+            spec = None if module is not None else importlib.util.find_spec(name)
+            where = module.__file__ if module is not None else (spec.origin if spec else None)
+            h.update(Path(where or "").read_bytes())
+        _PLANNER_DIGEST.append(h.digest())
+    return _PLANNER_DIGEST[0]
+
+
 def _plan_key(
     d: Array, x0: float, links: list[Link], criteria: Criteria, digests: dict[int, Any]
 ) -> str:
@@ -168,15 +188,8 @@ def _plan_key(
     link's guideway (:func:`guideway_digest`, kept in ``digests`` by the guideway's ``id``
     with the guideway itself) and stretch of it, the limits and the planner's code."""
     import hashlib
-    import importlib.util
-    import sys
 
-    h = hashlib.sha256()
-    for name in _PLANNER:
-        module = sys.modules.get(name)
-        spec = None if module is not None else importlib.util.find_spec(name)
-        where = module.__file__ if module is not None else (spec.origin if spec else None)
-        h.update(Path(where or "").read_bytes())
+    h = hashlib.sha256(_planner_digest())
     h.update(np.ascontiguousarray(d).tobytes())
     for link in links:
         g = link.guideway
@@ -194,10 +207,17 @@ PLAN_CACHE_BYTES = 1 << 30
 _PRUNED: list[bool] = []
 
 
+#: a plan on disk: one ``.npy`` array of float64, ``distance_m, step_m, trip_time_s``, the
+#: lengths of the four tables, then the tables (``t_at_d, v_at_t, t_leaving, t_arriving``)
+#: end to end: read in 0.1 ms, where an ``.npz`` of them took 1.7 ms (its zip members)
+PLAN_SUFFIX = ".npy"
+_TABLES = ("t_at_d", "v_at_t", "t_leaving", "t_arriving")
+
+
 def _plan_file(key: str) -> Path:
     from atn_viz.resources import cache_root
 
-    return cache_root() / "plans" / f"{key}.npz"
+    return cache_root() / "plans" / f"{key}{PLAN_SUFFIX}"
 
 
 def _load_plan(key: str) -> RoutePlan | None:
@@ -206,21 +226,22 @@ def _load_plan(key: str) -> RoutePlan | None:
 
     path = _plan_file(key)
     try:
-        with np.load(path, allow_pickle=False) as z:
-            plan = RoutePlan(
-                float(z["distance_m"]),
-                float(z["step_m"]),
-                z["t_at_d"],
-                z["v_at_t"],
-                float(z["trip_time_s"]),
-                z["t_leaving"],
-                z["t_arriving"],
-            )
-    except (OSError, KeyError, ValueError):
+        row = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError):
         return None
+    if row.dtype != np.float64 or row.ndim != 1 or row.size < 7:
+        return None
+    sizes = row[3:7]
+    if not np.all(sizes == np.floor(sizes)) or 7 + sizes.sum() != row.size:
+        return None  # (a file cut short, or another layout)
+    ends = 7 + np.cumsum(sizes).astype(int)
+    tables = [row[a:b] for a, b in zip(np.concatenate([[7], ends[:-1]]), ends, strict=True)]
     with contextlib.suppress(OSError):  # used: the pruning keeps the most recently used
         os.utime(path)
-    return plan
+    t_at_d, v_at_t, t_leaving, t_arriving = tables
+    return RoutePlan(
+        float(row[0]), float(row[1]), t_at_d, v_at_t, float(row[2]), t_leaving, t_arriving
+    )
 
 
 def _store_plan(key: str, plan: RoutePlan) -> None:
@@ -232,14 +253,18 @@ def _store_plan(key: str, plan: RoutePlan) -> None:
     from atn_viz.resources import prune_cache
 
     path = _plan_file(key)
+    tables = [np.asarray(getattr(plan, name), dtype=np.float64) for name in _TABLES]
+    head = [plan.distance_m, plan.step_m, plan.trip_time_s, *(t.size for t in tables)]
+    row = np.concatenate([np.array(head, dtype=np.float64), *tables])
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         if not _PRUNED:
             _PRUNED.append(True)
-            prune_cache(path.parent, PLAN_CACHE_BYTES, ".npz")
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
+            # (and the .npz plans of before 2026-12-22, read no more: the oldest)
+            prune_cache(path.parent, PLAN_CACHE_BYTES, (PLAN_SUFFIX, ".npz"))
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
         with os.fdopen(fd, "wb") as f:
-            np.savez(f, **dataclasses.asdict(plan))
+            np.save(f, row, allow_pickle=False)
         os.replace(tmp, path)
     except OSError:
         return
