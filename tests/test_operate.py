@@ -253,6 +253,15 @@ def test_a_plan_on_disk_is_found_without_evaluating_its_route_and_is_keyed_by_th
     other = dataclasses.replace(g, layout=banked)
     assert other.length_m == g.length_m
     assert guideway_digest(other) != guideway_digest(g)
+
+    # a cant ramp moved by less than the digest's step between two of its stations: another
+    def ramped(at: float) -> Guideway:
+        bank = BankProfile([at, at + 0.1], [0.0, 0.01])
+        return dataclasses.replace(
+            g, layout=AnalyticLayout(g.layout.horizontal, g.layout.profile, bank)
+        )
+
+    assert guideway_digest(ramped(100.1)) != guideway_digest(ramped(100.2))
     moved = [Link(ln.name, other, ln.from_s_m, ln.length_m) for ln in links]
     with pytest.raises(AssertionError, match="evaluated"):
         plan_route(moved, 20.0, 100.0, crit, step_m=2.0)  # not found: planned anew

@@ -146,17 +146,20 @@ DIGEST_STEP_M = 0.5
 
 def guideway_digest(guideway: Any) -> str:
     """What a route's plan depends on of a guideway, as a digest: its length, whether it
-    is closed, and its track (the planner's rows, curvatures and frames with their rates, at
-    every :data:`DIGEST_STEP_M` along it: the geometry code's answer, so that a change of
-    that code is a new digest too). Two guideways with one digest are the same track to the
-    last bit at all those stations."""
+    is closed, where its pieces meet, and its track (the planner's rows, curvatures and
+    frames with their rates, at every :data:`DIGEST_STEP_M` along it and at the joints: the
+    geometry code's answer, so that a change of that code is a new digest too). Two
+    guideways with one digest are the same track to the last bit at all those stations."""
     import hashlib
 
     from atn_viz.planning import kernel
 
     length = float(guideway.length_m)
-    s = np.linspace(0.0, length, max(math.ceil(length / DIGEST_STEP_M), 1) + 1)
+    joints = np.asarray(guideway.joints_s_m, dtype=np.float64)
+    grid = np.linspace(0.0, length, max(math.ceil(length / DIGEST_STEP_M), 1) + 1)
     h = hashlib.sha256(f"{length!r} {bool(guideway.closed)}".encode())
+    h.update(joints.tobytes())  # (a piece's end moved by less than the step: another)
+    s = np.sort(np.concatenate([grid, joints]))
     h.update(kernel.station_rows(guideway.evaluate(s)).tobytes())
     return h.hexdigest()
 
