@@ -263,9 +263,10 @@ def _store_plan(key: str, plan: RoutePlan) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         if not _PRUNED:
             _PRUNED.append(True)
-            # (and the .npz plans of before 2026-12-22, read no more: the oldest)
+            # (and the .npz plans of the layout before, read no more: the oldest)
             prune_cache(path.parent, PLAN_CACHE_BYTES, (PLAN_SUFFIX, ".npz"))
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        # (a temporary file a process left behind is pruned with the plans)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=PLAN_SUFFIX)
         with os.fdopen(fd, "wb") as f:
             np.save(f, row, allow_pickle=False)
         os.replace(tmp, path)
